@@ -54,6 +54,7 @@ add_subdirectory(train)
 add_subdirectory(runtime)
 add_subdirectory(cli)
 add_subdirectory(bench)
+include(cmake/lsf_install.cmake)  # find_package(lsf) -> lsf::runtime
 if(LSF_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

@@ -35,9 +35,9 @@ public:
     void set_poison(bool on) { poison_ = on; }
 
     size_t bytes_used() const { return used_before_current_ + offset_; }  // this step
-    size_t step_peak_bytes() const { return step_peak_; }     // this step's high-water mark
-    size_t peak_bytes() const { return peak_; }               // since construction
-    size_t bytes_reserved() const { return reserved_; }       // held from the system
+    size_t step_peak_bytes() const { return step_peak_; }  // this step's high-water mark
+    size_t peak_bytes() const { return peak_; }            // since construction
+    size_t bytes_reserved() const { return reserved_; }    // held from the system
     size_t block_count() const { return blocks_.size(); }
 
 private:

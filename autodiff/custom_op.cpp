@@ -9,7 +9,8 @@ namespace {
 void custom_vjp(detail::VjpContext& ctx) {
     const CustomOp* op = ctx.node().custom;
     if (!op->has_vjp())
-        fail("Tape::backward: op '", op->name(), "' has no VJP rule, but a gradient flows through it");
+        fail("Tape::backward: op '", op->name(),
+             "' has no VJP rule, but a gradient flows through it");
     BackwardContext bctx(ctx);
     op->vjp(bctx);
 }
@@ -88,7 +89,8 @@ std::vector<Tensor> apply_op(const CustomOp& op, std::span<const Tensor> inputs)
         const Tensor& t = inputs[i];
         if (!t.defined()) fail("op '", op.name(), "': input ", i, " is undefined");
         if (t.tape()) {
-            if (tape && tape != t.tape()) fail("op '", op.name(), "': inputs come from different tapes");
+            if (tape && tape != t.tape())
+                fail("op '", op.name(), "': inputs come from different tapes");
             tape = t.tape();
             tape->check_input(t, op.name());
         }

@@ -67,8 +67,8 @@ struct TensorView {
     template <typename T>
     const T* as() const {
         if (dtype_of<T>() != dtype)
-            detail::fail("custom op: reading a ", dtype_name(dtype), " tensor ", shape.str(), " as ",
-                         dtype_name(dtype_of<T>()));
+            detail::fail("custom op: reading a ", dtype_name(dtype), " tensor ", shape.str(),
+                         " as ", dtype_name(dtype_of<T>()));
         return static_cast<const T*>(data);
     }
 };
@@ -82,8 +82,8 @@ struct MutableTensorView {
     template <typename T>
     T* as() const {
         if (dtype_of<T>() != dtype)
-            detail::fail("custom op: writing a ", dtype_name(dtype), " tensor ", shape.str(), " as ",
-                         dtype_name(dtype_of<T>()));
+            detail::fail("custom op: writing a ", dtype_name(dtype), " tensor ", shape.str(),
+                         " as ", dtype_name(dtype_of<T>()));
         return static_cast<T*>(data);
     }
 };
@@ -132,7 +132,9 @@ public:
         return {static_cast<const T*>(saved_data()), saved_size() / sizeof(T)};
     }
     template <typename T>
-    T* scratch(int64_t count) const { return vjp_.scratch<T>(count); }  // uninitialised
+    T* scratch(int64_t count) const {
+        return vjp_.scratch<T>(count);
+    }  // uninitialised
 
     explicit BackwardContext(detail::VjpContext& vjp) : vjp_(vjp) {}
 

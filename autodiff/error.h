@@ -37,7 +37,7 @@ template <typename... Args>
 }  // namespace lsf::ad
 
 // Throws lsf::ad::Error("<where>: <message...>") when cond is false.
-#define LSF_AD_REQUIRE(cond, ...)                              \
-    do {                                                       \
-        if (!(cond)) ::lsf::ad::detail::fail(__VA_ARGS__);     \
+#define LSF_AD_REQUIRE(cond, ...)                          \
+    do {                                                   \
+        if (!(cond)) ::lsf::ad::detail::fail(__VA_ARGS__); \
     } while (0)

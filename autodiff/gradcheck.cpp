@@ -4,8 +4,8 @@
 #include "autodiff/tape.h"
 
 #include <algorithm>
-#include <limits>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <sstream>
 
@@ -17,8 +17,10 @@ namespace {
 
 double get(const Tensor& t, int64_t i) { return t.at(i); }
 void set(Tensor& t, int64_t i, double v) {
-    if (t.dtype() == DType::F32) t.data<float>()[i] = static_cast<float>(v);
-    else t.data<double>()[i] = v;
+    if (t.dtype() == DType::F32)
+        t.data<float>()[i] = static_cast<float>(v);
+    else
+        t.data<double>()[i] = v;
 }
 
 }  // namespace
@@ -26,7 +28,8 @@ void set(Tensor& t, int64_t i, double v) {
 GradcheckResult gradcheck(const GradcheckFn& f, std::span<const Tensor> inputs,
                           const GradcheckOptions& o) {
     if (!o.check_input.empty() && o.check_input.size() != inputs.size())
-        fail("gradcheck: check_input has ", o.check_input.size(), " flags for ", inputs.size(), " inputs");
+        fail("gradcheck: check_input has ", o.check_input.size(), " flags for ", inputs.size(),
+             " inputs");
     ParameterSet params;
     for (size_t i = 0; i < inputs.size(); ++i) {
         if (!inputs[i].defined()) fail("gradcheck: input ", i, " is undefined");
@@ -65,7 +68,8 @@ GradcheckResult gradcheck(const GradcheckFn& f, std::span<const Tensor> inputs,
         bind();
         NoGrad ng(tape);
         const Tensor out = f(args);
-        if (out.shape() != u.shape() || out.dtype() != u.dtype()) fail("gradcheck: f is not deterministic in its output shape");
+        if (out.shape() != u.shape() || out.dtype() != u.dtype())
+            fail("gradcheck: f is not deterministic in its output shape");
         return weighted(out);
     };
 
@@ -80,7 +84,8 @@ GradcheckResult gradcheck(const GradcheckFn& f, std::span<const Tensor> inputs,
         if (o.max_elements > 0 && n > o.max_elements) {
             for (int64_t i = 0; i < o.max_elements; ++i)  // partial Fisher-Yates
                 std::swap(idx[static_cast<size_t>(i)],
-                          idx[static_cast<size_t>(i + static_cast<int64_t>(rng.below(static_cast<uint64_t>(n - i))))]);
+                          idx[static_cast<size_t>(
+                              i + static_cast<int64_t>(rng.below(static_cast<uint64_t>(n - i))))]);
             idx.resize(static_cast<size_t>(o.max_elements));
             std::sort(idx.begin(), idx.end());
         }
@@ -103,7 +108,8 @@ GradcheckResult gradcheck(const GradcheckFn& f, std::span<const Tensor> inputs,
             double ratio = diff / (o.atol + o.rtol * scale);
             if (!std::isfinite(ratio)) ratio = std::numeric_limits<double>::infinity();
             if (scale > 0 || !std::isfinite(diff))
-                r.max_rel_error = std::max(r.max_rel_error, std::isfinite(diff) ? diff / scale : ratio);
+                r.max_rel_error =
+                    std::max(r.max_rel_error, std::isfinite(diff) ? diff / scale : ratio);
             ++r.checked;
             if (ratio > worst_ratio) {
                 worst_ratio = ratio;
@@ -118,9 +124,10 @@ GradcheckResult gradcheck(const GradcheckFn& f, std::span<const Tensor> inputs,
     if (!r.ok) {
         std::ostringstream os;
         os.precision(12);
-        os << "input " << r.worst_input << " [" << r.worst_index << "]: analytic " << r.worst_analytic
-           << " vs numeric " << r.worst_numeric << " (tolerance " << o.atol << " + " << o.rtol
-           << " * max; max relative error " << r.max_rel_error << ", " << r.checked << " elements)";
+        os << "input " << r.worst_input << " [" << r.worst_index << "]: analytic "
+           << r.worst_analytic << " vs numeric " << r.worst_numeric << " (tolerance " << o.atol
+           << " + " << o.rtol << " * max; max relative error " << r.max_rel_error << ", "
+           << r.checked << " elements)";
         r.message = os.str();
     }
     return r;

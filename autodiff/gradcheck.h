@@ -36,8 +36,8 @@ struct GradcheckOptions {
 
 struct GradcheckResult {
     bool ok = true;
-    int64_t checked = 0;           // elements compared
-    double max_rel_error = 0.0;    // |a - n| / max(|a|, |n|) over elements failing or not
+    int64_t checked = 0;         // elements compared
+    double max_rel_error = 0.0;  // |a - n| / max(|a|, |n|) over elements failing or not
     // The worst element (largest |a - n| / (atol + rtol max(|a|, |n|))):
     int worst_input = -1;
     int64_t worst_index = -1;

@@ -8,10 +8,14 @@ using detail::fail;
 
 const char* init_name(Init i) {
     switch (i) {
-        case Init::Auto: return "auto";
-        case Init::HeUniform: return "he_uniform";
-        case Init::XavierUniform: return "xavier_uniform";
-        case Init::Zeros: return "zeros";
+        case Init::Auto:
+            return "auto";
+        case Init::HeUniform:
+            return "he_uniform";
+        case Init::XavierUniform:
+            return "xavier_uniform";
+        case Init::Zeros:
+            return "zeros";
     }
     return "?";
 }
@@ -34,7 +38,7 @@ Linear::Linear(ParameterSet& params, const std::string& name, const LinearConfig
         init = rectifier ? Init::HeUniform : Init::XavierUniform;
     }
     const double fan_in = static_cast<double>(config.in), fan_out = static_cast<double>(config.out);
-    const double a = init == Init::HeUniform ? std::sqrt(6.0 / fan_in)
+    const double a = init == Init::HeUniform       ? std::sqrt(6.0 / fan_in)
                      : init == Init::XavierUniform ? std::sqrt(6.0 / (fan_in + fan_out))
                                                    : 0.0;
     Tensor w = Tensor::empty(Shape{config.out, config.in}, DType::F64);

@@ -23,7 +23,7 @@
 namespace lsf::ad {
 
 enum class Init : uint8_t { Auto, HeUniform, XavierUniform, Zeros };
-const char* init_name(Init i);          // "auto", "he_uniform", "xavier_uniform", "zeros"
+const char* init_name(Init i);           // "auto", "he_uniform", "xavier_uniform", "zeros"
 Init parse_init(std::string_view name);  // throws on an unknown name
 
 struct LinearConfig {

@@ -31,7 +31,7 @@ Tensor add(const Tensor& a, const Tensor& b);
 Tensor sub(const Tensor& a, const Tensor& b);
 Tensor mul(const Tensor& a, const Tensor& b);
 Tensor div(const Tensor& a, const Tensor& b);
-Tensor pow(const Tensor& a, const Tensor& b);  // a^b for a > 0 (d/db uses log a)
+Tensor pow(const Tensor& a, const Tensor& b);      // a^b for a > 0 (d/db uses log a)
 Tensor maximum(const Tensor& a, const Tensor& b);  // ties send the gradient to a
 Tensor minimum(const Tensor& a, const Tensor& b);  // ties send the gradient to a
 
@@ -63,12 +63,18 @@ enum class Activation : uint8_t { None, ReLU, LeakyReLU, Sigmoid, Tanh, Softplus
 // "none", "relu", "leaky_relu", "sigmoid", "tanh", "softplus"
 constexpr const char* activation_name(Activation a) {
     switch (a) {
-        case Activation::None: return "none";
-        case Activation::ReLU: return "relu";
-        case Activation::LeakyReLU: return "leaky_relu";
-        case Activation::Sigmoid: return "sigmoid";
-        case Activation::Tanh: return "tanh";
-        case Activation::Softplus: return "softplus";
+        case Activation::None:
+            return "none";
+        case Activation::ReLU:
+            return "relu";
+        case Activation::LeakyReLU:
+            return "leaky_relu";
+        case Activation::Sigmoid:
+            return "sigmoid";
+        case Activation::Tanh:
+            return "tanh";
+        case Activation::Softplus:
+            return "softplus";
     }
     return "?";
 }
@@ -100,8 +106,8 @@ Tensor matmul(const Tensor& a, const Tensor& b);  // [M, K] x [K, N] -> [M, N]
 // Fused y = act(x W^T + b): x [B, in], W [out, in] (row-major, PyTorch layout), b [out] or an
 // undefined Tensor for no bias. Saves only y: every activation's derivative is a function of
 // its output, so backward needs no pre-activation buffer.
-Tensor linear(const Tensor& x, const Tensor& W, const Tensor& b,
-              Activation act = Activation::None, double leaky_slope = 0.01);
+Tensor linear(const Tensor& x, const Tensor& W, const Tensor& b, Activation act = Activation::None,
+              double leaky_slope = 0.01);
 
 // ---- encodings
 // Fourier features of x [B, D] with F frequencies w_k = 2^k pi (k = 0..F-1). Output

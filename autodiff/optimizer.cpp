@@ -22,7 +22,8 @@ double sum_squares(const Tensor& g) {
         std::vector<double> partial(static_cast<size_t>(std::max<int64_t>(chunks, 1)), 0.0);
         parallel_chunks(n, kElementwiseChunk, [&](int64_t c, int64_t b, int64_t e) {
             double s = 0;
-            for (int64_t i = b; i < e; ++i) s += static_cast<double>(p[i]) * static_cast<double>(p[i]);
+            for (int64_t i = b; i < e; ++i)
+                s += static_cast<double>(p[i]) * static_cast<double>(p[i]);
             partial[static_cast<size_t>(c)] = s;
         });
         double s = 0;
@@ -32,14 +33,19 @@ double sum_squares(const Tensor& g) {
 }
 
 void validate(const OptimizerConfig& c) {
-    if (!(c.lr >= 0.0) || !std::isfinite(c.lr)) fail("optimizer: lr must be finite and >= 0, got ", c.lr);
-    if (!(c.beta1 >= 0.0 && c.beta1 < 1.0)) fail("optimizer: beta1 must be in [0, 1), got ", c.beta1);
-    if (!(c.beta2 >= 0.0 && c.beta2 < 1.0)) fail("optimizer: beta2 must be in [0, 1), got ", c.beta2);
+    if (!(c.lr >= 0.0) || !std::isfinite(c.lr))
+        fail("optimizer: lr must be finite and >= 0, got ", c.lr);
+    if (!(c.beta1 >= 0.0 && c.beta1 < 1.0))
+        fail("optimizer: beta1 must be in [0, 1), got ", c.beta1);
+    if (!(c.beta2 >= 0.0 && c.beta2 < 1.0))
+        fail("optimizer: beta2 must be in [0, 1), got ", c.beta2);
     if (!(c.eps > 0.0)) fail("optimizer: eps must be > 0, got ", c.eps);
     if (!(c.momentum >= 0.0 && c.momentum < 1.0))
         fail("optimizer: momentum must be in [0, 1), got ", c.momentum);
-    if (!(c.weight_decay >= 0.0)) fail("optimizer: weight_decay must be >= 0, got ", c.weight_decay);
-    if (!(c.clip_norm >= 0.0)) fail("optimizer: clip_norm must be >= 0 (0 = off), got ", c.clip_norm);
+    if (!(c.weight_decay >= 0.0))
+        fail("optimizer: weight_decay must be >= 0, got ", c.weight_decay);
+    if (!(c.clip_norm >= 0.0))
+        fail("optimizer: clip_norm must be >= 0 (0 = off), got ", c.clip_norm);
 }
 
 }  // namespace
@@ -125,8 +131,7 @@ void Optimizer::load_state(const OptimizerState& s) {
     for (size_t i = 0; i < params_.size(); ++i)
         for (auto& [slot, t] : slots(i)) {
             const std::string want = params_[i]->name + "/" + slot;
-            if (k >= s.tensors.size())
-                fail("optimizer state: missing tensor '", want, "'");
+            if (k >= s.tensors.size()) fail("optimizer state: missing tensor '", want, "'");
             const auto& [name, src] = s.tensors[k++];
             if (name != want)
                 fail("optimizer state: expected tensor '", want, "', found '", name, "'");

@@ -53,7 +53,10 @@ public:
         It it;
         P& operator*() const { return **it; }
         P* operator->() const { return it->get(); }
-        Iter& operator++() { ++it; return *this; }
+        Iter& operator++() {
+            ++it;
+            return *this;
+        }
         bool operator!=(const Iter& o) const { return it != o.it; }
         bool operator==(const Iter& o) const { return it == o.it; }
     };

@@ -12,7 +12,8 @@ using detail::fail;
 
 namespace {
 void check_lr(const char* what, double lr) {
-    if (!(lr >= 0.0) || !std::isfinite(lr)) fail("schedule '", what, "': lr must be finite and >= 0, got ", lr);
+    if (!(lr >= 0.0) || !std::isfinite(lr))
+        fail("schedule '", what, "': lr must be finite and >= 0, got ", lr);
 }
 }  // namespace
 
@@ -33,7 +34,8 @@ CosineSchedule::CosineSchedule(double lr, double min_lr, int64_t total_steps)
 }
 
 double CosineSchedule::lr(int64_t step) const {
-    const double x = static_cast<double>(std::clamp<int64_t>(step, 0, total_)) / static_cast<double>(total_);
+    const double x =
+        static_cast<double>(std::clamp<int64_t>(step, 0, total_)) / static_cast<double>(total_);
     return min_lr_ + (lr_ - min_lr_) * 0.5 * (1.0 + std::cos(std::numbers::pi * x));
 }
 
@@ -50,7 +52,8 @@ StepSchedule::StepSchedule(double lr, int64_t step_size, double gamma)
     : lr_(lr), step_size_(step_size), gamma_(gamma) {
     check_lr("step", lr);
     if (step_size <= 0) fail("schedule 'step': step_size must be > 0, got ", step_size);
-    if (!(gamma > 0.0) || !std::isfinite(gamma)) fail("schedule 'step': gamma must be > 0, got ", gamma);
+    if (!(gamma > 0.0) || !std::isfinite(gamma))
+        fail("schedule 'step': gamma must be > 0, got ", gamma);
 }
 
 double StepSchedule::lr(int64_t step) const {
@@ -87,10 +90,14 @@ ScheduleConfig WarmupSchedule::config() const {
 
 std::unique_ptr<Schedule> make_schedule(const ScheduleConfig& c) {
     std::unique_ptr<Schedule> s;
-    if (c.type == "constant") s = std::make_unique<ConstantSchedule>(c.lr);
-    else if (c.type == "cosine") s = std::make_unique<CosineSchedule>(c.lr, c.min_lr, c.total_steps);
-    else if (c.type == "step") s = std::make_unique<StepSchedule>(c.lr, c.step_size, c.gamma);
-    else fail("unknown schedule type '", c.type, "' (expected constant, cosine or step)");
+    if (c.type == "constant")
+        s = std::make_unique<ConstantSchedule>(c.lr);
+    else if (c.type == "cosine")
+        s = std::make_unique<CosineSchedule>(c.lr, c.min_lr, c.total_steps);
+    else if (c.type == "step")
+        s = std::make_unique<StepSchedule>(c.lr, c.step_size, c.gamma);
+    else
+        fail("unknown schedule type '", c.type, "' (expected constant, cosine or step)");
     if (c.warmup_steps < 0) fail("schedule: warmup_steps must be >= 0, got ", c.warmup_steps);
     if (c.warmup_steps > 0) s = std::make_unique<WarmupSchedule>(std::move(s), c.warmup_steps);
     return s;

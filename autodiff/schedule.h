@@ -17,11 +17,11 @@ namespace lsf::ad {
 struct ScheduleConfig {
     std::string type = "constant";  // "constant", "cosine", "step"
     double lr = 1e-3;
-    double min_lr = 0.0;         // cosine
-    int64_t total_steps = 0;     // cosine: steps of the decay (after the warmup), > 0
-    int64_t step_size = 0;       // step: steps between decays, > 0
-    double gamma = 0.1;          // step: factor per decay
-    int64_t warmup_steps = 0;    // any: linear warmup first; 0 = none
+    double min_lr = 0.0;       // cosine
+    int64_t total_steps = 0;   // cosine: steps of the decay (after the warmup), > 0
+    int64_t step_size = 0;     // step: steps between decays, > 0
+    double gamma = 0.1;        // step: factor per decay
+    int64_t warmup_steps = 0;  // any: linear warmup first; 0 = none
 };
 
 class Schedule {

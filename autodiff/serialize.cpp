@@ -31,7 +31,8 @@ public:
     }
     void bytes(const void* p, size_t n) { out_.append(static_cast<const char*>(p), n); }
     void str(const std::string& s) {
-        if (s.size() > kMaxName) fail("checkpoint: name longer than ", kMaxName, " bytes: ", s.substr(0, 64));
+        if (s.size() > kMaxName)
+            fail("checkpoint: name longer than ", kMaxName, " bytes: ", s.substr(0, 64));
         pod<uint32_t>(static_cast<uint32_t>(s.size()));
         bytes(s.data(), s.size());
     }
@@ -70,7 +71,9 @@ public:
     }
     std::string str(const char* field) {
         const auto n = pod<uint32_t>(field);
-        if (n > kMaxName) fail(source_, ": ", field, " length ", n, " exceeds ", kMaxName, " at offset ", base_ + pos_ - 4);
+        if (n > kMaxName)
+            fail(source_, ": ", field, " length ", n, " exceeds ", kMaxName, " at offset ",
+                 base_ + pos_ - 4);
         need(n, field);
         std::string s(data_.data() + pos_, n);
         pos_ += n;
@@ -79,9 +82,12 @@ public:
     std::pair<std::string, Tensor> tensor() {
         std::string name = str("tensor name");
         const auto dt = pod<uint8_t>("tensor dtype");
-        if (dt > 1) fail(source_, ": tensor '", name, "': dtype code ", int(dt), " (expected 0 = f32 or 1 = f64)");
+        if (dt > 1)
+            fail(source_, ": tensor '", name, "': dtype code ", int(dt),
+                 " (expected 0 = f32 or 1 = f64)");
         const auto rank = pod<uint8_t>("tensor rank");
-        if (rank > kMaxRank) fail(source_, ": tensor '", name, "': rank ", int(rank), " exceeds ", kMaxRank);
+        if (rank > kMaxRank)
+            fail(source_, ": tensor '", name, "': rank ", int(rank), " exceeds ", kMaxRank);
         std::array<int64_t, kMaxRank> dims{};
         const auto dtype = static_cast<DType>(dt);
         // Bound the element count by the bytes left, so no size can overflow or over-read.
@@ -168,14 +174,15 @@ Checkpoint decode_checkpoint(std::string_view bytes, std::string_view source) {
     for (size_t i = 0; i < sizeof kMagic; ++i) header.pod<char>("magic");
     const auto version = header.pod<uint32_t>("version");
     if (version != kCheckpointVersion)
-        fail(source, ": checkpoint version ", version, " is not supported (this build reads version ",
-             kCheckpointVersion, ")");
+        fail(source, ": checkpoint version ", version,
+             " is not supported (this build reads version ", kCheckpointVersion, ")");
     const auto flags = header.pod<uint32_t>("flags");
     if (flags & ~kFlagOptimizer) fail(source, ": unknown flags 0x", std::hex, flags);
     const auto payload_size = header.pod<uint64_t>("payload size");
     if (payload_size > bytes.size() - kHeaderSize || bytes.size() - kHeaderSize - payload_size != 4)
-        fail(source, ": size mismatch: header announces a ", payload_size, "-byte payload, the data holds ",
-             bytes.size(), " bytes in all (truncated or trailing bytes)");
+        fail(source, ": size mismatch: header announces a ", payload_size,
+             "-byte payload, the data holds ", bytes.size(),
+             " bytes in all (truncated or trailing bytes)");
     const size_t crc_at = kHeaderSize + payload_size;
     uint32_t stored;
     std::memcpy(&stored, bytes.data() + crc_at, 4);
@@ -197,7 +204,8 @@ Checkpoint decode_checkpoint(std::string_view bytes, std::string_view source) {
         const auto m = r.pod<uint32_t>("optimizer tensor count");
         for (uint32_t i = 0; i < m; ++i) c.optimizer.tensors.push_back(r.tensor());
     }
-    if (!r.done()) fail(source, ": ", payload_size - r.pos(), " unexpected bytes at the end of the payload");
+    if (!r.done())
+        fail(source, ": ", payload_size - r.pos(), " unexpected bytes at the end of the payload");
     return c;
 }
 
@@ -222,8 +230,9 @@ void load_checkpoint(std::string_view bytes, ParameterSet& params, Optimizer* op
         Parameter* p = params.find(name);
         if (!p) fail(source, ": parameter '", name, "' is not in the model");
         if (p->value.shape() != t.shape() || p->value.dtype() != t.dtype())
-            fail(source, ": parameter '", name, "' is ", t.shape().str(), " ", dtype_name(t.dtype()),
-                 ", the model expects ", p->value.shape().str(), " ", dtype_name(p->value.dtype()));
+            fail(source, ": parameter '", name, "' is ", t.shape().str(), " ",
+                 dtype_name(t.dtype()), ", the model expects ", p->value.shape().str(), " ",
+                 dtype_name(p->value.dtype()));
         copies.emplace_back(p, &t);
     }
     if (opt) {

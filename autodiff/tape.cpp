@@ -25,8 +25,7 @@ void Tape::reset() {
 
 void Tape::check_input(const Tensor& t, const char* op) const {
     if (!t.defined()) fail("op '", op, "': an input is an undefined tensor");
-    if (t.tape() && t.tape() != this)
-        fail("op '", op, "': inputs come from different tapes");
+    if (t.tape() && t.tape() != this) fail("op '", op, "': inputs come from different tapes");
     if (t.tape() == this && t.generation() != generation_)
         fail("op '", op, "': input ", t.shape().str(),
              " is from a previous step (the tape was reset since it was made)");
@@ -101,8 +100,9 @@ void Tape::backward(const Tensor& loss, double seed) {
 void Tape::backward(const Tensor& output, const Tensor& output_grad) {
     check_input(output, "backward");
     if (output.tape() != this)
-        fail("Tape::backward: the output is not on this tape (was it computed under NoGrad or "
-             "from constants only?)");
+        fail(
+            "Tape::backward: the output is not on this tape (was it computed under NoGrad or "
+            "from constants only?)");
     if (!output.requires_grad())
         fail("Tape::backward: the output ", output.shape().str(),
              " does not depend on any trainable parameter (or was computed under NoGrad)");
@@ -141,7 +141,8 @@ void Tape::run_backward(int32_t start_value) {
         for (uint32_t k = 0; k < node.out_count; ++k) {
             Value& out = values_[node.out_begin + k];
             if (!out.grad)
-                out.grad = alloc_zeroed(static_cast<size_t>(out.shape.numel()) * dtype_size(out.dtype));
+                out.grad =
+                    alloc_zeroed(static_cast<size_t>(out.shape.numel()) * dtype_size(out.dtype));
         }
         uint64_t overwrite = 0;
         for (uint32_t k = 0; k < node.in_count; ++k) {
@@ -220,7 +221,8 @@ void OpBuilder::init(std::span<const Tensor* const> inputs) {
     for (const Tensor* t : inputs) {
         if (!t || !t->defined()) fail("op '", op_.name, "': an input is an undefined tensor");
         if (t->tape()) {
-            if (tape_ && tape_ != t->tape()) fail("op '", op_.name, "': inputs come from different tapes");
+            if (tape_ && tape_ != t->tape())
+                fail("op '", op_.name, "': inputs come from different tapes");
             tape_ = t->tape();
         }
     }

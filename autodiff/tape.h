@@ -79,8 +79,8 @@ struct Node {
     const CustomOp* custom = nullptr;  // set for custom ops (op is then the custom-op trampoline)
     uint32_t in_begin = 0, in_count = 0;
     uint32_t out_begin = 0, out_count = 0;
-    double f[4] = {};   // saved scalars (slopes, exponents, ...)
-    int64_t i[4] = {};  // saved integers (axes, offsets, ...)
+    double f[4] = {};             // saved scalars (slopes, exponents, ...)
+    int64_t i[4] = {};            // saved integers (axes, offsets, ...)
     const void* saved = nullptr;  // arena buffer saved by the forward (indices, custom state)
     size_t saved_bytes = 0;
 };
@@ -96,7 +96,9 @@ public:
     int num_outputs() const { return static_cast<int>(node_.out_count); }
     const InputRef& input(int k) const;
     template <typename T>
-    const T* in(int k) const { return static_cast<const T*>(input(k).data); }
+    const T* in(int k) const {
+        return static_cast<const T*>(input(k).data);
+    }
     bool needs_grad(int k) const { return input(k).value >= 0; }
     // True when in_grad(k) is uninitialised and this rule must write (=) every element of it:
     // only for ops with OpDef::fresh_grads, when this node is the first to reach input k and
@@ -104,12 +106,18 @@ public:
     bool overwrite(int k) const { return k < 64 && ((overwrite_mask_ >> k) & 1); }
     void* in_grad_raw(int k) const;  // null if !needs_grad(k)
     template <typename T>
-    T* in_grad(int k) const { return static_cast<T*>(in_grad_raw(k)); }
+    T* in_grad(int k) const {
+        return static_cast<T*>(in_grad_raw(k));
+    }
     const Value& output(int k = 0) const;
     template <typename T>
-    const T* out(int k = 0) const { return static_cast<const T*>(output(k).data); }
+    const T* out(int k = 0) const {
+        return static_cast<const T*>(output(k).data);
+    }
     template <typename T>
-    const T* out_grad(int k = 0) const { return static_cast<const T*>(output(k).grad); }
+    const T* out_grad(int k = 0) const {
+        return static_cast<const T*>(output(k).grad);
+    }
     template <typename T>
     T* scratch(int64_t count) const;  // uninitialised arena memory
     Tape& tape() const { return tape_; }
@@ -228,8 +236,8 @@ public:
     Tape* tape() const { return tape_; }
     bool recording() const { return recording_; }
     Tensor output(const Shape& shape, DType dtype);  // uninitialised
-    void* scratch(size_t bytes);                      // lives as long as the node
-    Node& node() { return node_; }                    // fill f / i / saved before finish
+    void* scratch(size_t bytes);                     // lives as long as the node
+    Node& node() { return node_; }                   // fill f / i / saved before finish
     Tensor finish(Tensor out);
     void finish(std::span<Tensor> outs);
 

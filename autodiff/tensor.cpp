@@ -1,5 +1,7 @@
 #include "autodiff/tensor.h"
 
+#include "autodiff/tape.h"
+
 #include <algorithm>
 #include <cstring>
 #include <new>
@@ -28,7 +30,8 @@ int64_t Shape::numel() const {
 }
 
 Shape Shape::with_dim(int axis, int64_t size) const {
-    if (axis < 0 || axis >= rank_) fail("Shape::with_dim: axis ", axis, " out of range for ", str());
+    if (axis < 0 || axis >= rank_)
+        fail("Shape::with_dim: axis ", axis, " out of range for ", str());
     Shape s = *this;
     s.dims_[static_cast<size_t>(axis)] = size;
     return s;
@@ -36,7 +39,8 @@ Shape Shape::with_dim(int axis, int64_t size) const {
 
 std::array<int64_t, 4> Shape::padded4() const {
     std::array<int64_t, 4> p{1, 1, 1, 1};
-    for (int i = 0; i < rank_; ++i) p[static_cast<size_t>(4 - rank_ + i)] = dims_[static_cast<size_t>(i)];
+    for (int i = 0; i < rank_; ++i)
+        p[static_cast<size_t>(4 - rank_ + i)] = dims_[static_cast<size_t>(i)];
     return p;
 }
 
@@ -111,8 +115,7 @@ Tensor Tensor::from_values(const Shape& shape, std::span<const double> values, D
     return t;
 }
 
-Tensor Tensor::from_values(const Shape& shape, std::initializer_list<double> values,
-                           DType dtype) {
+Tensor Tensor::from_values(const Shape& shape, std::initializer_list<double> values, DType dtype) {
     return from_values(shape, std::span<const double>(values.begin(), values.size()), dtype);
 }
 
@@ -130,15 +133,23 @@ Tensor Tensor::view(void* data, const Shape& shape, DType dtype) {
     return TensorAccess::make(data, shape, dtype, nullptr, -1, 0);
 }
 
-void Tensor::check_dtype(DType t) const {
+void Tensor::check_live() const {
     if (!defined_) fail("Tensor: access to an undefined tensor");
+    if (tape_ && tape_->generation() != generation_)
+        fail("Tensor: ", shape_.str(),
+             " is from a previous step (its tape was reset); clone() "
+             "results that must outlive the step");
+}
+
+void Tensor::check_dtype(DType t) const {
+    check_live();
     if (t != dtype_)
         fail("Tensor: data<", dtype_name(t), ">() on a ", dtype_name(dtype_), " tensor of shape ",
              shape_.str());
 }
 
 double Tensor::at(int64_t i) const {
-    if (!defined_) fail("Tensor::at: undefined tensor");
+    check_live();
     if (i < 0 || i >= numel())
         fail("Tensor::at: index ", i, " out of range for shape ", shape_.str());
     return dtype_ == DType::F32 ? static_cast<const float*>(data_)[i]
@@ -159,12 +170,15 @@ std::vector<double> Tensor::to_vector() const {
 
 Tensor Tensor::clone() const {
     if (!defined_) return {};
+    check_live();
     Tensor t = empty(shape_, dtype_);
     if (nbytes()) std::memcpy(t.data_, data_, nbytes());
     return t;
 }
 
 void Tensor::copy_from(const Tensor& src) {
+    if (defined_) check_live();
+    if (src.defined_) src.check_live();
     if (!defined_ || !src.defined_ || src.shape_ != shape_ || src.dtype_ != dtype_)
         fail("Tensor::copy_from: source ", src.shape_.str(), " ", dtype_name(src.dtype_),
              " does not match destination ", shape_.str(), " ", dtype_name(dtype_));
@@ -172,7 +186,7 @@ void Tensor::copy_from(const Tensor& src) {
 }
 
 void Tensor::fill(double value) {
-    if (!defined_) fail("Tensor::fill: undefined tensor");
+    check_live();
     dispatch(dtype_, [&](auto tag) {
         using T = decltype(tag);
         std::fill_n(static_cast<T*>(data_), numel(), static_cast<T>(value));

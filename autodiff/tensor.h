@@ -39,9 +39,13 @@ inline constexpr const char* dtype_name(DType t) { return t == DType::F32 ? "f32
 template <typename T>
 constexpr DType dtype_of();
 template <>
-constexpr DType dtype_of<float>() { return DType::F32; }
+constexpr DType dtype_of<float>() {
+    return DType::F32;
+}
 template <>
-constexpr DType dtype_of<double>() { return DType::F64; }
+constexpr DType dtype_of<double>() {
+    return DType::F64;
+}
 
 // Calls fn(T{}) with T = float or double according to the dtype.
 template <typename Fn>
@@ -115,7 +119,7 @@ public:
     void* raw_data() { return data_; }
     const void* raw_data() const { return data_; }
 
-    double item() const;                // numel() == 1
+    double item() const;                  // numel() == 1
     double at(int64_t flat_index) const;  // bounds-checked, converted to double
     std::vector<double> to_vector() const;
     Tensor clone() const;               // heap deep copy, not on any tape
@@ -132,6 +136,7 @@ private:
     friend class Tape;
     friend struct TensorAccess;
     void check_dtype(DType t) const;
+    void check_live() const;  // defined, and not from a tape step that was reset
 
     void* data_ = nullptr;
     Shape shape_;

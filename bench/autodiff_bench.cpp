@@ -6,11 +6,11 @@
 #include "autodiff/tape.h"
 #include "core/error.h"
 
-#include <Eigen/Core>
 #include <fmt/format.h>
 #include <sys/resource.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
+#include <Eigen/Core>
 
 #include <algorithm>
 #include <chrono>
@@ -164,7 +164,8 @@ AutodiffBenchResult run_autodiff_bench(const AutodiffBenchOptions& o) {
     r.steps_per_second = 1e3 / r.train_step_ms;
     r.arena_peak_bytes_per_step = static_cast<int64_t>(tape.stats().arena_step_peak_bytes);
     int64_t state = 0;
-    for (const ad::Parameter& p : params) state += static_cast<int64_t>(p.value.nbytes() * 4);  // value, grad, m, v
+    for (const ad::Parameter& p : params)
+        state += static_cast<int64_t>(p.value.nbytes() * 4);  // value, grad, m, v
     r.parameter_and_state_bytes = state;
     r.peak_rss_bytes = peak_rss_bytes();
     return r;
@@ -202,9 +203,9 @@ nlohmann::json to_json(const AutodiffBenchResult& r) {
 
 std::string to_text(const AutodiffBenchResult& r) {
     const auto& o = r.options;
-    std::string s = fmt::format(
-        "autodiff: MLP {} x {} layers, batch {}, f32, {} threads, best of {} steps\n", o.width,
-        o.layers, o.batch, r.threads, o.steps);
+    std::string s =
+        fmt::format("autodiff: MLP {} x {} layers, batch {}, f32, {} threads, best of {} steps\n",
+                    o.width, o.layers, o.batch, r.threads, o.steps);
     s += fmt::format("  GEMM work per step      {:.3f} GFLOP\n", r.gemm_gflop_per_step);
     s += fmt::format("  engine fwd+bwd          {:8.2f} ms  {:6.1f} GFLOP/s  (median {:.2f} ms)\n",
                      r.engine_ms, r.engine_gflops, r.engine_median_ms);
@@ -214,9 +215,12 @@ std::string to_text(const AutodiffBenchResult& r) {
                      r.eigen_1t_ms, r.eigen_1t_gflops, r.eigen_1t_median_ms);
     s += fmt::format("  ratio engine / Eigen 2t {:8.2f}  (target >= 0.7)\n", r.ratio);
     s += fmt::format("  ratio engine / Eigen 1t {:8.2f}\n", r.ratio_1t);
-    s += fmt::format("  training step (+Adam)   {:8.2f} ms  {:6.1f} steps/s\n", r.train_step_ms, r.steps_per_second);
-    s += fmt::format("  arena peak per step     {:8.1f} MiB\n", r.arena_peak_bytes_per_step / 1048576.0);
-    s += fmt::format("  params + grads + Adam   {:8.3f} MiB\n", r.parameter_and_state_bytes / 1048576.0);
+    s += fmt::format("  training step (+Adam)   {:8.2f} ms  {:6.1f} steps/s\n", r.train_step_ms,
+                     r.steps_per_second);
+    s += fmt::format("  arena peak per step     {:8.1f} MiB\n",
+                     r.arena_peak_bytes_per_step / 1048576.0);
+    s += fmt::format("  params + grads + Adam   {:8.3f} MiB\n",
+                     r.parameter_and_state_bytes / 1048576.0);
     s += fmt::format("  process peak RSS        {:8.1f} MiB\n", r.peak_rss_bytes / 1048576.0);
     return s;
 }

@@ -11,6 +11,7 @@
 #include <tbb/global_control.h>
 
 #include <chrono>
+#include <ctime>
 #include <random>
 
 namespace lsf::bench {
@@ -52,16 +53,25 @@ std::vector<Ray> surface_rays(const Mesh& m, int64_t n, uint32_t seed) {
     for (Ray& r : rays) {
         const Vec3i& t = m.triangles[tri(rng)];
         float a = u01(rng), b = u01(rng);
-        if (a + b > 1.0f) { a = 1.0f - a; b = 1.0f - b; }
-        const Vec3f p = (1 - a - b) * m.positions[t[0]] + a * m.positions[t[1]] + b * m.positions[t[2]];
-        const Vec3f ng = (m.positions[t[1]] - m.positions[t[0]]).cross(m.positions[t[2]] - m.positions[t[0]]).normalized();
-        const Vec3f n = ((1 - a - b) * m.normals[t[0]] + a * m.normals[t[1]] + b * m.normals[t[2]]).normalized();
+        if (a + b > 1.0f) {
+            a = 1.0f - a;
+            b = 1.0f - b;
+        }
+        const Vec3f p =
+            (1 - a - b) * m.positions[t[0]] + a * m.positions[t[1]] + b * m.positions[t[2]];
+        const Vec3f ng = (m.positions[t[1]] - m.positions[t[0]])
+                             .cross(m.positions[t[2]] - m.positions[t[0]])
+                             .normalized();
+        const Vec3f n = ((1 - a - b) * m.normals[t[0]] + a * m.normals[t[1]] + b * m.normals[t[2]])
+                            .normalized();
         // Cosine-weighted direction about n (Malley), kept above the geometric surface.
         const float r1 = u01(rng), r2 = u01(rng);
         const float rad = std::sqrt(r1), phi = float(kTwoPi) * r2;
         Vec3f tx, ty;
         orthonormal_basis(n, tx, ty);
-        Vec3f d = (rad * std::cos(phi) * tx + rad * std::sin(phi) * ty + std::sqrt(std::max(0.0f, 1 - r1)) * n).normalized();
+        Vec3f d = (rad * std::cos(phi) * tx + rad * std::sin(phi) * ty +
+                   std::sqrt(std::max(0.0f, 1 - r1)) * n)
+                      .normalized();
         if (d.dot(ng) <= 0.0f) d = (d - 2.0f * d.dot(ng) * ng).normalized();
         r.o = offset_ray_origin(p, ng, d);
         r.d = d;
@@ -69,13 +79,28 @@ std::vector<Ray> surface_rays(const Mesh& m, int64_t n, uint32_t seed) {
     return rays;
 }
 
+double thread_cpu_seconds() {
+    timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
+}
+
+// Best of `repeats` in rays per second: by wall clock, and by the calling thread's CPU time
+// (meaningful for one-core runs on a busy machine, where wall time includes waiting).
+struct Rate {
+    double wall = 0.0;
+    double cpu = 0.0;
+};
+
 template <typename Fn>
-double best_rate(int64_t rays, int repeats, Fn&& fn) {
-    double best = 0.0;
+Rate best_rate(int64_t rays, int repeats, Fn&& fn) {
+    Rate best;
     for (int i = 0; i < std::max(1, repeats); ++i) {
         const auto t0 = Clock::now();
+        const double c0 = thread_cpu_seconds();
         fn();
-        best = std::max(best, double(rays) / std::max(seconds_since(t0), 1e-9));
+        best.cpu = std::max(best.cpu, double(rays) / std::max(thread_cpu_seconds() - c0, 1e-9));
+        best.wall = std::max(best.wall, double(rays) / std::max(seconds_since(t0), 1e-9));
     }
     return best;
 }
@@ -91,28 +116,39 @@ RaycastBenchResult run_raycast_bench(const RaycastBenchOptions& o) {
     const auto t0 = Clock::now();
     const RayScene scene(mesh);
     r.build_ms = 1e3 * seconds_since(t0);
-    r.threads = int(tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
+    r.threads =
+        int(tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
 
     const std::vector<Ray> rays = surface_rays(mesh, o.rays, o.seed);
     std::vector<uint8_t> occ(rays.size());
     std::vector<Hit> hits(rays.size());
 
-    r.occlusion_all_cores = best_rate(o.rays, o.repeats, [&] { scene.occluded(rays, occ); });
-    r.closest_all_cores = best_rate(o.rays, o.repeats, [&] { scene.intersect(rays, hits); });
+    r.occlusion_all_cores = best_rate(o.rays, o.repeats, [&] { scene.occluded(rays, occ); }).wall;
+    r.closest_all_cores = best_rate(o.rays, o.repeats, [&] { scene.intersect(rays, hits); }).wall;
     int64_t blocked = 0;
     for (uint8_t b : occ) blocked += b;
     r.occluded_fraction = double(blocked) / std::max<int64_t>(1, o.rays);
     {
+        // With one allowed worker the calling thread runs every chunk itself, so its CPU time
+        // is the whole cost.
         ThreadLimit one(1);
-        r.occlusion_one_core = best_rate(o.rays, o.repeats, [&] { scene.occluded(rays, occ); });
-        r.closest_one_core = best_rate(o.rays, o.repeats, [&] { scene.intersect(rays, hits); });
+        Rate rate = best_rate(o.rays, o.repeats, [&] { scene.occluded(rays, occ); });
+        r.occlusion_one_core = rate.wall;
+        r.occlusion_one_core_cpu = rate.cpu;
+        rate = best_rate(o.rays, o.repeats, [&] { scene.intersect(rays, hits); });
+        r.closest_one_core = rate.wall;
+        r.closest_one_core_cpu = rate.cpu;
         // One Embree call per ray, on the calling thread.
-        r.occlusion_single_ray_api = best_rate(o.rays, o.repeats, [&] {
+        rate = best_rate(o.rays, o.repeats, [&] {
             for (size_t i = 0; i < rays.size(); ++i) occ[i] = scene.occluded(rays[i]);
         });
-        r.closest_single_ray_api = best_rate(o.rays, o.repeats, [&] {
+        r.occlusion_single_ray_api = rate.wall;
+        r.occlusion_single_ray_api_cpu = rate.cpu;
+        rate = best_rate(o.rays, o.repeats, [&] {
             for (size_t i = 0; i < rays.size(); ++i) hits[i] = scene.intersect(rays[i]);
         });
+        r.closest_single_ray_api = rate.wall;
+        r.closest_single_ray_api_cpu = rate.cpu;
     }
     if (o.visibility) {
         const auto tv = Clock::now();
@@ -135,16 +171,23 @@ nlohmann::json to_json(const RaycastBenchResult& r) {
         {"threads", r.threads},
         {"build_ms", r.build_ms},
         {"occluded_fraction", r.occluded_fraction},
-        {"occlusion_rays_per_s", {{"one_core", r.occlusion_one_core},
-                                  {"all_cores", r.occlusion_all_cores},
-                                  {"all_over_one", r.occlusion_all_cores / r.occlusion_one_core},
-                                  {"single_ray_api_one_core", r.occlusion_single_ray_api},
-                                  {"stream_over_single_ray_api", r.occlusion_one_core / r.occlusion_single_ray_api}}},
-        {"closest_hit_rays_per_s", {{"one_core", r.closest_one_core},
-                                    {"all_cores", r.closest_all_cores},
-                                    {"all_over_one", r.closest_all_cores / r.closest_one_core},
-                                    {"single_ray_api_one_core", r.closest_single_ray_api},
-                                    {"stream_over_single_ray_api", r.closest_one_core / r.closest_single_ray_api}}},
+        {"occlusion_rays_per_s",
+         {{"one_core", r.occlusion_one_core},
+          {"all_cores", r.occlusion_all_cores},
+          {"all_over_one", r.occlusion_all_cores / r.occlusion_one_core},
+          {"single_ray_api_one_core", r.occlusion_single_ray_api},
+          {"stream_over_single_ray_api", r.occlusion_one_core / r.occlusion_single_ray_api}}},
+        {"one_core_rays_per_cpu_s",
+         {{"occlusion", r.occlusion_one_core_cpu},
+          {"occlusion_single_ray_api", r.occlusion_single_ray_api_cpu},
+          {"closest_hit", r.closest_one_core_cpu},
+          {"closest_hit_single_ray_api", r.closest_single_ray_api_cpu}}},
+        {"closest_hit_rays_per_s",
+         {{"one_core", r.closest_one_core},
+          {"all_cores", r.closest_all_cores},
+          {"all_over_one", r.closest_all_cores / r.closest_one_core},
+          {"single_ray_api_one_core", r.closest_single_ray_api},
+          {"stream_over_single_ray_api", r.closest_one_core / r.closest_single_ray_api}}},
     };
     if (r.visibility_seconds > 0.0)
         j["visibility_cache"] = {{"seconds", r.visibility_seconds},
@@ -167,9 +210,15 @@ std::string to_text(const RaycastBenchResult& r) {
         100.0 * r.occluded_fraction, mrays(r.closest_one_core), mrays(r.closest_all_cores),
         r.closest_all_cores / r.closest_one_core, mrays(r.closest_single_ray_api),
         r.closest_one_core / r.closest_single_ray_api);
+    s += fmt::format(
+        "  one core by CPU time (load-independent): occlusion {:.2f} Mrays/s (single-ray API "
+        "{:.2f}), closest hit {:.2f} Mrays/s (single-ray API {:.2f})\n",
+        mrays(r.occlusion_one_core_cpu), mrays(r.occlusion_single_ray_api_cpu),
+        mrays(r.closest_one_core_cpu), mrays(r.closest_single_ray_api_cpu));
     if (r.visibility_seconds > 0.0)
         s += fmt::format("  visibility cache (800 candidates): {:.2f} s, {:.2f} Mrays/s\n",
-                         r.visibility_seconds, mrays(double(r.visibility_rays) / r.visibility_seconds));
+                         r.visibility_seconds,
+                         mrays(double(r.visibility_rays) / r.visibility_seconds));
     return s;
 }
 

@@ -9,7 +9,9 @@
 //   occlusion and closest hit through the batch API on one core (ThreadLimit(1)) and on all
 //   cores (ratio all / one), plus one ray per Embree call (rtcOccluded1 / rtcIntersect1, the
 //   single-ray API) on one core against the batch path's rtcOccluded1M / rtcIntersect1M
-//   streams; optionally the visibility cache build (800 candidates per vertex).
+//   streams; optionally the visibility cache build (800 candidates per vertex). One-core
+//   figures are also given per CPU second of the calling thread, which a busy machine does
+//   not distort.
 #pragma once
 
 #include <nlohmann/json.hpp>
@@ -20,11 +22,11 @@
 namespace lsf::bench {
 
 struct RaycastBenchOptions {
-    int segments = 320;          // 2 * 320 * 156 = 99,840 triangles
+    int segments = 320;  // 2 * 320 * 156 = 99,840 triangles
     int rings = 157;
-    int64_t rays = 1'000'000;    // per measurement
+    int64_t rays = 1'000'000;  // per measurement
     int repeats = 3;
-    bool visibility = false;     // also time build_visibility_cache on the same mesh
+    bool visibility = false;  // also time build_visibility_cache on the same mesh
     uint32_t seed = 1;
 };
 
@@ -32,16 +34,21 @@ struct RaycastBenchResult {
     int64_t triangles = 0;
     int64_t vertices = 0;
     int64_t rays = 0;
-    int threads = 0;                 // workers in the all-cores runs
-    double build_ms = 0.0;           // Embree BVH build (high quality, robust)
-    double occluded_fraction = 0.0;  // share of the occlusion rays that were blocked
-    double occlusion_one_core = 0.0;       // rays/s, batch API
+    int threads = 0;                  // workers in the all-cores runs
+    double build_ms = 0.0;            // Embree BVH build (high quality, robust)
+    double occluded_fraction = 0.0;   // share of the occlusion rays that were blocked
+    double occlusion_one_core = 0.0;  // rays/s, batch API
     double occlusion_all_cores = 0.0;
-    double occlusion_single_ray_api = 0.0; // rays/s, one rtcOccluded1 per ray, one core
+    double occlusion_single_ray_api = 0.0;  // rays/s, one rtcOccluded1 per ray, one core
     double closest_one_core = 0.0;
     double closest_all_cores = 0.0;
     double closest_single_ray_api = 0.0;
-    double visibility_seconds = 0.0;       // 0 when not measured
+    // The one-core figures by the calling thread's CPU time instead of wall time.
+    double occlusion_one_core_cpu = 0.0;
+    double occlusion_single_ray_api_cpu = 0.0;
+    double closest_one_core_cpu = 0.0;
+    double closest_single_ray_api_cpu = 0.0;
+    double visibility_seconds = 0.0;  // 0 when not measured
     int64_t visibility_rays = 0;
 };
 

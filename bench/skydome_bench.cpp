@@ -5,6 +5,7 @@
 #include "core/parallel.h"
 
 #include <fmt/format.h>
+#include <tbb/global_control.h>
 #include <tbb/task_arena.h>
 
 #include <chrono>
@@ -74,7 +75,10 @@ SkydomeBenchResult run_skydome_bench(const SkydomeBenchOptions& o) {
     r.height = o.height;
     r.candidates = o.candidates;
     r.repeats = o.repeats;
-    r.threads = tbb::this_task_arena::max_concurrency();
+    // --threads caps parallelism through a global_control, which the arena size does not show.
+    r.threads = int(std::min<size_t>(
+        size_t(tbb::this_task_arena::max_concurrency()),
+        tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism)));
 
     volatile double sink = 0.0;  // keeps the baseline from being optimised away
     r.energy_pass_ms = best_ms(o.repeats, [&] { sink = sink + env.energy()[0]; });

@@ -15,8 +15,10 @@ struct Opts {
 
 int run(const Opts& o) {
     const lsf::bench::RaycastBenchResult r = lsf::bench::run_raycast_bench(o.bench);
-    if (o.json) fmt::print("{}\n", lsf::bench::to_json(r).dump());
-    else fmt::print("{}", lsf::bench::to_text(r));
+    if (o.json)
+        fmt::print("{}\n", lsf::bench::to_json(r).dump());
+    else
+        fmt::print("{}", lsf::bench::to_text(r));
     return 0;
 }
 

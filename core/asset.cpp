@@ -4,8 +4,8 @@
 #include "core/asset_internal.h"
 #include "core/error.h"
 
-#include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <cstring>
@@ -66,8 +66,7 @@ bool degenerate(const Mesh& mesh, const Vec3i& t) {
 }
 
 const char* nonfinite_word(float a, float b, float c, float d = 0.0f) {
-    return (std::isnan(a) || std::isnan(b) || std::isnan(c) || std::isnan(d)) ? "NaN"
-                                                                               : "infinite";
+    return (std::isnan(a) || std::isnan(b) || std::isnan(c) || std::isnan(d)) ? "NaN" : "infinite";
 }
 
 void warn(AssetReport& report, const std::string& where, const std::string& msg) {
@@ -91,14 +90,20 @@ Eigen::AlignedBox3f Asset::bounds() const {
 
 Asset load_asset(const fs::path& path) {
     std::string ext = path.extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+    std::transform(ext.begin(), ext.end(), ext.begin(),
+                   [](unsigned char c) { return char(std::tolower(c)); });
     if (!fs::exists(path)) fail(path.string(), "file not found");
     if (fs::is_directory(path)) fail(path.string(), "is a folder, expected a mesh file");
     Asset asset;
-    if (ext == ".gltf" || ext == ".glb") asset = detail::load_gltf(path);
-    else if (ext == ".obj") asset = detail::load_obj(path);
-    else if (ext == ".off") asset = detail::load_off(path);
-    else fail(path.string(), "unknown asset extension '{}' (expected .gltf, .glb, .obj or .off)", ext);
+    if (ext == ".gltf" || ext == ".glb")
+        asset = detail::load_gltf(path);
+    else if (ext == ".obj")
+        asset = detail::load_obj(path);
+    else if (ext == ".off")
+        asset = detail::load_off(path);
+    else
+        fail(path.string(), "unknown asset extension '{}' (expected .gltf, .glb, .obj or .off)",
+             ext);
     asset.source = path;
     finalize_mesh(asset.mesh, asset.report, path.string());
     if (asset.mesh.triangles.empty()) fail(path.string(), "no triangles left after clean-up");
@@ -127,11 +132,13 @@ void finalize_mesh(Mesh& mesh, AssetReport& report, const std::string& where) {
     }
     for (size_t i = 0; i < mesh.normals.size(); ++i) {
         const Vec3f& v = mesh.normals[i];
-        if (!v.allFinite()) fail(where, "vertex {}: normal is {}", i, nonfinite_word(v.x(), v.y(), v.z()));
+        if (!v.allFinite())
+            fail(where, "vertex {}: normal is {}", i, nonfinite_word(v.x(), v.y(), v.z()));
     }
     for (size_t i = 0; i < mesh.uvs.size(); ++i) {
         const Vec2f& v = mesh.uvs[i];
-        if (!v.allFinite()) fail(where, "vertex {}: UV is {}", i, nonfinite_word(v.x(), v.y(), 0.0f));
+        if (!v.allFinite())
+            fail(where, "vertex {}: UV is {}", i, nonfinite_word(v.x(), v.y(), 0.0f));
     }
     for (size_t i = 0; i < mesh.tangents.size(); ++i) {
         const Vec4f& v = mesh.tangents[i];
@@ -168,18 +175,22 @@ void finalize_mesh(Mesh& mesh, AssetReport& report, const std::string& where) {
     for (size_t i = 0; i < edges.size();) {
         size_t j = i;
         while (j < edges.size() && edges[j] == edges[i]) ++j;
-        if (j - i == 1) ++open;
-        else if (j - i > 2) ++non_manifold;
+        if (j - i == 1)
+            ++open;
+        else if (j - i > 2)
+            ++non_manifold;
         i = j;
     }
     report.open_boundary_edges = open;
     report.non_manifold_edges = non_manifold;
     if (open > 0)
         warn(report, where,
-             fmt::format("mesh is open: {} boundary edges (random walks can leak through holes)", open));
+             fmt::format("mesh is open: {} boundary edges (random walks can leak through holes)",
+                         open));
     if (non_manifold > 0)
-        warn(report, where, fmt::format("{} non-manifold edges (shared by more than two triangles)",
-                                        non_manifold));
+        warn(
+            report, where,
+            fmt::format("{} non-manifold edges (shared by more than two triangles)", non_manifold));
 
     // Normals: generated when absent; given ones renormalised, zero-length ones regenerated.
     if (mesh.normals.empty()) {
@@ -187,13 +198,16 @@ void finalize_mesh(Mesh& mesh, AssetReport& report, const std::string& where) {
         report.generated_normals = true;
         warn(report, where, "no normals: generated smooth area-weighted normals");
         if (fallback > 0)
-            warn(report, where, fmt::format("{} vertices without triangles got normal +Y", fallback));
+            warn(report, where,
+                 fmt::format("{} vertices without triangles got normal +Y", fallback));
     } else {
         std::vector<size_t> zero;
         for (size_t i = 0; i < n; ++i) {
             const float len = mesh.normals[i].norm();
-            if (len > 0.0f) mesh.normals[i] /= len;
-            else zero.push_back(i);
+            if (len > 0.0f)
+                mesh.normals[i] /= len;
+            else
+                zero.push_back(i);
         }
         if (!zero.empty()) {
             Mesh tmp;
@@ -201,7 +215,8 @@ void finalize_mesh(Mesh& mesh, AssetReport& report, const std::string& where) {
             tmp.triangles = mesh.triangles;
             detail::generate_normals(tmp);
             for (size_t i : zero) mesh.normals[i] = tmp.normals[i];
-            warn(report, where, fmt::format("{} zero-length normals replaced by generated ones", zero.size()));
+            warn(report, where,
+                 fmt::format("{} zero-length normals replaced by generated ones", zero.size()));
         }
     }
 
@@ -216,8 +231,10 @@ void finalize_mesh(Mesh& mesh, AssetReport& report, const std::string& where) {
         report.generated_tangents = true;
         warn(report, where, "no tangents: generated from UV derivatives");
         if (fallback > 0)
-            warn(report, where, fmt::format("{} vertices have degenerate UVs: tangent from an "
-                                            "arbitrary orthonormal basis", fallback));
+            warn(report, where,
+                 fmt::format("{} vertices have degenerate UVs: tangent from an "
+                             "arbitrary orthonormal basis",
+                             fallback));
     } else {
         // Keep given tangents but make them a valid frame: orthogonal to n, unit, w = +-1.
         for (size_t i = 0; i < n; ++i) {
@@ -226,8 +243,10 @@ void finalize_mesh(Mesh& mesh, AssetReport& report, const std::string& where) {
             t -= nn * nn.dot(t);
             const float len = t.norm();
             Vec3f b;
-            if (len > 1e-6f) t /= len;
-            else orthonormal_basis(nn, t, b);
+            if (len > 1e-6f)
+                t /= len;
+            else
+                orthonormal_basis(nn, t, b);
             const float w = mesh.tangents[i].w() < 0.0f ? -1.0f : 1.0f;
             mesh.tangents[i] = Vec4f(t.x(), t.y(), t.z(), w);
         }
@@ -336,12 +355,13 @@ float json_number(const nlohmann::json& v, const std::string& field, float lo, f
                   const char* expected) {
     if (!v.is_number()) fail(field, "expected {}, got {}", expected, v.dump());
     const double x = v.get<double>();
-    if (!std::isfinite(x) || x < lo || x > hi) fail(field, "expected {}, got {}", expected, v.dump());
+    if (!std::isfinite(x) || x < lo || x > hi)
+        fail(field, "expected {}, got {}", expected, v.dump());
     return float(x);
 }
 
-Vec3f json_vec3(const nlohmann::json& v, const std::string& field, float lo, float hi,
-                bool open_lo, const char* expected) {
+Vec3f json_vec3(const nlohmann::json& v, const std::string& field, float lo, float hi, bool open_lo,
+                const char* expected) {
     if (!v.is_array() || v.size() != 3) fail(field, "expected {}, got {}", expected, v.dump());
     Vec3f out;
     for (int k = 0; k < 3; ++k) {
@@ -356,15 +376,18 @@ Vec3f json_vec3(const nlohmann::json& v, const std::string& field, float lo, flo
 
 }  // namespace
 
-Material material_from_json(const nlohmann::json& j, const Material& base, const std::string& where) {
-    if (!j.is_object()) fail(where, "expected an object of lsf material parameters, got {}", j.dump());
+Material material_from_json(const nlohmann::json& j, const Material& base,
+                            const std::string& where) {
+    if (!j.is_object())
+        fail(where, "expected an object of lsf material parameters, got {}", j.dump());
     Material m = base;
     for (auto it = j.begin(); it != j.end(); ++it) {
         const std::string& key = it.key();
         const nlohmann::json& v = it.value();
         const std::string field = where + "." + key;
         if (key == "type") {
-            if (!v.is_string()) fail(field, "expected one of skin, jade, lambert, ggx, got {}", v.dump());
+            if (!v.is_string())
+                fail(field, "expected one of skin, jade, lambert, ggx, got {}", v.dump());
             const std::string s = v.get<std::string>();
             if (std::find(std::begin(kMaterialTypes), std::end(kMaterialTypes), s) ==
                 std::end(kMaterialTypes))

@@ -15,9 +15,9 @@
 
 #include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
-#include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 #include <tiny_gltf.h>
+#include <nlohmann/json.hpp>
 
 #include <cstring>
 #include <functional>
@@ -34,13 +34,21 @@ namespace detail {
 Image decode_image_bytes(const uint8_t* data, size_t size, const std::string& where,
                          bool* is_integer) {
     // OIIO picks the reader by the file name's extension, so name the bytes by signature.
-    auto starts = [&](const char* sig, size_t n) { return size >= n && std::memcmp(data, sig, n) == 0; };
+    auto starts = [&](const char* sig, size_t n) {
+        return size >= n && std::memcmp(data, sig, n) == 0;
+    };
     const char* name = nullptr;
-    if (starts("\x89PNG", 4)) name = "texture.png";
-    else if (starts("\xFF\xD8\xFF", 3)) name = "texture.jpg";
-    else if (starts("\x76\x2F\x31\x01", 4)) name = "texture.exr";
-    else if (starts("#?", 2)) name = "texture.hdr";
-    else fail(where, "unsupported or corrupt image data ({} bytes; expected PNG, JPEG, EXR or HDR)", size);
+    if (starts("\x89PNG", 4))
+        name = "texture.png";
+    else if (starts("\xFF\xD8\xFF", 3))
+        name = "texture.jpg";
+    else if (starts("\x76\x2F\x31\x01", 4))
+        name = "texture.exr";
+    else if (starts("#?", 2))
+        name = "texture.hdr";
+    else
+        fail(where, "unsupported or corrupt image data ({} bytes; expected PNG, JPEG, EXR or HDR)",
+             size);
 
     OIIO::Filesystem::IOMemReader reader(const_cast<uint8_t*>(data), size);
     OIIO::ImageSpec config;
@@ -54,7 +62,8 @@ Image decode_image_bytes(const uint8_t* data, size_t size, const std::string& wh
     const OIIO::ImageSpec& spec = in->spec();
     if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0 ||
         int64_t(spec.width) * spec.height > (int64_t(1) << 28))
-        fail(where, "image has an invalid size ({} x {} x {})", spec.width, spec.height, spec.nchannels);
+        fail(where, "image has an invalid size ({} x {} x {})", spec.width, spec.height,
+             spec.nchannels);
     const int src_channels = spec.nchannels;
     std::vector<float> raw(size_t(spec.width) * spec.height * src_channels);
     if (!in->read_image(0, 0, 0, src_channels, OIIO::TypeDesc::FLOAT, raw.data()))
@@ -115,10 +124,14 @@ bool keep_image_bytes(tinygltf::Image* image, const int, std::string*, std::stri
 
 json to_json(const tinygltf::Value& v) {
     switch (v.Type()) {
-        case tinygltf::BOOL_TYPE: return v.Get<bool>();
-        case tinygltf::INT_TYPE: return v.Get<int>();
-        case tinygltf::REAL_TYPE: return v.Get<double>();
-        case tinygltf::STRING_TYPE: return v.Get<std::string>();
+        case tinygltf::BOOL_TYPE:
+            return v.Get<bool>();
+        case tinygltf::INT_TYPE:
+            return v.Get<int>();
+        case tinygltf::REAL_TYPE:
+            return v.Get<double>();
+        case tinygltf::STRING_TYPE:
+            return v.Get<std::string>();
         case tinygltf::ARRAY_TYPE: {
             json a = json::array();
             for (size_t i = 0; i < v.ArrayLen(); ++i) a.push_back(to_json(v.Get(int(i))));
@@ -129,7 +142,8 @@ json to_json(const tinygltf::Value& v) {
             for (const std::string& k : v.Keys()) o[k] = to_json(v.Get(k));
             return o;
         }
-        default: return nullptr;
+        default:
+            return nullptr;
     }
 }
 
@@ -174,13 +188,15 @@ AccessorView view_accessor(const tinygltf::Model& model, int index, const std::s
     if (comps <= 0 || comp_size <= 0) fail(where, "invalid type or componentType");
     const size_t elem = size_t(comps) * comp_size;
     const size_t stride = bv.byteStride ? bv.byteStride : elem;
-    if (stride < elem) fail(where, "byteStride {} is smaller than the element size {}", stride, elem);
+    if (stride < elem)
+        fail(where, "byteStride {} is smaller than the element size {}", stride, elem);
     const size_t view_end = bv.byteOffset + bv.byteLength;
     const size_t need = a.count == 0 ? 0 : a.byteOffset + (a.count - 1) * stride + elem;
     if (view_end > buffer.data.size() || need > bv.byteLength)
-        fail(where, "{} elements of {} bytes do not fit in bufferView {} ({} bytes at offset {}) "
-             "or its buffer ({} bytes)", a.count, elem, a.bufferView, bv.byteLength, bv.byteOffset,
-             buffer.data.size());
+        fail(where,
+             "{} elements of {} bytes do not fit in bufferView {} ({} bytes at offset {}) "
+             "or its buffer ({} bytes)",
+             a.count, elem, a.bufferView, bv.byteLength, bv.byteOffset, buffer.data.size());
     AccessorView v;
     v.data = buffer.data.data() + bv.byteOffset + a.byteOffset;
     v.count = a.count;
@@ -194,34 +210,53 @@ AccessorView view_accessor(const tinygltf::Model& model, int index, const std::s
 // Reads one component as float: FLOAT directly; normalized integers mapped to [0,1] / [-1,1].
 float read_component(const uint8_t* p, int type, bool normalized) {
     switch (type) {
-        case TINYGLTF_COMPONENT_TYPE_FLOAT: { float f; std::memcpy(&f, p, 4); return f; }
-        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return *p / 255.0f;
-        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: { uint16_t s; std::memcpy(&s, p, 2); return s / 65535.0f; }
-        case TINYGLTF_COMPONENT_TYPE_BYTE: return std::max(int8_t(*p) / 127.0f, -1.0f);
-        case TINYGLTF_COMPONENT_TYPE_SHORT: { int16_t s; std::memcpy(&s, p, 2); return std::max(s / 32767.0f, -1.0f); }
-        default: return 0.0f;
+        case TINYGLTF_COMPONENT_TYPE_FLOAT: {
+            float f;
+            std::memcpy(&f, p, 4);
+            return f;
+        }
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+            return *p / 255.0f;
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: {
+            uint16_t s;
+            std::memcpy(&s, p, 2);
+            return s / 65535.0f;
+        }
+        case TINYGLTF_COMPONENT_TYPE_BYTE:
+            return std::max(int8_t(*p) / 127.0f, -1.0f);
+        case TINYGLTF_COMPONENT_TYPE_SHORT: {
+            int16_t s;
+            std::memcpy(&s, p, 2);
+            return std::max(s / 32767.0f, -1.0f);
+        }
+        default:
+            return 0.0f;
     }
 }
 
 template <int N>
 std::vector<Eigen::Matrix<float, N, 1>> read_floats(const tinygltf::Model& model, int index,
-                                                     const std::string& file, const char* what,
-                                                     bool allow_normalized) {
+                                                    const std::string& file, const char* what,
+                                                    bool allow_normalized) {
     const AccessorView v = view_accessor(model, index, file);
     const std::string where = fmt::format("{}:accessors[{}] ({})", file, index, what);
-    if (v.components != N) fail(where, "expected {} components per element, got {}", N, v.components);
+    if (v.components != N)
+        fail(where, "expected {} components per element, got {}", N, v.components);
     const bool is_float = v.component_type == TINYGLTF_COMPONENT_TYPE_FLOAT;
     if (!is_float && !(allow_normalized && v.normalized))
-        fail(where, "expected float{} components", allow_normalized ? " or normalized integer" : "");
+        fail(where, "expected float{} components",
+             allow_normalized ? " or normalized integer" : "");
     const int comp_size = tinygltf::GetComponentSizeInBytes(uint32_t(v.component_type));
     std::vector<Eigen::Matrix<float, N, 1>> out(v.count);
     for (size_t i = 0; i < v.count; ++i)
         for (int k = 0; k < N; ++k)
-            out[i][k] = read_component(v.data + i * v.stride + k * comp_size, v.component_type, true);
+            out[i][k] =
+                read_component(v.data + i * v.stride + k * comp_size, v.component_type, true);
     return out;
 }
 
-std::vector<uint32_t> read_indices(const tinygltf::Model& model, int index, const std::string& file) {
+std::vector<uint32_t> read_indices(const tinygltf::Model& model, int index,
+                                   const std::string& file) {
     const AccessorView v = view_accessor(model, index, file);
     const std::string where = fmt::format("{}:accessors[{}] (indices)", file, index);
     if (v.components != 1) fail(where, "indices must be SCALAR");
@@ -229,10 +264,20 @@ std::vector<uint32_t> read_indices(const tinygltf::Model& model, int index, cons
     for (size_t i = 0; i < v.count; ++i) {
         const uint8_t* p = v.data + i * v.stride;
         switch (v.component_type) {
-            case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: out[i] = *p; break;
-            case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: { uint16_t s; std::memcpy(&s, p, 2); out[i] = s; break; }
-            case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: std::memcpy(&out[i], p, 4); break;
-            default: fail(where, "indices must be unsigned byte, short or int");
+            case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+                out[i] = *p;
+                break;
+            case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: {
+                uint16_t s;
+                std::memcpy(&s, p, 2);
+                out[i] = s;
+                break;
+            }
+            case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT:
+                std::memcpy(&out[i], p, 4);
+                break;
+            default:
+                fail(where, "indices must be unsigned byte, short or int");
         }
     }
     return out;
@@ -250,8 +295,10 @@ Eigen::Matrix4d node_local_transform(const tinygltf::Node& node) {
         t.translate(Eigen::Vector3d(node.translation[0], node.translation[1], node.translation[2]));
     if (node.rotation.size() == 4)  // glTF quaternion order is (x, y, z, w)
         t.rotate(Eigen::Quaterniond(node.rotation[3], node.rotation[0], node.rotation[1],
-                                    node.rotation[2]).normalized());
-    if (node.scale.size() == 3) t.scale(Eigen::Vector3d(node.scale[0], node.scale[1], node.scale[2]));
+                                    node.rotation[2])
+                     .normalized());
+    if (node.scale.size() == 3)
+        t.scale(Eigen::Vector3d(node.scale[0], node.scale[1], node.scale[2]));
     return t.matrix();
 }
 
@@ -293,7 +340,8 @@ Primitive read_primitive(const tinygltf::Model& model, const tinygltf::Primitive
         out.has_tangents = true;
     }
     for (size_t i = 0; i < n; ++i)
-        if (!mesh.positions[i].allFinite()) fail(where, "vertex {}: position is NaN or infinite", i);
+        if (!mesh.positions[i].allFinite())
+            fail(where, "vertex {}: position is NaN or infinite", i);
 
     std::vector<uint32_t> idx;
     if (prim.indices >= 0) {
@@ -338,22 +386,25 @@ Image texture_image(const tinygltf::Model& model, int texture, const fs::path& p
                     const char* slot, bool srgb) {
     const std::string file = path.string();
     if (texture < 0 || size_t(texture) >= model.textures.size())
-        fail(file, "{} texture {} does not exist ({} textures)", slot, texture, model.textures.size());
+        fail(file, "{} texture {} does not exist ({} textures)", slot, texture,
+             model.textures.size());
     const int source = model.textures[texture].source;
     if (source < 0 || size_t(source) >= model.images.size())
         fail(fmt::format("{}:textures[{}]", file, texture), "image {} does not exist", source);
     const tinygltf::Image& img = model.images[source];
     const bool data_uri = img.uri.rfind("data:", 0) == 0;
     const std::string label = !img.uri.empty() && !data_uri ? "'" + img.uri + "'"
-                              : img.bufferView >= 0 ? fmt::format("in bufferView {}", img.bufferView)
-                                                    : "(embedded)";
+                              : img.bufferView >= 0
+                                  ? fmt::format("in bufferView {}", img.bufferView)
+                                  : "(embedded)";
     if (img.image.empty()) {
         if (!img.uri.empty() && !data_uri) {
             const fs::path resolved = path.parent_path() / percent_decode(img.uri);
             if (!fs::exists(resolved))
                 fail(file, "{} texture: image file '{}' not found (images[{}], looked for {})",
                      slot, img.uri, source, resolved.string());
-            fail(file, "{} texture: cannot read image file '{}' (images[{}])", slot, img.uri, source);
+            fail(file, "{} texture: cannot read image file '{}' (images[{}])", slot, img.uri,
+                 source);
         }
         fail(file, "{} texture: images[{}] {} has no data", slot, source, label);
     }
@@ -380,7 +431,8 @@ void read_material(const tinygltf::Model& model, int index, const fs::path& path
         for (int k = 0; k < 3; ++k) {
             const double f = pbr.baseColorFactor[k];
             if (!(f >= 0.0 && f <= 1.0))
-                fail(where + ".pbrMetallicRoughness.baseColorFactor", "expected values in [0, 1], got {}", f);
+                fail(where + ".pbrMetallicRoughness.baseColorFactor",
+                     "expected values in [0, 1], got {}", f);
             m.albedo[k] = float(f);
         }
     }
@@ -395,11 +447,13 @@ void read_material(const tinygltf::Model& model, int index, const fs::path& path
 
     auto check_texcoord = [&](int texcoord, const char* slot) {
         if (texcoord != 0)
-            spdlog::warn("{}: {} texture uses TEXCOORD_{}; only TEXCOORD_0 is read", where, slot, texcoord);
+            spdlog::warn("{}: {} texture uses TEXCOORD_{}; only TEXCOORD_0 is read", where, slot,
+                         texcoord);
     };
     if (pbr.baseColorTexture.index >= 0) {
         check_texcoord(pbr.baseColorTexture.texCoord, "baseColor");
-        asset.albedo_map = texture_image(model, pbr.baseColorTexture.index, path, "baseColor", true);
+        asset.albedo_map =
+            texture_image(model, pbr.baseColorTexture.index, path, "baseColor", true);
     }
     if (mat.normalTexture.index >= 0) {
         check_texcoord(mat.normalTexture.texCoord, "normal");
@@ -409,8 +463,8 @@ void read_material(const tinygltf::Model& model, int index, const fs::path& path
     }
     if (pbr.metallicRoughnessTexture.index >= 0) {
         check_texcoord(pbr.metallicRoughnessTexture.texCoord, "metallicRoughness");
-        asset.metallic_roughness_map =
-            texture_image(model, pbr.metallicRoughnessTexture.index, path, "metallicRoughness", false);
+        asset.metallic_roughness_map = texture_image(model, pbr.metallicRoughnessTexture.index,
+                                                     path, "metallicRoughness", false);
     }
 }
 
@@ -435,11 +489,13 @@ Asset load_gltf(const fs::path& path) {
                                                         unsigned(bytes.size()), base_dir);
     auto trim = [](std::string s) {
         while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.pop_back();
-        for (char& c : s) if (c == '\n') c = ';';
+        for (char& c : s)
+            if (c == '\n') c = ';';
         return s;
     };
     if (!warn.empty()) spdlog::debug("{}: tinygltf: {}", file, trim(warn));
-    if (!ok) fail(file, "cannot parse {}: {}", binary ? "GLB" : "glTF", trim(err.empty() ? warn : err));
+    if (!ok)
+        fail(file, "cannot parse {}: {}", binary ? "GLB" : "glTF", trim(err.empty() ? warn : err));
 
     // A required extension changes what the data means (compressed geometry, UV transforms):
     // reading on without it would give a wrong mesh, not a degraded one.
@@ -450,7 +506,8 @@ Asset load_gltf(const fs::path& path) {
     std::vector<int> roots;
     if (!model.scenes.empty()) {
         const int s = model.defaultScene >= 0 && size_t(model.defaultScene) < model.scenes.size()
-                          ? model.defaultScene : 0;
+                          ? model.defaultScene
+                          : 0;
         roots = model.scenes[s].nodes;
     } else {
         std::vector<bool> child(model.nodes.size(), false);
@@ -479,7 +536,8 @@ Asset load_gltf(const fs::path& path) {
         }
     };
     std::vector<int> on_path;  // nodes on the current root-to-leaf path (cycle guard)
-    std::function<void(int, const Eigen::Matrix4d&)> visit = [&](int node, const Eigen::Matrix4d& parent) {
+    std::function<void(int, const Eigen::Matrix4d&)> visit = [&](int node,
+                                                                 const Eigen::Matrix4d& parent) {
         if (node < 0 || size_t(node) >= model.nodes.size())
             fail(file, "node {} does not exist ({} nodes)", node, model.nodes.size());
         if (std::find(on_path.begin(), on_path.end(), node) != on_path.end())
@@ -492,19 +550,24 @@ Asset load_gltf(const fs::path& path) {
         on_path.pop_back();
     };
     if (roots.empty())
-        for (size_t m = 0; m < model.meshes.size(); ++m) add_mesh(int(m), Eigen::Matrix4d::Identity());
+        for (size_t m = 0; m < model.meshes.size(); ++m)
+            add_mesh(int(m), Eigen::Matrix4d::Identity());
     else
         for (int r : roots) visit(r, Eigen::Matrix4d::Identity());
     if (prims.empty())
-        fail(file, "no triangle primitives{}", skipped ? fmt::format(" ({} non-triangle primitives skipped)", skipped) : "");
+        fail(file, "no triangle primitives{}",
+             skipped ? fmt::format(" ({} non-triangle primitives skipped)", skipped) : "");
 
     // Merge. An attribute present on some primitives only is generated for the others, so the
     // authored ones survive.
     bool any_n = false, any_uv = false, any_t = false, all_n = true, all_uv = true, all_t = true;
     for (const auto& p : prims) {
-        any_n |= p.has_normals; all_n &= p.has_normals;
-        any_uv |= p.has_uvs; all_uv &= p.has_uvs;
-        any_t |= p.has_tangents; all_t &= p.has_tangents;
+        any_n |= p.has_normals;
+        all_n &= p.has_normals;
+        any_uv |= p.has_uvs;
+        all_uv &= p.has_uvs;
+        any_t |= p.has_tangents;
+        all_t &= p.has_tangents;
     }
     Asset asset;
     Mesh& mesh = asset.mesh;
@@ -519,14 +582,17 @@ Asset load_gltf(const fs::path& path) {
             if (!any_uv) p.mesh.uvs.clear();
         }
         const int offset = int(mesh.positions.size());
-        mesh.positions.insert(mesh.positions.end(), p.mesh.positions.begin(), p.mesh.positions.end());
+        mesh.positions.insert(mesh.positions.end(), p.mesh.positions.begin(),
+                              p.mesh.positions.end());
         mesh.normals.insert(mesh.normals.end(), p.mesh.normals.begin(), p.mesh.normals.end());
         mesh.uvs.insert(mesh.uvs.end(), p.mesh.uvs.begin(), p.mesh.uvs.end());
         mesh.tangents.insert(mesh.tangents.end(), p.mesh.tangents.begin(), p.mesh.tangents.end());
-        for (const Vec3i& t : p.mesh.triangles) mesh.triangles.push_back(t + Vec3i::Constant(offset));
+        for (const Vec3i& t : p.mesh.triangles)
+            mesh.triangles.push_back(t + Vec3i::Constant(offset));
     }
     if ((any_n && !all_n) || (any_uv && !all_uv) || (any_t && !all_t))
-        spdlog::warn("{}: some primitives lack normals, UVs or tangents; generated for those", file);
+        spdlog::warn("{}: some primitives lack normals, UVs or tangents; generated for those",
+                     file);
 
     // One Mesh carries one Material: the first primitive's.
     std::set<int> materials;
@@ -571,10 +637,15 @@ struct GltfBuilder {
         for (size_t i = 0; i < data.size(); ++i)
             for (int k = 0; k < N; ++k) flat[i * N + k] = data[i][k];
         json a = {{"bufferView", view(flat.data(), flat.size() * 4, kArrayBuffer)},
-                  {"componentType", kFloat}, {"count", data.size()}, {"type", type}};
+                  {"componentType", kFloat},
+                  {"count", data.size()},
+                  {"type", type}};
         if (bounds) {  // required for POSITION by the glTF spec
             Eigen::Matrix<float, N, 1> lo = data[0], hi = data[0];
-            for (const auto& d : data) { lo = lo.cwiseMin(d); hi = hi.cwiseMax(d); }
+            for (const auto& d : data) {
+                lo = lo.cwiseMin(d);
+                hi = hi.cwiseMax(d);
+            }
             a["min"] = std::vector<float>(lo.data(), lo.data() + N);
             a["max"] = std::vector<float>(hi.data(), hi.data() + N);
         }
@@ -588,31 +659,37 @@ struct GltfBuilder {
 void write_gltf(const fs::path& path, const Asset& asset) {
     const std::string file = path.string();
     std::string ext = path.extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+    std::transform(ext.begin(), ext.end(), ext.begin(),
+                   [](unsigned char c) { return char(std::tolower(c)); });
     if (ext != ".gltf" && ext != ".glb") fail(file, "expected a .gltf or .glb file name");
     const bool binary = ext == ".glb";
     const Mesh& mesh = asset.mesh;
     const size_t n = mesh.positions.size();
     if (n == 0 || mesh.triangles.empty()) fail(file, "nothing to write: the mesh has no triangles");
-    for (const auto& [count, name] : {std::pair{mesh.normals.size(), "normals"},
-                                      std::pair{mesh.uvs.size(), "UVs"},
-                                      std::pair{mesh.tangents.size(), "tangents"}})
+    for (const auto& [count, name] :
+         {std::pair{mesh.normals.size(), "normals"}, std::pair{mesh.uvs.size(), "UVs"},
+          std::pair{mesh.tangents.size(), "tangents"}})
         if (count != 0 && count != n) fail(file, "mesh has {} {} for {} vertices", count, name, n);
     for (size_t t = 0; t < mesh.triangles.size(); ++t)
         for (int k = 0; k < 3; ++k)
             if (mesh.triangles[t][k] < 0 || size_t(mesh.triangles[t][k]) >= n)
-                fail(file, "triangle {}: index {} out of range ({} vertices)", t, mesh.triangles[t][k], n);
+                fail(file, "triangle {}: index {} out of range ({} vertices)", t,
+                     mesh.triangles[t][k], n);
 
     GltfBuilder b;
     json attributes = {{"POSITION", b.float_accessor<3>(mesh.positions, "VEC3", true)}};
-    if (!mesh.normals.empty()) attributes["NORMAL"] = b.float_accessor<3>(mesh.normals, "VEC3", false);
+    if (!mesh.normals.empty())
+        attributes["NORMAL"] = b.float_accessor<3>(mesh.normals, "VEC3", false);
     if (!mesh.uvs.empty()) attributes["TEXCOORD_0"] = b.float_accessor<2>(mesh.uvs, "VEC2", false);
-    if (!mesh.tangents.empty()) attributes["TANGENT"] = b.float_accessor<4>(mesh.tangents, "VEC4", false);
+    if (!mesh.tangents.empty())
+        attributes["TANGENT"] = b.float_accessor<4>(mesh.tangents, "VEC4", false);
     std::vector<uint32_t> idx(mesh.triangles.size() * 3);
     for (size_t t = 0; t < mesh.triangles.size(); ++t)
         for (int k = 0; k < 3; ++k) idx[t * 3 + k] = uint32_t(mesh.triangles[t][k]);
     b.accessors.push_back({{"bufferView", b.view(idx.data(), idx.size() * 4, kElementArrayBuffer)},
-                           {"componentType", kUInt}, {"count", idx.size()}, {"type", "SCALAR"}});
+                           {"componentType", kUInt},
+                           {"count", idx.size()},
+                           {"type", "SCALAR"}});
     const int index_accessor = int(b.accessors.size()) - 1;
 
     // Textures: PNG, embedded in the GLB's buffer or written beside the .gltf.
@@ -620,9 +697,11 @@ void write_gltf(const fs::path& path, const Asset& asset) {
     std::vector<std::pair<fs::path, std::vector<uint8_t>>> side_files;
     const std::string stem = path.stem().string();
     auto add_texture = [&](const Image& image, bool srgb, const char* suffix) {
-        std::vector<uint8_t> png = detail::encode_png(image, srgb, fmt::format("{}: {} texture", file, suffix));
+        std::vector<uint8_t> png =
+            detail::encode_png(image, srgb, fmt::format("{}: {} texture", file, suffix));
         if (binary) {
-            images.push_back({{"bufferView", b.view(png.data(), png.size(), 0)}, {"mimeType", "image/png"}});
+            images.push_back(
+                {{"bufferView", b.view(png.data(), png.size(), 0)}, {"mimeType", "image/png"}});
         } else {
             const std::string name = stem + "_" + suffix + ".png";
             images.push_back({{"uri", name}});
@@ -636,16 +715,19 @@ void write_gltf(const fs::path& path, const Asset& asset) {
                 {"metallicFactor", 0.0f},
                 {"roughnessFactor", m.roughness}};
     json material = {{"name", "lsf_" + m.type}, {"extras", json{{"lsf", material_to_json(m)}}}};
-    if (asset.albedo_map) pbr["baseColorTexture"] = {{"index", add_texture(*asset.albedo_map, true, "albedo")}};
+    if (asset.albedo_map)
+        pbr["baseColorTexture"] = {{"index", add_texture(*asset.albedo_map, true, "albedo")}};
     if (asset.metallic_roughness_map)
-        pbr["metallicRoughnessTexture"] = {{"index", add_texture(*asset.metallic_roughness_map, false, "metallic_roughness")}};
-    if (asset.normal_map) material["normalTexture"] = {{"index", add_texture(*asset.normal_map, false, "normal")}};
+        pbr["metallicRoughnessTexture"] = {
+            {"index", add_texture(*asset.metallic_roughness_map, false, "metallic_roughness")}};
+    if (asset.normal_map)
+        material["normalTexture"] = {{"index", add_texture(*asset.normal_map, false, "normal")}};
     material["pbrMetallicRoughness"] = pbr;
 
     json buffer = {{"byteLength", b.bin.size()}};
     if (!binary) buffer["uri"] = stem + ".bin";
-    json primitive = {{"attributes", attributes}, {"indices", index_accessor}, {"material", 0},
-                      {"mode", 4}};
+    json primitive = {
+        {"attributes", attributes}, {"indices", index_accessor}, {"material", 0}, {"mode", 4}};
     json doc = json::object();
     doc["asset"] = {{"version", "2.0"}, {"generator", "lsf"}};
     doc["scene"] = 0;
@@ -677,7 +759,10 @@ void write_gltf(const fs::path& path, const Asset& asset) {
     std::vector<uint8_t> bin = std::move(b.bin);
     while (bin.size() % 4) bin.push_back(0);
     std::vector<uint8_t> glb;
-    auto u32 = [&](uint32_t v) { const auto* p = reinterpret_cast<const uint8_t*>(&v); glb.insert(glb.end(), p, p + 4); };
+    auto u32 = [&](uint32_t v) {
+        const auto* p = reinterpret_cast<const uint8_t*>(&v);
+        glb.insert(glb.end(), p, p + 4);
+    };
     const uint32_t total = 12 + 8 + uint32_t(text.size()) + 8 + uint32_t(bin.size());
     u32(0x46546C67u);  // "glTF"
     u32(2);

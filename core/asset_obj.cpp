@@ -95,10 +95,11 @@ Asset load_obj(const fs::path& path) {
             for (int c = 0; c < fv; ++c) {
                 const tinyobj::index_t& idx = shape.mesh.indices[offset + c];
                 if (idx.vertex_index < 0 || idx.vertex_index >= nv)
-                    fail(file, "face {} (shape '{}'): vertex index {} out of range ({} vertices)", face,
-                         shape.name, idx.vertex_index + 1, nv);
+                    fail(file, "face {} (shape '{}'): vertex index {} out of range ({} vertices)",
+                         face, shape.name, idx.vertex_index + 1, nv);
                 if (all_vt && idx.texcoord_index >= nt)
-                    fail(file, "face {} (shape '{}'): texture coordinate index {} out of range ({} vt)",
+                    fail(file,
+                         "face {} (shape '{}'): texture coordinate index {} out of range ({} vt)",
                          face, shape.name, idx.texcoord_index + 1, nt);
                 if (all_vn && idx.normal_index >= nn)
                     fail(file, "face {} (shape '{}'): normal index {} out of range ({} vn)", face,
@@ -121,8 +122,10 @@ Asset load_obj(const fs::path& path) {
                 corner[c] = it->second;
             }
             if (fv < 3)
-                fail(file, "face {} (shape '{}'): {} corners, expected at least 3", face, shape.name, fv);
-            for (int c = 1; c + 1 < fv; ++c) mesh.triangles.emplace_back(corner[0], corner[c], corner[c + 1]);
+                fail(file, "face {} (shape '{}'): {} corners, expected at least 3", face,
+                     shape.name, fv);
+            for (int c = 1; c + 1 < fv; ++c)
+                mesh.triangles.emplace_back(corner[0], corner[c], corner[c + 1]);
             offset += fv;
         }
     }
@@ -133,14 +136,18 @@ Asset load_obj(const fs::path& path) {
         const tinyobj::material_t& mat = materials[first_material];
         for (int k = 0; k < 3; ++k) {
             if (!(mat.diffuse[k] >= 0.0f && mat.diffuse[k] <= 1.0f))
-                spdlog::warn("{}: material '{}' Kd[{}] = {} clamped to [0, 1]", file, mat.name, k, mat.diffuse[k]);
-            asset.material.albedo[k] = std::clamp(std::isfinite(mat.diffuse[k]) ? mat.diffuse[k] : 1.0f, 0.0f, 1.0f);
+                spdlog::warn("{}: material '{}' Kd[{}] = {} clamped to [0, 1]", file, mat.name, k,
+                             mat.diffuse[k]);
+            asset.material.albedo[k] =
+                std::clamp(std::isfinite(mat.diffuse[k]) ? mat.diffuse[k] : 1.0f, 0.0f, 1.0f);
         }
         const fs::path dir = path.parent_path();
         if (!mat.diffuse_texname.empty())
-            asset.albedo_map = load_obj_texture(path, dir, mat.diffuse_texname, "albedo (map_Kd)", mat.name, true);
+            asset.albedo_map =
+                load_obj_texture(path, dir, mat.diffuse_texname, "albedo (map_Kd)", mat.name, true);
         if (!mat.normal_texname.empty())
-            asset.normal_map = load_obj_texture(path, dir, mat.normal_texname, "normal (norm)", mat.name, false);
+            asset.normal_map =
+                load_obj_texture(path, dir, mat.normal_texname, "normal (norm)", mat.name, false);
     }
     return asset;
 }

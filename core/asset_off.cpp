@@ -32,7 +32,8 @@ public:
             std::string_view line(text_.data() + pos_, end - pos_);
             pos_ = end + 1;
             ++line_;
-            if (const size_t hash = line.find('#'); hash != std::string_view::npos) line = line.substr(0, hash);
+            if (const size_t hash = line.find('#'); hash != std::string_view::npos)
+                line = line.substr(0, hash);
             size_t i = 0;
             while (i < line.size()) {
                 while (i < line.size() && std::isspace((unsigned char)line[i])) ++i;
@@ -99,7 +100,8 @@ Asset load_off(const fs::path& path) {
             fail(fmt::format("{}:{}", file, lines.line()),
                  "unexpected end of file: expected {} vertices, found {}", nv, i);
         Vec3f p;
-        if (tok.size() < 3) fail(at(), "vertex {}: expected 3 coordinates, found {}", i, tok.size());
+        if (tok.size() < 3)
+            fail(at(), "vertex {}: expected 3 coordinates, found {}", i, tok.size());
         for (int k = 0; k < 3; ++k)
             if (!parse(tok[k], p[k])) fail(at(), "vertex {}: '{}' is not a number", i, tok[k]);
         mesh.positions.push_back(p);
@@ -110,16 +112,20 @@ Asset load_off(const fs::path& path) {
             fail(fmt::format("{}:{}", file, lines.line()),
                  "unexpected end of file: expected {} faces, found {}", nf, f);
         int64_t n = 0;
-        if (!parse(tok[0], n) || n < 3) fail(at(), "face {}: expected a corner count >= 3, got '{}'", f, tok[0]);
-        if (int64_t(tok.size()) - 1 < n) fail(at(), "face {}: expected {} indices, found {}", f, n, tok.size() - 1);
+        if (!parse(tok[0], n) || n < 3)
+            fail(at(), "face {}: expected a corner count >= 3, got '{}'", f, tok[0]);
+        if (int64_t(tok.size()) - 1 < n)
+            fail(at(), "face {}: expected {} indices, found {}", f, n, tok.size() - 1);
         std::vector<int> corner(static_cast<size_t>(n));
         for (int64_t c = 0; c < n; ++c) {
             int64_t idx = 0;
             if (!parse(tok[1 + c], idx)) fail(at(), "face {}: '{}' is not an index", f, tok[1 + c]);
-            if (idx < 0 || idx >= nv) fail(at(), "face {}: index {} out of range ({} vertices)", f, idx, nv);
+            if (idx < 0 || idx >= nv)
+                fail(at(), "face {}: index {} out of range ({} vertices)", f, idx, nv);
             corner[c] = int(idx);
         }
-        for (int64_t c = 1; c + 1 < n; ++c) mesh.triangles.emplace_back(corner[0], corner[c], corner[c + 1]);
+        for (int64_t c = 1; c + 1 < n; ++c)
+            mesh.triangles.emplace_back(corner[0], corner[c], corner[c + 1]);
     }
     return asset;
 }

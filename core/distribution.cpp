@@ -151,25 +151,31 @@ EnvSampler::EnvSampler(const EnvMap& env) : env_(&env) {
 
     // Luminance, then the pixel-area mean of the bilinear interpolant: [1/8, 3/4, 1/8] along u
     // (wrapping) and along v (clamped, as eval clamps). Unscaled: the scale cancels in the pdf.
-    std::vector<double> lum(size_t(W) * H), lum_u(size_t(W) * H);
-    parallel_for(0, H, 16, [&](int64_t j) {
+    // Each row recomputes its three source rows' u-filtered luminance, so no full-size
+    // temporaries are needed (an 8192 x 4096 map would need 0.5 GB of them).
+    auto filtered_row = [&](int j, std::vector<double>& lum, std::vector<double>& out) {
         for (int i = 0; i < W; ++i)
-            lum[size_t(j) * W + i] = luminance(Vec3d(image.rgb_at(i, int(j)).cast<double>()));
+            lum[size_t(i)] = luminance(Vec3d(image.rgb_at(i, j).cast<double>()));
         for (int i = 0; i < W; ++i) {
             const int il = i == 0 ? W - 1 : i - 1, ir = i + 1 == W ? 0 : i + 1;
-            const double* row = lum.data() + j * W;
-            lum_u[size_t(j) * W + i] = 0.125 * row[il] + 0.75 * row[i] + 0.125 * row[ir];
+            out[size_t(i)] =
+                0.125 * lum[size_t(il)] + 0.75 * lum[size_t(i)] + 0.125 * lum[size_t(ir)];
         }
-    });
+    };
     std::vector<float> weight(size_t(W) * H);
     std::vector<double> row_sum(static_cast<size_t>(H));
     parallel_for(0, H, 16, [&](int64_t j) {
         const int jt = std::max(int(j) - 1, 0), jb = std::min(int(j) + 1, H - 1);
+        std::vector<double> lum(static_cast<size_t>(W)), top(static_cast<size_t>(W)),
+            mid(static_cast<size_t>(W)), bottom(static_cast<size_t>(W));
+        filtered_row(jt, lum, top);
+        filtered_row(int(j), lum, mid);
+        filtered_row(jb, lum, bottom);
         const double sin_theta = std::sin(kPi * (double(j) + 0.5) / H);
         double sum = 0.0;
         for (int i = 0; i < W; ++i) {
-            const double l = 0.125 * lum_u[size_t(jt) * W + i] + 0.75 * lum_u[size_t(j) * W + i] +
-                             0.125 * lum_u[size_t(jb) * W + i];
+            const double l =
+                0.125 * top[size_t(i)] + 0.75 * mid[size_t(i)] + 0.125 * bottom[size_t(i)];
             weight[size_t(j) * W + i] = float(l * sin_theta);
             sum += l;
         }

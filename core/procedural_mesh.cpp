@@ -34,7 +34,8 @@ float sphere_u(const Vec3f& d) {
 }
 
 void check_positive(float x, const char* what) {
-    if (!(x > 0.0f) || !std::isfinite(x)) fail("procedural mesh", "{} must be positive and finite, got {}", what, x);
+    if (!(x > 0.0f) || !std::isfinite(x))
+        fail("procedural mesh", "{} must be positive and finite, got {}", what, x);
 }
 
 }  // namespace
@@ -42,7 +43,8 @@ void check_positive(float x, const char* what) {
 Mesh make_uv_sphere(float radius, int segments, int rings) {
     check_positive(radius, "radius");
     if (segments < 3 || rings < 2)
-        fail("procedural mesh", "UV sphere needs segments >= 3 and rings >= 2, got {} and {}", segments, rings);
+        fail("procedural mesh", "UV sphere needs segments >= 3 and rings >= 2, got {} and {}",
+             segments, rings);
     Mesh m;
     auto add = [&](float u, float v, const Vec3f& d) {
         m.positions.push_back(radius * d);
@@ -69,10 +71,12 @@ Mesh make_uv_sphere(float radius, int segments, int rings) {
     }
     for (int j = 0; j < segments; ++j) south_ids[j] = add((j + 0.5f) / segments, 1.0f, south);
 
-    for (int j = 0; j < segments; ++j) m.triangles.emplace_back(north_ids[j], row[1][j], row[1][j + 1]);
+    for (int j = 0; j < segments; ++j)
+        m.triangles.emplace_back(north_ids[j], row[1][j], row[1][j + 1]);
     for (int i = 1; i + 1 < rings; ++i)
         for (int j = 0; j < segments; ++j) {
-            const int a0 = row[i][j], a1 = row[i][j + 1], b0 = row[i + 1][j], b1 = row[i + 1][j + 1];
+            const int a0 = row[i][j], a1 = row[i][j + 1], b0 = row[i + 1][j],
+                      b1 = row[i + 1][j + 1];
             m.triangles.emplace_back(a0, b0, b1);
             m.triangles.emplace_back(a0, b1, a1);
         }
@@ -86,9 +90,9 @@ Mesh make_icosphere(float radius, int subdivisions) {
     if (subdivisions < 0 || subdivisions > 8)
         fail("procedural mesh", "icosphere subdivisions must be in [0, 8], got {}", subdivisions);
     const double g = (1.0 + std::sqrt(5.0)) / 2.0;
-    std::vector<Eigen::Vector3d> dirs = {
-        {-1, g, 0}, {1, g, 0}, {-1, -g, 0}, {1, -g, 0}, {0, -1, g}, {0, 1, g},
-        {0, -1, -g}, {0, 1, -g}, {g, 0, -1}, {g, 0, 1}, {-g, 0, -1}, {-g, 0, 1}};
+    std::vector<Eigen::Vector3d> dirs = {{-1, g, 0}, {1, g, 0}, {-1, -g, 0}, {1, -g, 0},
+                                         {0, -1, g}, {0, 1, g}, {0, -1, -g}, {0, 1, -g},
+                                         {g, 0, -1}, {g, 0, 1}, {-g, 0, -1}, {-g, 0, 1}};
     for (auto& d : dirs) d.normalize();
     std::vector<Vec3i> tris = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11},
                                {1, 5, 9},  {5, 11, 4}, {11, 10, 2}, {10, 7, 6}, {7, 1, 8},
@@ -131,7 +135,10 @@ Mesh make_icosphere(float radius, int subdivisions) {
         }
         float lo = 2.0f, hi = -1.0f;
         for (int k = 0; k < 3; ++k)
-            if (!pole[k]) { lo = std::min(lo, u[k]); hi = std::max(hi, u[k]); }
+            if (!pole[k]) {
+                lo = std::min(lo, u[k]);
+                hi = std::max(hi, u[k]);
+            }
         if (hi - lo > 0.5f)
             for (int k = 0; k < 3; ++k)
                 if (!pole[k] && u[k] < 0.5f) u[k] += 1.0f;
@@ -159,16 +166,17 @@ Mesh make_slab(const Vec3f& size) {
     Mesh m;
     const Vec3f half = 0.5f * size;
     // (normal, tangent); b = n x t is "up" in each face's texture.
-    const std::pair<Vec3f, Vec3f> faces[6] = {
-        {{1, 0, 0}, {0, 0, -1}}, {{-1, 0, 0}, {0, 0, 1}}, {{0, 1, 0}, {1, 0, 0}},
-        {{0, -1, 0}, {1, 0, 0}}, {{0, 0, 1}, {1, 0, 0}},  {{0, 0, -1}, {-1, 0, 0}}};
+    const std::pair<Vec3f, Vec3f> faces[6] = {{{1, 0, 0}, {0, 0, -1}}, {{-1, 0, 0}, {0, 0, 1}},
+                                              {{0, 1, 0}, {1, 0, 0}},  {{0, -1, 0}, {1, 0, 0}},
+                                              {{0, 0, 1}, {1, 0, 0}},  {{0, 0, -1}, {-1, 0, 0}}};
     for (const auto& [n, t] : faces) {
         const Vec3f b = n.cross(t);
         const Vec3f c = n.cwiseProduct(half);
         const Vec3f et = t.cwiseAbs().cwiseProduct(size), eb = b.cwiseAbs().cwiseProduct(size);
         const float st = et.sum(), sb = eb.sum();
         const int base = int(m.positions.size());
-        // Corners in (u, v): bottom-left (0,1), bottom-right (1,1), top-right (1,0), top-left (0,0).
+        // Corners in (u, v): bottom-left (0,1), bottom-right (1,1), top-right (1,0), top-left
+        // (0,0).
         const Vec2f uv[4] = {{0, 1}, {1, 1}, {1, 0}, {0, 0}};
         for (const Vec2f& w : uv) {
             m.positions.push_back(c + (w.x() - 0.5f) * st * t + (0.5f - w.y()) * sb * b);
@@ -185,7 +193,8 @@ Mesh make_slab(const Vec3f& size) {
 Mesh make_plane(float size_x, float size_z, int subdivisions) {
     check_positive(size_x, "plane size x");
     check_positive(size_z, "plane size z");
-    if (subdivisions < 1) fail("procedural mesh", "plane subdivisions must be >= 1, got {}", subdivisions);
+    if (subdivisions < 1)
+        fail("procedural mesh", "plane subdivisions must be >= 1, got {}", subdivisions);
     Mesh m;
     const int k = subdivisions;
     for (int j = 0; j <= k; ++j)
@@ -200,7 +209,8 @@ Mesh make_plane(float size_x, float size_z, int subdivisions) {
     for (int j = 0; j < k; ++j)
         for (int i = 0; i < k; ++i) {
             // Seen from +Y (x right, -z up) the quad (p01, p11, p10, p00) runs counter-clockwise.
-            const int p00 = id(i, j), p10 = id(i + 1, j), p01 = id(i, j + 1), p11 = id(i + 1, j + 1);
+            const int p00 = id(i, j), p10 = id(i + 1, j), p01 = id(i, j + 1),
+                      p11 = id(i + 1, j + 1);
             m.triangles.emplace_back(p01, p11, p10);
             m.triangles.emplace_back(p01, p10, p00);
         }
@@ -211,11 +221,17 @@ Asset make_procedural_asset(const std::string& kind, float radius, const Vec3f& 
                             const std::string& where) {
     Asset asset;
     try {
-        if (kind == "sphere") asset.mesh = make_uv_sphere(radius, 128, 64);
-        else if (kind == "icosphere") asset.mesh = make_icosphere(radius, 5);
-        else if (kind == "slab") asset.mesh = make_slab(size);
-        else if (kind == "plane") asset.mesh = make_plane(size.x(), size.z(), 1);
-        else fail(where, "unknown procedural asset '{}' (expected sphere, icosphere, slab or plane)", kind);
+        if (kind == "sphere")
+            asset.mesh = make_uv_sphere(radius, 128, 64);
+        else if (kind == "icosphere")
+            asset.mesh = make_icosphere(radius, 5);
+        else if (kind == "slab")
+            asset.mesh = make_slab(size);
+        else if (kind == "plane")
+            asset.mesh = make_plane(size.x(), size.z(), 1);
+        else
+            fail(where, "unknown procedural asset '{}' (expected sphere, icosphere, slab or plane)",
+                 kind);
     } catch (const Error& e) {
         if (e.where() == where) throw;
         throw Error(where, e.what());

@@ -124,10 +124,12 @@ RayScene::RayScene(const Mesh& mesh) : impl_(std::make_unique<Impl>()) {
     for (size_t t = 0; t < s.triangles.size(); ++t)
         for (int k = 0; k < 3; ++k)
             if (s.triangles[t][k] < 0 || size_t(s.triangles[t][k]) >= nv)
-                fail("RayScene", "triangle {}: index {} out of range ({} vertices)", t, s.triangles[t][k], nv);
+                fail("RayScene", "triangle {}: index {} out of range ({} vertices)", t,
+                     s.triangles[t][k], nv);
 
     s.device = rtcNewDevice(nullptr);
-    if (!s.device) fail("embree", "cannot create device (error {})", int(rtcGetDeviceError(nullptr)));
+    if (!s.device)
+        fail("embree", "cannot create device (error {})", int(rtcGetDeviceError(nullptr)));
     rtcSetDeviceErrorFunction(s.device, embree_error, nullptr);
     s.scene = rtcNewScene(s.device);
     rtcSetSceneFlags(s.scene, RTC_SCENE_FLAG_ROBUST);
@@ -139,8 +141,9 @@ RayScene::RayScene(const Mesh& mesh) : impl_(std::make_unique<Impl>()) {
         // std::vector<Vec3f> does not guarantee.
         auto* vb = static_cast<float*>(rtcSetNewGeometryBuffer(
             geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), nv));
-        auto* ib = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
-            geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), s.triangles.size()));
+        auto* ib = static_cast<unsigned*>(
+            rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                                    3 * sizeof(unsigned), s.triangles.size()));
         if (!vb || !ib) {
             rtcReleaseGeometry(geom);
             fail("embree", "cannot allocate geometry buffers for {} vertices, {} triangles", nv,
@@ -251,7 +254,8 @@ Vec3f hit_shading_normal(const Mesh& mesh, const Hit& hit) {
     if (mesh.normals.empty()) return hit.ng;
     const Vec3i& t = mesh.triangles[hit.prim];
     const Vec3f b = hit.barycentrics();
-    const Vec3f n = b[0] * mesh.normals[t[0]] + b[1] * mesh.normals[t[1]] + b[2] * mesh.normals[t[2]];
+    const Vec3f n =
+        b[0] * mesh.normals[t[0]] + b[1] * mesh.normals[t[1]] + b[2] * mesh.normals[t[2]];
     const float len = n.norm();
     return len > 0.0f ? Vec3f(n / len) : hit.ng;
 }

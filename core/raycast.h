@@ -31,7 +31,7 @@ namespace lsf {
 
 struct Hit {
     float t = std::numeric_limits<float>::infinity();
-    int prim = -1;           // triangle index in the Mesh the scene was built from
+    int prim = -1;             // triangle index in the Mesh the scene was built from
     float u = 0.0f, v = 0.0f;  // barycentrics: p = (1 - u - v) p0 + u p1 + v p2
     Vec3f ng = Vec3f::Zero();  // unit geometric normal normalize((p1 - p0) x (p2 - p0))
     bool valid() const { return prim >= 0; }

@@ -231,7 +231,7 @@ SkyDomeCells accumulate_cells(const EnvMap& env, const std::vector<Vec3d>& cand,
     if (!brute_force) grid = make_candidate_grid(cand, rotation);
 
     // Grid cell of every sample column / row, from its exact (u, v).
-    std::vector<int> col_cell(size_t(g.Ws)), row_cell(static_cast<size_t>(g.Hs));
+    std::vector<int> col_cell(static_cast<size_t>(g.Ws)), row_cell(static_cast<size_t>(g.Hs));
     if (!brute_force) {
         for (int I = 0; I < g.Ws; ++I)
             col_cell[size_t(I)] = std::min(int((I + 0.5) / g.Ws * grid.Gu), grid.Gu - 1);

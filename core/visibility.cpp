@@ -23,7 +23,8 @@ constexpr int64_t kProgressMinRays = 4'000'000;
 
 VisibilityCache::VisibilityCache(std::vector<Vec3f> normals, int candidates)
     : normals_(std::move(normals)), candidates_(candidates) {
-    if (candidates <= 0) fail("visibility cache", "candidate count must be positive, got {}", candidates);
+    if (candidates <= 0)
+        fail("visibility cache", "candidate count must be positive, got {}", candidates);
     words_per_vertex_ = (candidates + 63) / 64;
     directions_ = fibonacci_sphere(candidates);
     words_.assign(normals_.size() * size_t(words_per_vertex_), 0);
@@ -108,7 +109,8 @@ VisibilityCache build_visibility_cache(const RayScene& scene, const Mesh& mesh, 
         for (size_t i = 0; i < rays.size(); ++i)
             if (!occluded[i]) {
                 const int c = ray_candidate[i];
-                words[size_t(ray_vertex[i]) * words_per_vertex + (c >> 6)] |= uint64_t(1) << (c & 63);
+                words[size_t(ray_vertex[i]) * words_per_vertex + (c >> 6)] |= uint64_t(1)
+                                                                              << (c & 63);
             }
         if (progress) progress->add(end - begin);
     });

@@ -46,8 +46,10 @@ public:
     const std::vector<Vec3f>& normals() const { return normals_; }
 
     bool visible(int vertex, int candidate) const {
-        LSF_DCHECK(vertex >= 0 && vertex < vertex_count() && candidate >= 0 && candidate < candidates_);
-        return (words_[size_t(vertex) * words_per_vertex_ + (candidate >> 6)] >> (candidate & 63)) & 1u;
+        LSF_DCHECK(vertex >= 0 && vertex < vertex_count() && candidate >= 0 &&
+                   candidate < candidates_);
+        return (words_[size_t(vertex) * words_per_vertex_ + (candidate >> 6)] >> (candidate & 63)) &
+               1u;
     }
     void set_visible(int vertex, int candidate, bool visible);
 

@@ -47,9 +47,9 @@ DielectricAlbedoTable::DielectricAlbedoTable(float ior) : ior_(ior) {
         for (int j = 0; j < kRoughnessSteps; ++j) {
             const float alpha = shading::roughness_to_alpha(roughness_node(j));
             for (int i = 0; i < kCosSteps; ++i)
-                table_[side][size_t(j) * kCosSteps + i] = float(std::clamp(
-                    dielectric_directional_albedo(cos_node(i), alpha, eta, kQuadrature), 1e-3,
-                    1.0));
+                table_[side][size_t(j) * kCosSteps + i] = float(
+                    std::clamp(dielectric_directional_albedo(cos_node(i), alpha, eta, kQuadrature),
+                               1e-3, 1.0));
         }
     }
 }
@@ -57,9 +57,8 @@ DielectricAlbedoTable::DielectricAlbedoTable(float ior) : ior_(ior) {
 float DielectricAlbedoTable::albedo(float cos_o, float alpha, bool inside) const {
     const std::vector<float>& t = table_[inside ? 1 : 0];
     const float x = std::clamp(cos_o * kCosSteps - 0.5f, 0.0f, float(kCosSteps - 1));
-    const float y =
-        std::clamp(std::sqrt(std::max(alpha, 0.0f)) * (kRoughnessSteps - 1), 0.0f,
-                   float(kRoughnessSteps - 1));
+    const float y = std::clamp(std::sqrt(std::max(alpha, 0.0f)) * (kRoughnessSteps - 1), 0.0f,
+                               float(kRoughnessSteps - 1));
     const int x0 = std::min(int(x), kCosSteps - 2), y0 = std::min(int(y), kRoughnessSteps - 2);
     const float fx = x - x0, fy = y - y0;
     auto at = [&](int i, int j) { return t[size_t(j) * kCosSteps + i]; };

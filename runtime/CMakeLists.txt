@@ -1,5 +1,46 @@
 # lsf_runtime: weights loader, frozen networks, renderer. Depends on lsf_core ONLY.
+# Public headers: runtime/include/lsf/*.h (installed as <prefix>/include/lsf/), which include
+# core headers as "core/xxx.h" (installed as <prefix>/include/core/).
 lsf_add_library(lsf_runtime
   INCLUDE_DIRS $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
                $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+               $<INSTALL_INTERFACE:include>
   PUBLIC_DEPS lsf_core)
+set_target_properties(lsf_runtime PROPERTIES EXPORT_NAME runtime)
+add_library(lsf::runtime ALIAS lsf_runtime)
+
+# The runtime must stay lean (DESIGN.md section 1): walk its whole link closure at configure
+# time and stop if the trainer, the autodiff engine, the datasets or Ceres ever enter it.
+function(lsf_runtime_link_closure target out)
+  set(_seen ${${out}})
+  foreach(_prop LINK_LIBRARIES INTERFACE_LINK_LIBRARIES)
+    get_target_property(_libs ${target} ${_prop})
+    if(NOT _libs)
+      continue()
+    endif()
+    foreach(_lib ${_libs})
+      string(REGEX REPLACE "^\\$<LINK_ONLY:(.*)>$" "\\1" _lib "${_lib}")
+      if(_lib IN_LIST _seen)
+        continue()
+      endif()
+      list(APPEND _seen ${_lib})
+      if(TARGET ${_lib})
+        get_target_property(_type ${_lib} TYPE)
+        get_target_property(_imported ${_lib} IMPORTED)
+        if(NOT _imported)
+          lsf_runtime_link_closure(${_lib} _seen)
+        endif()
+      endif()
+    endforeach()
+  endforeach()
+  set(${out} ${_seen} PARENT_SCOPE)
+endfunction()
+set(_lsf_runtime_closure "")
+lsf_runtime_link_closure(lsf_runtime _lsf_runtime_closure)
+foreach(_forbidden lsf_autodiff lsf_train lsf_datasets lsf_bench_lib Ceres::ceres ceres)
+  if(_forbidden IN_LIST _lsf_runtime_closure)
+    message(FATAL_ERROR "lsf_runtime links ${_forbidden} (closure: ${_lsf_runtime_closure}); "
+                        "the runtime must depend on lsf_core only")
+  endif()
+endforeach()
+message(VERBOSE "lsf_runtime link closure: ${_lsf_runtime_closure}")

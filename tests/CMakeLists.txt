@@ -10,5 +10,10 @@ lsf_add_test_dir(core LINK lsf_core Ceres::ceres)
 lsf_add_test_dir(autodiff LINK lsf_autodiff)
 lsf_add_test_dir(datasets LINK lsf_datasets)
 lsf_add_test_dir(train LINK lsf_train Ceres::ceres)
-lsf_add_test_dir(runtime LINK lsf_runtime)
+lsf_add_test_dir(runtime LINK lsf_runtime lsf_train)
+# The installed-package test installs this build tree and builds examples/ against it.
+target_compile_definitions(runtime_install_test PRIVATE LSF_BINARY_DIR="${CMAKE_BINARY_DIR}"
+  LSF_CMAKE_COMMAND="${CMAKE_COMMAND}" LSF_CMAKE_GENERATOR="${CMAKE_GENERATOR}"
+  LSF_CXX_COMPILER="${CMAKE_CXX_COMPILER}")
+add_dependencies(runtime_cli_test lsf)  # runs `lsf render` / `lsf eval`
 lsf_add_test_dir(cli NEEDS_CLI LINK lsf_core)

@@ -28,11 +28,8 @@ void activation_forward(Activation act, T slope, const T* z_ptr, T* y_ptr, int64
             y = z.max(T(0));
             break;
         case Activation::LeakyReLU:
-            // Plain loops for the selects: Eigen 3.4 does not vectorise select(), GCC does.
-            for (int64_t i = 0; i < n; ++i) {
-                const T v = z_ptr[i];
-                y_ptr[i] = v > T(0) ? v : slope * v;
-            }
+            // max / min vectorise (select() does not in Eigen 3.4); exact: one term is 0.
+            y = z.max(T(0)) + slope * z.min(T(0));
             break;
         case Activation::Sigmoid: {
             // e = e^-|z| <= 1 never overflows; 1 / (1 + e) for z >= 0, e / (1 + e) below.
@@ -41,8 +38,10 @@ void activation_forward(Activation act, T slope, const T* z_ptr, T* y_ptr, int64
                 const int64_t m = std::min<int64_t>(1024, n - b);
                 e.head(m) = (-z.segment(b, m).abs()).exp();
                 r.head(m) = (T(1) + e.head(m)).inverse();
-                for (int64_t i = 0; i < m; ++i)
-                    y_ptr[b + i] = z_ptr[b + i] >= T(0) ? r[i] : e[i] * r[i];
+                for (int64_t i = 0; i < m; ++i) {  // branch-free select, as in rect below
+                    const bool pos = z_ptr[b + i] >= T(0);
+                    y_ptr[b + i] = pos * r[i] + (!pos) * (e[i] * r[i]);
+                }
             }
             break;
         }
@@ -69,32 +68,50 @@ void activation_backward(Activation act, T slope, const T* y_ptr, const T* dy_pt
     ConstArrayMap<T> y(y_ptr, n), dy(dy_ptr, n);
     ArrayMap<T> dz(dz_ptr, n);
     auto put = [&](const auto& expr) {
-        if (accumulate) dz += expr;
-        else dz = expr;
+        if (accumulate)
+            dz += expr;
+        else
+            dz = expr;
     };
-    // The rectifiers as plain loops with unconditional loads (select() is scalar in Eigen 3.4;
-    // GCC vectorises these). below = 0 for relu, slope for leaky relu.
+    // The rectifiers as branch-free loops: select() is scalar in Eigen 3.4, and GCC will not
+    // if-convert a float select under -ftrapping-math, but it vectorises the mask arithmetic.
+    // Exact for finite gradients (g * 1 + 0 or g * 0 + below * g); non-finite ones stay
+    // non-finite. below = 0 for relu, slope for leaky relu.
     auto rect = [&](T below) {
         if (accumulate) {
             for (int64_t i = 0; i < n; ++i) {
-                const T g = dy_ptr[i];
-                dz_ptr[i] += y_ptr[i] > T(0) ? g : below * g;
+                const T g = dy_ptr[i], h = below * g;
+                const bool pos = y_ptr[i] > T(0);
+                dz_ptr[i] += pos * g + (!pos) * h;
             }
         } else {
             for (int64_t i = 0; i < n; ++i) {
-                const T g = dy_ptr[i];
-                dz_ptr[i] = y_ptr[i] > T(0) ? g : below * g;
+                const T g = dy_ptr[i], h = below * g;
+                const bool pos = y_ptr[i] > T(0);
+                dz_ptr[i] = pos * g + (!pos) * h;
             }
         }
     };
     switch (act) {
-        case Activation::None: put(dy); break;
-        case Activation::ReLU: rect(T(0)); break;
-        case Activation::LeakyReLU: rect(slope); break;
-        case Activation::Sigmoid: put(dy * y * (T(1) - y)); break;
-        case Activation::Tanh: put(dy * (T(1) - y * y)); break;
+        case Activation::None:
+            put(dy);
+            break;
+        case Activation::ReLU:
+            rect(T(0));
+            break;
+        case Activation::LeakyReLU:
+            rect(slope);
+            break;
+        case Activation::Sigmoid:
+            put(dy * y * (T(1) - y));
+            break;
+        case Activation::Tanh:
+            put(dy * (T(1) - y * y));
+            break;
         // d softplus / dz = sigmoid(z) = 1 - e^-y, via expm1 for accuracy when y is tiny.
-        case Activation::Softplus: put(-dy * (-y).expm1()); break;
+        case Activation::Softplus:
+            put(-dy * (-y).expm1());
+            break;
     }
 }
 

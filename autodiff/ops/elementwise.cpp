@@ -82,79 +82,155 @@ Tensor activation_op(const Tensor& x, double slope) {
 
 struct Neg {
     static constexpr const char* name = "neg";
-    template <typename T> static T f(T x, const double*) { return -x; }
-    template <typename T> static T df(T, T, const double*) { return T(-1); }
+    template <typename T>
+    static T f(T x, const double*) {
+        return -x;
+    }
+    template <typename T>
+    static T df(T, T, const double*) {
+        return T(-1);
+    }
 };
 struct Exp {
     static constexpr const char* name = "exp";
-    template <typename T> static T f(T x, const double*) { return std::exp(x); }
-    template <typename T> static T df(T, T y, const double*) { return y; }
+    template <typename T>
+    static T f(T x, const double*) {
+        return std::exp(x);
+    }
+    template <typename T>
+    static T df(T, T y, const double*) {
+        return y;
+    }
 };
 struct Log {
     static constexpr const char* name = "log";
-    template <typename T> static T f(T x, const double*) { return std::log(x); }
-    template <typename T> static T df(T x, T, const double*) { return T(1) / x; }
+    template <typename T>
+    static T f(T x, const double*) {
+        return std::log(x);
+    }
+    template <typename T>
+    static T df(T x, T, const double*) {
+        return T(1) / x;
+    }
 };
 struct Sqrt {
     static constexpr const char* name = "sqrt";
-    template <typename T> static T f(T x, const double*) { return std::sqrt(x); }
-    template <typename T> static T df(T, T y, const double*) { return T(0.5) / y; }
+    template <typename T>
+    static T f(T x, const double*) {
+        return std::sqrt(x);
+    }
+    template <typename T>
+    static T df(T, T y, const double*) {
+        return T(0.5) / y;
+    }
 };
 struct Sin {
     static constexpr const char* name = "sin";
-    template <typename T> static T f(T x, const double*) { return std::sin(x); }
-    template <typename T> static T df(T x, T, const double*) { return std::cos(x); }
+    template <typename T>
+    static T f(T x, const double*) {
+        return std::sin(x);
+    }
+    template <typename T>
+    static T df(T x, T, const double*) {
+        return std::cos(x);
+    }
 };
 struct Cos {
     static constexpr const char* name = "cos";
-    template <typename T> static T f(T x, const double*) { return std::cos(x); }
-    template <typename T> static T df(T x, T, const double*) { return -std::sin(x); }
+    template <typename T>
+    static T f(T x, const double*) {
+        return std::cos(x);
+    }
+    template <typename T>
+    static T df(T x, T, const double*) {
+        return -std::sin(x);
+    }
 };
 struct Abs {
     static constexpr const char* name = "abs";
-    template <typename T> static T f(T x, const double*) { return std::abs(x); }
-    template <typename T> static T df(T x, T, const double*) {
+    template <typename T>
+    static T f(T x, const double*) {
+        return std::abs(x);
+    }
+    template <typename T>
+    static T df(T x, T, const double*) {
         return x > T(0) ? T(1) : (x < T(0) ? T(-1) : T(0));
     }
 };
 struct Square {
     static constexpr const char* name = "square";
-    template <typename T> static T f(T x, const double*) { return x * x; }
-    template <typename T> static T df(T x, T, const double*) { return T(2) * x; }
+    template <typename T>
+    static T f(T x, const double*) {
+        return x * x;
+    }
+    template <typename T>
+    static T df(T x, T, const double*) {
+        return T(2) * x;
+    }
 };
 struct Clamp {  // p = {lo, hi}
     static constexpr const char* name = "clamp";
-    template <typename T> static T f(T x, const double* p) {
+    template <typename T>
+    static T f(T x, const double* p) {
         return std::min(std::max(x, T(p[0])), T(p[1]));
     }
-    template <typename T> static T df(T x, T, const double* p) {
+    template <typename T>
+    static T df(T x, T, const double* p) {
         return (x >= T(p[0]) && x <= T(p[1])) ? T(1) : T(0);
     }
 };
 struct AddScalar {  // p[0] = s
     static constexpr const char* name = "add_scalar";
-    template <typename T> static T f(T x, const double* p) { return x + T(p[0]); }
-    template <typename T> static T df(T, T, const double*) { return T(1); }
+    template <typename T>
+    static T f(T x, const double* p) {
+        return x + T(p[0]);
+    }
+    template <typename T>
+    static T df(T, T, const double*) {
+        return T(1);
+    }
 };
 struct MulScalar {  // p[0] = s
     static constexpr const char* name = "mul_scalar";
-    template <typename T> static T f(T x, const double* p) { return x * T(p[0]); }
-    template <typename T> static T df(T, T, const double* p) { return T(p[0]); }
+    template <typename T>
+    static T f(T x, const double* p) {
+        return x * T(p[0]);
+    }
+    template <typename T>
+    static T df(T, T, const double* p) {
+        return T(p[0]);
+    }
 };
 struct RSub {  // s - x
     static constexpr const char* name = "rsub_scalar";
-    template <typename T> static T f(T x, const double* p) { return T(p[0]) - x; }
-    template <typename T> static T df(T, T, const double*) { return T(-1); }
+    template <typename T>
+    static T f(T x, const double* p) {
+        return T(p[0]) - x;
+    }
+    template <typename T>
+    static T df(T, T, const double*) {
+        return T(-1);
+    }
 };
 struct RDiv {  // s / x
     static constexpr const char* name = "rdiv_scalar";
-    template <typename T> static T f(T x, const double* p) { return T(p[0]) / x; }
-    template <typename T> static T df(T x, T y, const double*) { return -y / x; }
+    template <typename T>
+    static T f(T x, const double* p) {
+        return T(p[0]) / x;
+    }
+    template <typename T>
+    static T df(T x, T y, const double*) {
+        return -y / x;
+    }
 };
 struct PowScalar {  // x^p
     static constexpr const char* name = "pow_scalar";
-    template <typename T> static T f(T x, const double* p) { return std::pow(x, T(p[0])); }
-    template <typename T> static T df(T x, T, const double* p) {
+    template <typename T>
+    static T f(T x, const double* p) {
+        return std::pow(x, T(p[0]));
+    }
+    template <typename T>
+    static T df(T x, T, const double* p) {
         return p[0] == 0.0 ? T(0) : T(p[0]) * std::pow(x, T(p[0] - 1.0));
     }
 };
@@ -180,15 +256,17 @@ void binary_vjp(VjpContext& ctx) {
             T* gk = ctx.in_grad<T>(k);
             const bool direct = ks == os;
             T* target = direct ? gk : ctx.scratch<T>(os.numel());
-            for_each_row(plan, [&](int64_t o, int64_t ia, int64_t ib, int64_t n, int64_t sa,
-                                   int64_t sb) {
-                for (int64_t j = 0; j < n; ++j) {
-                    const T av = a[ia + j * sa], bv = b[ib + j * sb];
-                    const T d = k == 0 ? Op::da(av, bv, y[o + j]) : Op::db(av, bv, y[o + j]);
-                    if (direct) target[o + j] += g[o + j] * d;
-                    else target[o + j] = g[o + j] * d;
-                }
-            });
+            for_each_row(
+                plan, [&](int64_t o, int64_t ia, int64_t ib, int64_t n, int64_t sa, int64_t sb) {
+                    for (int64_t j = 0; j < n; ++j) {
+                        const T av = a[ia + j * sa], bv = b[ib + j * sb];
+                        const T d = k == 0 ? Op::da(av, bv, y[o + j]) : Op::db(av, bv, y[o + j]);
+                        if (direct)
+                            target[o + j] += g[o + j] * d;
+                        else
+                            target[o + j] = g[o + j] * d;
+                    }
+                });
             if (!direct) sum_into(target, os, gk, ks, true);
         }
     });
@@ -211,45 +289,108 @@ Tensor binary(const Tensor& a, const Tensor& b) {
 
 struct Add {
     static constexpr const char* name = "add";
-    template <typename T> static T f(T a, T b) { return a + b; }
-    template <typename T> static T da(T, T, T) { return T(1); }
-    template <typename T> static T db(T, T, T) { return T(1); }
+    template <typename T>
+    static T f(T a, T b) {
+        return a + b;
+    }
+    template <typename T>
+    static T da(T, T, T) {
+        return T(1);
+    }
+    template <typename T>
+    static T db(T, T, T) {
+        return T(1);
+    }
 };
 struct Sub {
     static constexpr const char* name = "sub";
-    template <typename T> static T f(T a, T b) { return a - b; }
-    template <typename T> static T da(T, T, T) { return T(1); }
-    template <typename T> static T db(T, T, T) { return T(-1); }
+    template <typename T>
+    static T f(T a, T b) {
+        return a - b;
+    }
+    template <typename T>
+    static T da(T, T, T) {
+        return T(1);
+    }
+    template <typename T>
+    static T db(T, T, T) {
+        return T(-1);
+    }
 };
 struct Mul {
     static constexpr const char* name = "mul";
-    template <typename T> static T f(T a, T b) { return a * b; }
-    template <typename T> static T da(T, T b, T) { return b; }
-    template <typename T> static T db(T a, T, T) { return a; }
+    template <typename T>
+    static T f(T a, T b) {
+        return a * b;
+    }
+    template <typename T>
+    static T da(T, T b, T) {
+        return b;
+    }
+    template <typename T>
+    static T db(T a, T, T) {
+        return a;
+    }
 };
 struct Div {
     static constexpr const char* name = "div";
-    template <typename T> static T f(T a, T b) { return a / b; }
-    template <typename T> static T da(T, T b, T) { return T(1) / b; }
-    template <typename T> static T db(T, T b, T y) { return -y / b; }
+    template <typename T>
+    static T f(T a, T b) {
+        return a / b;
+    }
+    template <typename T>
+    static T da(T, T b, T) {
+        return T(1) / b;
+    }
+    template <typename T>
+    static T db(T, T b, T y) {
+        return -y / b;
+    }
 };
 struct Pow {
     static constexpr const char* name = "pow";
-    template <typename T> static T f(T a, T b) { return std::pow(a, b); }
-    template <typename T> static T da(T a, T b, T) { return b * std::pow(a, b - T(1)); }
-    template <typename T> static T db(T a, T, T y) { return y * std::log(a); }
+    template <typename T>
+    static T f(T a, T b) {
+        return std::pow(a, b);
+    }
+    template <typename T>
+    static T da(T a, T b, T) {
+        return b * std::pow(a, b - T(1));
+    }
+    template <typename T>
+    static T db(T a, T, T y) {
+        return y * std::log(a);
+    }
 };
 struct Maximum {
     static constexpr const char* name = "maximum";
-    template <typename T> static T f(T a, T b) { return a >= b ? a : b; }
-    template <typename T> static T da(T a, T b, T) { return a >= b ? T(1) : T(0); }
-    template <typename T> static T db(T a, T b, T) { return a >= b ? T(0) : T(1); }
+    template <typename T>
+    static T f(T a, T b) {
+        return a >= b ? a : b;
+    }
+    template <typename T>
+    static T da(T a, T b, T) {
+        return a >= b ? T(1) : T(0);
+    }
+    template <typename T>
+    static T db(T a, T b, T) {
+        return a >= b ? T(0) : T(1);
+    }
 };
 struct Minimum {
     static constexpr const char* name = "minimum";
-    template <typename T> static T f(T a, T b) { return a <= b ? a : b; }
-    template <typename T> static T da(T a, T b, T) { return a <= b ? T(1) : T(0); }
-    template <typename T> static T db(T a, T b, T) { return a <= b ? T(0) : T(1); }
+    template <typename T>
+    static T f(T a, T b) {
+        return a <= b ? a : b;
+    }
+    template <typename T>
+    static T da(T a, T b, T) {
+        return a <= b ? T(1) : T(0);
+    }
+    template <typename T>
+    static T db(T a, T b, T) {
+        return a <= b ? T(0) : T(1);
+    }
 };
 
 }  // namespace
@@ -314,12 +455,18 @@ Activation parse_activation(std::string_view name) {
 
 Tensor activate(const Tensor& a, Activation act, double leaky_slope) {
     switch (act) {
-        case Activation::None: return a;
-        case Activation::ReLU: return relu(a);
-        case Activation::LeakyReLU: return leaky_relu(a, leaky_slope);
-        case Activation::Sigmoid: return sigmoid(a);
-        case Activation::Tanh: return tanh(a);
-        case Activation::Softplus: return softplus(a);
+        case Activation::None:
+            return a;
+        case Activation::ReLU:
+            return relu(a);
+        case Activation::LeakyReLU:
+            return leaky_relu(a, leaky_slope);
+        case Activation::Sigmoid:
+            return sigmoid(a);
+        case Activation::Tanh:
+            return tanh(a);
+        case Activation::Softplus:
+            return softplus(a);
     }
     return a;
 }

@@ -25,22 +25,23 @@ void fourier_vjp(VjpContext& ctx) {
         T* gx = ctx.in_grad<T>(0);
         parallel_chunks(B, std::max<int64_t>(1, kElementwiseChunk / std::max<int64_t>(1, C)),
                         [&](int64_t, int64_t b0, int64_t b1) {
-            for (int64_t b = b0; b < b1; ++b) {
-                const T* yr = y + b * C;
-                const T* gr = g + b * C;
-                T* gxr = gx + b * D;
-                const int64_t base = inc ? D : 0;
-                for (int64_t d = 0; d < D; ++d) {
-                    T acc = inc ? gr[d] : T(0);
-                    for (int64_t k = 0; k < F; ++k) {
-                        const T w = static_cast<T>(std::ldexp(std::numbers::pi, static_cast<int>(k)));
-                        const int64_t j = base + (k * D + d) * 2;
-                        acc += w * (gr[j] * yr[j + 1] - gr[j + 1] * yr[j]);
-                    }
-                    gxr[d] += acc;
-                }
-            }
-        });
+                            for (int64_t b = b0; b < b1; ++b) {
+                                const T* yr = y + b * C;
+                                const T* gr = g + b * C;
+                                T* gxr = gx + b * D;
+                                const int64_t base = inc ? D : 0;
+                                for (int64_t d = 0; d < D; ++d) {
+                                    T acc = inc ? gr[d] : T(0);
+                                    for (int64_t k = 0; k < F; ++k) {
+                                        const T w = static_cast<T>(
+                                            std::ldexp(std::numbers::pi, static_cast<int>(k)));
+                                        const int64_t j = base + (k * D + d) * 2;
+                                        acc += w * (gr[j] * yr[j + 1] - gr[j + 1] * yr[j]);
+                                    }
+                                    gxr[d] += acc;
+                                }
+                            }
+                        });
     });
 }
 constexpr OpDef kFourier{"fourier_features", &fourier_vjp};
@@ -120,21 +121,22 @@ Tensor fourier_features(const Tensor& x, int num_frequencies, bool include_input
         T* py = y.data<T>();
         parallel_chunks(B, std::max<int64_t>(1, kElementwiseChunk / std::max<int64_t>(1, C)),
                         [&](int64_t, int64_t b0, int64_t b1) {
-            for (int64_t r = b0; r < b1; ++r) {
-                const T* xr = px + r * D;
-                T* yr = py + r * C;
-                const int64_t base = include_input ? D : 0;
-                for (int64_t d = 0; d < base; ++d) yr[d] = xr[d];
-                for (int64_t k = 0; k < F; ++k) {
-                    const T w = static_cast<T>(std::ldexp(std::numbers::pi, static_cast<int>(k)));
-                    for (int64_t d = 0; d < D; ++d) {
-                        const T a = w * xr[d];
-                        yr[base + (k * D + d) * 2] = std::sin(a);
-                        yr[base + (k * D + d) * 2 + 1] = std::cos(a);
-                    }
-                }
-            }
-        });
+                            for (int64_t r = b0; r < b1; ++r) {
+                                const T* xr = px + r * D;
+                                T* yr = py + r * C;
+                                const int64_t base = include_input ? D : 0;
+                                for (int64_t d = 0; d < base; ++d) yr[d] = xr[d];
+                                for (int64_t k = 0; k < F; ++k) {
+                                    const T w = static_cast<T>(
+                                        std::ldexp(std::numbers::pi, static_cast<int>(k)));
+                                    for (int64_t d = 0; d < D; ++d) {
+                                        const T a = w * xr[d];
+                                        yr[base + (k * D + d) * 2] = std::sin(a);
+                                        yr[base + (k * D + d) * 2 + 1] = std::cos(a);
+                                    }
+                                }
+                            }
+                        });
     });
     b.node().i[0] = F;
     b.node().i[1] = include_input ? 1 : 0;
@@ -153,7 +155,8 @@ Tensor sh_basis(const Tensor& dirs, int degree) {
         using T = decltype(tag);
         const T* d = dirs.data<T>();
         T* py = y.data<T>();
-        elementwise(B, [&](int64_t r) { sh_eval(d[r * 3], d[r * 3 + 1], d[r * 3 + 2], nc, py + r * nc); });
+        elementwise(
+            B, [&](int64_t r) { sh_eval(d[r * 3], d[r * 3 + 1], d[r * 3 + 2], nc, py + r * nc); });
     });
     return b.finish(y);
 }

@@ -16,8 +16,8 @@ namespace lsf::ad::detail {
 
 inline void require_same_dtype(const char* op, const Tensor& a, const Tensor& b) {
     if (a.dtype() != b.dtype())
-        fail("op '", op, "': dtype mismatch (", dtype_name(a.dtype()), " vs ", dtype_name(b.dtype()),
-             "); use cast() to convert explicitly");
+        fail("op '", op, "': dtype mismatch (", dtype_name(a.dtype()), " vs ",
+             dtype_name(b.dtype()), "); use cast() to convert explicitly");
 }
 
 inline void require_same_shape(const char* op, const Tensor& a, const Tensor& b) {
@@ -33,7 +33,8 @@ inline int normalize_axis(const char* op, int axis, int rank) {
 }
 
 // Strides of `in` (right-aligned to rank-4 `out`), 0 where `in` is stretched.
-inline std::array<int64_t, 4> broadcast_strides(const Shape& in, const std::array<int64_t, 4>& out4) {
+inline std::array<int64_t, 4> broadcast_strides(const Shape& in,
+                                                const std::array<int64_t, 4>& out4) {
     const auto in4 = in.padded4();
     std::array<int64_t, 4> s{};
     int64_t stride = 1;
@@ -110,8 +111,8 @@ void for_each_row(const BroadcastPlan& plan, Fn&& fn) {
 // out[i] = f(a[ia], b[ib]) over the broadcast shape; the inner loop is specialised on the
 // operands' inner strides (0 or 1) so the compiler vectorises it.
 template <typename T, typename F>
-void binary_map(const T* a, const Shape& as, const T* b, const Shape& bs, T* out,
-                const Shape& os, F f) {
+void binary_map(const T* a, const Shape& as, const T* b, const Shape& bs, T* out, const Shape& os,
+                F f) {
     BroadcastPlan plan(os, as, bs);
     for_each_row(plan, [&](int64_t o, int64_t ia, int64_t ib, int64_t n, int64_t sa, int64_t sb) {
         const T* pa = a + ia;
@@ -145,11 +146,15 @@ void expand_into(const T* src, const Shape& src_shape, T* dst, const Shape& dst_
         const T* ps = src + ib;
         T* pd = dst + o;
         if (accumulate) {
-            if (sb == 1) for (int64_t j = 0; j < n; ++j) pd[j] += ps[j];
-            else for (int64_t j = 0; j < n; ++j) pd[j] += ps[0];
+            if (sb == 1)
+                for (int64_t j = 0; j < n; ++j) pd[j] += ps[j];
+            else
+                for (int64_t j = 0; j < n; ++j) pd[j] += ps[0];
         } else {
-            if (sb == 1) for (int64_t j = 0; j < n; ++j) pd[j] = ps[j];
-            else for (int64_t j = 0; j < n; ++j) pd[j] = ps[0];
+            if (sb == 1)
+                for (int64_t j = 0; j < n; ++j) pd[j] = ps[j];
+            else
+                for (int64_t j = 0; j < n; ++j) pd[j] = ps[0];
         }
     });
 }
@@ -216,9 +221,11 @@ void sum_into(const T* src, const Shape& src_shape, T* dst, const Shape& dst_sha
                     }
                 }
     };
-    const int64_t rows_per_chunk = std::max<int64_t>(1, kElementwiseChunk / std::max<int64_t>(1, inner));
+    const int64_t rows_per_chunk =
+        std::max<int64_t>(1, kElementwiseChunk / std::max<int64_t>(1, inner));
     if (!R[0]) {
-        parallel_chunks(D[0], rows_per_chunk, [&](int64_t, int64_t b, int64_t e) { block(dst, b, e); });
+        parallel_chunks(D[0], rows_per_chunk,
+                        [&](int64_t, int64_t b, int64_t e) { block(dst, b, e); });
         return;
     }
     const int64_t chunks = chunk_count(D[0], rows_per_chunk);

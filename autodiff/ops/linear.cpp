@@ -34,7 +34,8 @@ using MapConstMat = Eigen::Map<const RowMat<T>>;
 // stalls when the machine is shared).
 int64_t rows_per_chunk(int64_t rows, int64_t macs_per_row) {
     constexpr int64_t kMinMacs = int64_t{1} << 18, kMaxChunks = 8;
-    const int64_t min_rows = (kMinMacs + std::max<int64_t>(1, macs_per_row) - 1) / std::max<int64_t>(1, macs_per_row);
+    const int64_t min_rows =
+        (kMinMacs + std::max<int64_t>(1, macs_per_row) - 1) / std::max<int64_t>(1, macs_per_row);
     return std::max(min_rows, (rows + kMaxChunks - 1) / kMaxChunks);
 }
 
@@ -52,8 +53,10 @@ void matmul_vjp(VjpContext& ctx) {
             const int64_t m = r1 - r0;
             if (need_a) {
                 MapMat<T> dA(ctx.in_grad<T>(0) + r0 * K, m, K);
-                if (ctx.overwrite(0)) dA.noalias() = dC.middleRows(r0, m) * B.transpose();
-                else dA.noalias() += dC.middleRows(r0, m) * B.transpose();
+                if (ctx.overwrite(0))
+                    dA.noalias() = dC.middleRows(r0, m) * B.transpose();
+                else
+                    dA.noalias() += dC.middleRows(r0, m) * B.transpose();
             }
             if (need_b) {
                 MapMat<T> P(partial + c * K * N, K, N);
@@ -97,7 +100,8 @@ void linear_vjp(VjpContext& ctx) {
             const int64_t m = r1 - r0;
             const T* dz = dY + r0 * out;
             if (dZ_all) {
-                activation_backward(act, slope, Y + r0 * out, dY + r0 * out, dZ_all + r0 * out, m * out, false);
+                activation_backward(act, slope, Y + r0 * out, dY + r0 * out, dZ_all + r0 * out,
+                                    m * out, false);
                 dz = dZ_all + r0 * out;
             }
             MapConstMat<T> dZ(dz, m, out);
@@ -113,8 +117,10 @@ void linear_vjp(VjpContext& ctx) {
             }
             if (need_x) {
                 MapMat<T> dX(ctx.in_grad<T>(0) + r0 * in, m, in);
-                if (ctx.overwrite(0)) dX.noalias() = dZ * W;
-                else dX.noalias() += dZ * W;
+                if (ctx.overwrite(0))
+                    dX.noalias() = dZ * W;
+                else
+                    dX.noalias() += dZ * W;
             }
         });
         // Every input's gradient honours overwrite(k): W and b may be intermediates too.
@@ -146,7 +152,8 @@ Tensor matmul(const Tensor& a, const Tensor& b) {
     OpBuilder bld(kMatmul, {&a, &b});
     require_same_dtype("matmul", a, b);
     if (a.rank() != 2 || b.rank() != 2 || a.dim(1) != b.dim(0))
-        fail("op 'matmul': expected [M, K] x [K, N], got ", a.shape().str(), " x ", b.shape().str());
+        fail("op 'matmul': expected [M, K] x [K, N], got ", a.shape().str(), " x ",
+             b.shape().str());
     const int64_t M = a.dim(0), K = a.dim(1), N = b.dim(1);
     Tensor y = bld.output(Shape{M, N}, a.dtype());
     dispatch(a.dtype(), [&](auto tag) {

@@ -34,36 +34,48 @@ double deterministic_sum(int64_t n, Fn&& fn) {
 // Op::value(p, t, param) and Op::dp(p, t, param) = d value / d p.
 struct L1 {
     static constexpr const char* name = "l1_loss";
-    template <typename T> static double value(T p, T t, double) { return std::abs(double(p) - t); }
-    template <typename T> static T dp(T p, T t, double) {
+    template <typename T>
+    static double value(T p, T t, double) {
+        return std::abs(double(p) - t);
+    }
+    template <typename T>
+    static T dp(T p, T t, double) {
         return p > t ? T(1) : (p < t ? T(-1) : T(0));
     }
 };
 struct L2 {
     static constexpr const char* name = "l2_loss";
-    template <typename T> static double value(T p, T t, double) {
+    template <typename T>
+    static double value(T p, T t, double) {
         const double d = double(p) - t;
         return d * d;
     }
-    template <typename T> static T dp(T p, T t, double) { return T(2) * (p - t); }
+    template <typename T>
+    static T dp(T p, T t, double) {
+        return T(2) * (p - t);
+    }
 };
 struct RelL2 {  // param = eps
     static constexpr const char* name = "relative_l2_loss";
-    template <typename T> static double value(T p, T t, double eps) {
+    template <typename T>
+    static double value(T p, T t, double eps) {
         const double d = double(p) - t;
         return d * d / (double(p) * p + eps);
     }
-    template <typename T> static T dp(T p, T t, double eps) {
+    template <typename T>
+    static T dp(T p, T t, double eps) {
         return T(2) * (p - t) / (p * p + T(eps));
     }
 };
 struct Huber {  // param = delta
     static constexpr const char* name = "huber_loss";
-    template <typename T> static double value(T p, T t, double delta) {
+    template <typename T>
+    static double value(T p, T t, double delta) {
         const double d = std::abs(double(p) - t);
         return d <= delta ? 0.5 * d * d : delta * (d - 0.5 * delta);
     }
-    template <typename T> static T dp(T p, T t, double delta) {
+    template <typename T>
+    static T dp(T p, T t, double delta) {
         const T d = p - t;
         return std::abs(d) <= T(delta) ? d : (d > T(0) ? T(delta) : T(-delta));
     }
@@ -77,7 +89,8 @@ void loss_vjp(VjpContext& ctx) {
         using T = decltype(tag);
         const T* p = ctx.in<T>(0);
         const T* t = ctx.in<T>(1);
-        const T scale = static_cast<T>(static_cast<double>(ctx.out_grad<T>()[0]) / static_cast<double>(n));
+        const T scale =
+            static_cast<T>(static_cast<double>(ctx.out_grad<T>()[0]) / static_cast<double>(n));
         T* gp = ctx.in_grad<T>(0);
         T* gt = ctx.in_grad<T>(1);
         const bool set_p = ctx.overwrite(0), set_t = ctx.overwrite(1);
@@ -102,7 +115,8 @@ Tensor loss(const Tensor& pred, const Tensor& target, double param) {
         using T = decltype(tag);
         const T* p = pred.data<T>();
         const T* t = target.data<T>();
-        const double s = deterministic_sum(n, [&](int64_t i) { return Op::value(p[i], t[i], param); });
+        const double s =
+            deterministic_sum(n, [&](int64_t i) { return Op::value(p[i], t[i], param); });
         y.data<T>()[0] = static_cast<T>(s / static_cast<double>(n));
     });
     b.node().f[0] = param;

@@ -51,13 +51,16 @@ template <typename T>
 void copy_blocks(const T* src, int64_t src_len, int64_t src_off, T* dst, int64_t dst_len,
                  int64_t dst_off, int64_t len, int64_t outer, int64_t inner, bool accumulate) {
     const int64_t row = len * inner;
-    const int64_t rows_per_chunk = std::max<int64_t>(1, kElementwiseChunk / std::max<int64_t>(1, row));
+    const int64_t rows_per_chunk =
+        std::max<int64_t>(1, kElementwiseChunk / std::max<int64_t>(1, row));
     parallel_chunks(outer, rows_per_chunk, [&](int64_t, int64_t b, int64_t e) {
         for (int64_t o = b; o < e; ++o) {
             const T* s = src + (o * src_len + src_off) * inner;
             T* d = dst + (o * dst_len + dst_off) * inner;
-            if (accumulate) for (int64_t j = 0; j < row; ++j) d[j] += s[j];
-            else std::copy_n(s, row, d);
+            if (accumulate)
+                for (int64_t j = 0; j < row; ++j) d[j] += s[j];
+            else
+                std::copy_n(s, row, d);
         }
     });
 }
@@ -73,8 +76,8 @@ void concat_vjp(VjpContext& ctx) {
         for (int k = 0; k < ctx.num_inputs(); ++k) {
             const int64_t len = ctx.input(k).shape[axis];
             if (ctx.needs_grad(k))
-                copy_blocks(ctx.out_grad<T>(), os[axis], off, ctx.in_grad<T>(k), len, 0, len,
-                            outer, inner, true);
+                copy_blocks(ctx.out_grad<T>(), os[axis], off, ctx.in_grad<T>(k), len, 0, len, outer,
+                            inner, true);
             off += len;
         }
     });

@@ -5,7 +5,8 @@
 namespace lsf::ad {
 
 SGD::SGD(ParameterSet& params, const OptimizerConfig& config) : Optimizer(params, config) {
-    for (const Parameter* p : trainable()) velocity_.push_back(Tensor::zeros(p->value.shape(), p->value.dtype()));
+    for (const Parameter* p : trainable())
+        velocity_.push_back(Tensor::zeros(p->value.shape(), p->value.dtype()));
 }
 
 void SGD::update(Parameter& p, size_t index, double grad_scale) {

@@ -24,7 +24,8 @@ public:
         if (in.size() < 2) detail::fail("chain_op: needs at least 2 inputs, got ", in.size());
         for (const TensorView& v : in)
             if (v.shape != in[0].shape || v.dtype != DType::F64 || v.shape.rank() != 1)
-                detail::fail("chain_op: every input must be f64 [B] like input 0 ", in[0].shape.str());
+                detail::fail("chain_op: every input must be f64 [B] like input 0 ",
+                             in[0].shape.str());
         return {{in[0].shape, DType::F64}, {in[0].shape, DType::F64}};
     }
     void forward(ForwardContext& ctx) const override {
@@ -98,7 +99,8 @@ public:
 TEST(Gradcheck, DetectsAWrongVjp) {
     static const WrongVjpOp op;
     const std::vector<Tensor> inputs = {uniform({4}, 0.5, 1.5, 11), uniform({4}, 0.5, 1.5, 12)};
-    const auto r = gradcheck([](Args a) { return apply_op(op, a)[0]; }, inputs, test::grad_options());
+    const auto r =
+        gradcheck([](Args a) { return apply_op(op, a)[0]; }, inputs, test::grad_options());
     EXPECT_FALSE(r.ok);
     EXPECT_EQ(r.worst_input, 1);
     EXPECT_NEAR(r.max_rel_error, 0.01 / 1.01, 1e-6);
@@ -147,7 +149,8 @@ TEST(CustomOp, ManyInputsTwoOutputsGradcheck) {
 
 TEST(CustomOp, UnusedOutputGetsZeroGradient) {
     std::vector<Tensor> inputs = {uniform({4}, -1, 1, 1), uniform({4}, -1, 1, 2)};
-    const auto r = gradcheck([](Args a) { return apply_op(kChain, a)[1]; }, inputs, test::grad_options());
+    const auto r =
+        gradcheck([](Args a) { return apply_op(kChain, a)[1]; }, inputs, test::grad_options());
     EXPECT_TRUE(r.ok) << r.message;
 }
 

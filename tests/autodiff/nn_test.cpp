@@ -38,7 +38,8 @@ TEST(MLP, FitsSin3xCos2yToMseBelow1e4WithAdam) {
     oc.beta2 = 0.99;
     Adam adam(params, oc);
     constexpr int kSteps = 6000;
-    auto schedule = make_schedule({.type = "cosine", .lr = 1e-2, .min_lr = 1e-5, .total_steps = kSteps});
+    auto schedule =
+        make_schedule({.type = "cosine", .lr = 1e-2, .min_lr = 1e-5, .total_steps = kSteps});
     Tape tape;
     for (int step = 0; step < kSteps; ++step) {
         tape.reset();
@@ -66,7 +67,8 @@ TEST(MLP, SeededInitIsDeterministicAndNamed) {
     EXPECT_EQ(a[3].name, "net.1.bias");
     EXPECT_EQ(ma.num_parameters(), 5 * 3 + 5 + 2 * 5 + 2);
     for (size_t i = 0; i < a.size(); ++i)
-        EXPECT_EQ(std::memcmp(a[i].value.raw_data(), b[i].value.raw_data(), a[i].value.nbytes()), 0);
+        EXPECT_EQ(std::memcmp(a[i].value.raw_data(), b[i].value.raw_data(), a[i].value.nbytes()),
+                  0);
     EXPECT_NE(std::memcmp(a[0].value.raw_data(), c[0].value.raw_data(), a[0].value.nbytes()), 0);
     // He-uniform bound for the relu layer, Glorot for the linear output layer.
     const double he = std::sqrt(6.0 / 3), glorot = std::sqrt(6.0 / (5 + 2));

@@ -104,8 +104,11 @@ TEST(GradcheckShape, ReshapeExpandSumToShape) {
     EXPECT_GRADCHECK([](Args x) { return expand(x[0], {2, 6}); }, uniform({2, 1}, -1, 1, 21));
     EXPECT_GRADCHECK([](Args x) { return sum_to_shape(x[0], {6}); }, a);
     EXPECT_GRADCHECK([](Args x) { return sum_to_shape(x[0], {2, 1}); }, a);
-    EXPECT_GRADCHECK([](Args x) { return sum_to_shape(x[0], {1, 3, 1}); },
-                     uniform({2, 3, 4}, -1, 1, 22));
+    EXPECT_GRADCHECK(
+        [](Args x) {
+            return sum_to_shape(x[0], {1, 3, 1});
+        },
+        uniform({2, 3, 4}, -1, 1, 22));
 }
 
 TEST(GradcheckShape, ConcatSliceGather) {
@@ -129,8 +132,9 @@ TEST(GradcheckShape, CastRoundTrip) {
     GradcheckOptions o;
     o.rtol = 1e-3;  // f32 forward: rounding 6e-8 |x| / h with h = 1e-3
     o.step = 1e-3;
-    const auto r = gradcheck([](Args x) { return cast(mul(cast(x[0], DType::F32), 3.0), DType::F64); },
-                             {uniform({5}, -1, 1, 27)}, o);
+    const auto r =
+        gradcheck([](Args x) { return cast(mul(cast(x[0], DType::F32), 3.0), DType::F64); },
+                  {uniform({5}, -1, 1, 27)}, o);
     EXPECT_TRUE(r.ok) << r.message;
 }
 
@@ -166,15 +170,16 @@ GradcheckOptions many_chunk_options() {
 
 TEST(GradcheckLinalg, MatmulManyChunks) {
     const Tensor a = uniform({600, 32}, -1, 1, 32), b = uniform({32, 32}, -1, 1, 33);
-    const auto r = gradcheck([](Args x) { return matmul(x[0], x[1]); }, {a, b}, many_chunk_options());
+    const auto r =
+        gradcheck([](Args x) { return matmul(x[0], x[1]); }, {a, b}, many_chunk_options());
     EXPECT_TRUE(r.ok) << r.message;
 }
 
 TEST(GradcheckLinalg, LinearEveryActivation) {
     const Tensor x = uniform({6, 4}, -1, 1, 34), W = uniform({3, 4}, -1, 1, 35);
     const Tensor b = uniform({3}, -0.5, 0.5, 36);
-    for (Activation act : {Activation::None, Activation::Sigmoid, Activation::Tanh,
-                           Activation::Softplus}) {
+    for (Activation act :
+         {Activation::None, Activation::Sigmoid, Activation::Tanh, Activation::Softplus}) {
         SCOPED_TRACE(activation_name(act));
         EXPECT_GRADCHECK([act](Args a) { return linear(a[0], a[1], a[2], act); }, x, W, b);
     }

@@ -102,10 +102,16 @@ TEST(OpValues, FourierFeaturesLayout) {
     ASSERT_EQ(y.size(), 2u + 2 * 2 * 2);
     const double pi = std::numbers::pi;
     // [x0, x1, sin(pi x0), cos(pi x0), sin(pi x1), cos(pi x1), sin(2pi x0), cos(2pi x0), ...]
-    const std::vector<double> want = {0.25, -0.5, std::sin(pi * 0.25), std::cos(pi * 0.25),
-                                      std::sin(-pi * 0.5), std::cos(-pi * 0.5),
-                                      std::sin(2 * pi * 0.25), std::cos(2 * pi * 0.25),
-                                      std::sin(-2 * pi * 0.5), std::cos(-2 * pi * 0.5)};
+    const std::vector<double> want = {0.25,
+                                      -0.5,
+                                      std::sin(pi * 0.25),
+                                      std::cos(pi * 0.25),
+                                      std::sin(-pi * 0.5),
+                                      std::cos(-pi * 0.5),
+                                      std::sin(2 * pi * 0.25),
+                                      std::cos(2 * pi * 0.25),
+                                      std::sin(-2 * pi * 0.5),
+                                      std::cos(-2 * pi * 0.5)};
     for (size_t i = 0; i < want.size(); ++i) EXPECT_NEAR(y[i], want[i], kExact) << i;
 }
 
@@ -129,8 +135,10 @@ TEST(OpValues, SphericalHarmonicsKnownDirections) {
     std::vector<double> w;
     for (int i = 0; i < nt; ++i)
         for (int j = 0; j < np; ++j) {
-            const double th = (i + 0.5) * std::numbers::pi / nt, ph = (j + 0.5) * 2 * std::numbers::pi / np;
-            dirs.insert(dirs.end(), {std::sin(th) * std::cos(ph), std::sin(th) * std::sin(ph), std::cos(th)});
+            const double th = (i + 0.5) * std::numbers::pi / nt,
+                         ph = (j + 0.5) * 2 * std::numbers::pi / np;
+            dirs.insert(dirs.end(),
+                        {std::sin(th) * std::cos(ph), std::sin(th) * std::sin(ph), std::cos(th)});
             w.push_back(std::sin(th) * (std::numbers::pi / nt) * (2 * std::numbers::pi / np));
         }
     const Tensor D = Tensor::from_values({nt * np, 3}, dirs);
@@ -139,7 +147,8 @@ TEST(OpValues, SphericalHarmonicsKnownDirections) {
     for (int a = 0; a < 9; ++a)
         for (int b = 0; b < 9; ++b) {
             double s = 0;
-            for (size_t k = 0; k < w.size(); ++k) s += w[k] * Y[k * 9 + static_cast<size_t>(a)] * Y[k * 9 + static_cast<size_t>(b)];
+            for (size_t k = 0; k < w.size(); ++k)
+                s += w[k] * Y[k * 9 + static_cast<size_t>(a)] * Y[k * 9 + static_cast<size_t>(b)];
             EXPECT_NEAR(s, a == b ? 1.0 : 0.0, kQuadrature) << a << "," << b;
         }
 }
@@ -173,7 +182,8 @@ TEST(OpValues, LargeReductionsMatchNaive) {
     }
     // Summation order differs from the naive loop: 40000 terms of order 1, ~1e-12.
     constexpr double kReorder = 1e-10;
-    for (int c = 0; c < 3; ++c) EXPECT_NEAR(col[static_cast<size_t>(c)], col_ref[static_cast<size_t>(c)], kReorder);
+    for (int c = 0; c < 3; ++c)
+        EXPECT_NEAR(col[static_cast<size_t>(c)], col_ref[static_cast<size_t>(c)], kReorder);
     EXPECT_NEAR(all, all_ref, kReorder);
 }
 

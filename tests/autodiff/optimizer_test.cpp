@@ -69,7 +69,8 @@ TEST(Adam, Float32MatchesReferenceToFloatPrecision) {
             const double g = static_cast<float>(kGrads[t - 1][i]);
             m[i] = 0.9 * m[i] + 0.1 * g;
             v[i] = 0.999 * v[i] + 0.001 * g * g;
-            w[i] -= 0.01 * (m[i] / (1 - std::pow(0.9, t))) / (std::sqrt(v[i] / (1 - std::pow(0.999, t))) + 1e-8);
+            w[i] -= 0.01 * (m[i] / (1 - std::pow(0.9, t))) /
+                    (std::sqrt(v[i] / (1 - std::pow(0.999, t))) + 1e-8);
             // float arithmetic: a few ulps of values near 1 per step.
             EXPECT_NEAR(p.value.at(i), w[i], 1e-6) << "step " << t;
         }
@@ -93,7 +94,8 @@ TEST(AdamW, DecaysWeightsDecoupledFromTheGradient) {
             w[i] *= 1 - 0.05 * 0.1;
             m[i] = 0.9 * m[i] + 0.1 * g;
             v[i] = 0.999 * v[i] + 0.001 * g * g;
-            w[i] -= 0.05 * (m[i] / (1 - std::pow(0.9, t))) / (std::sqrt(v[i] / (1 - std::pow(0.999, t))) + 1e-8);
+            w[i] -= 0.05 * (m[i] / (1 - std::pow(0.9, t))) /
+                    (std::sqrt(v[i] / (1 - std::pow(0.999, t))) + 1e-8);
             EXPECT_NEAR(p.value.at(i), w[i], kRefTol);
         }
     }

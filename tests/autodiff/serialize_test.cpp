@@ -1,7 +1,7 @@
 // Checkpoints: bit-exact resume, and rejection of files truncated or corrupted at any byte.
+#include "autodiff/serialize.h"
 #include "autodiff/nn.h"
 #include "autodiff/optimizers/adam.h"
-#include "autodiff/serialize.h"
 #include "test_helpers.h"
 #include "test_util.h"
 
@@ -49,7 +49,8 @@ bool bit_equal(const Tensor& a, const Tensor& b) {
 }
 
 TEST(Checkpoint, ResumeIsBitExact) {
-    const Tensor x = uniform({32, 2}, -1, 1, 1, DType::F32), t = uniform({32, 1}, -1, 1, 2, DType::F32);
+    const Tensor x = uniform({32, 2}, -1, 1, 1, DType::F32),
+                 t = uniform({32, 1}, -1, 1, 2, DType::F32);
     Model straight(5);
     straight.train(20, x, t);
 
@@ -66,7 +67,8 @@ TEST(Checkpoint, ResumeIsBitExact) {
             << straight.params[i].name;
     const auto a = straight.adam.state(), b = resumed.adam.state();
     ASSERT_EQ(a.tensors.size(), b.tensors.size());
-    for (size_t i = 0; i < a.tensors.size(); ++i) EXPECT_TRUE(bit_equal(a.tensors[i].second, b.tensors[i].second));
+    for (size_t i = 0; i < a.tensors.size(); ++i)
+        EXPECT_TRUE(bit_equal(a.tensors[i].second, b.tensors[i].second));
     EXPECT_EQ(a.step, b.step);
 }
 
@@ -87,9 +89,12 @@ TEST(Checkpoint, EveryTruncationIsRejected) {
     for (size_t n = 0; n < bytes.size(); ++n) {
         Model target(7);
         const std::string before = save_checkpoint(target.params, &target.adam);
-        EXPECT_THROW(load_checkpoint(std::string_view(bytes).substr(0, n), target.params, &target.adam), Error)
+        EXPECT_THROW(
+            load_checkpoint(std::string_view(bytes).substr(0, n), target.params, &target.adam),
+            Error)
             << "truncated to " << n << " bytes";
-        ASSERT_EQ(save_checkpoint(target.params, &target.adam), before) << "a failed load changed the model";
+        ASSERT_EQ(save_checkpoint(target.params, &target.adam), before)
+            << "a failed load changed the model";
     }
 }
 
@@ -121,13 +126,17 @@ TEST(Checkpoint, MessagesNameTheProblem) {
     };
     std::string bad = bytes;
     bad[0] = 'X';
-    EXPECT_NE(message([&] { load_checkpoint(bad, m.params, nullptr, "a.ckpt"); }).find("a.ckpt: not an lsf"), std::string::npos);
+    EXPECT_NE(message([&] {
+                  load_checkpoint(bad, m.params, nullptr, "a.ckpt");
+              }).find("a.ckpt: not an lsf"),
+              std::string::npos);
     bad = bytes;
     bad[bytes.size() / 2] ^= 1;
     EXPECT_NE(message([&] { load_checkpoint(bad, m.params); }).find("checksum"), std::string::npos);
     bad = bytes;
     bad[8] = 7;  // version
-    EXPECT_NE(message([&] { load_checkpoint(bad, m.params); }).find("version 7"), std::string::npos);
+    EXPECT_NE(message([&] { load_checkpoint(bad, m.params); }).find("version 7"),
+              std::string::npos);
 
     // A well-formed file for a different model names the tensor.
     ParameterSet other;
@@ -135,12 +144,14 @@ TEST(Checkpoint, MessagesNameTheProblem) {
     other.add("mlp.0.bias", Shape{8});
     other.add("mlp.1.weight", Shape{1, 8});
     other.add("mlp.1.bias", Shape{1});
-    EXPECT_NE(message([&] { load_checkpoint(bytes, other); }).find("'mlp.0.weight'"), std::string::npos);
+    EXPECT_NE(message([&] { load_checkpoint(bytes, other); }).find("'mlp.0.weight'"),
+              std::string::npos);
     // Optimizer type mismatch.
     OptimizerConfig sc;
     sc.type = "sgd";
     auto sgd = make_optimizer(m.params, sc);
-    EXPECT_NE(message([&] { load_checkpoint(bytes, m.params, sgd.get()); }).find("'adam'"), std::string::npos);
+    EXPECT_NE(message([&] { load_checkpoint(bytes, m.params, sgd.get()); }).find("'adam'"),
+              std::string::npos);
 }
 
 TEST(Checkpoint, Crc32KnownValue) {

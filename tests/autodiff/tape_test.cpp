@@ -1,9 +1,9 @@
 // The tape: recording rules, NoGrad, gradient accumulation, misuse errors, and the arena
 // keeping memory flat over 1000 steps of a fixed graph.
+#include "autodiff/tape.h"
 #include "autodiff/nn.h"
 #include "autodiff/ops.h"
 #include "autodiff/optimizers/adam.h"
-#include "autodiff/tape.h"
 #include "test_helpers.h"
 
 #include <gtest/gtest.h>
@@ -29,7 +29,8 @@ constexpr size_t kHeader = 64;  // keeps every alignment up to 64 and stores the
 void* counted_new(size_t n, size_t align) {
     const size_t header = std::max(kHeader, align);
     void* base = nullptr;
-    if (posix_memalign(&base, std::max(align, sizeof(void*)), n + header) != 0) throw std::bad_alloc();
+    if (posix_memalign(&base, std::max(align, sizeof(void*)), n + header) != 0)
+        throw std::bad_alloc();
     auto* p = static_cast<char*>(base) + header;
     reinterpret_cast<size_t*>(p)[-1] = n;
     reinterpret_cast<size_t*>(p)[-2] = header;
@@ -50,12 +51,22 @@ void counted_delete(void* q) noexcept {
 void* operator new(size_t n) { return counted_new(n, alignof(std::max_align_t)); }
 void* operator new[](size_t n) { return counted_new(n, alignof(std::max_align_t)); }
 void* operator new(size_t n, std::align_val_t a) { return counted_new(n, static_cast<size_t>(a)); }
-void* operator new[](size_t n, std::align_val_t a) { return counted_new(n, static_cast<size_t>(a)); }
+void* operator new[](size_t n, std::align_val_t a) {
+    return counted_new(n, static_cast<size_t>(a));
+}
 void* operator new(size_t n, const std::nothrow_t&) noexcept {
-    try { return counted_new(n, alignof(std::max_align_t)); } catch (...) { return nullptr; }
+    try {
+        return counted_new(n, alignof(std::max_align_t));
+    } catch (...) {
+        return nullptr;
+    }
 }
 void* operator new[](size_t n, const std::nothrow_t&) noexcept {
-    try { return counted_new(n, alignof(std::max_align_t)); } catch (...) { return nullptr; }
+    try {
+        return counted_new(n, alignof(std::max_align_t));
+    } catch (...) {
+        return nullptr;
+    }
 }
 void operator delete(void* p) noexcept { counted_delete(p); }
 void operator delete[](void* p) noexcept { counted_delete(p); }
@@ -200,6 +211,7 @@ TEST(Tape, MisuseIsAnError) {
     tape.backward(loss);
     EXPECT_THROW(tape.backward(loss), Error);  // twice
     tape.reset();
+    EXPECT_THROW(y.at(0), Error);  // reading a reset step's buffer
     try {
         (void)exp(y);  // from the previous step
         FAIL() << "expected an error";

@@ -42,12 +42,12 @@ inline GradcheckOptions grad_options() {
     return o;
 }
 
-#define EXPECT_GRADCHECK(fn, ...)                                                      \
-    do {                                                                               \
-        const ::lsf::ad::GradcheckResult r_ =                                          \
-            ::lsf::ad::gradcheck(fn, {__VA_ARGS__}, ::lsf::ad::test::grad_options());  \
-        EXPECT_TRUE(r_.ok) << r_.message;                                              \
-        EXPECT_GT(r_.checked, 0);                                                      \
+#define EXPECT_GRADCHECK(fn, ...)                                                     \
+    do {                                                                              \
+        const ::lsf::ad::GradcheckResult r_ =                                         \
+            ::lsf::ad::gradcheck(fn, {__VA_ARGS__}, ::lsf::ad::test::grad_options()); \
+        EXPECT_TRUE(r_.ok) << r_.message;                                             \
+        EXPECT_GT(r_.checked, 0);                                                     \
     } while (0)
 
 }  // namespace lsf::ad::test

@@ -39,8 +39,8 @@ std::string error_of(const std::function<void()>& f) {
     return "";
 }
 
-#define EXPECT_CONTAINS(haystack, needle)                                             \
-    EXPECT_NE(std::string(haystack).find(needle), std::string::npos)                  \
+#define EXPECT_CONTAINS(haystack, needle)                            \
+    EXPECT_NE(std::string(haystack).find(needle), std::string::npos) \
         << "expected \"" << (needle) << "\" in: " << (haystack)
 
 // A smooth linear-RGB pattern that uses the whole [0, 1] range.
@@ -48,8 +48,9 @@ Image pattern(int w, int h, int seed) {
     Image img = Image::rgb(w, h);
     for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x)
-            img.set_rgb(x, y, Vec3f(float(x) / (w - 1), float(y) / (h - 1),
-                                    0.5f + 0.5f * std::sin(0.7f * x + 1.3f * y + seed)));
+            img.set_rgb(x, y,
+                        Vec3f(float(x) / (w - 1), float(y) / (h - 1),
+                              0.5f + 0.5f * std::sin(0.7f * x + 1.3f * y + seed)));
     return img;
 }
 
@@ -74,13 +75,16 @@ void expect_same_asset(const Asset& in, const Asset& out) {
     ASSERT_EQ(out.mesh.vertex_count(), in.mesh.vertex_count());
     ASSERT_EQ(out.mesh.triangle_count(), in.mesh.triangle_count());
     for (size_t i = 0; i < in.mesh.vertex_count(); ++i) {
-        EXPECT_LT((out.mesh.positions[i] - in.mesh.positions[i]).norm(), kFloatTol) << "vertex " << i;
+        EXPECT_LT((out.mesh.positions[i] - in.mesh.positions[i]).norm(), kFloatTol)
+            << "vertex " << i;
         EXPECT_LT((out.mesh.uvs[i] - in.mesh.uvs[i]).norm(), kFloatTol) << "vertex " << i;
         EXPECT_LT((out.mesh.normals[i] - in.mesh.normals[i]).norm(), kFloatTol) << "vertex " << i;
         EXPECT_LT((out.mesh.tangents[i] - in.mesh.tangents[i]).norm(), kFloatTol) << "vertex " << i;
     }
-    for (size_t t = 0; t < in.mesh.triangle_count(); ++t) EXPECT_EQ(out.mesh.triangles[t], in.mesh.triangles[t]);
-    EXPECT_FALSE(out.report.generated_normals || out.report.generated_uvs || out.report.generated_tangents);
+    for (size_t t = 0; t < in.mesh.triangle_count(); ++t)
+        EXPECT_EQ(out.mesh.triangles[t], in.mesh.triangles[t]);
+    EXPECT_FALSE(out.report.generated_normals || out.report.generated_uvs ||
+                 out.report.generated_tangents);
     EXPECT_EQ(out.material.type, in.material.type);
     EXPECT_EQ(out.material.albedo, in.material.albedo);
     EXPECT_EQ(out.material.roughness, in.material.roughness);
@@ -88,8 +92,8 @@ void expect_same_asset(const Asset& in, const Asset& out) {
     EXPECT_EQ(out.material.mfp_mm, in.material.mfp_mm);
     EXPECT_EQ(out.material.normal_map_directx, in.material.normal_map_directx);
 
-    auto expect_texture = [](const std::optional<Image>& a, const std::optional<Image>& b, bool srgb,
-                             const char* name) {
+    auto expect_texture = [](const std::optional<Image>& a, const std::optional<Image>& b,
+                             bool srgb, const char* name) {
         ASSERT_TRUE(a && b) << name;
         ASSERT_EQ(b->width, a->width) << name;
         ASSERT_EQ(b->height, a->height) << name;
@@ -103,7 +107,8 @@ void expect_same_asset(const Asset& in, const Asset& out) {
     };
     expect_texture(in.albedo_map, out.albedo_map, true, "albedo");
     expect_texture(in.normal_map, out.normal_map, false, "normal");
-    expect_texture(in.metallic_roughness_map, out.metallic_roughness_map, false, "metallicRoughness");
+    expect_texture(in.metallic_roughness_map, out.metallic_roughness_map, false,
+                   "metallicRoughness");
 }
 
 TEST(GltfRoundTrip, GlbKeepsGeometryUvsTexturesAndMaterial) {
@@ -175,9 +180,12 @@ TEST(GltfLoad, AppliesNodeTransformsAndMergesPrimitives) {
     for (size_t i = 0; i < n; ++i) {
         const Vec3f& p = in.mesh.positions[i];
         EXPECT_LT((out.mesh.positions[i] - (p + Vec3f(1, 0, 0))).norm(), kFloatTol);
-        EXPECT_LT((out.mesh.positions[n + i] - Vec3f(-p.x() - 1.0f, p.y(), p.z())).norm(), kFloatTol);
-        EXPECT_LT((out.mesh.normals[n + i] - Vec3f(-in.mesh.normals[i].x(), in.mesh.normals[i].y(),
-                                                    in.mesh.normals[i].z())).norm(), kFloatTol);
+        EXPECT_LT((out.mesh.positions[n + i] - Vec3f(-p.x() - 1.0f, p.y(), p.z())).norm(),
+                  kFloatTol);
+        EXPECT_LT((out.mesh.normals[n + i] -
+                   Vec3f(-in.mesh.normals[i].x(), in.mesh.normals[i].y(), in.mesh.normals[i].z()))
+                      .norm(),
+                  kFloatTol);
     }
     // Both copies still wind counter-clockwise seen from outside.
     for (const Vec3i& t : out.mesh.triangles) {
@@ -217,7 +225,8 @@ std::string base64(const std::vector<uint8_t>& in) {
     static const char* k = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
     std::string out;
     for (size_t i = 0; i < in.size(); i += 3) {
-        const uint32_t b = (uint32_t(in[i]) << 16) | (i + 1 < in.size() ? uint32_t(in[i + 1]) << 8 : 0) |
+        const uint32_t b = (uint32_t(in[i]) << 16) |
+                           (i + 1 < in.size() ? uint32_t(in[i + 1]) << 8 : 0) |
                            (i + 2 < in.size() ? uint32_t(in[i + 2]) : 0);
         out += k[(b >> 18) & 63];
         out += k[(b >> 12) & 63];
@@ -248,25 +257,39 @@ TEST(GltfLoad, HandWrittenGltfWithDataUrisSmallIndicesAndNormalizedUvs) {
     write_png(dir / "t.png", tex);
     const json j = {
         {"asset", {{"version", "2.0"}}},
-        {"buffers", json::array({{{"byteLength", bin.size()},
-                                  {"uri", "data:application/octet-stream;base64," + base64(bin)}}})},
+        {"buffers",
+         json::array({{{"byteLength", bin.size()},
+                       {"uri", "data:application/octet-stream;base64," + base64(bin)}}})},
         {"bufferViews", json::array({{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", 36}},
                                      {{"buffer", 0}, {"byteOffset", 36}, {"byteLength", 6}},
                                      {{"buffer", 0}, {"byteOffset", 44}, {"byteLength", 6}}})},
-        {"accessors", json::array({{{"bufferView", 0}, {"componentType", 5126}, {"count", 3}, {"type", "VEC3"},
-                                    {"min", {0, 0, 0}}, {"max", {1, 1, 0}}},
-                                   {{"bufferView", 1}, {"componentType", 5121}, {"normalized", true},
-                                    {"count", 3}, {"type", "VEC2"}},
-                                   {{"bufferView", 2}, {"componentType", 5123}, {"count", 3}, {"type", "SCALAR"}}})},
-        {"meshes", json::array({{{"primitives", json::array({
-                                    {{"attributes", {{"POSITION", 0}, {"TEXCOORD_0", 1}}}, {"indices", 2}, {"material", 0}},
-                                    {{"attributes", {{"POSITION", 0}}}, {"mode", 1}}})}}})},
+        {"accessors",
+         json::array(
+             {{{"bufferView", 0},
+               {"componentType", 5126},
+               {"count", 3},
+               {"type", "VEC3"},
+               {"min", {0, 0, 0}},
+               {"max", {1, 1, 0}}},
+              {{"bufferView", 1},
+               {"componentType", 5121},
+               {"normalized", true},
+               {"count", 3},
+               {"type", "VEC2"}},
+              {{"bufferView", 2}, {"componentType", 5123}, {"count", 3}, {"type", "SCALAR"}}})},
+        {"meshes",
+         json::array(
+             {{{"primitives", json::array({{{"attributes", {{"POSITION", 0}, {"TEXCOORD_0", 1}}},
+                                            {"indices", 2},
+                                            {"material", 0}},
+                                           {{"attributes", {{"POSITION", 0}}}, {"mode", 1}}})}}})},
         {"materials", json::array({{{"pbrMetallicRoughness",
                                      {{"baseColorTexture", {{"index", 0}}},
                                       {"baseColorFactor", {0.5, 0.25, 1.0, 1.0}},
                                       {"roughnessFactor", 0.7}}}}})},
         {"textures", json::array({{{"source", 0}}})},
-        {"images", json::array({{{"uri", "data:image/png;base64," + base64(read_file_bytes(dir / "t.png"))}}})},
+        {"images", json::array({{{"uri", "data:image/png;base64," +
+                                             base64(read_file_bytes(dir / "t.png"))}}})},
         {"nodes", json::array({{{"mesh", 0}}})},
         {"scenes", json::array({{{"nodes", {0}}}})},
         {"scene", 0}};
@@ -335,7 +358,9 @@ TEST(GltfLoad, InvalidLsfMaterialNamesTheField) {
     Asset in;
     in.mesh = make_slab(Vec3f(1, 1, 1));
     write_gltf(dir / "m.gltf", in);
-    edit_gltf(dir / "m.gltf", [](json& j) { j["materials"][0]["extras"]["lsf"]["mfp_mm"] = {1.0, -2.0, 3.0}; });
+    edit_gltf(dir / "m.gltf", [](json& j) {
+        j["materials"][0]["extras"]["lsf"]["mfp_mm"] = {1.0, -2.0, 3.0};
+    });
     std::string msg = error_of([&] { load_asset(dir / "m.gltf"); });
     EXPECT_CONTAINS(msg, "m.gltf:materials[0].extras.lsf.mfp_mm");
     EXPECT_CONTAINS(msg, "positive");
@@ -485,11 +510,11 @@ Mesh two_triangle_quad() {
 
 TEST(FinalizeMesh, DropsAndCountsDegenerateTriangles) {
     Mesh m = two_triangle_quad();
-    m.positions.push_back({2, 0, 0});           // collinear with 0 and 1
-    m.triangles.push_back({0, 1, 4});           // zero area
-    m.triangles.push_back({2, 2, 3});           // repeated index
-    m.positions.push_back({0, 0, 0});           // duplicate of vertex 0
-    m.triangles.push_back({0, 5, 1});           // zero area through a coincident vertex
+    m.positions.push_back({2, 0, 0});  // collinear with 0 and 1
+    m.triangles.push_back({0, 1, 4});  // zero area
+    m.triangles.push_back({2, 2, 3});  // repeated index
+    m.positions.push_back({0, 0, 0});  // duplicate of vertex 0
+    m.triangles.push_back({0, 5, 1});  // zero area through a coincident vertex
     AssetReport r;
     finalize_mesh(m, r, "q");
     EXPECT_EQ(r.dropped_degenerate_triangles, 3);
@@ -515,7 +540,8 @@ TEST(FinalizeMesh, ValidationNamesFileAndElement) {
     Mesh m = two_triangle_quad();
     m.positions[2].y() = std::nanf("");
     AssetReport r;
-    EXPECT_CONTAINS(error_of([&] { finalize_mesh(m, r, "head.obj"); }), "head.obj: vertex 2: position is NaN");
+    EXPECT_CONTAINS(error_of([&] { finalize_mesh(m, r, "head.obj"); }),
+                    "head.obj: vertex 2: position is NaN");
     m = two_triangle_quad();
     m.triangles[1][2] = 9001;
     EXPECT_CONTAINS(error_of([&] { finalize_mesh(m, r, "x.gltf"); }),
@@ -548,9 +574,14 @@ TEST(MaterialJson, RoundTripsAndKeepsAbsentFields) {
     const Material partial = material_from_json(json{{"ior", 1.33}}, m, "t");
     EXPECT_EQ(partial.type, "ggx");
     EXPECT_FLOAT_EQ(partial.ior, 1.33f);
-    EXPECT_CONTAINS(error_of([&] { material_from_json(json{{"roughness", 2}}, m, "s.json:material"); }),
+    EXPECT_CONTAINS(error_of([&] {
+                        material_from_json(json{{"roughness", 2}}, m, "s.json:material");
+                    }),
                     "s.json:material.roughness");
-    EXPECT_CONTAINS(error_of([&] { material_from_json(json{{"albedo", {1, 2}}}, m, "w"); }), "w.albedo");
+    EXPECT_CONTAINS(error_of([&] {
+                        material_from_json(json{{"albedo", {1, 2}}}, m, "w");
+                    }),
+                    "w.albedo");
 }
 
 }  // namespace

@@ -25,7 +25,9 @@ double surface_area(const Mesh& m) {
     double a = 0.0;
     for (const Vec3i& t : m.triangles) {
         const Vec3d p0 = m.positions[t[0]].cast<double>();
-        a += 0.5 * (m.positions[t[1]].cast<double>() - p0).cross(m.positions[t[2]].cast<double>() - p0).norm();
+        a += 0.5 * (m.positions[t[1]].cast<double>() - p0)
+                       .cross(m.positions[t[2]].cast<double>() - p0)
+                       .norm();
     }
     return a;
 }
@@ -35,7 +37,8 @@ double signed_volume(const Mesh& m) {
     double v = 0.0;
     for (const Vec3i& t : m.triangles)
         v += m.positions[t[0]].cast<double>().dot(
-                 m.positions[t[1]].cast<double>().cross(m.positions[t[2]].cast<double>())) / 6.0;
+                 m.positions[t[1]].cast<double>().cross(m.positions[t[2]].cast<double>())) /
+             6.0;
     return v;
 }
 
@@ -44,7 +47,8 @@ double signed_volume(const Mesh& m) {
 void expect_tangent_convention(const Mesh& m, const char* name) {
     int checked = 0;
     for (const Vec3i& t : m.triangles) {
-        const Vec3f e1 = m.positions[t[1]] - m.positions[t[0]], e2 = m.positions[t[2]] - m.positions[t[0]];
+        const Vec3f e1 = m.positions[t[1]] - m.positions[t[0]],
+                    e2 = m.positions[t[2]] - m.positions[t[0]];
         const Vec2f d1 = m.uvs[t[1]] - m.uvs[t[0]], d2 = m.uvs[t[2]] - m.uvs[t[0]];
         const float det = d1.x() * d2.y() - d2.x() * d1.y();
         if (std::abs(det) < 1e-12f) continue;
@@ -67,7 +71,8 @@ void expect_unit_frames(const Mesh& m, const char* name) {
     for (size_t i = 0; i < m.positions.size(); ++i) {
         EXPECT_NEAR(m.normals[i].norm(), 1.0f, kFrameTol) << name << " vertex " << i;
         EXPECT_NEAR(m.tangents[i].head<3>().norm(), 1.0f, kFrameTol) << name << " vertex " << i;
-        EXPECT_NEAR(m.tangents[i].head<3>().dot(m.normals[i]), 0.0f, kFrameTol) << name << " vertex " << i;
+        EXPECT_NEAR(m.tangents[i].head<3>().dot(m.normals[i]), 0.0f, kFrameTol)
+            << name << " vertex " << i;
         EXPECT_EQ(m.tangents[i].w(), 1.0f) << name << " vertex " << i;
     }
 }
@@ -100,7 +105,11 @@ TEST(UvSphere, UvsAreLongitudeLatitude) {
 
 TEST(ProceduralMesh, ClosedOutwardFacingAndNonDegenerate) {
     const float r = 0.1f;
-    struct Case { const char* name; Mesh mesh; double volume; };
+    struct Case {
+        const char* name;
+        Mesh mesh;
+        double volume;
+    };
     const Vec3f size(0.2f, 0.05f, 0.1f);
     Case cases[] = {{"uv sphere", make_uv_sphere(r, 64, 32), 4.0 / 3.0 * kPi * r * r * r},
                     {"icosphere", make_icosphere(r, 4), 4.0 / 3.0 * kPi * r * r * r},
@@ -112,14 +121,16 @@ TEST(ProceduralMesh, ClosedOutwardFacingAndNonDegenerate) {
         EXPECT_EQ(report.dropped_degenerate_triangles, 0) << c.name;
         EXPECT_EQ(report.open_boundary_edges, 0) << c.name << ": seams must weld shut";
         EXPECT_EQ(report.non_manifold_edges, 0) << c.name;
-        EXPECT_FALSE(report.generated_normals || report.generated_uvs || report.generated_tangents) << c.name;
+        EXPECT_FALSE(report.generated_normals || report.generated_uvs || report.generated_tangents)
+            << c.name;
         // Inscribed polyhedra lose a little volume; 64 x 32 and 4 subdivisions lose < 0.5%.
         const double v = signed_volume(m);
         EXPECT_GT(v, 0.0) << c.name << ": faces must point outwards";
         EXPECT_LE(v, c.volume * (1.0 + 1e-6)) << c.name;
         EXPECT_GT(v, c.volume * 0.995) << c.name;
         for (const Vec3i& t : m.triangles) {
-            const Vec3f ng = (m.positions[t[1]] - m.positions[t[0]]).cross(m.positions[t[2]] - m.positions[t[0]]);
+            const Vec3f ng = (m.positions[t[1]] - m.positions[t[0]])
+                                 .cross(m.positions[t[2]] - m.positions[t[0]]);
             EXPECT_GT(ng.dot(m.normals[t[0]]), 0.0f) << c.name << ": winding agrees with normals";
         }
     }
@@ -147,7 +158,8 @@ TEST(ProceduralMesh, PlaneIsOpenWithBoundaryCount) {
     EXPECT_EQ(report.open_boundary_edges, 4 * k);
     EXPECT_NEAR(surface_area(m), 0.4 * 0.2, 1e-7);
     for (const Vec3i& t : m.triangles) {
-        const Vec3f ng = (m.positions[t[1]] - m.positions[t[0]]).cross(m.positions[t[2]] - m.positions[t[0]]);
+        const Vec3f ng =
+            (m.positions[t[1]] - m.positions[t[0]]).cross(m.positions[t[2]] - m.positions[t[0]]);
         EXPECT_GT(ng.y(), 0.0f);
     }
     expect_unit_frames(m, "plane");
@@ -170,8 +182,8 @@ TEST(ProceduralMesh, GeneratedTangentsMatchAnalytic) {
     // to these bounds.
     const float kInteriorCosTol = std::cos(1.0f * float(kPi) / 180.0f);
     const float kSeamCosTol = std::cos(3.5f * float(kPi) / 180.0f);
-    for (const auto& [analytic, max_abs_y] :
-         {std::pair{make_uv_sphere(0.1f, 64, 32), 0.999f}, std::pair{make_icosphere(0.1f, 4), 0.7f}}) {
+    for (const auto& [analytic, max_abs_y] : {std::pair{make_uv_sphere(0.1f, 64, 32), 0.999f},
+                                              std::pair{make_icosphere(0.1f, 4), 0.7f}}) {
         Mesh generated = analytic;
         generated.tangents.clear();
         AssetReport report;
@@ -216,7 +228,8 @@ TEST(ProceduralAsset, BuildsSceneKindsAndRejectsBadInput) {
     const Asset sphere = make_procedural_asset("sphere", 0.1f, Vec3f::Ones(), "scene.json:asset");
     EXPECT_TRUE(sphere.is_closed());
     EXPECT_NEAR(sphere.bounds().max().y(), 0.1f, kPositionTol);
-    const Asset slab = make_procedural_asset("slab", 0.0f, Vec3f(0.1f, 0.02f, 0.1f), "scene.json:asset");
+    const Asset slab =
+        make_procedural_asset("slab", 0.0f, Vec3f(0.1f, 0.02f, 0.1f), "scene.json:asset");
     EXPECT_NEAR(slab.bounds().sizes().y(), 0.02f, kPositionTol);
     EXPECT_FALSE(make_procedural_asset("plane", 0.0f, Vec3f(1, 0, 1), "s").is_closed());
     try {

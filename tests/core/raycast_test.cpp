@@ -133,7 +133,8 @@ TEST(RayScene, OcclusionAgreesWithIntersectAndRespectsTmax) {
         EXPECT_GT(far.ng.dot(ray.d), 0.0f);  // leaving through the back face
     }
     // From inside, every direction is blocked.
-    for (int i = 0; i < 200; ++i) EXPECT_TRUE(s.scene.occluded(Ray{Vec3f(0.1f, 0, 0), random_unit(rng)}));
+    for (int i = 0; i < 200; ++i)
+        EXPECT_TRUE(s.scene.occluded(Ray{Vec3f(0.1f, 0, 0), random_unit(rng)}));
 }
 
 TEST(RayScene, BatchesMatchSingleRays) {

@@ -59,8 +59,9 @@ bool ray_hits_sphere(const Vec3f& o, const Vec3f& d, const Vec3f& c, float r) {
 
 TEST(VisibilityCache, ConvexMeshSeesItsWholeUpperHemisphere) {
     const float sin_margin = std::sin(kTangentMarginDeg * float(kPi) / 180.0f);
-    for (const Mesh& mesh : {finalized(make_icosphere(0.1f, 3)), finalized(make_uv_sphere(0.1f, 32, 16)),
-                             finalized(make_slab(Vec3f(0.2f, 0.05f, 0.1f)))}) {
+    for (const Mesh& mesh :
+         {finalized(make_icosphere(0.1f, 3)), finalized(make_uv_sphere(0.1f, 32, 16)),
+          finalized(make_slab(Vec3f(0.2f, 0.05f, 0.1f)))}) {
         const RayScene scene(mesh);
         const VisibilityCache cache = build_visibility_cache(scene, mesh, kCandidates);
         ASSERT_EQ(cache.vertex_count(), int(mesh.vertex_count()));
@@ -73,8 +74,8 @@ TEST(VisibilityCache, ConvexMeshSeesItsWholeUpperHemisphere) {
                 if (cos_theta <= 0.0f) {
                     ASSERT_FALSE(cache.visible(v, c)) << "below the horizon must be 0";
                 } else if (cos_theta > sin_margin) {
-                    ASSERT_TRUE(cache.visible(v, c)) << "vertex " << v << " candidate " << c
-                                                     << " cos " << cos_theta;
+                    ASSERT_TRUE(cache.visible(v, c))
+                        << "vertex " << v << " candidate " << c << " cos " << cos_theta;
                     ++checked;
                 }
             }
@@ -156,7 +157,8 @@ TEST(VisibilityCache, InterpolatesBarycentricallyAndCountsBits) {
 }
 
 TEST(VisibilityCache, RawWordsRoundTripAndAreValidated) {
-    const Mesh mesh = finalized(merged(make_icosphere(0.1f, 2), make_icosphere(0.1f, 2), Vec3f(0.25f, 0, 0)));
+    const Mesh mesh =
+        finalized(merged(make_icosphere(0.1f, 2), make_icosphere(0.1f, 2), Vec3f(0.25f, 0, 0)));
     const RayScene scene(mesh);
     const VisibilityCache cache = build_visibility_cache(scene, mesh, 100);
     const std::vector<uint64_t> words(cache.words().begin(), cache.words().end());
@@ -174,8 +176,8 @@ TEST(VisibilityCache, RawWordsRoundTripAndAreValidated) {
 }
 
 TEST(VisibilityCache, BuildIsDeterministicAcrossThreadCounts) {
-    const Mesh mesh = finalized(merged(make_uv_sphere(0.1f, 24, 12), make_slab(Vec3f(0.5f, 0.02f, 0.5f)),
-                                       Vec3f(0, -0.12f, 0)));
+    const Mesh mesh = finalized(merged(make_uv_sphere(0.1f, 24, 12),
+                                       make_slab(Vec3f(0.5f, 0.02f, 0.5f)), Vec3f(0, -0.12f, 0)));
     const RayScene scene(mesh);
     const VisibilityCache all = build_visibility_cache(scene, mesh, 256);
     VisibilityCache one;
