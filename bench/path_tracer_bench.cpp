@@ -73,7 +73,8 @@ void crossing(const std::vector<ConvergenceStep>& ladder, double target, double*
         const ConvergenceStep& a = ladder[i - 1];
         const ConvergenceStep& b = ladder[i];
         const double t = (target - a.psnr) / std::max(b.psnr - a.psnr, 1e-9);
-        *spp = std::exp(std::log(double(a.spp)) + t * (std::log(double(b.spp)) - std::log(double(a.spp))));
+        *spp = std::exp(std::log(double(a.spp)) +
+                        t * (std::log(double(b.spp)) - std::log(double(a.spp))));
         // Render time is proportional to spp; scale from the step above.
         *seconds = b.seconds * (*spp / b.spp);
         return;
@@ -116,11 +117,16 @@ PathTracerBenchResult run_path_tracer_bench(const PathTracerBenchOptions& o) {
     r.width = camera.width;
     r.height = camera.height;
     r.triangles = int64_t(asset.mesh.triangle_count());
-    r.threads = int(tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
+    r.threads =
+        int(tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
 
     data::RenderSettings s;
     s.spp = o.spp;
     s.seed = o.seed;
+    s.channel_split = o.channel_split;
+    r.channel_split = o.channel_split;
+    s.diffuse_exit = o.diffuse_exit;
+    r.diffuse_exit = o.diffuse_exit;
     s.progress = false;
     {
         const data::PathTracer tracer(asset, env, s);
@@ -173,6 +179,8 @@ nlohmann::json to_json(const PathTracerBenchResult& r) {
                         {"triangles", r.triangles},
                         {"threads", r.threads},
                         {"spp", r.spp},
+                        {"channel_split", r.channel_split},
+                        {"diffuse_exit", r.diffuse_exit},
                         {"seconds", r.seconds},
                         {"paths_per_second", r.paths_per_second},
                         {"rays_per_second", r.rays_per_second},
@@ -187,8 +195,8 @@ nlohmann::json to_json(const PathTracerBenchResult& r) {
     if (!r.ladder.empty()) {
         nlohmann::json ladder = nlohmann::json::array();
         for (const ConvergenceStep& s : r.ladder)
-            ladder.push_back({{"spp", s.spp}, {"seconds", s.seconds}, {"psnr", s.psnr},
-                              {"ssim", s.ssim}});
+            ladder.push_back(
+                {{"spp", s.spp}, {"seconds", s.seconds}, {"psnr", s.psnr}, {"ssim", s.ssim}});
         j["convergence"] = {{"reference_spp", r.reference_spp},
                             {"reference_seconds", r.reference_seconds},
                             {"ladder", ladder},
@@ -205,9 +213,8 @@ std::string to_text(const PathTracerBenchResult& r) {
         "path-tracer: {} ({}), {} x {}, {} triangles, {} spp, {} threads\n"
         "  all cores : {:.3g} paths/s, {:.3g} rays/s ({:.1f} rays/path), {:.2f} s; "
         "{:.3g} paths per CPU-second\n",
-        r.scene, r.material, r.width, r.height, r.triangles, r.spp, r.threads,
-        r.paths_per_second, r.rays_per_second, r.rays_per_path, r.seconds,
-        r.paths_per_cpu_second);
+        r.scene, r.material, r.width, r.height, r.triangles, r.spp, r.threads, r.paths_per_second,
+        r.rays_per_second, r.rays_per_path, r.seconds, r.paths_per_cpu_second);
     if (r.paths_per_second_one_core > 0)
         s += fmt::format("  one core  : {:.3g} paths/s, {:.3g} rays/s (all / one x{:.2f})\n",
                          r.paths_per_second_one_core, r.rays_per_second_one_core,

@@ -25,14 +25,16 @@
 namespace lsf::bench {
 
 struct PathTracerBenchOptions {
-    std::string scene;      // scene file; empty = procedural skin sphere
-    int spp = 16;           // throughput render
-    int width = 0;          // > 0 overrides the scene camera's size (keeps the aspect if
-    int height = 0;         //   only one is given)
+    std::string scene;        // scene file; empty = procedural skin sphere
+    int spp = 16;             // throughput render
+    int width = 0;            // > 0 overrides the scene camera's size (keeps the aspect if
+    int height = 0;           //   only one is given)
     bool single_core = true;  // also measure on one core
     bool convergence = false;
     int reference_spp = 4096;
     uint64_t seed = 1;
+    bool channel_split = false;  // RenderSettings::channel_split (subsurface)
+    bool diffuse_exit = true;    // RenderSettings::diffuse_exit (subsurface)
 };
 
 struct ConvergenceStep {
@@ -49,11 +51,13 @@ struct PathTracerBenchResult {
     int64_t triangles = 0;
     int threads = 0;
     int spp = 0;
+    bool channel_split = false;
+    bool diffuse_exit = true;
     double seconds = 0.0;
     double paths_per_second = 0.0;  // all cores
     double rays_per_second = 0.0;
     double rays_per_path = 0.0;
-    double cpu_seconds = 0.0;         // process CPU time of the all-cores render (user + sys)
+    double cpu_seconds = 0.0;           // process CPU time of the all-cores render (user + sys)
     double paths_per_cpu_second = 0.0;  // machine-load independent: paths / cpu_seconds
     double paths_per_second_one_core = 0.0;  // 0 when not measured
     double rays_per_second_one_core = 0.0;

@@ -17,8 +17,10 @@ struct Opts {
 
 int run(const Opts& o) {
     const lsf::bench::PathTracerBenchResult r = lsf::bench::run_path_tracer_bench(o.bench);
-    if (o.json) fmt::print("{}\n", lsf::bench::to_json(r).dump());
-    else fmt::print("{}", lsf::bench::to_text(r));
+    if (o.json)
+        fmt::print("{}\n", lsf::bench::to_json(r).dump());
+    else
+        fmt::print("{}", lsf::bench::to_text(r));
     return 0;
 }
 
@@ -41,6 +43,10 @@ lsf::cli::Registrar reg(
                        "Samples per pixel of the convergence reference (default 4096)")
             ->check(CLI::Range(4, 1 << 20));
         app.add_option("--seed", opts->bench.seed, "Seed");
+        app.add_flag("--glossy-exit", [opts](int64_t) { opts->bench.diffuse_exit = false; },
+                     "Subsurface: walks leave through the rough dielectric (the old exit)");
+        app.add_flag("--channel-split", opts->bench.channel_split,
+                     "Subsurface: one path per channel per sample instead of one spectral-MIS path");
         app.add_flag("--json", opts->json, "Print one JSON object on stdout");
         return [opts]() { return run(*opts); };
     });

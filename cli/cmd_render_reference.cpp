@@ -19,8 +19,8 @@
 #include "datasets-synthetic/path_tracer.h"
 
 #include <fmt/format.h>
-#include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
+#include <nlohmann/json.hpp>
 
 #include <cmath>
 #include <filesystem>
@@ -38,6 +38,8 @@ struct Opts {
     bool aov = false;
     bool json = false;
     bool no_compensation = false;
+    bool channel_split = false;
+    bool glossy_exit = false;
 };
 
 // Beauty R, G, B followed by the AOV channels.
@@ -64,6 +66,8 @@ int run(Opts o) {
     const lsf::SceneDesc scene = lsf::load_scene_file(o.scene);
     o.settings.aovs = true;  // the mask sets the preview exposure; written only with --aov
     o.settings.energy_compensation = !o.no_compensation;
+    o.settings.channel_split = o.channel_split;
+    o.settings.diffuse_exit = !o.glossy_exit;
     const lsf::data::RenderResult r = lsf::data::render_reference(scene, o.settings);
 
     if (!out.parent_path().empty()) fs::create_directories(out.parent_path());
@@ -136,6 +140,10 @@ lsf::cli::Registrar reg(
                      "to the EXR");
         app.add_flag("--no-energy-compensation", o->no_compensation,
                      "Leave the rough dielectric's single-scattering energy loss uncompensated");
+        app.add_flag("--glossy-exit", o->glossy_exit,
+                     "Subsurface: walks leave through the rough dielectric instead of a diffuse exit");
+        app.add_flag("--channel-split", o->channel_split,
+                     "Subsurface: one path per channel per sample instead of one spectral-MIS path");
         app.add_flag("--json", o->json, "Print one JSON object on stdout");
         return [o]() { return run(*o); };
     });

@@ -42,6 +42,7 @@
 #include "core/shading/lambert.h"
 #include "core/shading/scalar.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace lsf::data {
@@ -131,8 +132,8 @@ struct PlasticBsdf {
         if (!(ci > 0.0f) || !(co > 0.0f)) return e;
         const float spec = shading::ggx_brdf_dielectric<float>(wi, wo, n, alpha, ior);
         const float base = (1.0f - shading::fresnel_dielectric(co, ior));
-        e.f_cos = (Vec3f::Constant(spec) + base * shading::lambert_brdf<float>(albedo, ci, co)) *
-                  ci;
+        e.f_cos =
+            (Vec3f::Constant(spec) + base * shading::lambert_brdf<float>(albedo, ci, co)) * ci;
         const float ps = specular_probability(co);
         e.pdf = ps * shading::ggx_reflection_pdf<float>(wo, wi, n, alpha) +
                 (1.0f - ps) * ci * float(kInvPi);
@@ -187,8 +188,8 @@ struct RoughDielectricBsdf {
             // Reflection: h = normalize(wo + wi); pdf = F D_wo(h) / (4 wo.h) = F G1 D / (4 co).
             const Vec3f h = normalize<float>(Vec3f(wo_l + wi_l));
             const float F = fresnel_dielectric(wo_l.dot(h), eta);
-            e.f_cos = Vec3f::Constant(
-                scale * ggx_brdf<float>(wi_l, wo_l, Vec3f(0, 0, 1), alpha, F) * ci);
+            e.f_cos =
+                Vec3f::Constant(scale * ggx_brdf<float>(wi_l, wo_l, Vec3f(0, 0, 1), alpha, F) * ci);
             e.pdf = F * G1o * ggx_D(h[2], alpha) / (4.0f * co);
             return e;
         }
@@ -255,6 +256,62 @@ struct RoughDielectricBsdf {
         const float G2 = ggx_G2(std::abs(wi_l[2]), co, alpha);
         s.weight = Vec3f::Constant(scale * G2 / G1o);
         s.wi = frame.to_world(wi_l).normalized();
+        return s;
+    }
+};
+
+// ---- Diffuse exit (the boundary seen from inside a random walk) ------------------------------
+
+// Internal diffuse Fresnel reflectance of a boundary with relative index eta = n_inside /
+// n_outside: the fraction of isotropic radiance inside that the boundary reflects back (total
+// internal reflection included). Rational fit of Egan and Hilgeman, as used by Jensen et al.
+// 2001 ("A Practical Model for Subsurface Light Transport", eq. for F_dr): 0.0016 at eta = 1,
+// 0.53 at 1.4.
+inline float internal_diffuse_reflectance(float eta) {
+    const float r = -1.440f / (eta * eta) + 0.710f / eta + 0.668f + 0.0636f * eta;
+    return std::clamp(r, 0.0f, 1.0f);
+}
+
+// The boundary of a random walk seen from inside: reflect back into the medium with
+// probability R (cosine about n), else leave (cosine about -n). f = R / pi on wo's side and
+// (1 - R) / pi through, so every sample has weight 1 and the boundary conserves energy.
+//
+// Why not the rough dielectric from inside too: the walk arrives from a near-isotropic
+// direction, and its next-event estimate through a glossy GGX transmission lobe of a small
+// bright light (the sun, a softbox) is a rare, huge contribution: measured on a skin sphere in
+// a sun environment, 64-spp images held fireflies 25x the pixel mean and PSNR rose ~1 dB per
+// doubling of spp. Production random walks end the same way (a Lambertian exit; Cycles'
+// random walk, Chiang et al. 2016); the rough dielectric stays at the entry, where the
+// camera-side direction is not random and the specular reflection lives.
+struct DiffuseExitBsdf {
+    float reflectance = 0.0f;  // R in [0, 1]
+
+    BsdfEval eval(const Vec3f& wo, const Vec3f& wi, const Vec3f& n) const {
+        BsdfEval e;
+        if (!(n.dot(wo) > 0.0f)) return e;
+        const float ci = n.dot(wi);
+        const float lobe = ci > 0.0f ? reflectance : 1.0f - reflectance;
+        const float p = lobe * std::abs(ci) * float(kInvPi);
+        e.f_cos = Vec3f::Constant(p);
+        e.pdf = p;
+        return e;
+    }
+    BsdfSample sample(const Vec3f& wo, const Vec3f& n, const Vec2f& u, float u_lobe) const {
+        BsdfSample s;
+        if (!(n.dot(wo) > 0.0f)) return s;
+        const bool reflect = u_lobe < reflectance;
+        Vec3f wi = shading::frame_from_normal<float>(n).to_world(sample_cosine_hemisphere(u));
+        const float c = wi.dot(n);
+        if (!(c > 0.0f)) return s;
+        if (!reflect) wi = -wi;
+        s.wi = wi;
+        s.pdf = (reflect ? reflectance : 1.0f - reflectance) * c * float(kInvPi);
+        if (!(s.pdf > 0.0f)) {
+            s.pdf = 0.0f;
+            return s;
+        }
+        s.weight = Vec3f::Ones();
+        s.transmission = !reflect;
         return s;
     }
 };

@@ -104,9 +104,9 @@ struct SceneData {
 
 // The shading quantities at a hit.
 struct SurfacePoint {
-    Vec3f p;       // position, m
-    Vec3f ng;      // unit geometric normal as wound
-    Vec3f ns;      // unit shading normal (vertex normals + normal map), not yet side-flipped
+    Vec3f p;   // position, m
+    Vec3f ng;  // unit geometric normal as wound
+    Vec3f ns;  // unit shading normal (vertex normals + normal map), not yet side-flipped
     Vec2f uv;
     Vec3f albedo;  // material albedo x albedo map, clamped to [0, 1]
     float alpha;   // GGX alpha
@@ -182,31 +182,42 @@ struct VertexBsdf {
     LambertBsdf lambert;
     PlasticBsdf plastic;
     RoughDielectricBsdf dielectric;
+    DiffuseExitBsdf exit;
+    bool diffuse_exit = false;  // subsurface, seen from inside: `exit` replaces `dielectric`
 
     BsdfEval eval(const Vec3f& wo, const Vec3f& wi, const Vec3f& n) const {
+        if (diffuse_exit) return exit.eval(wo, wi, n);
         switch (kind) {
-            case MaterialKind::Lambert: return lambert.eval(wo, wi, n);
-            case MaterialKind::Plastic: return plastic.eval(wo, wi, n);
-            case MaterialKind::Subsurface: return dielectric.eval(wo, wi, n);
+            case MaterialKind::Lambert:
+                return lambert.eval(wo, wi, n);
+            case MaterialKind::Plastic:
+                return plastic.eval(wo, wi, n);
+            case MaterialKind::Subsurface:
+                return dielectric.eval(wo, wi, n);
         }
         return {};
     }
     BsdfSample sample(const Vec3f& wo, const Vec3f& n, const Vec2f& u, float u_lobe) const {
+        if (diffuse_exit) return exit.sample(wo, n, u, u_lobe);
         switch (kind) {
-            case MaterialKind::Lambert: return lambert.sample(wo, n, u, u_lobe);
-            case MaterialKind::Plastic: return plastic.sample(wo, n, u, u_lobe);
-            case MaterialKind::Subsurface: return dielectric.sample(wo, n, u, u_lobe);
+            case MaterialKind::Lambert:
+                return lambert.sample(wo, n, u, u_lobe);
+            case MaterialKind::Plastic:
+                return plastic.sample(wo, n, u, u_lobe);
+            case MaterialKind::Subsurface:
+                return dielectric.sample(wo, n, u, u_lobe);
         }
         return {};
     }
 };
 
-// Radiance along `ray` (a camera ray) by one path sample.
-Vec3f trace_path(const SceneData& sc, Ray ray, Pcg32& rng, PathStats& counters) {
+// Radiance along `ray` (a camera ray) by one path sample whose throughput starts at beta0.
+Vec3f trace_path(const SceneData& sc, Ray ray, Pcg32& rng, PathStats& counters,
+                 const Vec3f& beta0) {
     const RenderSettings& settings = sc.settings;
     const Material& material = sc.asset.material;
     Vec3f L = Vec3f::Zero();
-    Vec3f beta = Vec3f::Ones();  // path throughput
+    Vec3f beta = beta0;          // path throughput
     bool inside = false;         // in the medium of a subsurface material
     Medium medium;
     // Density of the BSDF sample that produced `ray`, for MIS against environment sampling
@@ -263,7 +274,8 @@ Vec3f trace_path(const SceneData& sc, Ray ray, Pcg32& rng, PathStats& counters) 
             beta = beta.cwiseProduct(Tr) / p_reach;
         } else if (!hit.valid()) {
             const Vec3f Le = sc.env.eval(ray.d);
-            const float mis = prev_mis ? power_heuristic(prev_pdf, sc.env_sampler.pdf(ray.d)) : 1.0f;
+            const float mis =
+                prev_mis ? power_heuristic(prev_pdf, sc.env_sampler.pdf(ray.d)) : 1.0f;
             L += mis * beta.cwiseProduct(Le);
             break;
         }
@@ -276,15 +288,18 @@ Vec3f trace_path(const SceneData& sc, Ray ray, Pcg32& rng, PathStats& counters) 
         Vec3f ns = sp.ns.dot(ng) >= 0.0f ? sp.ns : Vec3f(-sp.ns);
         if (!(ns.dot(wo) > 0.0f)) ns = ng;  // shading normal facing away from the viewer
 
-        VertexBsdf bsdf{sc.kind,
-                        LambertBsdf{sp.albedo},
+        VertexBsdf bsdf{sc.kind, LambertBsdf{sp.albedo},
                         PlasticBsdf{sp.albedo, sp.alpha, material.ior},
                         RoughDielectricBsdf{sp.alpha, inside ? 1.0f / material.ior : material.ior}};
         const bool subsurface = sc.kind == MaterialKind::Subsurface;
         const bool delta = subsurface && bsdf.dielectric.index_matched();
-        if (subsurface && sc.dielectric_albedo)  // energy compensation, 1 / E(wo)
+        if (subsurface && inside && !delta && settings.diffuse_exit) {
+            bsdf.diffuse_exit = true;
+            bsdf.exit.reflectance = internal_diffuse_reflectance(material.ior);
+        } else if (subsurface && sc.dielectric_albedo) {  // energy compensation, 1 / E(wo)
             bsdf.dielectric.scale =
                 1.0f / sc.dielectric_albedo->albedo(ns.dot(wo), sp.alpha, inside);
+        }
 
         // Next-event estimation of the environment, MIS against BSDF sampling. Light reaches
         // an outside vertex by reflection and an inside (exit) vertex by refraction.
@@ -335,13 +350,22 @@ Vec3f trace_path(const SceneData& sc, Ray ray, Pcg32& rng, PathStats& counters) 
     return L;
 }
 
+// One camera sample: one RGB path, or with channel_split one single-channel path per channel
+// (see the header's "Noise"), which sum to the same expectation.
+Vec3f trace_sample(const SceneData& sc, const Ray& ray, Pcg32& rng, PathStats& counters) {
+    if (!(sc.settings.channel_split && sc.kind == MaterialKind::Subsurface))
+        return trace_path(sc, ray, rng, counters, Vec3f::Ones());
+    Vec3f L = Vec3f::Zero();
+    for (int c = 0; c < 3; ++c) L += trace_path(sc, ray, rng, counters, Vec3f::Unit(c));
+    return L;
+}
+
 // Geometry buffers from the pixel-centre rays (see the header for the channels).
 Image render_aovs(const SceneData& sc, const Camera& camera, int64_t* rays) {
     static const std::vector<std::string> kNames = {
-        "position.X",   "position.Y",   "position.Z", "normal_geo.X", "normal_geo.Y",
-        "normal_geo.Z", "normal.X",     "normal.Y",   "normal.Z",     "uv.U",
-        "uv.V",         "albedo.R",     "albedo.G",   "albedo.B",     "mask.Y",
-        "depth.Z"};
+        "position.X", "position.Y", "position.Z", "normal_geo.X", "normal_geo.Y", "normal_geo.Z",
+        "normal.X",   "normal.Y",   "normal.Z",   "uv.U",         "uv.V",         "albedo.R",
+        "albedo.G",   "albedo.B",   "mask.Y",     "depth.Z"};
     Image aov(camera.width, camera.height, int(kNames.size()), 0.0f);
     aov.channel_names = kNames;
     const CameraBasis basis = camera.basis();
@@ -426,7 +450,7 @@ const RenderSettings& PathTracer::settings() const { return impl_->scene.setting
 Vec3f PathTracer::radiance(const Ray& ray, uint64_t seed, PathStats* stats) const {
     Pcg32 rng(seed);
     PathStats local;
-    const Vec3f L = trace_path(impl_->scene, ray, rng, stats ? *stats : local);
+    const Vec3f L = trace_sample(impl_->scene, ray, rng, stats ? *stats : local);
     return L;
 }
 
@@ -459,9 +483,8 @@ RenderResult PathTracer::render(const Camera& camera) const {
                 for (int x = 0; x < W; ++x) {
                     Pcg32 rng(sample_seed(settings.seed, uint32_t(x), uint32_t(y), uint32_t(s)));
                     const Vec2f j = rng.uniform2();
-                    const Ray ray =
-                        camera.generate_ray(basis, float(x) + j[0], float(y) + j[1]);
-                    const Vec3f L = trace_path(sc, ray, rng, counters);
+                    const Ray ray = camera.generate_ray(basis, float(x) + j[0], float(y) + j[1]);
+                    const Vec3f L = trace_sample(sc, ray, rng, counters);
                     if (!L.allFinite()) {
                         ++bad;
                         continue;
@@ -505,7 +528,6 @@ RenderResult PathTracer::render(const Camera& camera) const {
                       settings.max_walk_steps);
     return result;
 }
-
 
 RenderResult render_reference(const Asset& asset, const EnvMap& env, const Camera& camera,
                               const RenderSettings& settings) {

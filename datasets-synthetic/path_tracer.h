@@ -24,10 +24,15 @@
 // channel chosen with probability proportional to the path throughput, and weighted by the
 // one-sample (balance-heuristic) MIS density over the three channels ("spectral MIS",
 // Chiang et al. 2016; Wilkie et al. 2014's hero-wavelength idea for RGB). A flight that
-// reaches the boundary meets the rough dielectric from inside: internal reflection (incl. total
-// internal reflection) continues the walk, refraction leaves the medium. Exit points do
-// next-event estimation of the environment through the refracting boundary (MIS with the
-// refraction sampling), which is what makes back-lit ears converge. A walk that escapes
+// reaches the boundary meets a diffuse exit (bsdfs.h DiffuseExitBsdf): it reflects back into
+// the medium with the internal diffuse Fresnel reflectance F_dr(ior) (0.53 at 1.4, total
+// internal reflection included), else it leaves with a cosine-distributed direction. The rough
+// dielectric is kept at the entry (where the camera-side direction is fixed and the specular
+// reflection lives); seen from inside, the walk's direction is near-isotropic and a glossy
+// exit lobe turns a small bright light into rare huge samples (RenderSettings::diffuse_exit =
+// false restores it, for comparison). Exit points do next-event estimation of the environment
+// through the boundary (MIS with the exit sampling), which is what makes back-lit ears
+// converge. A walk that escapes
 // through a hole of an open mesh leaks to the environment (counted).
 //
 // Vertices. Shading normals come from the vertex normals and the normal map (OpenGL
@@ -43,11 +48,16 @@
 // sample per pixel; `time_limit_s` stops after the last pass that fits (at least one), so every
 // pixel has the same spp and the image is unbiased for that spp.
 //
-// Noise. Skin converges slowly and with coloured speckle: the spectral MIS concentrates a
-// path's throughput in one channel (bounded by ~3x, but per-channel noise ~2x that of a grey
-// medium), and light reaching an exit point through the glossy transmission lobe of a small
-// bright light (a sun, a softbox) is a rare, large contribution. Measured on the demo head
-// (studio HDRI, 64 x 64): 24 dB PSNR at 256 spp against 1024 spp, +2.2 dB per doubling.
+// Noise. A spectral-MIS walk concentrates its throughput in one channel within a few
+// scattering events (in skin the red flight lengths are 2-5x the green and blue ones), so one
+// path carries mostly one colour at up to ~3x weight: coloured speckle at low spp.
+// RenderSettings::channel_split instead traces each camera sample as three paths that start
+// with the throughput of a single channel (beta = e_c); the spectral MIS then reduces to an
+// exact grey walk per channel, and the three add up to the RGB sample (same expectation).
+// Measured (lsf bench path-tracer --width 64 --height 64 --reference-spp 1024 --convergence,
+// skin sphere, sun): split costs 2.6x the time per spp for 2.3x less variance, no better per
+// second, so it is off by default. The diffuse exit is what matters: with the glossy exit the
+// same bench reached 17.7 dB at 256 spp; with it, 32 dB (+3 dB per doubling, as it must).
 //
 // Robustness. A sample with a non-finite value is dropped (counted in nonfinite_samples and
 // contributes 0); the output never holds NaN or Inf. Open meshes render with a warning that
@@ -76,15 +86,21 @@ struct SceneDesc;
 namespace lsf::data {
 
 struct RenderSettings {
-    int spp = 64;              // samples per pixel (the target; >= 1)
-    uint64_t seed = 0;         // image seed (same seed -> same image)
-    double time_limit_s = 0;   // > 0: stop after the last whole pass that fits (>= 1 pass)
-    int max_depth = 64;        // surface vertices per path (medium scattering not counted)
-    int rr_start_depth = 4;    // Russian roulette from this surface vertex on
-    int max_walk_steps = 4096; // medium scattering events per path (then the path ends)
+    int spp = 64;                     // samples per pixel (the target; >= 1)
+    uint64_t seed = 0;                // image seed (same seed -> same image)
+    double time_limit_s = 0;          // > 0: stop after the last whole pass that fits (>= 1 pass)
+    int max_depth = 64;               // surface vertices per path (medium scattering not counted)
+    int rr_start_depth = 4;           // Russian roulette from this surface vertex on
+    int max_walk_steps = 4096;        // medium scattering events per path (then the path ends)
     bool energy_compensation = true;  // rough dielectric scaled by 1 / E(wo) (dielectric_albedo.h)
-    bool aovs = false;         // also produce RenderResult::aovs
-    bool progress = true;      // progress bar on stderr (lsf::Progress rules)
+    // Subsurface materials: trace each camera sample as three single-channel paths (see
+    // "Noise" above) instead of one spectral-MIS path. Same expectation, less colour noise.
+    bool channel_split = false;
+    // Subsurface: the boundary seen from inside is a diffuse exit (bsdfs.h DiffuseExitBsdf)
+    // rather than the rough dielectric; see "Random walk" above.
+    bool diffuse_exit = true;
+    bool aovs = false;                // also produce RenderResult::aovs
+    bool progress = true;             // progress bar on stderr (lsf::Progress rules)
 };
 
 // Throws lsf::Error("render settings", ...) naming the bad field.
@@ -94,12 +110,12 @@ struct RenderResult {
     Image beauty;  // RGB linear radiance, mean over spp_done samples per pixel
     Image aovs;    // named channels (see the header comment); empty unless settings.aovs
     int spp_done = 0;
-    double seconds = 0.0;            // wall time of the sample passes
-    int64_t paths = 0;               // camera paths traced (= pixels x spp_done)
-    int64_t rays = 0;                // Embree queries (closest hit + occlusion)
-    int64_t nonfinite_samples = 0;   // dropped samples
-    int64_t truncated_walks = 0;     // paths ended by max_walk_steps
-    int64_t leaked_walks = 0;        // random walks that escaped through a hole
+    double seconds = 0.0;           // wall time of the sample passes
+    int64_t paths = 0;              // camera paths traced (= pixels x spp_done)
+    int64_t rays = 0;               // Embree queries (closest hit + occlusion)
+    int64_t nonfinite_samples = 0;  // dropped samples
+    int64_t truncated_walks = 0;    // paths ended by max_walk_steps
+    int64_t leaked_walks = 0;       // random walks that escaped through a hole
     double paths_per_second() const { return seconds > 0 ? double(paths) / seconds : 0.0; }
     double rays_per_second() const { return seconds > 0 ? double(rays) / seconds : 0.0; }
 };

@@ -2,6 +2,7 @@
 // Lambert sphere, 1/sqrt(spp) convergence, determinism across thread counts, subsurface
 // physics (albedo inversion, monotonic reflectance, thin vs thick transmission), and the
 // sampling / evaluation consistency of the rough dielectric boundary the ground truth rests on.
+#include "datasets-synthetic/path_tracer.h"
 #include "core/envmap.h"
 #include "core/error.h"
 #include "core/parallel.h"
@@ -9,7 +10,6 @@
 #include "datasets-synthetic/bsdfs.h"
 #include "datasets-synthetic/dielectric_albedo.h"
 #include "datasets-synthetic/medium.h"
-#include "datasets-synthetic/path_tracer.h"
 #include "datasets-synthetic/sampler.h"
 
 #include <gtest/gtest.h>
@@ -54,7 +54,8 @@ RenderSettings quiet_settings(int spp, uint64_t seed = 1) {
 }
 
 // A W x H environment whose pixel (i, j) is f(map direction of the pixel centre).
-template <typename F> EnvMap env_from_function(int W, int H, F&& f) {
+template <typename F>
+EnvMap env_from_function(int W, int H, F&& f) {
     Image image = Image::rgb(W, H);
     for (int j = 0; j < H; ++j)
         for (int i = 0; i < W; ++i)
@@ -103,9 +104,9 @@ TEST(Medium, VanDeHulstInversionRoundTrips) {
 
 // What sampling a BSDF for one wo looks like against its eval() (see check_sampling).
 struct SamplingCheck {
-    int valid = 0;        // samples with pdf > 0
-    int mismatches = 0;   // samples whose pdf / weight disagree with eval()
-    int side_errors = 0;  // `transmission` flag disagreeing with the side of wi
+    int valid = 0;                      // samples with pdf > 0
+    int mismatches = 0;                 // samples whose pdf / weight disagree with eval()
+    int side_errors = 0;                // `transmission` flag disagreeing with the side of wi
     Vec3d mean_weight = Vec3d::Zero();  // over all samples (invalid ones count 0)
     double pdf_integral = 0.0;          // of eval().pdf over the sphere
     double chi2 = 0.0;
@@ -142,9 +143,8 @@ SamplingCheck check_sampling(const Bsdf& bsdf, const Vec3f& wo, const Vec3f& n) 
         if (s.transmission != (s.wi.dot(n) < 0.0f)) ++c.side_errors;
         const BsdfEval e = bsdf.eval(wo, s.wi, n);
         const bool pdf_ok = std::abs(e.pdf - s.pdf) <= kConsistencyTol * s.pdf;
-        const bool w_ok =
-            e.pdf > 0.0f && ((e.f_cos / e.pdf - s.weight).cwiseAbs().maxCoeff() <=
-                             kConsistencyTol * std::max(1.0f, s.weight.maxCoeff()));
+        const bool w_ok = e.pdf > 0.0f && ((e.f_cos / e.pdf - s.weight).cwiseAbs().maxCoeff() <=
+                                           kConsistencyTol * std::max(1.0f, s.weight.maxCoeff()));
         if (!pdf_ok || !w_ok) ++c.mismatches;
         hist[bin_of(s.wi)] += 1.0;
     }
@@ -159,8 +159,7 @@ SamplingCheck check_sampling(const Bsdf& bsdf, const Vec3f& wo, const Vec3f& n) 
                     const double ct = -1.0 + (tb * kSub + a + 0.5) * dc;
                     const double phi = (pb * kSub + b + 0.5) * dp;
                     const double st = std::sqrt(std::max(0.0, 1.0 - ct * ct));
-                    const Vec3f wl(float(st * std::cos(phi)), float(st * std::sin(phi)),
-                                   float(ct));
+                    const Vec3f wl(float(st * std::cos(phi)), float(st * std::sin(phi)), float(ct));
                     p += bsdf.eval(wo, frame.to_world(wl), n).pdf * dc * dp;
                 }
             c.pdf_integral += p;
@@ -209,8 +208,8 @@ TEST(RoughDielectric, SamplingMatchesEvalAndPdf) {
         {0.1f, 1.4f, 0.3f},         // grazing, sharper lobe
     };
     for (const Case& c : cases) {
-        SCOPED_TRACE(::testing::Message() << "alpha " << c.alpha << " eta " << c.eta << " cos_o "
-                                          << c.cos_o);
+        SCOPED_TRACE(::testing::Message()
+                     << "alpha " << c.alpha << " eta " << c.eta << " cos_o " << c.cos_o);
         const SamplingCheck r =
             check_sampling(RoughDielectricBsdf{c.alpha, c.eta}, wo_at(c.cos_o), kTestNormal);
         // The expected weight is the directional albedo E = R + T (<= 1: the single-scattering
@@ -258,7 +257,8 @@ TEST(PathTracer, WhiteFurnaceLambertSphere) {
 
 // Mean over the mask of a sphere of a non-absorbing medium (albedo 1: single-scattering
 // albedo exactly 1) inside a rough dielectric, in a uniform environment.
-Vec3d medium_furnace(float roughness, const Vec3f& mfp_mm, bool compensation, int spp) {
+Vec3d medium_furnace(float roughness, const Vec3f& mfp_mm, bool compensation, int spp,
+                     bool diffuse_exit = true, bool channel_split = false) {
     Asset sphere = sphere_asset("skin", Vec3f::Ones());
     sphere.material.roughness = roughness;
     sphere.material.ior = 1.4f;
@@ -267,6 +267,8 @@ Vec3d medium_furnace(float roughness, const Vec3f& mfp_mm, bool compensation, in
     s.aovs = true;
     s.max_depth = 1000;  // internal reflections must not be cut off
     s.energy_compensation = compensation;
+    s.diffuse_exit = diffuse_exit;
+    s.channel_split = channel_split;
     const RenderResult r =
         render_reference(sphere, EnvMap::constant(Vec3f::Ones()), front_camera(24), s);
     EXPECT_EQ(r.truncated_walks, 0);
@@ -275,16 +277,30 @@ Vec3d medium_furnace(float roughness, const Vec3f& mfp_mm, bool compensation, in
 }
 
 TEST(PathTracer, WhiteFurnaceNonAbsorbingMediumInDielectric) {
-    // Skin's roughness 0.4 and ior 1.4: refraction in and out, internal and total internal
-    // reflection, all through the energy-compensated rough dielectric.
+    // Skin's roughness 0.4 and ior 1.4: refraction in through the energy-compensated rough
+    // dielectric, internal reflection and exit through the diffuse exit (the default).
     const Vec3d mean = medium_furnace(0.4f, Vec3f::Constant(20.0f), true, 16);
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(mean[k], 1.0, kFurnaceTol) << "channel " << k;
+}
+
+TEST(PathTracer, WhiteFurnaceNonAbsorbingMediumGlossyExit) {
+    // The same with the rough dielectric on both sides: refraction in and out, internal and
+    // total internal reflection, all energy-compensated.
+    const Vec3d mean = medium_furnace(0.4f, Vec3f::Constant(20.0f), true, 16, false);
     for (int k = 0; k < 3; ++k) EXPECT_NEAR(mean[k], 1.0, kFurnaceTol) << "channel " << k;
 }
 
 TEST(PathTracer, WhiteFurnaceNearSmoothDielectricNeedsNoCompensation) {
     // At roughness 0.1 (alpha 0.01) the microfacet model itself loses < 0.1%: this furnace
     // checks the transport alone (sampling, Jacobians, TIR), without the compensation table.
-    const Vec3d mean = medium_furnace(0.1f, Vec3f::Constant(20.0f), false, 16);
+    const Vec3d mean = medium_furnace(0.1f, Vec3f::Constant(20.0f), false, 16, false);
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(mean[k], 1.0, kFurnaceTol) << "channel " << k;
+}
+
+TEST(PathTracer, WhiteFurnaceChromaticMediumChannelSplitIsUnbiased) {
+    // One single-channel path per channel per sample: each is a grey walk, so far fewer spp
+    // reach the same standard error as the spectral MIS below.
+    const Vec3d mean = medium_furnace(0.1f, Vec3f(40.0f, 25.0f, 15.0f), true, 64, true, true);
     for (int k = 0; k < 3; ++k) EXPECT_NEAR(mean[k], 1.0, kFurnaceTol) << "channel " << k;
 }
 
@@ -300,8 +316,46 @@ TEST(PathTracer, WhiteFurnaceChromaticMediumSpectralMisIsUnbiased) {
 TEST(PathTracer, RoughDielectricLosesEnergyWithoutCompensation) {
     // Why the compensation exists: the single-scattering model at skin roughness loses
     // > 5% in this furnace (measured 0.86).
-    const Vec3d mean = medium_furnace(0.4f, Vec3f::Constant(20.0f), false, 8);
+    const Vec3d mean = medium_furnace(0.4f, Vec3f::Constant(20.0f), false, 8, false);
     EXPECT_LT(mean.mean(), 0.95);
+}
+
+TEST(DiffuseExit, EnergyConservingAndConsistentWithItsSampling) {
+    // Weight 1 per sample, eval's pdf equal to sample's, and the density over the whole
+    // sphere integrates to 1 (R reflected + 1 - R transmitted): the boundary neither creates
+    // nor loses energy, which the furnaces above rely on.
+    const float R = internal_diffuse_reflectance(1.4f);
+    EXPECT_NEAR(R, 0.53, 0.01);  // Jensen et al. 2001 quote F_dr ~ 0.44 at 1.3, 0.53 at 1.4
+    EXPECT_NEAR(internal_diffuse_reflectance(1.0f), 0.0, 0.005);
+    const DiffuseExitBsdf exit{R};
+    const Vec3f n = Vec3f(0.2f, 0.9f, -0.3f).normalized();
+    const Vec3f wo = Vec3f(0.5f, 0.6f, 0.2f).normalized();
+    Pcg32 rng(7);
+    int transmitted = 0;
+    constexpr int kSamples = 20000;
+    for (int i = 0; i < kSamples; ++i) {
+        const BsdfSample bs = exit.sample(wo, n, rng.uniform2(), rng.uniform());
+        ASSERT_TRUE(bs.valid());
+        EXPECT_FLOAT_EQ(bs.weight[0], 1.0f);
+        EXPECT_EQ(bs.transmission, bs.wi.dot(n) < 0.0f);
+        transmitted += bs.transmission ? 1 : 0;
+        const BsdfEval e = exit.eval(wo, bs.wi, n);
+        EXPECT_NEAR(e.pdf, bs.pdf, 1e-5f * bs.pdf);
+        EXPECT_NEAR(e.f_cos[0], bs.pdf, 1e-5f * bs.pdf);
+    }
+    // Binomial: 4 standard errors of the transmitted fraction.
+    EXPECT_NEAR(double(transmitted) / kSamples, 1.0 - R, 4.0 * std::sqrt(R * (1 - R) / kSamples));
+    double integral = 0.0;  // midpoint rule in (cos theta, phi) about n
+    const auto frame = shading::frame_from_normal<float>(n);
+    constexpr int kN = 256;
+    for (int i = 0; i < kN; ++i)
+        for (int j = 0; j < kN; ++j) {
+            const float z = -1.0f + 2.0f * (i + 0.5f) / kN, phi = 2.0f * float(kPi) * (j + 0.5f) / kN;
+            const float r = std::sqrt(std::max(0.0f, 1.0f - z * z));
+            const Vec3f wi = frame.to_world(Vec3f(r * std::cos(phi), r * std::sin(phi), z));
+            integral += exit.eval(wo, wi, n).pdf * (2.0 / kN) * (2.0 * kPi / kN);
+        }
+    EXPECT_NEAR(integral, 1.0, 1e-3);
 }
 
 TEST(DielectricAlbedo, TableMatchesFineQuadrature) {
@@ -333,8 +387,7 @@ TEST(PathTracer, LambertSphereUnderSmallDiskMatchesClosedForm) {
     const float disk_L = 40.0f;
     const int W = 256, H = 128;
     const EnvMap env = env_from_function(W, H, [&](const Vec3f& d) -> Vec3f {
-        return d.dot(light_dir) > std::cos(disk_radius) ? Vec3f::Constant(disk_L)
-                                                        : Vec3f::Zero();
+        return d.dot(light_dir) > std::cos(disk_radius) ? Vec3f::Constant(disk_L) : Vec3f::Zero();
     });
     // V from the pixels (piecewise constant); EnvMap::eval's bilinear tent preserves these
     // moments up to O(pixel^2) ~ 1e-3.
@@ -392,8 +445,8 @@ TEST(PathTracer, LambertSphereUnderSmallDiskMatchesClosedForm) {
     for (int b = 0; b < kBins; ++b) {
         if (bin_n[b] < 30) continue;
         EXPECT_NEAR(bin_sum[b] / bin_n[b], 1.0, 0.03)
-            << "n.l in [" << double(b) / kBins << ", " << double(b + 1) / kBins << "), "
-            << bin_n[b] << " pixels";
+            << "n.l in [" << double(b) / kBins << ", " << double(b + 1) / kBins << "), " << bin_n[b]
+            << " pixels";
     }
 }
 
@@ -561,8 +614,8 @@ TEST(Subsurface, ThinEarTransmitsMoreBackLightThanThickCheek) {
         return Vec3d(sum / kPaths);
     };
     const Vec3d ear = transmitted(0.003f), cheek = transmitted(0.03f);
-    EXPECT_GT(ear.mean(), 3.0 * cheek.mean()) << "ear " << ear.transpose() << " cheek "
-                                              << cheek.transpose();
+    EXPECT_GT(ear.mean(), 3.0 * cheek.mean())
+        << "ear " << ear.transpose() << " cheek " << cheek.transpose();
     EXPECT_GT(ear[0], ear[2]);  // red glows through, blue is absorbed
 }
 
@@ -584,7 +637,7 @@ TEST(PathTracer, AovsDescribeTheVisibleSurface) {
     EXPECT_EQ(r.aovs.at(0, 0)[depth], 0.0f);
     const float* c = r.aovs.at(8, 8);
     const Vec3f p(c[pos], c[pos + 1], c[pos + 2]);
-    EXPECT_NEAR(p.norm(), 0.1f, 1e-3f);                                      // on the sphere
+    EXPECT_NEAR(p.norm(), 0.1f, 1e-3f);                                        // on the sphere
     EXPECT_GT(Vec3f(c[ng], c[ng + 1], c[ng + 2]).dot(p.normalized()), 0.99f);  // outward
     EXPECT_NEAR(c[depth], 0.5f - p.z(), 1e-5f);  // along the view axis (-Z)
     EXPECT_NEAR(c[alb + 2], 0.6f, 1e-6f);
