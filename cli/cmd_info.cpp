@@ -5,6 +5,7 @@
 #include "core/envmap.h"
 #include "core/error.h"
 #include "core/skydome.h"
+#include "datasets-synthetic/dataset.h"
 
 #include <nlohmann/json.hpp>
 
@@ -103,6 +104,18 @@ json describe_asset(const InfoOptions& o) {
 }
 
 void print_human(const json& j) {
+    if (j["kind"] == "dataset") {
+        std::cout << j["path"].get<std::string>() << ": dataset (preset "
+                  << j["preset"].get<std::string>() << ")\n";
+        std::cout << "  " << j["assets"] << " assets, " << j["hdris"] << " HDRIs, " << j["views"]
+                  << " views, " << j["images"] << " images, "
+                  << fmt::format("{:.1f}", j["total_render_seconds"].get<double>())
+                  << " s of path tracing\n";
+        for (auto it = j["splits"].begin(); it != j["splits"].end(); ++it)
+            std::cout << fmt::format("  {:<11} {:>4} images at {} spp\n", it.key(),
+                                     (*it)["images"].get<int>(), (*it)["spp"].get<int>());
+        return;
+    }
     if (j["kind"] == "hdri") {
         std::cout << j["path"].get<std::string>() << ": HDRI " << j["width"] << " x "
                   << j["height"] << " (" << j["format"].get<std::string>() << ", "
@@ -136,7 +149,8 @@ int run(const InfoOptions& o) {
     if (!fs::exists(p)) fail(o.path, "file not found");
     const std::string ext = lower_ext(p);
     json j;
-    if (is_image_ext(ext)) j = describe_hdri(o);
+    if (fs::is_directory(p)) j = data::describe_dataset(data::load_dataset(p));
+    else if (is_image_ext(ext)) j = describe_hdri(o);
     else if (is_asset_ext(ext)) j = describe_asset(o);
     else
         fail(o.path, "unknown file type '{}' (expected an HDRI .exr/.hdr/.png/.jpg or an asset "
@@ -146,9 +160,10 @@ int run(const InfoOptions& o) {
     return 0;
 }
 
-Registrar reg("info", "Describe an HDRI or an asset", [](CLI::App& app) {
+Registrar reg("info", "Describe an HDRI, an asset or a dataset folder", [](CLI::App& app) {
     auto o = std::make_shared<InfoOptions>();
-    app.add_option("path", o->path, "HDRI (.exr, .hdr, ...) or asset (.gltf, .glb, .obj, .off)")
+    app.add_option("path", o->path,
+                   "HDRI (.exr, .hdr, ...), asset (.gltf, .glb, .obj, .off) or dataset folder")
         ->required();
     app.add_flag("--json", o->json, "Print one JSON object on stdout");
     app.add_flag("--strict", o->strict, "Reject HDRIs with non-finite or negative pixels");

@@ -1,0 +1,457 @@
+#include "datasets-synthetic/dataset.h"
+
+#include "core/envmap.h"
+#include "core/error.h"
+#include "core/fs.h"
+#include "core/image.h"
+#include "core/log.h"
+#include "datasets-synthetic/path_tracer.h"
+#include "datasets-synthetic/procedural_hdri.h"
+#include "datasets-synthetic/procedural_head.h"
+#include "datasets-synthetic/procedural_jade.h"
+
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <map>
+#include <set>
+
+namespace lsf::data {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+constexpr const char* kManifest = "manifest.json";
+
+uint64_t mix_seed(uint64_t a, uint64_t b) {
+    // splitmix64 step over a ^ golden-ratio-spread b: distinct, well-mixed per-image seeds.
+    uint64_t z = a ^ (b + 0x9e3779b97f4a7c15ull + (a << 6) + (a >> 2));
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+    return z ^ (z >> 31);
+}
+
+const char* kHdriKinds[] = {"studio", "sky", "random"};
+
+// Views on an orbit around the head: yaw/pitch pairs spread over the frontal half, so held-out
+// views sit between and beside training views.
+std::vector<std::pair<float, float>> view_angles(int n, uint64_t seed, float yaw_span) {
+    std::vector<std::pair<float, float>> out;
+    for (int i = 0; i < n; ++i) {
+        const float t = n == 1 ? 0.5f : float(i) / float(n - 1);
+        const float yaw = -yaw_span + 2.0f * yaw_span * t;
+        const uint64_t h = mix_seed(seed, uint64_t(i));
+        const float pitch = -10.0f + 25.0f * float(h % 1000) / 999.0f;
+        out.emplace_back(yaw, pitch);
+    }
+    return out;
+}
+
+std::string split_of_image(const std::string& asset_split, const std::string& hdri_split,
+                           const std::string& view_split) {
+    if (asset_split == "test") {
+        return (hdri_split == "train" && view_split == "train") ? "test_asset" : "";
+    }
+    if (view_split == "val") return hdri_split == "train" ? "val" : "";
+    if (hdri_split == "test" && view_split == "train") return "test_hdri";
+    if (hdri_split == "train" && view_split == "test") return "test_view";
+    if (hdri_split == "train" && view_split == "train") return "train";
+    return "";
+}
+
+json vec3_json(const Vec3f& v) { return {v.x(), v.y(), v.z()}; }
+
+void write_beauty(const fs::path& path, const Image& beauty, const Image* mask_source) {
+    write_exr(path, beauty, /*half=*/false);
+    // Preview exposure by the DESIGN.md rule: masked median luminance -> 0.18.
+    std::vector<float> lum;
+    const int mask_c = mask_source ? mask_source->channel_index("mask.Y") : -1;
+    for (int y = 0; y < beauty.height; ++y)
+        for (int x = 0; x < beauty.width; ++x) {
+            if (mask_c >= 0 && mask_source->at(x, y)[mask_c] < 0.5f) continue;
+            lum.push_back(luminance(beauty.rgb_at(x, y)));
+        }
+    float exposure = 0.0f;
+    if (!lum.empty()) {
+        std::nth_element(lum.begin(), lum.begin() + lum.size() / 2, lum.end());
+        const float median = lum[lum.size() / 2];
+        if (median > 0.0f) exposure = std::log2(0.18f / median);
+    }
+    fs::path png = path;
+    png.replace_extension(".png");
+    write_png(png, beauty, exposure);
+}
+
+}  // namespace
+
+DatasetPreset dataset_preset(const std::string& name) {
+    DatasetPreset p;
+    p.name = name;
+    if (name == "tiny") {
+        p.train_assets = 1, p.test_assets = 0, p.jade_assets = 0;
+        p.train_hdris = 2, p.test_hdris = 1;
+        p.train_views = 3, p.val_views = 1, p.test_views = 1;
+        p.width = p.height = 48;
+        p.train_spp = 8, p.test_spp = 32;
+        p.hdri_width = 256;
+        p.texture_size = 256;
+        p.head_triangles = 8000;
+        p.head_cell_mm = 3.0f;
+    } else if (name == "demo") {
+        p.train_assets = 2, p.test_assets = 1, p.jade_assets = 0;
+        p.train_hdris = 4, p.test_hdris = 2;
+        p.train_views = 6, p.val_views = 1, p.test_views = 2;
+        p.width = p.height = 128;
+        p.train_spp = 16, p.test_spp = 128;
+        p.hdri_width = 512;
+        p.texture_size = 512;
+        p.head_triangles = 30000;
+        p.head_cell_mm = 2.0f;
+    } else if (name == "full") {
+        p.train_assets = 6, p.test_assets = 2, p.jade_assets = 1;
+        p.train_hdris = 9, p.test_hdris = 3;
+        p.train_views = 12, p.val_views = 2, p.test_views = 4;
+        p.width = p.height = 256;
+        p.train_spp = 64, p.test_spp = 1024;
+        p.hdri_width = 1024;
+        p.texture_size = 1024;
+        p.head_triangles = 60000;
+        p.head_cell_mm = 1.5f;
+    } else {
+        fail("--preset", "unknown dataset preset '{}' (expected tiny, demo or full)", name);
+    }
+    return p;
+}
+
+const DatasetAssetEntry& Dataset::asset(const std::string& id) const {
+    for (const auto& a : assets)
+        if (a.id == id) return a;
+    fail((root / kManifest).string(), "unknown asset id '{}'", id);
+}
+const DatasetHdriEntry& Dataset::hdri(const std::string& id) const {
+    for (const auto& h : hdris)
+        if (h.id == id) return h;
+    fail((root / kManifest).string(), "unknown hdri id '{}'", id);
+}
+const DatasetView& Dataset::view(const std::string& id) const {
+    for (const auto& v : views)
+        if (v.id == id) return v;
+    fail((root / kManifest).string(), "unknown view id '{}'", id);
+}
+const DatasetGBuffer* Dataset::gbuffer(const std::string& a, const std::string& v) const {
+    for (const auto& g : gbuffers)
+        if (g.asset == a && g.view == v) return &g;
+    return nullptr;
+}
+std::vector<const DatasetImage*> Dataset::images_in(const std::string& prefix) const {
+    std::vector<const DatasetImage*> out;
+    for (const auto& im : images)
+        if (im.split.rfind(prefix, 0) == 0) out.push_back(&im);
+    return out;
+}
+
+json dataset_to_json(const Dataset& d) {
+    json j;
+    j["format"] = "lsf-dataset";
+    j["version"] = kDatasetFormatVersion;
+    j["preset"] = d.preset;
+    j["renderer"] = d.renderer;
+    j["total_render_seconds"] = d.total_render_seconds;
+    for (const auto& a : d.assets)
+        j["assets"].push_back({{"id", a.id}, {"path", a.path.string()}, {"kind", a.kind},
+                               {"seed", a.seed}, {"split", a.split}});
+    for (const auto& h : d.hdris)
+        j["hdris"].push_back({{"id", h.id}, {"path", h.path.string()}, {"kind", h.kind},
+                              {"seed", h.seed}, {"rotation_deg", h.rotation_deg},
+                              {"split", h.split}});
+    for (const auto& v : d.views)
+        j["views"].push_back({{"id", v.id}, {"camera", camera_to_json(v.camera)}, {"split", v.split}});
+    for (const auto& g : d.gbuffers)
+        j["gbuffers"].push_back({{"asset", g.asset}, {"view", g.view}, {"path", g.path.string()}});
+    for (const auto& im : d.images)
+        j["images"].push_back({{"asset", im.asset}, {"hdri", im.hdri}, {"view", im.view},
+                               {"path", im.path.string()}, {"split", im.split}, {"spp", im.spp},
+                               {"seed", im.seed}, {"render_seconds", im.render_seconds}});
+    return j;
+}
+
+Dataset generate_dataset(const DatasetPreset& p, const fs::path& root,
+                         const DatasetOptions& options) {
+    if (fs::exists(root / kManifest) && !options.overwrite)
+        fail(root.string(), "already holds a dataset (manifest.json); choose another folder");
+    fs::create_directories(root / "assets");
+    fs::create_directories(root / "hdris");
+    fs::create_directories(root / "gbuffer");
+    fs::create_directories(root / "beauty");
+    // A stale manifest must not describe the new, half-written folder.
+    fs::remove(root / kManifest);
+
+    Dataset d;
+    d.root = root;
+    d.preset = p.name;
+    const auto t_start = std::chrono::steady_clock::now();
+
+    // Assets: procedural heads (train first, then held out), then jade objects (train).
+    std::vector<Asset> assets;
+    const int heads = p.train_assets + p.test_assets;
+    for (int i = 0; i < heads + p.jade_assets; ++i) {
+        DatasetAssetEntry e;
+        e.seed = mix_seed(p.seed, 100 + uint64_t(i));
+        Asset asset;
+        if (i < heads) {
+            HeadOptions ho;
+            ho.seed = e.seed;
+            ho.texture_size = p.texture_size;
+            ho.target_triangles = p.head_triangles;
+            ho.cell_mm = p.head_cell_mm;
+            asset = make_procedural_head(ho).asset;
+            e.kind = "head";
+            e.split = i < p.train_assets ? "train" : "test";
+        } else {
+            JadeOptions jo;
+            jo.seed = e.seed;
+            jo.texture_size = p.texture_size;
+            asset = make_procedural_jade(jo).asset;
+            e.kind = "jade";
+            e.split = "train";
+        }
+        e.id = fmt::format("{}{}", e.kind, i);
+        e.path = fs::path("assets") / (e.id + ".glb");
+        write_gltf(root / e.path, asset);
+        spdlog::info("dataset: asset {} ({} triangles, {})", e.id, asset.mesh.triangle_count(), e.split);
+        d.assets.push_back(e);
+        assets.push_back(std::move(asset));
+    }
+
+    // HDRIs, kinds cycled so train and test both see studio, sky and random lighting.
+    std::vector<EnvMap> envs;
+    for (int i = 0; i < p.train_hdris + p.test_hdris; ++i) {
+        DatasetHdriEntry e;
+        e.kind = kHdriKinds[i % 3];
+        e.seed = mix_seed(p.seed, 200 + uint64_t(i));
+        e.split = i < p.train_hdris ? "train" : "test";
+        e.id = fmt::format("{}{}", e.kind, i);
+        e.path = fs::path("hdris") / (e.id + ".exr");
+        HdriOptions ho;
+        ho.kind = parse_hdri_kind(e.kind);
+        ho.seed = e.seed;
+        ho.width = p.hdri_width;
+        Image img = make_procedural_hdri(ho).image;
+        write_exr(root / e.path, img);
+        envs.emplace_back(std::move(img), e.rotation_deg, 1.0f);
+        d.hdris.push_back(e);
+    }
+
+    // Views: train, val and test angles interleaved on the same orbit.
+    const int nviews = p.train_views + p.val_views + p.test_views;
+    const auto angles = view_angles(nviews, p.seed, 55.0f);
+    for (int i = 0; i < nviews; ++i) {
+        DatasetView v;
+        v.id = fmt::format("view{}", i);
+        // Deterministic interleave: every k-th view is held out (test first, then val).
+        const int k = std::max(1, nviews / std::max(1, p.test_views + p.val_views));
+        const int slot = i % k == k / 2 ? i / k : -1;
+        v.split = slot >= 0 && slot < p.test_views                  ? "test"
+                  : slot >= p.test_views && slot < p.test_views + p.val_views ? "val"
+                                                                               : "train";
+        v.camera = orbit_camera(Vec3f(0.0f, 0.01f, 0.0f), 0.62f, angles[i].first,
+                                angles[i].second, 30.0f, p.width, p.height);
+        d.views.push_back(v);
+    }
+    // Make the split counts exact whatever the interleave gave.
+    auto count = [&](const char* s) {
+        return int(std::count_if(d.views.begin(), d.views.end(),
+                                 [&](const DatasetView& v) { return v.split == s; }));
+    };
+    for (auto& v : d.views) {
+        if (v.split == "train" && count("test") < p.test_views) v.split = "test";
+        else if (v.split == "train" && count("val") < p.val_views) v.split = "val";
+    }
+
+    d.renderer = {{"name", "lsf reference path tracer"}, {"max_depth", RenderSettings{}.max_depth},
+                  {"rr_start_depth", RenderSettings{}.rr_start_depth},
+                  {"train_spp", p.train_spp}, {"test_spp", p.test_spp},
+                  {"width", p.width}, {"height", p.height}};
+
+    // The work list, then render it (one PathTracer per (asset, hdri, spp)).
+    struct Job {
+        int asset, hdri, view;
+        std::string split;
+    };
+    std::vector<Job> jobs;
+    for (int a = 0; a < int(d.assets.size()); ++a)
+        for (int h = 0; h < int(d.hdris.size()); ++h)
+            for (int v = 0; v < int(d.views.size()); ++v) {
+                const std::string s =
+                    split_of_image(d.assets[a].split, d.hdris[h].split, d.views[v].split);
+                if (!s.empty()) jobs.push_back({a, h, v, s});
+            }
+    int64_t total_pixels = 0;
+    for (const Job& j : jobs)
+        total_pixels += int64_t(p.width) * p.height * (j.split == "train" ? p.train_spp : p.test_spp);
+    Progress progress(fmt::format("dataset {} ({} images)", p.name, jobs.size()), total_pixels);
+    if (!options.progress) progress.finish();
+
+    std::set<std::pair<int, int>> gbuffer_done;
+    for (const Job& job : jobs) {
+        const int spp = job.split == "train" ? p.train_spp : p.test_spp;
+        const bool need_gbuffer = !gbuffer_done.count({job.asset, job.view});
+        RenderSettings rs;
+        rs.spp = spp;
+        rs.seed = mix_seed(mix_seed(p.seed, uint64_t(job.asset)),
+                           mix_seed(uint64_t(job.hdri), uint64_t(job.view)));
+        rs.aovs = need_gbuffer;
+        rs.progress = false;
+        const RenderResult r =
+            render_reference(assets[job.asset], envs[job.hdri], d.views[job.view].camera, rs);
+        const auto& ae = d.assets[job.asset];
+        const auto& he = d.hdris[job.hdri];
+        const auto& ve = d.views[job.view];
+        if (need_gbuffer) {
+            DatasetGBuffer g{ae.id, ve.id, fs::path("gbuffer") / (ae.id + "_" + ve.id + ".exr")};
+            write_exr(root / g.path, r.aovs);
+            d.gbuffers.push_back(g);
+            gbuffer_done.insert({job.asset, job.view});
+        }
+        DatasetImage im;
+        im.asset = ae.id, im.hdri = he.id, im.view = ve.id, im.split = job.split;
+        im.spp = r.spp_done;
+        im.seed = rs.seed;
+        im.render_seconds = r.seconds;
+        im.path = fs::path("beauty") / (ae.id + "_" + he.id + "_" + ve.id + ".exr");
+        Image gb;
+        const DatasetGBuffer* g = d.gbuffer(ae.id, ve.id);
+        if (g) gb = need_gbuffer ? r.aovs : load_image_channels(root / g->path);
+        write_beauty(root / im.path, r.beauty, gb.empty() ? nullptr : &gb);
+        d.total_render_seconds += r.seconds;
+        d.images.push_back(im);
+        progress.add(int64_t(p.width) * p.height * spp);
+    }
+    progress.finish();
+
+    atomic_write_text(root / kManifest, dataset_to_json(d).dump(2));
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+    spdlog::info("dataset {}: {} images in {:.1f} s ({:.1f} s rendering) -> {}", p.name,
+                 d.images.size(), wall, d.total_render_seconds, root.string());
+    return d;
+}
+
+Dataset load_dataset(const fs::path& root) {
+    const fs::path mpath = root / kManifest;
+    const std::string where = mpath.string();
+    if (!fs::exists(mpath)) {
+        if (!fs::exists(root)) fail(root.string(), "dataset folder not found");
+        fail(where, "not found: not a dataset folder, or its generation did not finish");
+    }
+    json j;
+    try {
+        j = json::parse(read_file_text(mpath));
+    } catch (const json::parse_error& e) {
+        fail(where, "invalid JSON: {}", e.what());
+    }
+    auto req = [&](const json& o, const char* key, const std::string& field) -> const json& {
+        if (!o.is_object() || !o.contains(key)) fail(where, "{}.{}: missing", field, key);
+        return o[key];
+    };
+    auto str = [&](const json& o, const char* key, const std::string& field) {
+        const json& v = req(o, key, field);
+        if (!v.is_string()) fail(where, "{}.{}: expected a string", field, key);
+        return v.get<std::string>();
+    };
+    if (j.value("format", "") != "lsf-dataset") fail(where, "format: expected \"lsf-dataset\"");
+    if (!j.contains("version") || !j["version"].is_number_integer())
+        fail(where, "version: missing");
+    if (j["version"].get<int>() != kDatasetFormatVersion)
+        fail(where, "version: {} is not supported (this lsf reads version {})",
+             j["version"].get<int>(), kDatasetFormatVersion);
+    Dataset d;
+    d.root = root;
+    d.preset = j.value("preset", "");
+    d.renderer = j.value("renderer", json::object());
+    d.total_render_seconds = j.value("total_render_seconds", 0.0);
+    auto check_file = [&](const fs::path& rel, const std::string& field) {
+        if (rel.is_absolute() || rel.string().find("..") != std::string::npos)
+            fail(where, "{}: path '{}' must be relative to the dataset folder", field, rel.string());
+        if (!fs::exists(root / rel)) fail(where, "{}: file '{}' is missing", field, rel.string());
+    };
+    std::set<std::string> ids;
+    for (size_t i = 0; i < req(j, "assets", "manifest").size(); ++i) {
+        const json& a = j["assets"][i];
+        const std::string f = fmt::format("assets[{}]", i);
+        DatasetAssetEntry e{str(a, "id", f), str(a, "path", f), a.value("kind", "external"),
+                            a.value("seed", uint64_t(0)), str(a, "split", f)};
+        check_file(e.path, f + ".path");
+        d.assets.push_back(e);
+    }
+    for (size_t i = 0; i < req(j, "hdris", "manifest").size(); ++i) {
+        const json& h = j["hdris"][i];
+        const std::string f = fmt::format("hdris[{}]", i);
+        DatasetHdriEntry e{str(h, "id", f), str(h, "path", f), h.value("kind", "external"),
+                           h.value("seed", uint64_t(0)), h.value("rotation_deg", 0.0f),
+                           str(h, "split", f)};
+        check_file(e.path, f + ".path");
+        d.hdris.push_back(e);
+    }
+    for (size_t i = 0; i < req(j, "views", "manifest").size(); ++i) {
+        const json& v = j["views"][i];
+        const std::string f = fmt::format("views[{}]", i);
+        DatasetView e;
+        e.id = str(v, "id", f);
+        e.split = str(v, "split", f);
+        e.camera = camera_from_json(req(v, "camera", f), where, f + ".camera");
+        d.views.push_back(e);
+    }
+    if (j.contains("gbuffers"))
+        for (size_t i = 0; i < j["gbuffers"].size(); ++i) {
+            const json& g = j["gbuffers"][i];
+            const std::string f = fmt::format("gbuffers[{}]", i);
+            DatasetGBuffer e{str(g, "asset", f), str(g, "view", f), str(g, "path", f)};
+            check_file(e.path, f + ".path");
+            d.gbuffers.push_back(e);
+        }
+    for (size_t i = 0; i < req(j, "images", "manifest").size(); ++i) {
+        const json& im = j["images"][i];
+        const std::string f = fmt::format("images[{}]", i);
+        DatasetImage e;
+        e.asset = str(im, "asset", f), e.hdri = str(im, "hdri", f), e.view = str(im, "view", f);
+        e.path = str(im, "path", f);
+        e.split = str(im, "split", f);
+        e.spp = im.value("spp", 0);
+        e.seed = im.value("seed", uint64_t(0));
+        e.render_seconds = im.value("render_seconds", 0.0);
+        check_file(e.path, f + ".path");
+        d.asset(e.asset), d.hdri(e.hdri), d.view(e.view);  // ids must resolve
+        d.images.push_back(e);
+    }
+    return d;
+}
+
+json describe_dataset(const Dataset& d) {
+    json j;
+    j["kind"] = "dataset";
+    j["path"] = d.root.string();
+    j["preset"] = d.preset;
+    j["assets"] = d.assets.size();
+    j["hdris"] = d.hdris.size();
+    j["views"] = d.views.size();
+    j["images"] = d.images.size();
+    j["total_render_seconds"] = d.total_render_seconds;
+    std::map<std::string, json> splits;
+    for (const auto& im : d.images) {
+        json& s = splits[im.split];
+        if (s.is_null()) s = json::object();
+        s["images"] = s.value("images", 0) + 1;
+        s["spp"] = im.spp;
+        s["render_seconds"] = s.value("render_seconds", 0.0) + im.render_seconds;
+    }
+    j["splits"] = splits;
+    j["renderer"] = d.renderer;
+    for (const auto& a : d.assets) j["asset_splits"][a.id] = a.split;
+    for (const auto& h : d.hdris) j["hdri_splits"][h.id] = h.split;
+    for (const auto& v : d.views) j["view_splits"][v.id] = v.split;
+    return j;
+}
+
+}  // namespace lsf::data

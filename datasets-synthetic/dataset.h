@@ -1,0 +1,128 @@
+// Synthetic datasets on disk (DESIGN.md section 7): procedural assets and HDRIs rendered by the
+// reference path tracer, with a manifest that records everything needed to reproduce them.
+//
+// Layout of a dataset folder:
+//   manifest.json                      this file's schema (below), written last and atomically
+//   assets/<asset>.glb                 glTF 2.0 assets
+//   hdris/<hdri>.exr                   float EXR equirect maps
+//   gbuffer/<asset>_<view>.exr         AOVs per (asset, view): position, normals, uv, albedo,
+//                                      mask, depth (path_tracer.h channel names)
+//   beauty/<asset>_<hdri>_<view>.exr   path-traced radiance per (asset, HDRI, view), + .png preview
+//
+// Splits. Each asset, HDRI and view is "train" or "test"; an image is
+//   train       asset, HDRI and view all train (low spp: Noise2Noise targets),
+//   val         train asset and HDRI, a validation view (high spp; monitoring only),
+//   test_hdri   train asset and view, a held-out HDRI          (high spp),
+//   test_view   train asset and HDRI, a held-out view          (high spp),
+//   test_asset  the held-out asset under train HDRIs and views (high spp).
+// A manifest is valid only if every file it names exists; `manifest.json` is written after all
+// images, so an interrupted generation never looks complete.
+#pragma once
+
+#include "core/asset.h"
+#include "core/camera.h"
+
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace lsf::data {
+
+inline constexpr int kDatasetFormatVersion = 1;
+
+struct DatasetAssetEntry {
+    std::string id;
+    std::filesystem::path path;  // relative to the dataset folder
+    std::string kind;            // head | jade | external
+    uint64_t seed = 0;
+    std::string split;           // train | test
+};
+
+struct DatasetHdriEntry {
+    std::string id;
+    std::filesystem::path path;
+    std::string kind;  // sky | studio | random | external
+    uint64_t seed = 0;
+    float rotation_deg = 0.0f;
+    std::string split;
+};
+
+struct DatasetView {
+    std::string id;
+    Camera camera;
+    std::string split;  // train | val | test
+};
+
+struct DatasetImage {
+    std::string asset, hdri, view;
+    std::filesystem::path path;  // beauty EXR
+    std::string split;           // train | val | test_hdri | test_view | test_asset
+    int spp = 0;
+    uint64_t seed = 0;
+    double render_seconds = 0.0;
+};
+
+struct DatasetGBuffer {
+    std::string asset, view;
+    std::filesystem::path path;
+};
+
+struct Dataset {
+    std::filesystem::path root;
+    std::string preset;
+    nlohmann::json renderer;  // path tracer settings used
+    std::vector<DatasetAssetEntry> assets;
+    std::vector<DatasetHdriEntry> hdris;
+    std::vector<DatasetView> views;
+    std::vector<DatasetGBuffer> gbuffers;
+    std::vector<DatasetImage> images;
+    double total_render_seconds = 0.0;
+
+    const DatasetAssetEntry& asset(const std::string& id) const;
+    const DatasetHdriEntry& hdri(const std::string& id) const;
+    const DatasetView& view(const std::string& id) const;
+    const DatasetGBuffer* gbuffer(const std::string& asset, const std::string& view) const;
+    std::vector<const DatasetImage*> images_in(const std::string& split_prefix) const;
+    std::filesystem::path resolve(const std::filesystem::path& rel) const { return root / rel; }
+};
+
+struct DatasetPreset {
+    std::string name;
+    int train_assets = 1, test_assets = 0;   // procedural heads
+    int jade_assets = 0;                     // translucent objects (train)
+    int train_hdris = 2, test_hdris = 1;     // cycled over sky / studio / random
+    int train_views = 3, val_views = 1, test_views = 1;
+    int width = 64, height = 64;             // image size
+    int train_spp = 16, test_spp = 128;
+    int hdri_width = 512;                    // equirect width (height = width / 2)
+    int texture_size = 256;
+    int64_t head_triangles = 20000;
+    float head_cell_mm = 2.0f;
+    uint64_t seed = 1;
+};
+
+// "tiny" (tests: under a minute), "demo" (under 10 minutes), "full" (hours). Throws lsf::Error
+// for an unknown name.
+DatasetPreset dataset_preset(const std::string& name);
+
+struct DatasetOptions {
+    bool progress = true;
+    bool overwrite = false;  // replace an existing dataset folder's manifest
+};
+
+// Generates the whole dataset into `root`. Throws lsf::Error if `root` already holds a
+// manifest.json and !overwrite.
+Dataset generate_dataset(const DatasetPreset& preset, const std::filesystem::path& root,
+                         const DatasetOptions& options = {});
+
+// Reads and validates manifest.json: version, required fields, ids referenced by images, every
+// file present. Throws lsf::Error naming the manifest and the field.
+Dataset load_dataset(const std::filesystem::path& root);
+
+nlohmann::json dataset_to_json(const Dataset& d);
+// Summary for `lsf info DIR`: counts per split, spp, render time, sizes.
+nlohmann::json describe_dataset(const Dataset& d);
+
+}  // namespace lsf::data
