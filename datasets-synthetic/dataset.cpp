@@ -93,7 +93,7 @@ DatasetPreset dataset_preset(const std::string& name) {
         p.train_hdris = 2, p.test_hdris = 1;
         p.train_views = 3, p.val_views = 1, p.test_views = 1;
         p.width = p.height = 48;
-        p.train_spp = 8, p.test_spp = 32;
+        p.train_spp = 16, p.test_spp = 128;
         p.hdri_width = 256;
         p.texture_size = 256;
         p.head_triangles = 8000;

@@ -1,0 +1,45 @@
+// `lsf train --data DIR --out RUN [--config cfg.json] [--steps N] [--resume]`: trains the model on
+// a dataset folder into a run folder (checkpoints, metrics.csv, previews/, loss_plot.png); see
+// train/trainer.h.
+#include "cli/command.h"
+#include "core/fs.h"
+#include "train/trainer.h"
+
+#include <nlohmann/json.hpp>
+
+namespace lsf::cli {
+namespace {
+
+struct Options {
+    std::string data, out, config;
+    int64_t steps = 0;
+    bool resume = false;
+};
+
+int run(const Options& o) {
+    train::TrainConfig cfg;
+    if (!o.config.empty()) {
+        const auto j = nlohmann::json::parse(read_file_text(o.config), nullptr, false);
+        if (j.is_discarded()) fail(o.config, "not valid JSON");
+        cfg = train::TrainConfig::from_json(j, o.config);
+    }
+    if (o.steps > 0) cfg.steps = o.steps;
+    train::TrainOptions opts;
+    opts.run_dir = o.out;
+    opts.resume = o.resume;
+    train::run_training(o.data, cfg, opts);
+    return 0;
+}
+
+Registrar reg("train", "Train the neural shader on a dataset", [](CLI::App& app) {
+    auto o = std::make_shared<Options>();
+    app.add_option("--data", o->data, "Dataset folder (lsf datagen dataset)")->required();
+    app.add_option("--out", o->out, "Run folder (checkpoints, metrics, previews)")->required();
+    app.add_option("--config", o->config, "TrainConfig JSON (missing fields keep defaults)");
+    app.add_option("--steps", o->steps, "Total steps (overrides the config; extends a resumed run)");
+    app.add_flag("--resume", o->resume, "Continue from the run's checkpoint");
+    return [o]() { return run(*o); };
+});
+
+}  // namespace
+}  // namespace lsf::cli

@@ -1,0 +1,316 @@
+#include "core/weights_file.h"
+
+#include "core/error.h"
+#include "core/fs.h"
+
+#include <algorithm>
+#include <cstring>
+#include <limits>
+#include <map>
+#include <set>
+
+namespace lsf {
+
+using json = nlohmann::json;
+
+namespace {
+
+uint64_t align_up(uint64_t x, uint64_t a) { return (x + a - 1) / a * a; }
+
+void put_u32(std::string& s, uint32_t v) {
+    for (int i = 0; i < 4; ++i) s.push_back(char((v >> (8 * i)) & 0xff));
+}
+void put_u64(std::string& s, uint64_t v) {
+    for (int i = 0; i < 8; ++i) s.push_back(char((v >> (8 * i)) & 0xff));
+}
+uint32_t get_u32(const uint8_t* p) {
+    uint32_t v = 0;
+    for (int i = 0; i < 4; ++i) v |= uint32_t(p[i]) << (8 * i);
+    return v;
+}
+uint64_t get_u64(const uint8_t* p) {
+    uint64_t v = 0;
+    for (int i = 0; i < 8; ++i) v |= uint64_t(p[i]) << (8 * i);
+    return v;
+}
+
+// Expected shape of every tensor of the config, by name.
+std::map<std::string, std::vector<int64_t>> expected_shapes(const ModelConfig& config) {
+    std::map<std::string, std::vector<int64_t>> out;
+    for (const NetSpec& net : config.networks())
+        for (int l = 0; l < net.layers(); ++l) {
+            out[net.weight_name(l)] = {net.widths[size_t(l) + 1], net.widths[size_t(l)]};
+            out[net.bias_name(l)] = {net.widths[size_t(l) + 1]};
+        }
+    return out;
+}
+
+std::string shape_str(const std::vector<int64_t>& s) {
+    std::string r = "[";
+    for (size_t i = 0; i < s.size(); ++i) r += (i ? ", " : "") + std::to_string(s[i]);
+    return r + "]";
+}
+
+// header[key] as an unsigned integer, or a named error.
+uint64_t get_uint(const json& j, const char* key, const std::string& where) {
+    auto it = j.find(key);
+    if (it == j.end()) fail(where, "missing field \"{}\"", key);
+    if (!it->is_number_unsigned() && !(it->is_number_integer() && it->get<int64_t>() >= 0))
+        fail(where + "." + key, "expected a non-negative integer, got {}", it->dump());
+    return it->get<uint64_t>();
+}
+
+WeightsFile decode_checked(std::span<const uint8_t> bytes, const std::string& source,
+                           uint64_t header_length, uint64_t stored);
+
+}  // namespace
+
+int64_t WeightsTensor::numel() const {
+    int64_t n = 1;
+    for (int64_t d : shape) n *= d;
+    return n;
+}
+
+const WeightsTensor* WeightsFile::find(std::string_view name) const {
+    for (const auto& t : tensors)
+        if (t.name == name) return &t;
+    return nullptr;
+}
+
+const WeightsTensor& WeightsFile::at(std::string_view name) const {
+    if (const auto* t = find(name)) return *t;
+    fail("weights file", "no tensor named \"{}\"", std::string(name));
+}
+
+uint64_t fnv1a64(const void* data, size_t size, uint64_t hash) {
+    const auto* p = static_cast<const uint8_t*>(data);
+    for (size_t i = 0; i < size; ++i) {
+        hash ^= p[i];
+        hash *= 0x100000001b3ull;
+    }
+    return hash;
+}
+
+json weights_normalisation_json(const ModelConfig& config) {
+    return {
+        {"lighting_energy",
+         "E = luminance integral of the HDRI; token colours 4 pi L / E, field output x E"},
+        {"colour_encoding", config.lighting.to_json().value("colour_encoding", "")},
+        {"feature_encodings",
+         {{"curvature", "asinh(H * curvature_scale_m)"},
+          {"thickness", "log1p(t_mm) / log1p(thickness_max_mm)"},
+          {"mfp", "log(mfp_mm)"}}},
+        {"feature_names", feature_names(config.features)},
+        {"position", "p_hat = (p - aabb_center) / max_half_extent"},
+    };
+}
+
+std::string encode_weights_file(const ModelConfig& config, const std::vector<WeightsTensor>& tensors,
+                                const json& producer) {
+    const std::string where = "encode_weights_file";
+    config.validate(where);
+    const auto expected = expected_shapes(config);
+    std::map<std::string, const WeightsTensor*> by_name;
+    for (const auto& t : tensors) {
+        auto e = expected.find(t.name);
+        if (e == expected.end()) fail(where, "tensor \"{}\" is not part of the model config", t.name);
+        if (t.shape != e->second)
+            fail(where, "tensor \"{}\" has shape {}, the config needs {}", t.name,
+                 shape_str(t.shape), shape_str(e->second));
+        if (int64_t(t.data.size()) != t.numel())
+            fail(where, "tensor \"{}\" holds {} floats for shape {}", t.name, t.data.size(),
+                 shape_str(t.shape));
+        if (!by_name.emplace(t.name, &t).second) fail(where, "duplicate tensor \"{}\"", t.name);
+    }
+    for (const auto& [name, shape] : expected)
+        if (!by_name.count(name)) fail(where, "missing tensor \"{}\"", name);
+
+    // Table in networks() order, offsets 64-aligned.
+    json table = json::array();
+    std::vector<const WeightsTensor*> order;
+    uint64_t offset = 0;
+    for (const NetSpec& net : config.networks())
+        for (int l = 0; l < net.layers(); ++l)
+            for (const std::string& name : {net.weight_name(l), net.bias_name(l)}) {
+                const WeightsTensor* t = by_name.at(name);
+                const uint64_t bytes = uint64_t(t->numel()) * 4;
+                table.push_back({{"name", name}, {"dtype", "f32"}, {"shape", t->shape},
+                                 {"offset", offset}, {"bytes", bytes}});
+                order.push_back(t);
+                offset = align_up(offset + bytes, kWeightsAlignment);
+            }
+    const uint64_t data_bytes = offset;
+
+    json header = {{"format", "lsfw"},
+                   {"version", kWeightsFormatVersion},
+                   {"model", config.to_json()},
+                   {"normalisation", weights_normalisation_json(config)},
+                   {"data_bytes", data_bytes},
+                   {"tensors", table}};
+    if (!producer.is_null()) header["producer"] = producer;
+    const std::string text = header.dump();
+
+    std::string out;
+    out.append(kWeightsMagic, 4);
+    put_u32(out, kWeightsFormatVersion);
+    put_u64(out, text.size());
+    out += text;
+    const uint64_t data_offset = align_up(out.size(), kWeightsAlignment);
+    out.resize(data_offset + data_bytes, '\0');
+    for (size_t i = 0; i < order.size(); ++i) {
+        const uint64_t off = table[i]["offset"].get<uint64_t>();
+        // Little-endian f32 on every platform we build for (x86-64, aarch64).
+        std::memcpy(out.data() + data_offset + off, order[i]->data.data(), order[i]->data.size() * 4);
+    }
+    put_u64(out, fnv1a64(out.data(), out.size()));
+    return out;
+}
+
+void write_weights_file(const std::filesystem::path& path, const ModelConfig& config,
+                        const std::vector<WeightsTensor>& tensors, const json& producer) {
+    const std::string bytes = encode_weights_file(config, tensors, producer);
+    atomic_write_bytes(path, bytes.data(), bytes.size());
+}
+
+WeightsFile decode_weights_file(std::span<const uint8_t> bytes, const std::string& source) {
+    const uint64_t size = bytes.size();
+    if (size < kWeightsPreambleBytes + 8)
+        fail(source, "file is {} bytes, too short for a weights file (truncated?)", size);
+    if (std::memcmp(bytes.data(), kWeightsMagic, 4) != 0)
+        fail(source, "bad magic: not an .lsfw weights file");
+    const uint32_t version = get_u32(bytes.data() + 4);
+    if (version != kWeightsFormatVersion)
+        fail(source, "unsupported format version {} (this build reads {})", version,
+             kWeightsFormatVersion);
+    const uint64_t header_length = get_u64(bytes.data() + 8);
+    if (header_length == 0 || header_length > kMaxHeaderBytes ||
+        header_length > size - kWeightsPreambleBytes - 8)
+        fail(source, "header length {} does not fit in the file of {} bytes (truncated?)",
+             header_length, size);
+    // Checksum before parsing: any flipped or missing byte is caught here with one clear message
+    // (the structural checks below still run, so a file with a forged checksum cannot overrun).
+    const uint64_t stored = get_u64(bytes.data() + size - 8);
+    const uint64_t computed = fnv1a64(bytes.data(), size - 8);
+    if (stored != computed)
+        fail(source, "checksum mismatch (stored {:016x}, computed {:016x}): file corrupt or truncated",
+             stored, computed);
+
+    try {
+        return decode_checked(bytes, source, header_length, stored);
+    } catch (const nlohmann::json::exception& e) {
+        // A wrong JSON type deep in a field the validators above did not name.
+        fail(source + ":header", "malformed header: {}", e.what());
+    }
+}
+
+namespace {
+WeightsFile decode_checked(std::span<const uint8_t> bytes, const std::string& source,
+                           uint64_t header_length, uint64_t stored) {
+    const uint64_t size = bytes.size();
+    WeightsFile wf;
+    wf.file_bytes = size;
+    wf.checksum = stored;
+    const char* htext = reinterpret_cast<const char*>(bytes.data() + kWeightsPreambleBytes);
+    wf.header = json::parse(htext, htext + header_length, nullptr, /*allow_exceptions=*/false);
+    if (wf.header.is_discarded()) fail(source + ":header", "header is not valid JSON");
+    const json& h = wf.header;
+    if (!h.is_object()) fail(source + ":header", "expected a JSON object");
+    if (h.value("format", json()) != "lsfw")
+        fail(source + ":header.format", "expected \"lsfw\"");
+    if (!h.contains("model")) fail(source + ":header", "missing field \"model\"");
+    wf.config = ModelConfig::from_json(h["model"], source + ":model");
+    wf.config.validate(source + ":model");
+
+    const uint64_t data_offset = align_up(kWeightsPreambleBytes + header_length, kWeightsAlignment);
+    const uint64_t data_bytes = get_uint(h, "data_bytes", source + ":header");
+    if (data_offset > size - 8 || data_bytes != size - 8 - data_offset)
+        fail(source + ":header.data_bytes",
+             "{} data bytes at offset {} do not match the file size {} (truncated?)", data_bytes,
+             data_offset, size);
+
+    auto tit = h.find("tensors");
+    if (tit == h.end() || !tit->is_array()) fail(source + ":header.tensors", "expected an array");
+    const auto expected = expected_shapes(wf.config);
+    std::set<std::string> seen;
+    std::vector<std::pair<uint64_t, uint64_t>> ranges;
+    for (size_t i = 0; i < tit->size(); ++i) {
+        const json& e = (*tit)[i];
+        const std::string w = fmt::format("{}:header.tensors[{}]", source, i);
+        if (!e.is_object()) fail(w, "expected an object");
+        if (!e.contains("name") || !e["name"].is_string()) fail(w + ".name", "expected a string");
+        WeightsTensor t;
+        t.name = e["name"].get<std::string>();
+        const std::string wn = w + " (" + t.name + ")";
+        if (e.value("dtype", json()) != "f32") fail(wn + ".dtype", "expected \"f32\"");
+        if (!e.contains("shape") || !e["shape"].is_array() || e["shape"].empty() ||
+            e["shape"].size() > 4)
+            fail(wn + ".shape", "expected an array of 1 to 4 dims");
+        uint64_t numel = 1;
+        for (const json& d : e["shape"]) {
+            if (!d.is_number_integer() || d.get<int64_t>() <= 0 || d.get<int64_t>() > (1 << 24))
+                fail(wn + ".shape", "expected positive integer dims, got {}", e["shape"].dump());
+            t.shape.push_back(d.get<int64_t>());
+            numel *= uint64_t(d.get<int64_t>());
+            if (numel > (uint64_t(1) << 32)) fail(wn + ".shape", "tensor too large");
+        }
+        const uint64_t offset = get_uint(e, "offset", wn);
+        const uint64_t nbytes = get_uint(e, "bytes", wn);
+        if (nbytes != numel * 4)
+            fail(wn + ".bytes", "{} bytes for shape {} of f32 (expected {})", nbytes,
+                 shape_str(t.shape), numel * 4);
+        if (offset % kWeightsAlignment != 0)
+            fail(wn + ".offset", "offset {} is not {}-byte aligned", offset, kWeightsAlignment);
+        if (offset > data_bytes || nbytes > data_bytes - offset)
+            fail(wn + ".offset", "bytes [{}, {}) lie outside the {} data bytes", offset,
+                 offset + nbytes, data_bytes);
+        auto ex = expected.find(t.name);
+        if (ex == expected.end())
+            fail(wn, "tensor is not part of the model config's networks");
+        if (ex->second != t.shape)
+            fail(wn + ".shape", "shape {} does not match the config's {}", shape_str(t.shape),
+                 shape_str(ex->second));
+        if (!seen.insert(t.name).second) fail(wn, "duplicate tensor name");
+        ranges.emplace_back(offset, nbytes);
+        t.data.resize(numel);
+        std::memcpy(t.data.data(), bytes.data() + data_offset + offset, nbytes);
+        wf.tensors.push_back(std::move(t));
+    }
+    for (const auto& [name, shape] : expected)
+        if (!seen.count(name)) fail(source + ":header.tensors", "missing tensor \"{}\"", name);
+    std::sort(ranges.begin(), ranges.end());
+    for (size_t i = 1; i < ranges.size(); ++i)
+        if (ranges[i - 1].first + ranges[i - 1].second > ranges[i].first)
+            fail(source + ":header.tensors", "tensor data ranges overlap at offset {}",
+                 ranges[i].first);
+    return wf;
+}
+}  // namespace
+
+WeightsFile read_weights_file(const std::filesystem::path& path) {
+    const std::vector<uint8_t> bytes = read_file_bytes(path);
+    return decode_weights_file(bytes, path.string());
+}
+
+json describe_weights_file(const WeightsFile& f) {
+    json nets = json::array();
+    for (const NetSpec& n : f.config.networks())
+        nets.push_back({{"name", n.name},
+                        {"widths", n.widths},
+                        {"activation", activation_name(n.activation)},
+                        {"output_activation", activation_name(n.output_activation)}});
+    json table = f.header.value("tensors", json::array());
+    int64_t params = 0;
+    for (const auto& t : f.tensors) params += t.numel();
+    json out = {{"kind", "weights"},
+                {"format_version", f.header.value("version", 0)},
+                {"bytes", f.file_bytes},
+                {"checksum_fnv1a64", fmt::format("{:016x}", f.checksum)},
+                {"parameters", params},
+                {"networks", nets},
+                {"model", f.header.at("model")},
+                {"tensors", table}};
+    if (f.header.contains("producer")) out["producer"] = f.header["producer"];
+    return out;
+}
+
+}  // namespace lsf

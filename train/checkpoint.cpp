@@ -1,0 +1,164 @@
+#include "train/checkpoint.h"
+
+#include "autodiff/serialize.h"
+#include "core/error.h"
+#include "core/fs.h"
+
+#include <spdlog/spdlog.h>
+
+#include <cstring>
+#include <fstream>
+#include <type_traits>
+
+namespace lsf::train {
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+namespace {
+
+constexpr char kMagic[8] = {'L', 'S', 'F', 'T', 'R', 'A', 'I', 'N'};
+
+void put_u32(std::string& s, uint32_t v) {
+    for (int i = 0; i < 4; ++i) s.push_back(char((v >> (8 * i)) & 0xff));
+}
+void put_u64(std::string& s, uint64_t v) {
+    for (int i = 0; i < 8; ++i) s.push_back(char((v >> (8 * i)) & 0xff));
+}
+uint64_t get_le(const char* p, int n) {
+    uint64_t v = 0;
+    for (int i = 0; i < n; ++i) v |= uint64_t(uint8_t(p[i])) << (8 * i);
+    return v;
+}
+std::string hex(uint64_t v) { return fmt::format("{:016x}", v); }
+uint64_t from_hex(const json& j, const std::string& where) {
+    if (!j.is_string() || j.get<std::string>().size() != 16)
+        fail(where, "expected a 16-digit hex string");
+    const std::string s = j.get<std::string>();
+    uint64_t v = 0;
+    for (char c : s) {
+        int d = (c >= '0' && c <= '9') ? c - '0' : (c >= 'a' && c <= 'f') ? c - 'a' + 10 : -1;
+        if (d < 0) fail(where, "expected a hex string, got \"{}\"", s);
+        v = (v << 4) | uint64_t(d);
+    }
+    return v;
+}
+
+}  // namespace
+
+static_assert(std::is_trivially_copyable_v<ad::Rng> && sizeof(ad::Rng) == 32,
+              "checkpoints store ad::Rng as its four state words");
+
+std::array<uint64_t, 4> rng_state(const ad::Rng& rng) {
+    std::array<uint64_t, 4> s;
+    std::memcpy(s.data(), &rng, sizeof(rng));
+    return s;
+}
+
+ad::Rng rng_from_state(const std::array<uint64_t, 4>& state) {
+    ad::Rng rng;
+    std::memcpy(&rng, state.data(), sizeof(rng));
+    return rng;
+}
+
+std::string encode_train_checkpoint(const TrainCheckpoint& c) {
+    uint64_t elapsed_bits;
+    std::memcpy(&elapsed_bits, &c.elapsed_seconds, 8);
+    json meta = {{"train_config", c.train_config},
+                 {"step", c.step},
+                 {"rng", {hex(c.rng[0]), hex(c.rng[1]), hex(c.rng[2]), hex(c.rng[3])}},
+                 {"elapsed_seconds", hex(elapsed_bits)},
+                 {"extra", c.extra}};
+    const std::string text = meta.dump();
+    std::string out(kMagic, 8);
+    put_u32(out, kTrainCheckpointVersion);
+    put_u64(out, text.size());
+    out += text;
+    put_u64(out, c.state.size());
+    out += c.state;
+    put_u32(out, ad::crc32(out.data(), out.size()));
+    return out;
+}
+
+TrainCheckpoint decode_train_checkpoint(std::string_view b, const std::string& source) {
+    const uint64_t size = b.size();
+    if (size < 8 + 4 + 8 + 8 + 4) fail(source, "{} bytes: too short for a checkpoint (truncated?)", size);
+    if (std::memcmp(b.data(), kMagic, 8) != 0) fail(source, "bad magic: not a training checkpoint");
+    const uint32_t version = uint32_t(get_le(b.data() + 8, 4));
+    if (version != kTrainCheckpointVersion)
+        fail(source, "unsupported checkpoint version {} (expected {})", version,
+             kTrainCheckpointVersion);
+    const uint32_t stored = uint32_t(get_le(b.data() + size - 4, 4));
+    const uint32_t computed = ad::crc32(b.data(), size - 4);
+    if (stored != computed)
+        fail(source, "CRC mismatch (stored {:08x}, computed {:08x}): checkpoint corrupt or truncated",
+             stored, computed);
+    const uint64_t meta_len = get_le(b.data() + 12, 8);
+    const uint64_t avail = size - 20 - 8 - 4;
+    if (meta_len > avail) fail(source, "meta length {} exceeds the file", meta_len);
+    const uint64_t state_len = get_le(b.data() + 20 + meta_len, 8);
+    if (state_len != avail - meta_len)
+        fail(source, "state length {} does not match the file size {}", state_len, size);
+
+    TrainCheckpoint c;
+    json meta = json::parse(b.substr(20, meta_len), nullptr, false);
+    if (meta.is_discarded() || !meta.is_object()) fail(source + ":meta", "not a JSON object");
+    try {
+        c.train_config = meta.at("train_config");
+        c.step = meta.at("step").get<int64_t>();
+        if (c.step < 0) fail(source + ":meta.step", "negative step {}", c.step);
+        const json& r = meta.at("rng");
+        if (!r.is_array() || r.size() != 4) fail(source + ":meta.rng", "expected 4 words");
+        for (int i = 0; i < 4; ++i) c.rng[size_t(i)] = from_hex(r[size_t(i)], source + ":meta.rng");
+        const uint64_t e = from_hex(meta.at("elapsed_seconds"), source + ":meta.elapsed_seconds");
+        std::memcpy(&c.elapsed_seconds, &e, 8);
+        c.extra = meta.value("extra", json());
+    } catch (const json::exception& e) {
+        fail(source + ":meta", "malformed: {}", e.what());
+    }
+    c.state = std::string(b.substr(20 + meta_len + 8, state_len));
+    return c;
+}
+
+void save_checkpoint(const fs::path& run_dir, const TrainCheckpoint& ckpt,
+                     const CheckpointWriteOptions& options) {
+    fs::create_directories(run_dir);
+    const std::string bytes = encode_train_checkpoint(ckpt);
+    const fs::path latest = run_dir / kCheckpointName, prev = run_dir / kCheckpointPrevName;
+    // Rename is atomic: from here until the new file lands, prev is the good checkpoint.
+    if (fs::exists(latest)) fs::rename(latest, prev);
+    atomic_write(latest, [&](const fs::path& tmp) {
+        std::ofstream f(tmp, std::ios::binary);
+        f.write(bytes.data(), std::streamsize(bytes.size()));
+        f.close();
+        if (!f) fail(tmp.string(), "cannot write checkpoint");
+        if (options.before_commit) options.before_commit();
+    });
+}
+
+bool has_checkpoint(const fs::path& run_dir) {
+    return fs::exists(run_dir / kCheckpointName) || fs::exists(run_dir / kCheckpointPrevName);
+}
+
+TrainCheckpoint load_latest_checkpoint(const fs::path& run_dir) {
+    std::string problems;
+    for (const char* name : {kCheckpointName, kCheckpointPrevName}) {
+        const fs::path p = run_dir / name;
+        if (!fs::exists(p)) {
+            problems += fmt::format(" {}: missing;", p.string());
+            continue;
+        }
+        try {
+            const std::string bytes = read_file_text(p);
+            TrainCheckpoint c = decode_train_checkpoint(bytes, p.string());
+            if (name == kCheckpointPrevName)
+                spdlog::warn("using the previous checkpoint {} ({})", p.string(), problems);
+            return c;
+        } catch (const Error& e) {
+            problems += fmt::format(" {};", e.what());
+        }
+    }
+    fail(run_dir.string(), "no valid checkpoint:{}", problems);
+}
+
+}  // namespace lsf::train

@@ -1,0 +1,617 @@
+#include "train/trainer.h"
+
+#include "autodiff/ops.h"
+#include "autodiff/serialize.h"
+#include "core/asset.h"
+#include "core/envmap.h"
+#include "core/error.h"
+#include "core/fs.h"
+#include "core/gbuffer.h"
+#include "core/log.h"
+#include "core/metrics.h"
+#include "core/raycast.h"
+#include "core/visibility.h"
+#include "datasets-synthetic/dataset.h"
+#include "train/checkpoint.h"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+
+namespace lsf::train {
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+// ---- TrainConfig -------------------------------------------------------------------------------
+
+void TrainConfig::validate(const std::string& where) const {
+    if (steps < 0) fail(where + ".steps", "must be >= 0, got {}", steps);
+    if (batch_rows <= 0) fail(where + ".batch_rows", "must be > 0, got {}", batch_rows);
+    if (loss != "relative_l2" && loss != "log_l2" && loss != "l2")
+        fail(where + ".loss", "expected relative_l2 | log_l2 | l2, got \"{}\"", loss);
+    if (!(loss_eps > 0)) fail(where + ".loss_eps", "must be > 0");
+    if (!(optimizer.lr > 0)) fail(where + ".lr", "must be > 0");
+    if (optimizer.clip_norm < 0) fail(where + ".grad_clip", "must be >= 0");
+    if (val_interval < 0 || checkpoint_interval < 0 || preview_interval < 0)
+        fail(where, "intervals must be >= 0");
+    make_schedule();  // throws for invalid schedule values
+    model.validate(where + ".model");
+}
+
+json TrainConfig::to_json() const {
+    return {{"steps", steps},
+            {"batch_rows", batch_rows},
+            {"seed", seed},
+            {"loss", loss},
+            {"loss_eps", loss_eps},
+            {"optimizer", optimizer.type},
+            {"lr", optimizer.lr},
+            {"beta1", optimizer.beta1},
+            {"beta2", optimizer.beta2},
+            {"eps", optimizer.eps},
+            {"weight_decay", optimizer.weight_decay},
+            {"grad_clip", optimizer.clip_norm},
+            {"schedule", schedule},
+            {"min_lr", min_lr},
+            {"warmup_steps", warmup_steps},
+            {"step_size", step_size},
+            {"gamma", gamma},
+            {"val_interval", val_interval},
+            {"checkpoint_interval", checkpoint_interval},
+            {"preview_interval", preview_interval},
+            {"val_images", val_images},
+            {"model", model.to_json()}};
+}
+
+TrainConfig TrainConfig::from_json(const json& j, const std::string& where) {
+    if (!j.is_object()) fail(where, "expected a JSON object");
+    TrainConfig c;
+    auto get = [&](const char* key, auto& out) {
+        auto it = j.find(key);
+        if (it == j.end()) return;
+        try {
+            out = it->get<std::decay_t<decltype(out)>>();
+        } catch (const json::exception&) {
+            fail(where + "." + key, "wrong type: {}", it->dump());
+        }
+    };
+    static const char* known[] = {"steps", "batch_rows", "seed", "loss", "loss_eps", "optimizer",
+                                  "lr", "beta1", "beta2", "eps", "weight_decay", "grad_clip",
+                                  "schedule", "min_lr", "warmup_steps", "step_size", "gamma",
+                                  "val_interval", "checkpoint_interval", "preview_interval",
+                                  "val_images", "model"};
+    for (auto it = j.begin(); it != j.end(); ++it)
+        if (std::find_if(std::begin(known), std::end(known),
+                         [&](const char* k) { return it.key() == k; }) == std::end(known))
+            fail(where + "." + it.key(), "unknown field");
+    get("steps", c.steps);
+    get("batch_rows", c.batch_rows);
+    get("seed", c.seed);
+    get("loss", c.loss);
+    get("loss_eps", c.loss_eps);
+    get("optimizer", c.optimizer.type);
+    get("lr", c.optimizer.lr);
+    get("beta1", c.optimizer.beta1);
+    get("beta2", c.optimizer.beta2);
+    get("eps", c.optimizer.eps);
+    get("weight_decay", c.optimizer.weight_decay);
+    get("grad_clip", c.optimizer.clip_norm);
+    get("schedule", c.schedule);
+    get("min_lr", c.min_lr);
+    get("warmup_steps", c.warmup_steps);
+    get("step_size", c.step_size);
+    get("gamma", c.gamma);
+    get("val_interval", c.val_interval);
+    get("checkpoint_interval", c.checkpoint_interval);
+    get("preview_interval", c.preview_interval);
+    get("val_images", c.val_images);
+    if (j.contains("model")) c.model = ModelConfig::from_json(j["model"], where + ".model");
+    c.validate(where);
+    return c;
+}
+
+std::unique_ptr<ad::Schedule> TrainConfig::make_schedule() const {
+    ad::ScheduleConfig s;
+    s.type = schedule;
+    s.lr = optimizer.lr;
+    s.min_lr = min_lr;
+    s.total_steps = std::max<int64_t>(1, steps - warmup_steps);
+    s.step_size = step_size;
+    s.gamma = gamma;
+    s.warmup_steps = warmup_steps;
+    return ad::make_schedule(s);
+}
+
+ad::Tensor hdr_loss(const std::string& name, const ad::Tensor& pred, const ad::Tensor& target,
+                    double eps) {
+    if (name == "relative_l2") return ad::relative_l2_loss(pred, target, eps);
+    if (name == "l2") return ad::l2_loss(pred, target);
+    if (name == "log_l2") {
+        // Clamp at 0 before the log: the model's radiance is >= 0 by construction, the clamp only
+        // guards log against rounding below -1.
+        const ad::Tensor lp = ad::log(ad::add(ad::relu(pred), 1.0));
+        const ad::Tensor lt = ad::log(ad::add(ad::relu(target), 1.0));
+        return ad::l2_loss(lp, lt);
+    }
+    fail("TrainConfig.loss", "unknown loss \"{}\"", name);
+}
+
+// ---- the sample cache --------------------------------------------------------------------------
+
+namespace {
+
+struct AssetData {
+    Asset asset;
+    std::unique_ptr<RayScene> scene;
+    VisibilityCache cache;
+    AssetFeatures features;
+};
+
+struct ViewData {  // one (asset, view)
+    int asset = 0;
+    Camera camera;
+    std::vector<GBufferSample> pixels;
+    std::vector<float> rows;  // pixels x F
+    std::vector<uint8_t> mask;
+};
+
+struct ImageData {  // one dataset image
+    size_t dataset_index = 0;
+    int view = 0;     // into views
+    int lighting = 0; // into lightings
+    Image reference;
+    std::vector<float> target;  // pixels x 3, exposed
+    float exposure = 1.0f;
+};
+
+void write_metrics_csv(const fs::path& path, const std::vector<MetricsRow>& rows) {
+    std::string s = "step,loss,lr,val_loss,val_psnr,val_ssim,seconds,skipped_steps\n";
+    for (const auto& r : rows)
+        s += fmt::format("{},{:.9g},{:.9g},{:.9g},{:.6f},{:.6f},{:.3f},{}\n", r.step, r.loss, r.lr,
+                         r.val_loss, r.val_psnr, r.val_ssim, r.seconds, r.skipped_steps);
+    atomic_write_text(path, s);
+}
+
+json rows_to_json(const std::vector<MetricsRow>& rows) {
+    json a = json::array();
+    for (const auto& r : rows)
+        a.push_back({r.step, r.loss, r.lr, r.val_loss, r.val_psnr, r.val_ssim, r.seconds,
+                     r.skipped_steps});
+    return a;
+}
+
+std::vector<MetricsRow> rows_from_json(const json& a) {
+    std::vector<MetricsRow> rows;
+    if (!a.is_array()) return rows;
+    for (const auto& e : a) {
+        MetricsRow r;
+        r.step = e[0];
+        r.loss = e[1];
+        r.lr = e[2];
+        r.val_loss = e[3];
+        r.val_psnr = e[4];
+        r.val_ssim = e[5];
+        r.seconds = e[6];
+        r.skipped_steps = e[7];
+        rows.push_back(r);
+    }
+    return rows;
+}
+
+}  // namespace
+
+struct Trainer::Impl {
+    const data::Dataset& dataset;
+    TrainConfig config;
+    Model model;
+    std::unique_ptr<ad::Optimizer> optimizer;
+    std::unique_ptr<ad::Schedule> schedule;
+    ad::Rng rng;
+    int64_t step = 0;
+    double elapsed = 0.0;
+    double loss_sum = 0.0;
+    int64_t loss_count = 0;
+    std::vector<MetricsRow> rows;
+
+    std::vector<std::unique_ptr<AssetData>> assets;
+    std::vector<std::shared_ptr<const PreparedLighting>> lightings;
+    std::vector<ViewData> views;
+    std::vector<ImageData> train, val;
+    std::vector<int64_t> train_prefix;  // cumulative masked pixels of train images
+    std::map<std::string, int> asset_index, hdri_index;
+    std::map<std::pair<int, std::string>, int> view_index;
+
+    Impl(const data::Dataset& d, const TrainConfig& c)
+        : dataset(d), config(c), model(c.model), rng(c.seed) {
+        config.validate();
+        optimizer = ad::make_optimizer(model.parameters(), config.optimizer);
+        schedule = config.make_schedule();
+        for (size_t i = 0; i < d.images.size(); ++i) {
+            const auto& im = d.images[i];
+            if (im.split == "train") train.push_back(make_image(i));
+            else if (im.split == "val") val.push_back(make_image(i));
+        }
+        if (train.empty()) fail(d.root.string(), "dataset has no training images");
+        int64_t acc = 0;
+        for (const auto& im : train) {
+            acc += int64_t(views[size_t(im.view)].pixels.size());
+            train_prefix.push_back(acc);
+        }
+        if (acc == 0) fail(d.root.string(), "training images have no masked pixels");
+    }
+
+    int get_asset(const std::string& id) {
+        if (auto it = asset_index.find(id); it != asset_index.end()) return it->second;
+        auto a = std::make_unique<AssetData>();
+        a->asset = load_asset(dataset.resolve(dataset.asset(id).path));
+        a->scene = std::make_unique<RayScene>(a->asset.mesh);
+        a->cache = build_visibility_cache(*a->scene, a->asset.mesh, config.model.skydome.candidates);
+        a->features = prepare_asset_features(a->asset, *a->scene, a->cache, config.model.features);
+        assets.push_back(std::move(a));
+        return asset_index[id] = int(assets.size() - 1);
+    }
+
+    int get_lighting(const std::string& id) {
+        if (auto it = hdri_index.find(id); it != hdri_index.end()) return it->second;
+        const auto& h = dataset.hdri(id);
+        const EnvMap env = EnvMap::load(dataset.resolve(h.path), h.rotation_deg);
+        lightings.push_back(std::make_shared<const PreparedLighting>(
+            prepare_lighting(env, config.model.skydome, config.model.lighting)));
+        return hdri_index[id] = int(lightings.size() - 1);
+    }
+
+    int get_view(int asset, const std::string& view_id) {
+        if (auto it = view_index.find({asset, view_id}); it != view_index.end()) return it->second;
+        ViewData v;
+        v.asset = asset;
+        v.camera = dataset.view(view_id).camera;
+        const AssetData& a = *assets[size_t(asset)];
+        v.pixels = cast_primary(v.camera, *a.scene);
+        const size_t F = size_t(a.features.layout.count);
+        v.rows.resize(v.pixels.size() * F);
+        v.mask.assign(size_t(v.camera.width) * size_t(v.camera.height), 0);
+        for (size_t i = 0; i < v.pixels.size(); ++i) {
+            sample_features(a.features, a.asset, v.pixels[i].tri, v.pixels[i].bary, v.pixels[i].wo,
+                            v.rows.data() + i * F);
+            v.mask[size_t(v.pixels[i].pixel)] = 1;
+        }
+        views.push_back(std::move(v));
+        return view_index[{asset, view_id}] = int(views.size() - 1);
+    }
+
+    ImageData make_image(size_t index) {
+        const auto& im = dataset.images[index];
+        ImageData d;
+        d.dataset_index = index;
+        const int asset = get_asset(im.asset);
+        d.lighting = get_lighting(im.hdri);
+        d.view = get_view(asset, im.view);
+        d.reference = load_image(dataset.resolve(im.path));
+        const ViewData& v = views[size_t(d.view)];
+        if (d.reference.width != v.camera.width || d.reference.height != v.camera.height)
+            fail(dataset.resolve(im.path).string(), "image is {}x{}, the view's camera is {}x{}",
+                 d.reference.width, d.reference.height, v.camera.width, v.camera.height);
+        d.exposure = float(metrics_exposure(d.reference, v.mask));
+        d.target.resize(v.pixels.size() * 3);
+        for (size_t i = 0; i < v.pixels.size(); ++i) {
+            const int p = v.pixels[i].pixel;
+            const Vec3f c = d.reference.rgb_at(p % d.reference.width, p / d.reference.width);
+            for (int k = 0; k < 3; ++k) d.target[i * 3 + size_t(k)] = c[k] * d.exposure;
+        }
+        return d;
+    }
+
+    SampleRow sample_row(const ImageData& im, size_t pixel) const {
+        const ViewData& v = views[size_t(im.view)];
+        const AssetData& a = *assets[size_t(v.asset)];
+        const GBufferSample& g = v.pixels[pixel];
+        return {v.rows.data() + pixel * size_t(a.features.layout.count), &a.cache,
+                a.asset.mesh.triangles[size_t(g.tri)], g.bary, im.lighting};
+    }
+
+    // One optimisation step; returns the loss (NaN when the step was skipped).
+    double train_step(ad::Tape& tape) {
+        const int N = config.batch_rows;
+        std::vector<SampleRow> rows(static_cast<size_t>(N));
+        std::vector<float> target(static_cast<size_t>(N) * 3), exposure(static_cast<size_t>(N));
+        for (int r = 0; r < N; ++r) {
+            const int64_t g = int64_t(rng.below(uint64_t(train_prefix.back())));
+            const size_t i = size_t(std::upper_bound(train_prefix.begin(), train_prefix.end(), g) -
+                                    train_prefix.begin());
+            const int64_t base = i == 0 ? 0 : train_prefix[i - 1];
+            const size_t px = size_t(g - base);
+            rows[size_t(r)] = sample_row(train[i], px);
+            for (int k = 0; k < 3; ++k)
+                target[size_t(r) * 3 + size_t(k)] = train[i].target[px * 3 + size_t(k)];
+            exposure[size_t(r)] = train[i].exposure;
+        }
+        Batch batch = make_batch(config.model, rows, lightings);
+        fill_shell_jitter(batch, config.model, rng);
+        const ad::Tensor t = ad::Tensor::from_floats({N, 3}, target);
+        const ad::Tensor k = ad::Tensor::from_floats({N, 1}, exposure);
+
+        optimizer->zero_grad();
+        tape.reset();
+        const ad::Tensor rgb = model.forward(batch, tape);
+        const ad::Tensor loss =
+            hdr_loss(config.loss, ad::mul(rgb, tape.constant(k)), tape.constant(t), config.loss_eps);
+        const double value = loss.item();
+        tape.backward(loss);
+        optimizer->set_learning_rate(schedule->lr(step));
+        const ad::StepResult res = optimizer->step();
+        ++step;
+        return res.applied ? value : std::nan("");
+    }
+
+    // Prediction of a whole image (masked pixels), in linear radiance.
+    Image render(const ImageData& im) {
+        const ViewData& v = views[size_t(im.view)];
+        Image out = Image::rgb(v.camera.width, v.camera.height);
+        ad::Tape tape;
+        const size_t chunk = size_t(config.batch_rows);
+        for (size_t s = 0; s < v.pixels.size(); s += chunk) {
+            const size_t e = std::min(v.pixels.size(), s + chunk);
+            std::vector<SampleRow> rows;
+            for (size_t p = s; p < e; ++p) rows.push_back(sample_row(im, p));
+            const Batch batch = make_batch(config.model, rows, lightings);
+            tape.reset();
+            ad::NoGrad ng(tape);
+            const ad::Tensor rgb = model.forward(batch, tape);
+            const auto vals = rgb.to_vector();
+            for (size_t p = s; p < e; ++p) {
+                const int px = v.pixels[p].pixel;
+                const size_t r = p - s;
+                out.set_rgb(px % out.width, px / out.width,
+                            Vec3f(float(vals[r * 3]), float(vals[r * 3 + 1]), float(vals[r * 3 + 2])));
+            }
+        }
+        return out;
+    }
+
+    double image_loss(const ImageData& im, const Image& pred) {
+        const ViewData& v = views[size_t(im.view)];
+        const int64_t n = int64_t(v.pixels.size());
+        if (n == 0) return 0.0;
+        std::vector<float> p(size_t(n) * 3);
+        for (size_t i = 0; i < v.pixels.size(); ++i) {
+            const int px = v.pixels[i].pixel;
+            const Vec3f c = pred.rgb_at(px % pred.width, px / pred.width);
+            for (int k = 0; k < 3; ++k) p[i * 3 + size_t(k)] = c[k] * im.exposure;
+        }
+        ad::Tape tape;
+        ad::NoGrad ng(tape);
+        return hdr_loss(config.loss, tape.constant(ad::Tensor::from_floats({n, 3}, p)),
+                        tape.constant(ad::Tensor::from_floats({n, 3}, im.target)), config.loss_eps)
+            .item();
+    }
+
+    std::vector<const ImageData*> val_set() const {
+        const auto& src = val.empty() ? train : val;  // no val split: monitor on train images
+        std::vector<const ImageData*> out;
+        const size_t n = config.val_images > 0 ? std::min(src.size(), size_t(config.val_images))
+                                               : src.size();
+        for (size_t i = 0; i < n; ++i) out.push_back(&src[i]);
+        return out;
+    }
+
+    ValidationResult validate(const fs::path& preview_dir) {
+        ValidationResult r;
+        for (const ImageData* im : val_set()) {
+            const Image pred = render(*im);
+            const ViewData& v = views[size_t(im->view)];
+            const ImageMetrics m = compare_images(pred, im->reference, v.mask);
+            r.loss += image_loss(*im, pred);
+            r.psnr += m.psnr;
+            r.ssim += m.ssim;
+            if (!preview_dir.empty() && r.images == 0) write_preview(preview_dir, *im, pred);
+            ++r.images;
+        }
+        if (r.images > 0) {
+            r.loss /= r.images;
+            r.psnr /= r.images;
+            r.ssim /= r.images;
+        }
+        return r;
+    }
+
+    // prediction | reference | error heatmap, exposed like the metrics.
+    void write_preview(const fs::path& dir, const ImageData& im, const Image& pred) {
+        const int W = pred.width, H = pred.height;
+        Image out = Image::rgb(3 * W, H);
+        const ViewData& v = views[size_t(im.view)];
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x) {
+                const Vec3f p = pred.rgb_at(x, y) * im.exposure;
+                const Vec3f t = im.reference.rgb_at(x, y) * im.exposure;
+                out.set_rgb(x, y, p);
+                out.set_rgb(W + x, y, t);
+                if (!v.mask[size_t(y * W + x)]) continue;
+                // Relative error e in [0, 1] mapped blue -> green -> red.
+                const float e = std::min(1.0f, std::abs(luminance(p) - luminance(t)) /
+                                                   (luminance(t) + 0.05f));
+                const Vec3f c = e < 0.5f ? Vec3f(0, 2 * e, 1 - 2 * e) : Vec3f(2 * e - 1, 2 - 2 * e, 0);
+                out.set_rgb(2 * W + x, y, c);
+            }
+        fs::create_directories(dir);
+        write_png(dir / fmt::format("step_{:07d}.png", step), out);
+    }
+
+    TrainCheckpoint make_checkpoint() const {
+        TrainCheckpoint c;
+        c.train_config = config.to_json();
+        c.step = step;
+        c.rng = rng_state(rng);
+        c.elapsed_seconds = elapsed;
+        c.extra = {{"metrics", rows_to_json(rows)}, {"loss_sum", loss_sum}, {"loss_count", loss_count}};
+        c.state = ad::save_checkpoint(model.parameters(), optimizer.get());
+        return c;
+    }
+
+    void restore(const TrainCheckpoint& c, const std::string& source) {
+        ad::load_checkpoint(c.state, model.parameters(), optimizer.get(), source);
+        step = c.step;
+        rng = rng_from_state(c.rng);
+        elapsed = c.elapsed_seconds;
+        rows = rows_from_json(c.extra.value("metrics", json()));
+        loss_sum = c.extra.value("loss_sum", 0.0);
+        loss_count = c.extra.value("loss_count", int64_t(0));
+    }
+};
+
+Trainer::Trainer(const data::Dataset& dataset, const TrainConfig& config)
+    : impl_(std::make_unique<Impl>(dataset, config)) {}
+Trainer::~Trainer() = default;
+
+const TrainConfig& Trainer::config() const { return impl_->config; }
+Model& Trainer::model() { return impl_->model; }
+int64_t Trainer::step() const { return impl_->step; }
+const std::vector<MetricsRow>& Trainer::metrics() const { return impl_->rows; }
+ValidationResult Trainer::validate() { return impl_->validate({}); }
+
+Image Trainer::render_image(size_t image_index) {
+    for (const auto* set : {&impl_->train, &impl_->val})
+        for (const auto& im : *set)
+            if (im.dataset_index == image_index) return impl_->render(im);
+    fail("Trainer::render_image", "image {} is not a train or val image", image_index);
+}
+
+void Trainer::train(const TrainOptions& o) {
+    Impl& s = *impl_;
+    if (o.resume) {
+        const TrainCheckpoint c = load_latest_checkpoint(o.run_dir);
+        s.restore(c, (o.run_dir / kCheckpointName).string());
+        spdlog::info("resumed {} at step {}", o.run_dir.string(), s.step);
+    }
+    if (!o.run_dir.empty()) {
+        fs::create_directories(o.run_dir);
+        atomic_write_text(o.run_dir / "config.json", s.config.to_json().dump(2));
+    }
+    const int64_t end = o.max_steps_this_call > 0
+                            ? std::min(s.config.steps, s.step + o.max_steps_this_call)
+                            : s.config.steps;
+    Progress progress("train", end - s.step);
+    ad::Tape tape;
+    const auto t0 = std::chrono::steady_clock::now();
+    const double elapsed0 = s.elapsed;
+    auto now_elapsed = [&] {
+        return elapsed0 +
+               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    };
+    while (s.step < end) {
+        const double loss = s.train_step(tape);
+        if (std::isfinite(loss)) {
+            s.loss_sum += loss;
+            ++s.loss_count;
+        }
+        s.elapsed = now_elapsed();
+        if (o.progress) {
+            progress.add(1);
+            if (s.step % 10 == 0)
+                progress.set_suffix(fmt::format("loss {:.4g} {:.1f} it/s", loss,
+                                                double(s.step) / std::max(1e-9, s.elapsed)));
+        }
+        const bool last = s.step == s.config.steps;
+        if ((s.config.val_interval > 0 && s.step % s.config.val_interval == 0) || last) {
+            const fs::path previews = (o.write_previews && !o.run_dir.empty())
+                                          ? o.run_dir / "previews" : fs::path();
+            const ValidationResult v = s.validate(previews);
+            MetricsRow r;
+            r.step = s.step;
+            r.loss = s.loss_count > 0 ? s.loss_sum / double(s.loss_count) : std::nan("");
+            r.lr = s.optimizer->learning_rate();
+            r.val_loss = v.loss;
+            r.val_psnr = v.psnr;
+            r.val_ssim = v.ssim;
+            r.seconds = s.elapsed;
+            r.skipped_steps = s.optimizer->skipped_steps();
+            s.rows.push_back(r);
+            s.loss_sum = 0.0;
+            s.loss_count = 0;
+            spdlog::info("step {} loss {:.5g} val_loss {:.5g} psnr {:.2f} ssim {:.4f} skipped {}",
+                         r.step, r.loss, r.val_loss, r.val_psnr, r.val_ssim, r.skipped_steps);
+            if (!o.run_dir.empty()) {
+                write_metrics_csv(o.run_dir / "metrics.csv", s.rows);
+                write_png(o.run_dir / "loss_plot.png", plot_metrics(s.rows));
+            }
+        }
+        if (!o.run_dir.empty() && ((s.config.checkpoint_interval > 0 &&
+                                    s.step % s.config.checkpoint_interval == 0) ||
+                                   s.step == end))
+            save_checkpoint(o.run_dir, s.make_checkpoint());
+    }
+    progress.finish();
+}
+
+void run_training(const fs::path& data_dir, const TrainConfig& config, const TrainOptions& options) {
+    const data::Dataset dataset = data::load_dataset(data_dir);
+    TrainConfig cfg = config;
+    if (options.resume) {
+        const TrainCheckpoint c = load_latest_checkpoint(options.run_dir);
+        cfg = TrainConfig::from_json(c.train_config, (options.run_dir / kCheckpointName).string());
+        cfg.steps = std::max(cfg.steps, config.steps);  // --steps may extend a resumed run
+    }
+    Trainer trainer(dataset, cfg);
+    trainer.train(options);
+}
+
+// ---- plot --------------------------------------------------------------------------------------
+
+Image plot_metrics(const std::vector<MetricsRow>& rows, int width, int height) {
+    Image img = Image::rgb(width, height, 1.0f);
+    const int left = 40, right = width - 40, top = 20, bottom = height - 30;
+    auto put = [&](int x, int y, const Vec3f& c) {
+        if (x >= 0 && y >= 0 && x < width && y < height) img.set_rgb(x, y, c);
+    };
+    auto line = [&](float x0, float y0, float x1, float y1, const Vec3f& c) {
+        const int n = int(std::max(std::abs(x1 - x0), std::abs(y1 - y0))) + 1;
+        for (int i = 0; i <= n; ++i) {
+            const float t = float(i) / float(n);
+            put(int(std::lround(x0 + t * (x1 - x0))), int(std::lround(y0 + t * (y1 - y0))), c);
+        }
+    };
+    const Vec3f axis(0.2f, 0.2f, 0.2f), grid(0.85f, 0.85f, 0.85f);
+    // Grid: ten vertical and horizontal ticks.
+    for (int i = 0; i <= 10; ++i) {
+        const float x = left + (right - left) * i / 10.0f, y = top + (bottom - top) * i / 10.0f;
+        line(x, top, x, bottom, grid);
+        line(left, y, right, y, grid);
+        line(x, bottom, x, bottom + 5, axis);
+        line(left - 5, y, left, y, axis);
+        line(right, y, right + 5, y, axis);
+    }
+    line(left, bottom, right, bottom, axis);
+    line(left, top, left, bottom, axis);
+    line(right, top, right, bottom, axis);
+    if (rows.empty()) return img;
+    const double s0 = 0, s1 = double(std::max<int64_t>(1, rows.back().step));
+    double lmin = 1e300, lmax = -1e300, pmin = 1e300, pmax = -1e300;
+    for (const auto& r : rows) {
+        if (std::isfinite(r.loss) && r.loss > 0) {
+            lmin = std::min(lmin, std::log10(r.loss));
+            lmax = std::max(lmax, std::log10(r.loss));
+        }
+        pmin = std::min(pmin, r.val_psnr);
+        pmax = std::max(pmax, r.val_psnr);
+    }
+    // Whole decades for the log loss axis (each tick on the left = a tenth of the span).
+    lmin = std::floor(lmin), lmax = std::max(lmin + 1, std::ceil(lmax));
+    pmin = std::floor(pmin), pmax = std::max(pmin + 1, std::ceil(pmax));
+    auto X = [&](double s) { return float(left + (right - left) * (s - s0) / (s1 - s0)); };
+    auto YL = [&](double l) { return float(bottom - (bottom - top) * (l - lmin) / (lmax - lmin)); };
+    auto YP = [&](double p) { return float(bottom - (bottom - top) * (p - pmin) / (pmax - pmin)); };
+    const Vec3f loss_c(0.85f, 0.2f, 0.1f), psnr_c(0.1f, 0.3f, 0.85f);
+    for (size_t i = 1; i < rows.size(); ++i) {
+        const auto &a = rows[i - 1], &b = rows[i];
+        if (std::isfinite(a.loss) && std::isfinite(b.loss) && a.loss > 0 && b.loss > 0)
+            line(X(double(a.step)), YL(std::log10(a.loss)), X(double(b.step)), YL(std::log10(b.loss)),
+                 loss_c);
+        line(X(double(a.step)), YP(a.val_psnr), X(double(b.step)), YP(b.val_psnr), psnr_c);
+    }
+    return img;
+}
+
+}  // namespace lsf::train
