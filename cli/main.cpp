@@ -45,6 +45,9 @@ int main(int argc, char** argv) {
     app.add_flag("-v,--verbose", g_options.verbose, "Debug logging");
     app.add_flag("-q,--quiet", g_options.quiet, "Only warnings and errors");
     app.add_option("--threads", g_options.threads, "Worker threads (0 = all cores)");
+    // Subcommands (which inherit this) hand unknown options to their parent, so the global
+    // flags also work after the subcommand: `lsf bench raycast -q`.
+    app.fallthrough();
 
     // Build the command tree; parents are created on demand, children sorted by path so the
     // help text is stable.

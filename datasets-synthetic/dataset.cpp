@@ -5,6 +5,7 @@
 #include "core/fs.h"
 #include "core/image.h"
 #include "core/log.h"
+#include "core/scene.h"
 #include "datasets-synthetic/path_tracer.h"
 #include "datasets-synthetic/procedural_hdri.h"
 #include "datasets-synthetic/procedural_head.h"
@@ -99,10 +100,12 @@ DatasetPreset dataset_preset(const std::string& name) {
         p.head_triangles = 8000;
         p.head_cell_mm = 3.0f;
     } else if (name == "demo") {
+        // Sized for the 10-minute budget on 2 cores: 24 train images at 16 spp and 46
+        // high-spp (val / test) images, ~60M paths.
         p.train_assets = 2, p.test_assets = 1, p.jade_assets = 0;
-        p.train_hdris = 4, p.test_hdris = 2;
-        p.train_views = 6, p.val_views = 1, p.test_views = 2;
-        p.width = p.height = 128;
+        p.train_hdris = 3, p.test_hdris = 2;
+        p.train_views = 4, p.val_views = 1, p.test_views = 2;
+        p.width = p.height = 96;
         p.train_spp = 16, p.test_spp = 128;
         p.hdri_width = 512;
         p.texture_size = 512;
@@ -184,6 +187,7 @@ Dataset generate_dataset(const DatasetPreset& p, const fs::path& root,
     fs::create_directories(root / "hdris");
     fs::create_directories(root / "gbuffer");
     fs::create_directories(root / "beauty");
+    fs::create_directories(root / "scenes");
     // A stale manifest must not describe the new, half-written folder.
     fs::remove(root / kManifest);
 
@@ -324,6 +328,18 @@ Dataset generate_dataset(const DatasetPreset& p, const fs::path& root,
         const DatasetGBuffer* g = d.gbuffer(ae.id, ve.id);
         if (g) gb = need_gbuffer ? r.aovs : load_image_channels(root / g->path);
         write_beauty(root / im.path, r.beauty, gb.empty() ? nullptr : &gb);
+        // The image as a scene file, so any renderer (render-reference, render, the baselines)
+        // can render exactly this (asset, HDRI, view) and be compared with the beauty.
+        {
+            SceneDesc scene;
+            scene.asset.path = fs::path("..") / ae.path;
+            scene.hdri.path = fs::path("..") / he.path;
+            scene.hdri.rotation_deg = he.rotation_deg;
+            scene.camera = ve.camera;
+            const fs::path scene_path =
+                fs::path("scenes") / (ae.id + "_" + he.id + "_" + ve.id + ".json");
+            atomic_write_text(root / scene_path, scene_to_json(scene).dump(2));
+        }
         d.total_render_seconds += r.seconds;
         d.images.push_back(im);
         progress.add(int64_t(p.width) * p.height * spp);

@@ -8,6 +8,8 @@
 //   gbuffer/<asset>_<view>.exr         AOVs per (asset, view): position, normals, uv, albedo,
 //                                      mask, depth (path_tracer.h channel names)
 //   beauty/<asset>_<hdri>_<view>.exr   path-traced radiance per (asset, HDRI, view), + .png preview
+//   scenes/<asset>_<hdri>_<view>.json  the same image as a scene file (core/scene.h), so any
+//                                      renderer can render it for comparison
 //
 // Splits. Each asset, HDRI and view is "train" or "test"; an image is
 //   train       asset, HDRI and view all train (low spp: Noise2Noise targets),

@@ -83,6 +83,19 @@ TEST(Cli, InfoJsonDescribesAnHdri) {
     EXPECT_NEAR(kept + residual, 1.0, 1e-4);
 }
 
+TEST(Cli, GlobalFlagsWorkAfterTheSubcommand) {
+    // `lsf info X -q` must mean the same as `lsf -q info X`: no info-level log lines.
+    const auto dir = test::temp_dir();
+    write_exr(dir / "grey.exr", Image::rgb(16, 8, 0.5f));
+    const auto before = test::run_lsf("-q info " + (dir / "grey.exr").string());
+    const auto after = test::run_lsf("info " + (dir / "grey.exr").string() + " -q");
+    ASSERT_EQ(before.exit_code, 0) << before.output;
+    ASSERT_EQ(after.exit_code, 0) << after.output;
+    EXPECT_EQ(after.output, before.output);
+    const auto verbose = test::run_lsf("info " + (dir / "grey.exr").string() + " --verbose");
+    EXPECT_EQ(verbose.exit_code, 0) << verbose.output;
+}
+
 TEST(Cli, StrictRejectsNonFinitePixels) {
     const auto dir = test::temp_dir();
     Image img = Image::rgb(8, 4, 1.0f);

@@ -7,7 +7,10 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <chrono>
+#include <cstdlib>
 
 namespace lsf::train {
 namespace {
@@ -17,14 +20,46 @@ namespace {
 constexpr double kRequiredLossDrop = 5.0;
 constexpr double kTimeBudgetSeconds = 60.0;
 
+// A dataset generated once per test process tree and shared by the tests of this file: built in
+// a private folder, then renamed into place (atomic), so tests running in parallel never see a
+// half-written one; a loser of the race discards its copy and loads the winner's.
+data::Dataset shared_dataset(const std::string& name, const data::DatasetPreset& preset) {
+    const char* base = std::getenv("LSF_TEST_TMP");
+    const auto root = std::filesystem::path(base ? base : "/tmp") / "shared-datasets";
+    const auto dir = root / name;
+    if (std::filesystem::exists(dir / "manifest.json")) return data::load_dataset(dir);
+    const auto tmp = root / (name + ".tmp." + std::to_string(::getpid()));
+    std::filesystem::remove_all(tmp);
+    data::DatasetOptions o;
+    o.progress = false;
+    data::generate_dataset(preset, tmp, o);
+    std::error_code ec;
+    std::filesystem::rename(tmp, dir, ec);  // fails if another process won: use theirs
+    if (ec) std::filesystem::remove_all(tmp);
+    return data::load_dataset(dir);
+}
+
+// The tiny preset, for the "5x in under a minute" acceptance test.
 const data::Dataset& tiny_dataset() {
+    static const data::Dataset d = shared_dataset("tiny", data::dataset_preset("tiny"));
+    return d;
+}
+
+// A smaller one for the determinism and resume tests (they compare weights, not quality), so
+// they stay affordable under ASan.
+const data::Dataset& micro_dataset() {
     static const data::Dataset d = [] {
-        const auto dir = lsf::test::temp_dir() / "trainer_tiny_dataset";
-        if (std::filesystem::exists(dir / "manifest.json")) return data::load_dataset(dir);
-        data::DatasetOptions o;
-        o.progress = false;
-        o.overwrite = true;
-        return data::generate_dataset(data::dataset_preset("tiny"), dir, o);
+        data::DatasetPreset p = data::dataset_preset("tiny");
+        p.name = "micro";
+        p.train_hdris = 1;
+        p.train_views = 2;
+        p.width = p.height = 24;
+        p.train_spp = 4;
+        p.test_spp = 8;
+        p.hdri_width = 128;
+        p.texture_size = 128;
+        p.head_triangles = 4000;
+        return shared_dataset("micro", p);
     }();
     return d;
 }
@@ -45,9 +80,10 @@ TrainConfig small_config(int64_t steps) {
 
 std::string weights_bytes(Trainer& t) { return ad::save_checkpoint(t.model().parameters()); }
 
-TEST(Trainer, LowersValidationLossFivefoldWithinAMinute) {
+// "Slow": a timing acceptance test, meaningless under the sanitizers (excluded there).
+TEST(TrainerSlow, LowersValidationLossFivefoldWithinAMinute) {
     const auto& d = tiny_dataset();
-    const auto t0 = std::chrono::steady_clock::now();
+    const auto t0 = std::chrono::steady_clock::now();  // training only: the data is given
     Trainer trainer(d, small_config(400));
     const double before = trainer.validate().loss;
     TrainOptions o;
@@ -61,7 +97,7 @@ TEST(Trainer, LowersValidationLossFivefoldWithinAMinute) {
 }
 
 TEST(Trainer, DeterministicFromScratch) {
-    const auto& d = tiny_dataset();
+    const auto& d = micro_dataset();
     TrainOptions o;
     o.progress = false;
     Trainer a(d, small_config(15)), b(d, small_config(15));
@@ -71,7 +107,7 @@ TEST(Trainer, DeterministicFromScratch) {
 }
 
 TEST(Trainer, ResumeIsBitExact) {
-    const auto& d = tiny_dataset();
+    const auto& d = micro_dataset();
     const auto root = lsf::test::temp_dir() / "trainer_resume";
     std::filesystem::remove_all(root);
     TrainOptions straight;
