@@ -1,6 +1,7 @@
 // `lsf info FILE [--json]`: describes an HDRI (size, energy, SkyDome) or an asset (geometry,
 // validation counts, textures, material).
 #include "cli/command.h"
+#include "core/weights_file.h"
 #include "core/asset.h"
 #include "core/envmap.h"
 #include "core/error.h"
@@ -133,6 +134,25 @@ void print_human(const json& j) {
                                  s["residual_energy_fraction"].get<double>());
         return;
     }
+    if (j["kind"] == "weights") {
+        std::cout << j["path"].get<std::string>() << ": lsf weights file, format version "
+                  << j["format_version"] << ", " << j["bytes"] << " bytes, checksum "
+                  << j["checksum_fnv1a64"].get<std::string>() << "\n";
+        std::cout << "  " << j["parameters"] << " parameters in " << j["tensors"].size()
+                  << " tensors\n";
+        for (const json& n : j["networks"])
+            std::cout << "  " << n["name"].get<std::string>() << ": " << n["widths"].dump()
+                      << " " << n["activation"].get<std::string>() << " -> "
+                      << n["output_activation"].get<std::string>() << "\n";
+        std::cout << "  terms " << j["model"]["terms"].dump() << "\n";
+        if (j.contains("producer") && j["producer"].is_object()) {
+            const json& pr = j["producer"];
+            std::cout << "  producer " << pr.value("producer", std::string("?")) << ", run "
+                      << pr.value("run", std::string("?")) << ", step "
+                      << pr.value("step", int64_t(0)) << "\n";
+        }
+        return;
+    }
     std::cout << j["path"].get<std::string>() << ": asset\n";
     std::cout << "  vertices " << j["vertices"] << ", triangles " << j["triangles"]
               << ", dropped degenerate " << j["dropped_degenerate_triangles"] << "\n";
@@ -152,18 +172,22 @@ int run(const InfoOptions& o) {
     if (fs::is_directory(p)) j = data::describe_dataset(data::load_dataset(p));
     else if (is_image_ext(ext)) j = describe_hdri(o);
     else if (is_asset_ext(ext)) j = describe_asset(o);
-    else
-        fail(o.path, "unknown file type '{}' (expected an HDRI .exr/.hdr/.png/.jpg or an asset "
-                     ".gltf/.glb/.obj/.off)", ext);
+    else if (ext == ".lsfw") {
+        j = describe_weights_file(read_weights_file(p));
+        j["path"] = o.path;
+    } else
+        fail(o.path, "unknown file type '{}' (expected an HDRI .exr/.hdr/.png/.jpg, an asset "
+                     ".gltf/.glb/.obj/.off or a weights file .lsfw)", ext);
     if (o.json) std::cout << j.dump(2) << "\n";
     else print_human(j);
     return 0;
 }
 
-Registrar reg("info", "Describe an HDRI, an asset or a dataset folder", [](CLI::App& app) {
+Registrar reg("info", "Describe an HDRI, an asset, a weights file or a dataset folder", [](CLI::App& app) {
     auto o = std::make_shared<InfoOptions>();
     app.add_option("path", o->path,
-                   "HDRI (.exr, .hdr, ...), asset (.gltf, .glb, .obj, .off) or dataset folder")
+                   "HDRI (.exr, .hdr, ...), asset (.gltf, .glb, .obj, .off), weights file (.lsfw) or "
+                   "dataset folder")
         ->required();
     app.add_flag("--json", o->json, "Print one JSON object on stdout");
     app.add_flag("--strict", o->strict, "Reject HDRIs with non-finite or negative pixels");

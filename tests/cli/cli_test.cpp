@@ -1,5 +1,8 @@
 // End-to-end checks of the `lsf` binary: help everywhere, clear errors, --json output.
+#include "core/fs.h"
 #include "core/image.h"
+#include "core/metrics.h"
+#include "core/weights_file.h"
 #include "test_util.h"
 
 #include <nlohmann/json.hpp>
@@ -94,6 +97,64 @@ TEST(Cli, GlobalFlagsWorkAfterTheSubcommand) {
     EXPECT_EQ(after.output, before.output);
     const auto verbose = test::run_lsf("info " + (dir / "grey.exr").string() + " --verbose");
     EXPECT_EQ(verbose.exit_code, 0) << verbose.output;
+}
+
+TEST(Cli, CompareGivesTheProjectMetricsAndRejectsMismatches) {
+    const auto dir = test::temp_dir();
+    Image ref = Image::rgb(16, 16, 0.0f);
+    for (int y = 0; y < 16; ++y)
+        for (int x = 0; x < 16; ++x) ref.set_rgb(x, y, Vec3f(0.1f + 0.02f * x, 0.2f, 0.05f * y));
+    Image off = ref;
+    off.set_rgb(3, 4, Vec3f(5.0f, 0.0f, 0.0f));
+    write_exr(dir / "ref.exr", ref);
+    write_exr(dir / "off.exr", off);
+    write_exr(dir / "small.exr", Image::rgb(8, 8, 0.5f));
+    const auto same = test::run_lsf(
+        "compare --json --test " + (dir / "ref.exr").string() + " --reference " +
+            (dir / "ref.exr").string(), /*stdout_only=*/true);
+    ASSERT_EQ(same.exit_code, 0) << same.output;
+    const auto js = nlohmann::json::parse(same.output);
+    EXPECT_EQ(js["psnr"].get<double>(), kPsnrCapDb);  // identical images
+    EXPECT_EQ(js["pixels"].get<int>(), 256);
+    const auto diff = test::run_lsf(
+        "compare --json --test " + (dir / "off.exr").string() + " --reference " +
+            (dir / "ref.exr").string(), /*stdout_only=*/true);
+    ASSERT_EQ(diff.exit_code, 0) << diff.output;
+    // The same figure as the library's compare_images on the same pixels.
+    EXPECT_NEAR(nlohmann::json::parse(diff.output)["psnr"].get<double>(),
+                compare_images(off, ref).psnr, 1e-9);
+    const auto bad = test::run_lsf("compare --test " + (dir / "small.exr").string() +
+                                   " --reference " + (dir / "ref.exr").string());
+    EXPECT_NE(bad.exit_code, 0);
+    EXPECT_NE(bad.output.find("small.exr"), std::string::npos) << bad.output;
+}
+
+TEST(Cli, InfoDescribesAWeightsFileAndRejectsACorruptOne) {
+    const auto dir = test::temp_dir();
+    ModelConfig cfg;
+    std::vector<WeightsTensor> tensors;
+    for (const NetSpec& n : cfg.networks())
+        for (int l = 0; l < n.layers(); ++l) {
+            const int64_t in = n.widths[size_t(l)], out = n.widths[size_t(l) + 1];
+            tensors.push_back({n.weight_name(l), {out, in}, std::vector<float>(size_t(out * in), 0.01f)});
+            tensors.push_back({n.bias_name(l), {out}, std::vector<float>(size_t(out), 0.0f)});
+        }
+    write_weights_file(dir / "m.lsfw", cfg, tensors);
+    const auto r = test::run_lsf("info --json " + (dir / "m.lsfw").string(), /*stdout_only=*/true);
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    const auto j = nlohmann::json::parse(r.output);
+    EXPECT_EQ(j["kind"], "weights");
+    EXPECT_EQ(j["networks"].size(), cfg.networks().size());
+    const auto human = test::run_lsf("info " + (dir / "m.lsfw").string());
+    EXPECT_EQ(human.exit_code, 0) << human.output;
+    EXPECT_NE(human.output.find("parameters"), std::string::npos) << human.output;
+    // One flipped byte in the tensor data: the checksum names the damage.
+    std::string bytes = read_file_text(dir / "m.lsfw");
+    bytes[bytes.size() / 2] ^= 0x5a;
+    atomic_write_text(dir / "bad.lsfw", bytes);
+    const auto bad = test::run_lsf("info " + (dir / "bad.lsfw").string());
+    EXPECT_EQ(bad.exit_code, 1) << bad.output;
+    EXPECT_NE(bad.output.find("bad.lsfw"), std::string::npos) << bad.output;
 }
 
 TEST(Cli, StrictRejectsNonFinitePixels) {
