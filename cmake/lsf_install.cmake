@@ -1,0 +1,27 @@
+# Install + package config of the lean runtime: `find_package(lsf)` then link `lsf::runtime`
+# (examples/ builds that way). Installs lsf_core and lsf_runtime (static), the core headers
+# (<prefix>/include/core/*.h, included as "core/xxx.h") and the runtime's public headers
+# (<prefix>/include/lsf/*.h). Nothing of autodiff / train / datasets / Ceres is installed or
+# exported; install(EXPORT) would fail if lsf_runtime ever linked one of them.
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
+target_include_directories(lsf_core INTERFACE $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+set_target_properties(lsf_core PROPERTIES EXPORT_NAME core)
+
+install(TARGETS lsf_core lsf_runtime EXPORT lsfTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/core/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/core
+  FILES_MATCHING PATTERN "*.h")
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/runtime/include/lsf DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+
+set(LSF_CMAKE_INSTALL_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/lsf)
+install(EXPORT lsfTargets NAMESPACE lsf:: DESTINATION ${LSF_CMAKE_INSTALL_DIR})
+configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/lsfConfig.cmake.in
+  ${PROJECT_BINARY_DIR}/lsfConfig.cmake INSTALL_DESTINATION ${LSF_CMAKE_INSTALL_DIR})
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/lsfConfigVersion.cmake
+  VERSION ${PROJECT_VERSION} COMPATIBILITY SameMinorVersion)
+install(FILES ${PROJECT_BINARY_DIR}/lsfConfig.cmake ${PROJECT_BINARY_DIR}/lsfConfigVersion.cmake
+  DESTINATION ${LSF_CMAKE_INSTALL_DIR})

@@ -1,0 +1,78 @@
+// Frozen MLP inference for the runtime: the networks of a .lsfw file (core/weights_file.h,
+// core/model_config.h) evaluated on row-major tiles of samples.
+//
+// A layer is y = act(x W^T + b) with W [out, in] row-major as stored in the file. forward runs,
+// per layer, one Eigen GEMM of the whole tile (rows x in) x (in x out) into a row-major buffer,
+// then one fused pass adding the bias and applying the activation (the activation switch is
+// hoisted out of the loop so the pass vectorises). Everything runs on the calling thread: the
+// renderer parallelises over tiles, so Eigen never spawns threads of its own.
+//
+// Input folding (an honest speedup, exact up to float rounding): when the trailing `count`
+// inputs of layer 0 are the same for every row of a frame (the field's lighting codes z, z_d),
+// W_code z is a constant. split_trailing_inputs() drops those columns from layer 0, and the
+// caller passes b0 + W_code z as layer 0's bias (folded_bias()), computed once per lighting, so
+// a tile's first GEMM is narrower by 2 x code_width columns and no code is copied per row.
+//
+// Thread-safety: a FrozenMlp is immutable after construction; forward is const and reentrant
+// (the scratch buffers are the caller's).
+#pragma once
+
+#include "core/model_config.h"
+#include "core/weights_file.h"
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <vector>
+
+namespace lsf {
+
+class FrozenMlp {
+public:
+    using RowMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+    FrozenMlp() = default;
+    // Copies spec's tensors out of `file`; throws lsf::Error naming the tensor if one is absent
+    // or has the wrong shape (decode_weights_file already guarantees both for a valid file).
+    FrozenMlp(const NetSpec& spec, const WeightsFile& file);
+
+    bool empty() const { return layers_.empty(); }
+    const NetSpec& spec() const { return spec_; }
+    int in() const;   // input width of layer 0 (after split_trailing_inputs)
+    int out() const;  // output width of the last layer
+    int layers() const { return int(layers_.size()); }
+    int max_width() const;  // widest layer output (scratch size per row)
+
+    // Moves the last `count` input columns of layer 0 out of the GEMM (see the header comment).
+    // Throws lsf::Error when count >= in().
+    void split_trailing_inputs(int count);
+    int split_inputs() const { return int(W_split_.cols()); }
+    // b0 + W_split v for the split-off inputs' values v (split_inputs() floats).
+    std::vector<float> folded_bias(const float* values) const;
+
+    // Y [rows, out()] = net(X) for X [rows, in()] with row stride x_stride (>= in(), floats).
+    // bias0: layer 0's bias override (folded_bias()), or null for the stored bias (which is only
+    // correct when nothing was split). scratch: reused between calls, grown as needed.
+    void forward(const float* X, int rows, int x_stride, float* Y, std::vector<float>& scratch,
+                 const float* bias0 = nullptr) const;
+
+    // Multiply-adds x 2 of one forward over `rows` rows (the GEMMs only).
+    int64_t flops(int rows) const;
+
+    struct Layer {
+        RowMatrix W;        // [out, in]
+        Eigen::VectorXf b;  // [out]
+        Activation act = Activation::None;
+    };
+    const Layer& layer(int i) const { return layers_[size_t(i)]; }
+
+private:
+    NetSpec spec_;
+    std::vector<Layer> layers_;
+    RowMatrix W_split_;  // [out0, count] the split-off columns of layer 0
+};
+
+// act(y + b) over a rows x cols row-major block, in place (the fused pass of forward).
+void add_bias_activate(float* Y, int rows, int cols, const float* b, Activation act);
+
+}  // namespace lsf

@@ -1,0 +1,223 @@
+// lsf runtime: the frozen neural shader (DESIGN.md section 8). Links lsf_core only: no autodiff,
+// no trainer, no Ceres.
+//
+//   lsf::Shader shader = lsf::Shader::load("face.lsfw");        // validated weights file
+//   lsf::PreparedAsset asset = shader.prepare(lsf::load_asset("face.glb"));   // once per asset
+//   lsf::PreparedEnvironment env = shader.prepare(lsf::EnvMap::load("studio.exr"));  // per HDRI
+//   lsf::RenderResult r = shader.render(asset, env, camera);    // const, thread-safe
+//   lsf::write_exr("out.exr", r.image);                         // linear RGBA, alpha = mask
+//
+// What render computes is exactly the trainer's forward (train/model.h, the function defined by
+// core/model_config.h and core/shading_model.h) on every masked pixel, with u = 0.5 shell
+// placement; the runtime tests hold it to 1e-4 relative of Model::forward.
+//
+// Prepared state. prepare(asset) builds the Embree scene, the per-vertex visibility cache (N =
+// the model's SkyDome candidates) and the per-vertex features; prepare(environment) builds the
+// SkyDome LightSet, the lighting codes z / z_d through the frozen encoder, and the field's
+// first-layer bias with the codes folded in (lsf/frozen_network.h). Both are immutable and
+// shared (cheap to copy); a new camera reuses them. prepare(asset, environment) optionally
+// caches the view-independent terms per vertex (field SH, direct subsurface irradiance; see
+// RenderOptions::vertex_cache), reused across frames.
+//
+// Skips (reported in RenderStats::skipped), each exact unless marked:
+//   - only masked pixels (primary ray hits) are shaded; the rest stay (0, 0, 0, 0);
+//   - per sample, lights below the horizon (surface and subsurface terms both 0) or with zero
+//     visibility are dropped before the light loop (the core kernel's own culling rule,
+//     bit-identical to summing every light; `cull_lights = false` is the reference);
+//   - a model exported without a term (core/model_config.h ModelTerms) never evaluates it: no
+//     encoder / field without the field, no material net without learned outputs;
+//   - opaque materials (Material::has_subsurface() false: lambert, ggx) take sigma = 0 (the
+//     Lambert cosine; exact when the model's scattering is 0 or off) and skip the shell field
+//     samples below the surface (S = 1; exact for S = 1 models);
+//   - samples facing away from the viewer (n . wo <= 0, Lo = 0 by the equation) skip the light
+//     loop.
+//
+// Errors: every bad input (weights file, environment, asset, camera) throws lsf::Error naming it;
+// render never returns a NaN or Inf pixel (a non-finite sample is written as 0 and counted).
+#pragma once
+
+#include "core/asset.h"
+#include "core/camera.h"
+#include "core/envmap.h"
+#include "core/image.h"
+#include "core/lighting.h"
+#include "core/model_config.h"
+#include "core/weights_file.h"
+
+#include <nlohmann/json.hpp>
+
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace lsf {
+
+// DESIGN.md's sketch calls the HDRI an Environment.
+using Environment = EnvMap;
+
+struct RenderOptions {
+    // Per-sample shadow rays toward every light that survives the horizon test, instead of the
+    // barycentric interpolation of the per-vertex visibility cache the model was trained with.
+    bool exact_visibility = false;
+    // Drop lights with zero contribution before the light loop (exact; off = the reference).
+    bool cull_lights = true;
+    // sigma = 0 and no shell samples for opaque materials (see the header comment).
+    bool opaque_skips_subsurface = true;
+    // Use the PreparedVertexTerms passed to render (ignored when none is passed): the terms that
+    // do not depend on the viewer are read from a per-vertex cache and interpolated
+    // barycentrically instead of being evaluated per sample:
+    //   - the light sampling field's SH (the field is evaluated at the vertices seen along their
+    //     normal, cos_o = 1);
+    //   - the direct subsurface irradiance sum_k V_k L_k g_sigma(n . w_k) (vertex visibility bits,
+    //     vertex shading normal, sigma from the material net seen along the normal), so the
+    //     per-sample light loop evaluates only the surface term for lights above the horizon.
+    // An approximation (the networks see cos_o; normals and visibility vary inside a triangle);
+    // `lsf bench runtime` reports its PSNR against the per-sample image.
+    bool vertex_cache = true;
+    int tile_rows = 512;  // samples per inference tile (GEMM rows), >= 1
+};
+
+// Wall-clock figures are milliseconds of the frame; the per-phase figures inside the tile loop
+// are CPU milliseconds summed over the worker threads (their ratio is the phase's share).
+struct RenderStats {
+    int width = 0, height = 0;
+    int64_t pixels = 0;              // width x height
+    int64_t samples_shaded = 0;      // masked pixels: one surface sample each
+    int64_t pixels_skipped = 0;      // unmasked pixels (no primary hit): not shaded
+    int64_t samples_backfacing = 0;  // n . wo <= 0: Lo = 0, light loop skipped
+    int64_t nonfinite_samples = 0;   // written as 0
+    int lights = 0;                  // explicit SkyDome lights of the environment
+    int64_t light_evaluations = 0;   // (sample, light) pairs evaluated by the kernel
+    int64_t lights_below_horizon = 0;
+    int64_t lights_occluded = 0;  // zero visibility (cache or shadow ray)
+    int64_t shadow_rays = 0;      // exact_visibility only
+    int field_samples = 0;        // S used (0: no field)
+    bool material_network = false;
+    bool field_network = false;  // evaluated per sample (false: absent, or the vertex cache)
+    bool vertex_cache = false;   // view-independent terms read from PreparedVertexTerms
+    std::vector<std::string> skipped;
+    int64_t network_flops = 0;  // GEMM flops of the frame's material + field inference
+    int threads = 0;            // worker threads available
+
+    double primary_ms = 0.0;   // wall: primary rays (G-buffer)
+    double tiles_ms = 0.0;     // wall: the parallel tile loop (features, networks, shading)
+    double total_ms = 0.0;     // wall: the whole render call
+    double features_cpu_ms = 0.0;
+    double material_cpu_ms = 0.0;
+    double field_cpu_ms = 0.0;
+    double shading_cpu_ms = 0.0;  // visibility, culling, the shading kernel, writes
+
+    double mean_lights_per_sample() const {
+        return samples_shaded ? double(light_evaluations) / double(samples_shaded) : 0.0;
+    }
+    double network_cpu_ms() const { return material_cpu_ms + field_cpu_ms; }
+    nlohmann::json to_json() const;
+};
+
+struct RenderResult {
+    Image image;  // RGBA linear float, channels R, G, B, A; A = 1 on masked pixels, else 0
+    RenderStats stats;
+};
+
+class Shader;
+
+// An asset prepared for one shader (its feature settings and SkyDome candidate count).
+class PreparedAsset {
+public:
+    PreparedAsset() = default;
+    bool empty() const { return !state_; }
+    const Asset& asset() const;
+    int vertex_count() const;
+    nlohmann::json stats() const;  // vertices, triangles, visibility / feature prepare times
+    struct State;
+    const State& state() const;
+
+private:
+    friend class Shader;
+    std::shared_ptr<const State> state_;
+};
+
+// An environment prepared for one shader: LightSet, codes, folded field bias.
+class PreparedEnvironment {
+public:
+    PreparedEnvironment() = default;
+    bool empty() const { return !state_; }
+    const PreparedLighting& lighting() const;
+    std::span<const float> lighting_code() const;  // z (empty without the field)
+    std::span<const float> direct_code() const;    // z_d (empty without direct_code)
+    nlohmann::json stats() const;
+    struct State;
+    const State& state() const;
+
+private:
+    friend class Shader;
+    std::shared_ptr<const State> state_;
+};
+
+// The view-independent terms per vertex for one (asset, environment) pair, reused across
+// cameras (RenderOptions::vertex_cache).
+class PreparedVertexTerms {
+public:
+    PreparedVertexTerms() = default;
+    bool empty() const { return !state_; }
+    nlohmann::json stats() const;
+    struct State;
+    const State& state() const;
+
+private:
+    friend class Shader;
+    std::shared_ptr<const State> state_;
+};
+
+class Shader {
+public:
+    // Reads and validates a .lsfw file (core/weights_file.h); throws lsf::Error naming the file
+    // and what is wrong (magic, version, truncation, shapes, checksum).
+    static Shader load(const std::filesystem::path& path);
+    static Shader from_bytes(std::span<const uint8_t> bytes, const std::string& source = "weights");
+    static Shader from_weights(const WeightsFile& file);
+
+    Shader(Shader&&) noexcept;
+    Shader& operator=(Shader&&) noexcept;
+    Shader(const Shader&) = delete;
+    Shader& operator=(const Shader&) = delete;
+    ~Shader();
+
+    const ModelConfig& config() const;
+    uint64_t checksum() const;  // of the weights file; prepared state carries it
+    nlohmann::json describe() const;  // describe_weights_file + the runtime's network plan
+
+    PreparedAsset prepare(const Asset& asset) const;
+    PreparedAsset prepare(std::shared_ptr<const Asset> asset) const;
+    PreparedEnvironment prepare(const EnvMap& environment) const;
+    // Per-vertex view-independent terms (RenderOptions::vertex_cache), for the given options'
+    // opaque_skips_subsurface (render checks they match).
+    PreparedVertexTerms prepare(const PreparedAsset& asset, const PreparedEnvironment& environment,
+                                const RenderOptions& options = {}) const;
+
+    // The full version. Throws lsf::Error for an invalid camera or prepared state from another
+    // shader. `vertex_terms` may be null (per-sample field).
+    RenderResult render(const PreparedAsset& asset, const PreparedEnvironment& environment,
+                        const Camera& camera, const RenderOptions& options,
+                        const PreparedVertexTerms* vertex_terms) const;
+    RenderResult render(const PreparedAsset& asset, const PreparedEnvironment& environment,
+                        const Camera& camera, const RenderOptions& options = {}) const {
+        return render(asset, environment, camera, options, nullptr);
+    }
+    RenderResult render(const PreparedAsset& asset, const PreparedEnvironment& environment,
+                        const Camera& camera, const RenderOptions& options,
+                        const PreparedVertexTerms& vertex_terms) const {
+        return render(asset, environment, camera, options, &vertex_terms);
+    }
+
+    struct Impl;
+
+private:
+    explicit Shader(std::unique_ptr<Impl> impl);
+    std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace lsf

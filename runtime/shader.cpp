@@ -1,0 +1,756 @@
+#include "lsf/shader.h"
+
+#include "core/error.h"
+#include "core/features.h"
+#include "core/gbuffer.h"
+#include "core/parallel.h"
+#include "core/raycast.h"
+#include "core/shading_model.h"
+#include "core/visibility.h"
+#include "lsf/frozen_network.h"
+
+#include <spdlog/spdlog.h>
+#include <tbb/task_arena.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+
+namespace lsf {
+
+using json = nlohmann::json;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point t0) {
+    return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+int64_t ns_since(Clock::time_point t0) {
+    return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - t0).count();
+}
+
+// Encoder tokens per inference tile in prepare(environment).
+constexpr int kTokenTile = 1024;
+
+}  // namespace
+
+// ---- state --------------------------------------------------------------------------------------
+
+struct Shader::Impl {
+    WeightsFile file;  // header + tensors as read (for describe)
+    ModelConfig config;
+    FeatureLayout layout;
+    FrozenMlp encoder, material, field;
+    int folded_code_inputs = 0;  // z (+ z_d) columns moved out of the field's first GEMM
+};
+
+struct PreparedAsset::State {
+    uint64_t shader_checksum = 0;
+    std::shared_ptr<const Asset> asset;
+    std::unique_ptr<RayScene> scene;
+    VisibilityCache cache;
+    AssetFeatures features;  // features.visibility points at `cache` (State never moves)
+    bool opaque = false;
+    double scene_ms = 0, visibility_ms = 0, features_ms = 0;
+};
+
+struct PreparedEnvironment::State {
+    uint64_t shader_checksum = 0;
+    PreparedLighting lighting;
+    std::vector<float> z, z_d;
+    std::vector<float> field_bias0;  // b0 + W_code [z; z_d]
+    // The lights as structure of arrays for the per-sample culling pass: directions, and each
+    // light's visibility-cache bit (word, shift) of its Fibonacci candidate.
+    std::vector<float> dx, dy, dz;
+    std::vector<int> vis_word, vis_shift;
+    double lighting_ms = 0, encode_ms = 0;
+};
+
+struct PreparedVertexTerms::State {
+    uint64_t shader_checksum = 0;
+    std::shared_ptr<const PreparedAsset::State> asset;
+    std::shared_ptr<const PreparedEnvironment::State> environment;
+    int samples = 0;        // S field samples per vertex (0: no field)
+    std::vector<float> sh;  // [vertex][j][12], already times E
+    bool opaque_skip = false;    // built with sigma = 0 / S = 1 (opaque material, option on)
+    std::vector<Vec3f> direct;   // per vertex sum_k V_k L_k g_sigma(n . w_k), or empty
+    double ms = 0;
+};
+
+const Asset& PreparedAsset::asset() const { return *state().asset; }
+int PreparedAsset::vertex_count() const { return int(state().asset->mesh.vertex_count()); }
+const PreparedAsset::State& PreparedAsset::state() const {
+    if (!state_) fail("PreparedAsset", "empty (not prepared by Shader::prepare)");
+    return *state_;
+}
+json PreparedAsset::stats() const {
+    const State& s = state();
+    return {{"vertices", s.asset->mesh.vertex_count()},
+            {"triangles", s.asset->mesh.triangle_count()},
+            {"material", s.asset->material.type},
+            {"opaque", s.opaque},
+            {"visibility_candidates", s.cache.candidates()},
+            {"scene_ms", s.scene_ms},
+            {"visibility_ms", s.visibility_ms},
+            {"features_ms", s.features_ms}};
+}
+
+const PreparedLighting& PreparedEnvironment::lighting() const { return state().lighting; }
+std::span<const float> PreparedEnvironment::lighting_code() const { return state().z; }
+std::span<const float> PreparedEnvironment::direct_code() const { return state().z_d; }
+const PreparedEnvironment::State& PreparedEnvironment::state() const {
+    if (!state_) fail("PreparedEnvironment", "empty (not prepared by Shader::prepare)");
+    return *state_;
+}
+json PreparedEnvironment::stats() const {
+    const State& s = state();
+    return {{"lights", s.lighting.lights.size()},
+            {"energy", s.lighting.energy},
+            {"skydome", s.lighting.lights.stats.to_json()},
+            {"env_tokens", s.lighting.env_token_count()},
+            {"lighting_ms", s.lighting_ms},
+            {"encode_ms", s.encode_ms}};
+}
+
+const PreparedVertexTerms::State& PreparedVertexTerms::state() const {
+    if (!state_) fail("PreparedVertexTerms", "empty (not prepared by Shader::prepare)");
+    return *state_;
+}
+json PreparedVertexTerms::stats() const {
+    const State& s = state();
+    return {{"vertices", s.asset->asset->mesh.vertex_count()},
+            {"field_samples", s.samples},
+            {"ms", s.ms}};
+}
+
+json RenderStats::to_json() const {
+    return {{"width", width},
+            {"height", height},
+            {"pixels", pixels},
+            {"samples_shaded", samples_shaded},
+            {"pixels_skipped", pixels_skipped},
+            {"samples_backfacing", samples_backfacing},
+            {"nonfinite_samples", nonfinite_samples},
+            {"lights", lights},
+            {"light_evaluations", light_evaluations},
+            {"mean_lights_per_sample", mean_lights_per_sample()},
+            {"lights_below_horizon", lights_below_horizon},
+            {"lights_occluded", lights_occluded},
+            {"shadow_rays", shadow_rays},
+            {"field_samples", field_samples},
+            {"material_network", material_network},
+            {"field_network", field_network},
+            {"vertex_cache", vertex_cache},
+            {"skipped", skipped},
+            {"network_flops", network_flops},
+            {"threads", threads},
+            {"ms",
+             {{"primary", primary_ms},
+              {"tiles", tiles_ms},
+              {"total", total_ms},
+              {"features_cpu", features_cpu_ms},
+              {"material_cpu", material_cpu_ms},
+              {"field_cpu", field_cpu_ms},
+              {"shading_cpu", shading_cpu_ms}}}};
+}
+
+// ---- loading ------------------------------------------------------------------------------------
+
+Shader::Shader(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+Shader::Shader(Shader&&) noexcept = default;
+Shader& Shader::operator=(Shader&&) noexcept = default;
+Shader::~Shader() = default;
+
+Shader Shader::load(const std::filesystem::path& path) {
+    return from_weights(read_weights_file(path));
+}
+
+Shader Shader::from_bytes(std::span<const uint8_t> bytes, const std::string& source) {
+    return from_weights(decode_weights_file(bytes, source));
+}
+
+Shader Shader::from_weights(const WeightsFile& file) {
+    auto impl = std::make_unique<Impl>();
+    impl->file = file;
+    impl->config = file.config;
+    impl->config.validate("weights file:model");
+    impl->layout = FeatureLayout::make(impl->config.features);
+    for (const NetSpec& spec : impl->config.networks()) {
+        FrozenMlp net(spec, file);
+        if (spec.name == "encoder")
+            impl->encoder = std::move(net);
+        else if (spec.name == "material")
+            impl->material = std::move(net);
+        else
+            impl->field = std::move(net);
+    }
+    if (!impl->field.empty()) {
+        // The field input ends with z (+ z_d): fold them into a per-lighting bias.
+        impl->folded_code_inputs =
+            impl->config.code_width * (impl->config.terms.direct_code ? 2 : 1);
+        impl->field.split_trailing_inputs(impl->folded_code_inputs);
+    }
+    return Shader(std::move(impl));
+}
+
+const ModelConfig& Shader::config() const { return impl_->config; }
+uint64_t Shader::checksum() const { return impl_->file.checksum; }
+
+json Shader::describe() const {
+    json d = describe_weights_file(impl_->file);
+    json nets = json::array();
+    for (const FrozenMlp* n : {&impl_->encoder, &impl_->material, &impl_->field}) {
+        if (n->empty()) continue;
+        json widths = json::array({n->in()});
+        for (int l = 0; l < n->layers(); ++l) widths.push_back(n->layer(l).W.rows());
+        nets.push_back({{"name", n->spec().name},
+                        {"gemm_widths", widths},
+                        {"flops_per_row", n->flops(1)}});
+    }
+    d["runtime"] = {{"networks", nets}, {"folded_code_inputs", impl_->folded_code_inputs}};
+    return d;
+}
+
+// ---- prepare ------------------------------------------------------------------------------------
+
+PreparedAsset Shader::prepare(const Asset& asset) const {
+    return prepare(std::make_shared<const Asset>(asset));
+}
+
+PreparedAsset Shader::prepare(std::shared_ptr<const Asset> asset) const {
+    if (!asset) fail("Shader::prepare", "null asset");
+    const std::string where = asset->source.empty() ? "asset" : asset->source.string();
+    if (asset->mesh.triangle_count() == 0) fail(where, "the asset has no triangles");
+    auto s = std::make_shared<PreparedAsset::State>();
+    s->shader_checksum = checksum();
+    s->asset = std::move(asset);
+    s->opaque = !s->asset->material.has_subsurface();
+    auto t = Clock::now();
+    s->scene = std::make_unique<RayScene>(s->asset->mesh);
+    s->scene_ms = ms_since(t);
+    t = Clock::now();
+    s->cache = build_visibility_cache(*s->scene, s->asset->mesh, impl_->config.skydome.candidates);
+    s->visibility_ms = ms_since(t);
+    t = Clock::now();
+    s->features = prepare_asset_features(*s->asset, *s->scene, s->cache, impl_->config.features);
+    s->features_ms = ms_since(t);
+    PreparedAsset out;
+    out.state_ = std::move(s);
+    return out;
+}
+
+namespace {
+
+// z = sum_t w_t encoder(token_t) (core/model_config.h), tokens embedded in parallel tiles.
+std::vector<float> encode_tokens(const FrozenMlp& encoder, const std::vector<float>& tokens,
+                                 const std::vector<float>& weights, int D) {
+    const int T = int(weights.size());
+    std::vector<float> z(size_t(D), 0.0f);
+    if (T == 0) return z;
+    std::vector<float> emb(size_t(T) * size_t(D));
+    parallel_chunks(T, kTokenTile, [&](int64_t, int64_t b, int64_t e) {
+        std::vector<float> scratch;
+        encoder.forward(tokens.data() + b * kTokenWidth, int(e - b), kTokenWidth,
+                        emb.data() + b * D, scratch);
+    });
+    pool_tokens(emb.data(), weights.data(), T, D, z.data());
+    return z;
+}
+
+}  // namespace
+
+PreparedEnvironment Shader::prepare(const EnvMap& environment) const {
+    auto s = std::make_shared<PreparedEnvironment::State>();
+    s->shader_checksum = checksum();
+    auto t = Clock::now();
+    s->lighting = prepare_lighting(environment, impl_->config.skydome, impl_->config.lighting);
+    s->lighting_ms = ms_since(t);
+    t = Clock::now();
+    if (!impl_->field.empty()) {
+        const int D = impl_->config.code_width;
+        const PreparedLighting& P = s->lighting;
+        s->z = encode_tokens(impl_->encoder, P.env_tokens, P.env_weights, D);
+        std::vector<float> codes = s->z;
+        if (impl_->config.terms.direct_code) {
+            s->z_d = encode_tokens(impl_->encoder, P.light_tokens, P.light_weights, D);
+            codes.insert(codes.end(), s->z_d.begin(), s->z_d.end());
+        }
+        s->field_bias0 = impl_->field.folded_bias(codes.data());
+    }
+    s->encode_ms = ms_since(t);
+    const LightSet& ls = s->lighting.lights;
+    for (size_t k = 0; k < ls.size(); ++k) {
+        s->dx.push_back(ls.directions[k].x());
+        s->dy.push_back(ls.directions[k].y());
+        s->dz.push_back(ls.directions[k].z());
+        s->vis_word.push_back(ls.candidate_index[k] >> 6);
+        s->vis_shift.push_back(ls.candidate_index[k] & 63);
+    }
+    PreparedEnvironment out;
+    out.state_ = std::move(s);
+    return out;
+}
+
+namespace {
+
+void check_same_shader(uint64_t expected, uint64_t got, const char* what) {
+    if (expected != got)
+        fail("Shader::render",
+             "the {} was prepared by another shader (weights checksum {:016x}, this shader "
+             "{:016x})",
+             what, got, expected);
+}
+
+// Field inputs of one tile: features[0, Fn) | PE(p_hat_j) | depth_j, for field sample j. Writes
+// rows x width floats; width = Fn + PE + depth columns (the codes are folded into the bias).
+void field_inputs(const ModelConfig& cfg, const FeatureLayout& L, const float* feat, int rows,
+                  int j, int width, float* out) {
+    const PositionEncodingConfig& pe = cfg.position_encoding;
+    const bool need_pe = pe.field && pe.frequencies > 0;
+    const float d = shell_depth_m(cfg.shell, j);
+    for (int r = 0; r < rows; ++r) {
+        const float* row = feat + int64_t(r) * L.count;
+        float* o = out + int64_t(r) * width;
+        std::copy(row, row + L.network_count, o);
+        o += L.network_count;
+        if (need_pe) {
+            Vec3f p;
+            for (int c = 0; c < 3; ++c)
+                p[c] = row[L.position + c] - d * row[L.inv_half_extent] * row[L.n_geometric + c];
+            position_encode(pe, p, o);
+            o += pe.width();
+        }
+        if (cfg.shell.samples > 1) *o++ = d / (cfg.shell.depth_mm * 1e-3f);
+    }
+}
+
+// Runs the material net over a tile (raw outputs [rows][material_outputs()]); no-op without it.
+void eval_material_tile(const Shader::Impl& I, const float* feat, int rows,
+                        std::vector<float>& in_buf, std::vector<float>& scratch,
+                        std::vector<float>& raw) {
+    if (I.material.empty()) return;
+    const ModelConfig& cfg = I.config;
+    const FeatureLayout& L = I.layout;
+    const int mo = cfg.material_outputs();
+    raw.resize(size_t(rows) * size_t(mo));
+    const PositionEncodingConfig& pe = cfg.position_encoding;
+    if (pe.material && pe.frequencies > 0) {
+        const int w = L.network_count + pe.width();
+        in_buf.resize(size_t(rows) * size_t(w));
+        for (int i = 0; i < rows; ++i) {
+            const float* row = feat + size_t(i) * L.count;
+            float* o = in_buf.data() + size_t(i) * w;
+            std::copy(row, row + L.network_count, o);
+            position_encode(pe, Vec3f(row[L.position], row[L.position + 1], row[L.position + 2]),
+                            o + L.network_count);
+        }
+        I.material.forward(in_buf.data(), rows, w, raw.data(), scratch);
+    } else {
+        I.material.forward(feat, rows, L.count, raw.data(), scratch);
+    }
+}
+
+int field_gemm_input_width(const ModelConfig& cfg) {
+    const PositionEncodingConfig& pe = cfg.position_encoding;
+    return cfg.network_feature_width() + (pe.field && pe.frequencies > 0 ? pe.width() : 0) +
+           (cfg.shell.samples > 1 ? 1 : 0);
+}
+
+// Runs the field over a tile for samples j < S, writing field_sh [rows][S][12] times E.
+void eval_field_tile(const Shader::Impl& I, const PreparedEnvironment::State& E, const float* feat,
+                     int rows, int S, std::vector<float>& in_buf, std::vector<float>& out_buf,
+                     std::vector<float>& scratch, float* field_sh) {
+    const FeatureLayout& L = I.layout;
+    const int width = field_gemm_input_width(I.config);
+    const float scale = E.lighting.field_scale();
+    out_buf.resize(size_t(rows) * kFieldShCount);
+    for (int j = 0; j < S; ++j) {
+        const float* X;
+        int stride;
+        if (width == L.network_count) {  // no PE, no shell: the feature rows are the input
+            X = feat;
+            stride = L.count;
+        } else {
+            in_buf.resize(size_t(rows) * size_t(width));
+            field_inputs(I.config, L, feat, rows, j, width, in_buf.data());
+            X = in_buf.data();
+            stride = width;
+        }
+        I.field.forward(X, rows, stride, out_buf.data(), scratch, E.field_bias0.data());
+        for (int r = 0; r < rows; ++r)
+            for (int k = 0; k < kFieldShCount; ++k)
+                field_sh[(int64_t(r) * S + j) * kFieldShCount + k] =
+                    out_buf[size_t(r) * kFieldShCount + size_t(k)] * scale;
+    }
+}
+
+}  // namespace
+
+PreparedVertexTerms Shader::prepare(const PreparedAsset& asset,
+                                    const PreparedEnvironment& environment,
+                                    const RenderOptions& options) const {
+    const PreparedAsset::State& A = asset.state();
+    const PreparedEnvironment::State& E = environment.state();
+    check_same_shader(checksum(), A.shader_checksum, "asset");
+    check_same_shader(checksum(), E.shader_checksum, "environment");
+    const Impl& I = *impl_;
+    const ModelConfig& cfg = I.config;
+    auto s = std::make_shared<PreparedVertexTerms::State>();
+    s->shader_checksum = checksum();
+    s->asset = asset.state_;
+    s->environment = environment.state_;
+    s->opaque_skip = A.opaque && options.opaque_skips_subsurface;
+    const auto t = Clock::now();
+    const Mesh& mesh = A.asset->mesh;
+    const int V = int(mesh.vertex_count());
+    const bool has_field = !I.field.empty();
+    const int S = has_field ? (s->opaque_skip ? 1 : cfg.shell.samples) : 0;
+    s->samples = S;
+    s->sh.assign(size_t(V) * size_t(S) * kFieldShCount, 0.0f);
+    const bool direct = cfg.terms.subsurface;
+    if (direct) s->direct.assign(size_t(V), Vec3f::Zero());
+    // One (triangle, corner) per vertex; the vertex is seen along its normal (cos_o = 1).
+    std::vector<int> tri_of(size_t(V), -1), corner_of(size_t(V), 0);
+    for (int tr = 0; tr < int(mesh.triangle_count()); ++tr)
+        for (int c = 0; c < 3; ++c) {
+            const int v = mesh.triangles[size_t(tr)][c];
+            if (tri_of[size_t(v)] < 0) tri_of[size_t(v)] = tr, corner_of[size_t(v)] = c;
+        }
+    const FeatureLayout& L = I.layout;
+    const LightSet& lights = E.lighting.lights;
+    const int mo = cfg.material_outputs();
+    parallel_chunks(V, 512, [&](int64_t, int64_t b0, int64_t e) {
+        const int n = int(e - b0);
+        std::vector<float> feat(size_t(n) * size_t(L.count), 0.0f), in_buf, out_buf, scratch, raw;
+        for (int i = 0; i < n; ++i) {
+            const int v = int(b0) + i;
+            if (tri_of[size_t(v)] < 0) continue;  // unreferenced vertex: zero row, terms unused
+            Vec3f bary = Vec3f::Zero();
+            bary[corner_of[size_t(v)]] = 1.0f;
+            const Vec3f wo = mesh.normals.empty() ? Vec3f(0, 0, 1) : mesh.normals[size_t(v)];
+            sample_features(A.features, *A.asset, tri_of[size_t(v)], bary, wo,
+                            feat.data() + size_t(i) * L.count);
+        }
+        if (has_field) {
+            std::vector<float> sh(size_t(n) * size_t(S) * kFieldShCount);
+            eval_field_tile(I, E, feat.data(), n, S, in_buf, out_buf, scratch, sh.data());
+            for (int i = 0; i < n; ++i)
+                if (tri_of[size_t(b0 + i)] >= 0)
+                    std::copy(sh.begin() + int64_t(i) * S * kFieldShCount,
+                              sh.begin() + int64_t(i + 1) * S * kFieldShCount,
+                              s->sh.begin() + (b0 + i) * S * kFieldShCount);
+        }
+        if (!direct) return;
+        // Direct subsurface irradiance at the vertex: its own visibility bits, its shading normal,
+        // its scattering widths (the material net seen along the normal).
+        eval_material_tile(I, feat.data(), n, in_buf, scratch, raw);
+        for (int i = 0; i < n; ++i) {
+            const int v = int(b0) + i;
+            if (tri_of[size_t(v)] < 0) continue;
+            const float* row = feat.data() + size_t(i) * L.count;
+            const Vec3f nv(row[L.n_shading], row[L.n_shading + 1], row[L.n_shading + 2]);
+            const MaterialValues<float> mv =
+                material_heads(cfg, raw.empty() ? nullptr : raw.data() + size_t(i) * mo);
+            const Vec3f sigma = s->opaque_skip ? Vec3f::Zero() : mv.sigma;
+            Vec3f D = Vec3f::Zero();
+            for (size_t k = 0; k < lights.size(); ++k) {
+                if (!A.cache.visible(v, lights.candidate_index[k])) continue;
+                const float ci = nv.dot(lights.directions[k]);
+                for (int c = 0; c < 3; ++c)
+                    D[c] += lights.L_Omega[k][c] * shading::scatter_cosine(ci, sigma[c]);
+            }
+            s->direct[size_t(v)] = D;
+        }
+    });
+    s->ms = ms_since(t);
+    PreparedVertexTerms out;
+    out.state_ = std::move(s);
+    return out;
+}
+
+// ---- render -------------------------------------------------------------------------------------
+
+RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironment& environment,
+                            const Camera& camera, const RenderOptions& options,
+                            const PreparedVertexTerms* vertex_terms) const {
+    const auto t_start = Clock::now();
+    validate_camera(camera, "Shader::render", "camera");
+    if (options.tile_rows < 1)
+        fail("Shader::render", "options.tile_rows: expected >= 1, got {}", options.tile_rows);
+    const Impl& I = *impl_;
+    const ModelConfig& cfg = I.config;
+    const FeatureLayout& L = I.layout;
+    const PreparedAsset::State& A = asset.state();
+    const PreparedEnvironment::State& E = environment.state();
+    check_same_shader(checksum(), A.shader_checksum, "asset");
+    check_same_shader(checksum(), E.shader_checksum, "environment");
+    const PreparedVertexTerms::State* VT = nullptr;
+    if (vertex_terms && options.vertex_cache) {
+        VT = &vertex_terms->state();
+        if (VT->asset.get() != &A || VT->environment.get() != &E)
+            fail("Shader::render", "the vertex terms were prepared for another asset or environment");
+        if (VT->opaque_skip != (A.opaque && options.opaque_skips_subsurface))
+            fail("Shader::render", "the vertex terms were prepared with another "
+                                   "opaque_skips_subsurface option");
+    }
+
+    RenderStats st;
+    st.width = camera.width;
+    st.height = camera.height;
+    st.pixels = int64_t(camera.width) * camera.height;
+    st.lights = int(E.lighting.lights.size());
+    st.threads = tbb::this_task_arena::max_concurrency();
+
+    // Primary visibility: only masked pixels are shaded.
+    auto t = Clock::now();
+    const std::vector<GBufferSample> px = cast_primary(camera, *A.scene);
+    st.primary_ms = ms_since(t);
+    const int64_t N = int64_t(px.size());
+    st.samples_shaded = N;
+    st.pixels_skipped = st.pixels - N;
+
+    const bool opaque_skip = A.opaque && options.opaque_skips_subsurface;
+    const bool has_field = !I.field.empty();
+    const int S = has_field ? (opaque_skip ? 1 : cfg.shell.samples) : 0;
+    const int mo = cfg.material_outputs();
+    st.field_samples = S;
+    st.material_network = !I.material.empty();
+    const bool vt_field = VT && VT->samples > 0;
+    const bool vt_direct = VT && !VT->direct.empty();
+    st.field_network = has_field && !vt_field;
+    st.vertex_cache = VT != nullptr;
+    if (st.pixels_skipped > 0) st.skipped.push_back("unmasked pixels");
+    const ModelTerms& terms = cfg.terms;
+    if (!terms.surface) st.skipped.push_back("surface term (not in the model)");
+    if (!terms.subsurface) st.skipped.push_back("direct subsurface term (not in the model)");
+    if (!terms.residual) st.skipped.push_back("residual SH (not in the model)");
+    if (!terms.field) st.skipped.push_back("light sampling field and encoder (not in the model)");
+    if (mo == 0) st.skipped.push_back("material network (not in the model)");
+    if (opaque_skip) {
+        st.skipped.push_back("subsurface scattering width (opaque material: sigma = 0)");
+        if (cfg.shell.samples > 1 && has_field)
+            st.skipped.push_back("shell field samples (opaque material)");
+    }
+    if (vt_field) st.skipped.push_back("per-sample field network (per-vertex cache)");
+    if (vt_direct)
+        st.skipped.push_back("per-sample direct subsurface light sum (per-vertex cache)");
+    if (options.cull_lights) st.skipped.push_back("lights below the horizon or occluded");
+
+    Image img(camera.width, camera.height, 4, 0.0f);
+    img.channel_names = {"R", "G", "B", "A"};
+
+    const LightSet& lights = E.lighting.lights;
+    const int K = int(lights.size());
+    const LightsView all_lights = lights_view(lights);
+    const ShadeTerms shade_terms = terms.shade_terms();
+    const Mesh& mesh = A.asset->mesh;
+
+    std::atomic<int64_t> n_backfacing{0}, n_nonfinite{0}, n_eval{0}, n_below{0}, n_occluded{0},
+        n_rays{0}, n_flops{0};
+    std::atomic<int64_t> ns_features{0}, ns_material{0}, ns_field{0}, ns_shading{0};
+
+    t = Clock::now();
+    parallel_chunks(N, options.tile_rows, [&](int64_t, int64_t b, int64_t e) {
+        const int n = int(e - b);
+        int64_t backfacing = 0, nonfinite = 0, evals = 0, below = 0, occluded = 0, rays = 0,
+                flops = 0;
+        // 1. Feature rows.
+        auto tp = Clock::now();
+        std::vector<float> feat(size_t(n) * size_t(L.count));
+        for (int i = 0; i < n; ++i) {
+            const GBufferSample& g = px[size_t(b + i)];
+            sample_features(A.features, *A.asset, g.tri, g.bary, g.wo,
+                            feat.data() + size_t(i) * L.count);
+        }
+        ns_features += ns_since(tp);
+
+        // 2. Material network.
+        tp = Clock::now();
+        std::vector<float> raw, in_buf, out_buf, scratch;
+        eval_material_tile(I, feat.data(), n, in_buf, scratch, raw);
+        if (!I.material.empty()) flops += I.material.flops(n);
+        ns_material += ns_since(tp);
+
+        // 3. Field: per sample through the network, or interpolated from the vertex cache.
+        tp = Clock::now();
+        std::vector<float> field_sh;
+        if (has_field) {
+            field_sh.resize(size_t(n) * size_t(S) * kFieldShCount);
+            if (VT && VT->samples > 0) {
+                const int VS = VT->samples;
+                for (int i = 0; i < n; ++i) {
+                    const GBufferSample& g = px[size_t(b + i)];
+                    const Vec3i tri = mesh.triangles[size_t(g.tri)];
+                    float* o = field_sh.data() + size_t(i) * S * kFieldShCount;
+                    for (int k = 0; k < S * kFieldShCount; ++k) {
+                        float a = 0.0f;
+                        for (int c = 0; c < 3; ++c)
+                            a += g.bary[c] * VT->sh[size_t(tri[c]) * VS * kFieldShCount + k];
+                        o[k] = a;
+                    }
+                }
+            } else {
+                eval_field_tile(I, E, feat.data(), n, S, in_buf, out_buf, scratch,
+                                field_sh.data());
+                flops += int64_t(S) * I.field.flops(n);
+            }
+        }
+        ns_field += ns_since(tp);
+
+        // 4. Shading: cull lights, then the core kernel on the survivors.
+        tp = Clock::now();
+        std::vector<Vec3f> kept_dir(static_cast<size_t>(K)), kept_L(static_cast<size_t>(K));
+        std::vector<float> kept_V(static_cast<size_t>(K)), all_V(static_cast<size_t>(K));
+        std::vector<int> cand(static_cast<size_t>(K));
+        std::vector<float> cos_buf(static_cast<size_t>(K));
+        std::vector<Ray> shadow(static_cast<size_t>(K));
+        std::vector<uint8_t> blocked(static_cast<size_t>(K));
+        for (int i = 0; i < n; ++i) {
+            const GBufferSample& g = px[size_t(b + i)];
+            const float* row = feat.data() + size_t(i) * L.count;
+            const ShadeGeometry<float> geo = shade_geometry_from_row(L, row);
+            ShadeInputs<float> si;
+            si.n = geo.n;
+            si.wo = geo.wo;
+            si.albedo = geo.albedo;
+            si.roughness = geo.roughness;
+            si.eta = geo.ior;
+            const MaterialValues<float> mv =
+                material_heads(cfg, raw.empty() ? nullptr : raw.data() + size_t(i) * mo);
+            si.specular = mv.specular;
+            si.sigma = opaque_skip ? Vec3f::Zero() : mv.sigma;
+            si.roughness_factor = mv.roughness_factor;
+            si.field_sh = has_field ? field_sh.data() + size_t(i) * S * kFieldShCount : nullptr;
+            si.field_samples = std::max(S, 1);
+            si.residual = &lights.residual;
+            si.terms = shade_terms;
+            const Vec3i tri = mesh.triangles[size_t(g.tri)];
+            Vec3f D = Vec3f::Zero();  // the vertex-cached direct subsurface irradiance
+            if (vt_direct) {
+                si.terms.subsurface = false;  // the kernel sums the surface term only
+                for (int k = 0; k < 3; ++k) D += g.bary[k] * VT->direct[size_t(tri[k])];
+            }
+            const detail::ShadeCommon<float> c = detail::shade_common(si);
+            Vec3f Lo = Vec3f::Zero();
+            const Vec3f ng(row[L.n_geometric], row[L.n_geometric + 1], row[L.n_geometric + 2]);
+            if (!(c.cos_o > 0.0f)) {
+                ++backfacing;  // Lo = 0 by the equation
+            } else if (options.cull_lights) {
+                // Horizon test first (needs only n . w_k, vectorised over the lights), then
+                // visibility of the survivors. The margin keeps lights within rounding of the
+                // boundary for the kernel's own (exact) test, so culling here never drops a
+                // light the kernel would have kept.
+                constexpr float kHorizonMargin = 1e-6f;
+                const float nx = si.n.x(), ny = si.n.y(), nz = si.n.z();
+                for (int k = 0; k < K; ++k)
+                    cos_buf[size_t(k)] = nx * E.dx[size_t(k)] + ny * E.dy[size_t(k)] +
+                                         nz * E.dz[size_t(k)];
+                int m = 0;
+                for (int k = 0; k < K; ++k) {
+                    if (detail::light_is_culled(si, c, 1.0f, cos_buf[size_t(k)] + kHorizonMargin)) {
+                        ++below;
+                        continue;
+                    }
+                    cand[size_t(m++)] = k;
+                }
+                if (options.exact_visibility) {
+                    for (int q = 0; q < m; ++q) {
+                        const Vec3f& w = lights.directions[size_t(cand[size_t(q)])];
+                        shadow[size_t(q)] = Ray{offset_ray_origin(g.position, ng, w), w};
+                    }
+                    A.scene->occluded_serial(std::span<const Ray>(shadow.data(), size_t(m)),
+                                             std::span<uint8_t>(blocked.data(), size_t(m)));
+                    rays += m;
+                }
+                // VisibilityCache::interpolated, with the three vertices' rows fetched once.
+                const uint64_t* w0 = A.cache.vertex_words(tri[0]).data();
+                const uint64_t* w1 = A.cache.vertex_words(tri[1]).data();
+                const uint64_t* w2 = A.cache.vertex_words(tri[2]).data();
+                int kept = 0;
+                for (int q = 0; q < m; ++q) {
+                    const int k = cand[size_t(q)];
+                    float V;
+                    if (options.exact_visibility) {
+                        V = blocked[size_t(q)] ? 0.0f : 1.0f;
+                    } else {
+                        const int wd = E.vis_word[size_t(k)], sh = E.vis_shift[size_t(k)];
+                        const uint64_t b0 = (w0[wd] >> sh) & 1u, b1 = (w1[wd] >> sh) & 1u,
+                                       b2 = (w2[wd] >> sh) & 1u;
+                        if (!(b0 | b1 | b2)) {
+                            ++occluded;
+                            continue;
+                        }
+                        V = g.bary[0] * float(b0) + g.bary[1] * float(b1) + g.bary[2] * float(b2);
+                    }
+                    if (!(V > 0.0f)) {
+                        ++occluded;
+                        continue;
+                    }
+                    kept_dir[size_t(kept)] = lights.directions[size_t(k)];
+                    kept_L[size_t(kept)] = lights.L_Omega[size_t(k)];
+                    kept_V[size_t(kept)] = V;
+                    ++kept;
+                }
+                evals += kept;
+                si.visibility = kept_V.data();
+                Lo = shade_sample(si, LightsView{kept, kept_dir.data(), kept_L.data()}, true);
+            } else {
+                // Reference: every light, the kernel's own culling off.
+                if (options.exact_visibility) {
+                    for (int k = 0; k < K; ++k) {
+                        const Vec3f& w = lights.directions[size_t(k)];
+                        shadow[size_t(k)] = Ray{offset_ray_origin(g.position, ng, w), w};
+                    }
+                    A.scene->occluded_serial(std::span<const Ray>(shadow.data(), size_t(K)),
+                                             std::span<uint8_t>(blocked.data(), size_t(K)));
+                    rays += K;
+                    for (int k = 0; k < K; ++k) all_V[size_t(k)] = blocked[size_t(k)] ? 0.f : 1.f;
+                } else {
+                    sample_light_visibility(A.cache, tri, g.bary, lights.candidate_index,
+                                            all_V.data());
+                }
+                evals += K;
+                si.visibility = all_V.data();
+                Lo = shade_sample(si, all_lights, false);
+            }
+            if (vt_direct && c.cos_o > 0.0f)
+                for (int ch = 0; ch < 3; ++ch) Lo[ch] += c.transmit * si.albedo[ch] * D[ch];
+            if (!std::isfinite(Lo[0]) || !std::isfinite(Lo[1]) || !std::isfinite(Lo[2])) {
+                ++nonfinite;
+                Lo = Vec3f::Zero();
+            }
+            float* p = img.pixels.data() + int64_t(g.pixel) * 4;
+            p[0] = Lo[0];
+            p[1] = Lo[1];
+            p[2] = Lo[2];
+            p[3] = 1.0f;
+        }
+        ns_shading += ns_since(tp);
+        n_backfacing += backfacing;
+        n_nonfinite += nonfinite;
+        n_eval += evals;
+        n_below += below;
+        n_occluded += occluded;
+        n_rays += rays;
+        n_flops += flops;
+    });
+    st.tiles_ms = ms_since(t);
+    st.samples_backfacing = n_backfacing;
+    st.nonfinite_samples = n_nonfinite;
+    st.light_evaluations = n_eval;
+    st.lights_below_horizon = n_below;
+    st.lights_occluded = n_occluded;
+    st.shadow_rays = n_rays;
+    st.network_flops = n_flops;
+    st.features_cpu_ms = double(ns_features.load()) * 1e-6;
+    st.material_cpu_ms = double(ns_material.load()) * 1e-6;
+    st.field_cpu_ms = double(ns_field.load()) * 1e-6;
+    st.shading_cpu_ms = double(ns_shading.load()) * 1e-6;
+    if (st.nonfinite_samples > 0)
+        spdlog::warn("render: {} non-finite samples written as 0", st.nonfinite_samples);
+    st.total_ms = ms_since(t_start);
+    return {std::move(img), std::move(st)};
+}
+
+}  // namespace lsf

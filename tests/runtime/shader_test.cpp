@@ -1,0 +1,269 @@
+// Shader behaviour: the skips change nothing they should not, prepared state is reused and never
+// mutated, render is thread-safe, bad input is an lsf::Error, outputs are never NaN.
+#include "core/error.h"
+#include "core/metrics.h"
+#include "runtime_fixtures.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <thread>
+
+namespace lsf {
+namespace {
+
+struct Rig {
+    ModelConfig cfg;
+    test::ExportedModel em;
+    Shader shader;
+    PreparedAsset asset;
+    PreparedEnvironment env;
+
+    explicit Rig(const ModelConfig& c, const std::string& material = "skin")
+        : cfg(c), em(test::export_tiny_model(c)), shader(Shader::from_bytes(em.bytes, "rig")) {
+        Asset a;
+        a.mesh = make_icosphere(0.1f, 2);
+        finalize_mesh(a.mesh, a.report, "rig");
+        a.material.type = material;
+        asset = shader.prepare(a);
+        env = shader.prepare(test::fixture_env());
+    }
+    RenderResult render(const RenderOptions& o = {}, int size = 16) const {
+        return shader.render(asset, env, test::fixture_camera(size), o);
+    }
+};
+
+// Exact equality of two images, reporting the first difference.
+void expect_identical(const Image& a, const Image& b, const std::string& what) {
+    ASSERT_EQ(a.pixels.size(), b.pixels.size()) << what;
+    size_t diffs = 0, first = 0;
+    for (size_t i = 0; i < a.pixels.size(); ++i)
+        if (a.pixels[i] != b.pixels[i] && diffs++ == 0) first = i;
+    EXPECT_EQ(diffs, 0u) << what << ": first difference at float " << first << ": "
+                         << a.pixels[first] << " vs " << b.pixels[first];
+}
+
+bool all_finite(const Image& img) {
+    for (float v : img.pixels)
+        if (!std::isfinite(v)) return false;
+    return true;
+}
+
+TEST(Shader, LightCullingIsBitIdenticalToEvaluatingEveryLight) {
+    Rig rig(test::tiny_config());
+    RenderOptions off;
+    off.cull_lights = false;
+    const RenderResult a = rig.render(), b = rig.render(off);
+    expect_identical(a.image, b.image, "cull on vs off");
+    EXPECT_EQ(b.stats.light_evaluations, b.stats.samples_shaded * b.stats.lights);
+    EXPECT_LT(a.stats.light_evaluations, b.stats.light_evaluations);
+    EXPECT_GT(a.stats.lights_below_horizon, 0);
+    EXPECT_EQ(a.stats.light_evaluations + a.stats.lights_below_horizon + a.stats.lights_occluded,
+              (a.stats.samples_shaded - a.stats.samples_backfacing) * a.stats.lights);
+}
+
+TEST(Shader, OpaqueSkipIsExactWhereScatteringIsZero) {
+    // Without learned scattering sigma is 0 anyway and S = 1: skipping must change nothing.
+    ModelConfig c = test::tiny_config();
+    c.terms.learned_scattering = false;
+    Rig rig(c, "lambert");
+    RenderOptions keep;
+    keep.opaque_skips_subsurface = false;
+    const RenderResult a = rig.render(), b = rig.render(keep);
+    expect_identical(a.image, b.image, "opaque skip on vs off");
+    EXPECT_FALSE(a.stats.skipped.empty());
+
+    // With learned scattering and shell samples the skip does remove work (fewer lights survive
+    // a sigma = 0 horizon, one field sample), and only for opaque materials.
+    ModelConfig d = test::tiny_config();
+    d.shell.samples = 3;
+    Rig opaque(d, "lambert"), skin(d, "skin");
+    const RenderResult o = opaque.render();
+    EXPECT_EQ(o.stats.field_samples, 1);
+    EXPECT_LE(o.stats.light_evaluations, opaque.render(keep).stats.light_evaluations);
+    EXPECT_EQ(skin.render().stats.field_samples, 3);
+    expect_identical(skin.render().image, skin.render(keep).image, "skin: skip does not apply");
+}
+
+TEST(Shader, VertexCacheChangesNothingWithoutTheTermsItCaches) {
+    // The cache holds the field and the direct subsurface sum; without both it must be exact.
+    ModelConfig c = test::tiny_config();
+    c.terms.field = false;
+    c.terms.subsurface = false;
+    Rig rig(c);
+    const PreparedVertexTerms vt = rig.shader.prepare(rig.asset, rig.env);
+    const RenderResult a = rig.render();
+    const RenderResult b = rig.shader.render(rig.asset, rig.env, test::fixture_camera(16), {}, vt);
+    expect_identical(a.image, b.image, "vertex cache without field");
+}
+
+TEST(Shader, VertexCacheIsReusedAcrossCameras) {
+    Rig rig(test::tiny_config());
+    const PreparedVertexTerms vt = rig.shader.prepare(rig.asset, rig.env);
+    for (float x : {0.1f, -0.2f}) {
+        Camera cam = test::fixture_camera(16);
+        cam.position.x() = x;
+        const RenderResult r = rig.shader.render(rig.asset, rig.env, cam, {}, vt);
+        EXPECT_TRUE(r.stats.vertex_cache);
+        EXPECT_FALSE(r.stats.field_network);
+        // Only the material network runs per sample.
+        EXPECT_LT(r.stats.network_flops,
+                  rig.shader.render(rig.asset, rig.env, cam).stats.network_flops);
+        EXPECT_TRUE(all_finite(r.image));
+    }
+    // The light loop keeps only the surface term: fewer (sample, light) pairs.
+    const RenderResult cached = rig.shader.render(rig.asset, rig.env, test::fixture_camera(16), {}, vt);
+    const RenderResult plain = rig.render();
+    EXPECT_LT(cached.stats.light_evaluations, plain.stats.light_evaluations);
+    // Options can switch the cache off even when it is passed.
+    RenderOptions no_cache;
+    no_cache.vertex_cache = false;
+    expect_identical(
+        rig.shader.render(rig.asset, rig.env, test::fixture_camera(16), no_cache, vt).image,
+        rig.render().image, "vertex_cache = false");
+}
+
+TEST(Shader, VertexCacheApproximatesThePerSampleImage) {
+    // A smooth sphere and an untrained model: the cached terms differ from the per-sample ones
+    // only by interpolation across triangles and the vertex's view (cos_o = 1). Measured 29.7 dB
+    // here; dropping the cached direct subsurface term gives 17.3 dB, so 25 dB catches a wrong
+    // or missing term with margin for the approximation.
+    constexpr double kMinVertexCachePsnrDb = 25.0;
+    Rig rig(test::tiny_config());
+    const PreparedVertexTerms vt = rig.shader.prepare(rig.asset, rig.env);
+    const RenderResult a = rig.render({}, 32);
+    const RenderResult b = rig.shader.render(rig.asset, rig.env, test::fixture_camera(32), {}, vt);
+    std::vector<uint8_t> mask(size_t(a.image.pixel_count()));
+    for (size_t i = 0; i < mask.size(); ++i) mask[i] = a.image.pixels[i * 4 + 3] > 0.5f;
+    const ImageMetrics m = compare_images(b.image, a.image, mask);
+    RecordProperty("vertex_cache_psnr_db", std::to_string(m.psnr));
+    EXPECT_GT(m.psnr, kMinVertexCachePsnrDb);
+    EXPECT_LT(m.psnr, kPsnrCapDb) << "the cache should not be exact here";
+    RenderOptions other;
+    other.opaque_skips_subsurface = false;
+    Rig lambert(test::tiny_config(), "lambert");
+    const PreparedVertexTerms lvt = lambert.shader.prepare(lambert.asset, lambert.env);
+    EXPECT_THROW(lambert.shader.render(lambert.asset, lambert.env, test::fixture_camera(8), other,
+                                       lvt),
+                 Error);
+}
+
+TEST(Shader, OnlyMaskedPixelsAreShaded) {
+    Rig rig(test::tiny_config());
+    const RenderResult r = rig.render();
+    int64_t masked = 0;
+    for (int64_t p = 0; p < r.image.pixel_count(); ++p) {
+        const float* v = r.image.pixels.data() + p * 4;
+        if (v[3] == 1.0f)
+            ++masked;
+        else
+            EXPECT_TRUE(v[0] == 0.0f && v[1] == 0.0f && v[2] == 0.0f && v[3] == 0.0f) << p;
+    }
+    EXPECT_EQ(masked, r.stats.samples_shaded);
+    EXPECT_EQ(r.stats.pixels_skipped + r.stats.samples_shaded, r.stats.pixels);
+    EXPECT_GT(r.stats.pixels_skipped, 0);
+    EXPECT_EQ(r.image.channel_names, (std::vector<std::string>{"R", "G", "B", "A"}));
+}
+
+TEST(Shader, NewCameraReusesPreparedStateWithoutChangingIt) {
+    Rig rig(test::tiny_config());
+    Camera other = test::fixture_camera(16);
+    other.position = Vec3f(-0.3f, 0.0f, 0.4f);
+    const RenderResult a1 = rig.render();
+    const RenderResult b = rig.shader.render(rig.asset, rig.env, other);
+    const RenderResult a2 = rig.render();
+    expect_identical(a1.image, a2.image, "same camera after another");
+    EXPECT_GT(b.stats.samples_shaded, 0);
+}
+
+TEST(Shader, ConcurrentRendersEqualSerialOnes) {
+    Rig rig(test::tiny_config());
+    const RenderResult ref = rig.render();
+    RenderResult r1, r2;
+    std::thread t1([&] { r1 = rig.render(); });
+    std::thread t2([&] { r2 = rig.render(); });
+    t1.join();
+    t2.join();
+    expect_identical(ref.image, r1.image, "thread 1");
+    expect_identical(ref.image, r2.image, "thread 2");
+}
+
+TEST(Shader, TileSizeDoesNotChangeTheImageBeyondRounding) {
+    Rig rig(test::tiny_config());
+    RenderOptions small;
+    small.tile_rows = 7;
+    const RenderResult a = rig.render(), b = rig.render(small);
+    // Different GEMM row counts may pick different Eigen kernels: float rounding only.
+    constexpr float kTileRelTol = 1e-5f;
+    for (size_t i = 0; i < a.image.pixels.size(); ++i)
+        EXPECT_NEAR(a.image.pixels[i], b.image.pixels[i],
+                    kTileRelTol * std::abs(a.image.pixels[i]) + 1e-12f);
+}
+
+TEST(Shader, ExactVisibilityCastsOneRayPerSurvivingLight) {
+    Rig rig(test::tiny_config());
+    RenderOptions exact;
+    exact.exact_visibility = true;
+    const RenderResult e = rig.render(exact), c = rig.render();
+    EXPECT_EQ(e.stats.shadow_rays, e.stats.light_evaluations + e.stats.lights_occluded);
+    EXPECT_TRUE(all_finite(e.image));
+    EXPECT_GT(e.stats.shadow_rays, 0);
+    EXPECT_EQ(c.stats.shadow_rays, 0);
+    // Lights that pass the horizon test through the scattering width (n . w_k in (-sigma, 0])
+    // point into the sphere: their shadow rays hit it.
+    EXPECT_GT(e.stats.lights_occluded, 0);
+}
+
+TEST(Shader, BlackEnvironmentGivesABlackImage) {
+    Rig rig(test::tiny_config());
+    const PreparedEnvironment black = rig.shader.prepare(EnvMap::constant(Vec3f::Zero()));
+    const RenderResult r = rig.shader.render(rig.asset, black, test::fixture_camera(16));
+    for (int64_t p = 0; p < r.image.pixel_count(); ++p)
+        for (int c = 0; c < 3; ++c) EXPECT_EQ(r.image.pixels[size_t(p * 4 + c)], 0.0f);
+    EXPECT_GT(r.stats.samples_shaded, 0);
+}
+
+TEST(Shader, ScaleEquivariance) {
+    // render(k x HDRI) = k x render(HDRI) (DESIGN.md 4.2), through the whole runtime.
+    Rig rig(test::tiny_config());
+    constexpr float k = 1e3f;
+    constexpr double kScaleRelTol = 1e-5;  // one float rounding of the normalised inputs, carried
+    const PreparedEnvironment scaled = rig.shader.prepare(test::fixture_env(k));
+    const RenderResult a = rig.render();
+    const RenderResult b = rig.shader.render(rig.asset, scaled, test::fixture_camera(16));
+    for (size_t i = 0; i < a.image.pixels.size(); i += 4)
+        for (int c = 0; c < 3; ++c)
+            EXPECT_NEAR(b.image.pixels[i + size_t(c)] / k, a.image.pixels[i + size_t(c)],
+                        kScaleRelTol * std::abs(a.image.pixels[i + size_t(c)]) + 1e-12);
+}
+
+TEST(Shader, RejectsForeignStateAndBadCameras) {
+    Rig rig(test::tiny_config());
+    ModelConfig other_cfg = test::tiny_config();
+    other_cfg.seed = 8;
+    Rig other(other_cfg);
+    EXPECT_THROW(rig.shader.render(other.asset, rig.env, test::fixture_camera(8)), Error);
+    EXPECT_THROW(rig.shader.render(rig.asset, other.env, test::fixture_camera(8)), Error);
+    Camera bad = test::fixture_camera(8);
+    bad.fov_y_deg = 200.0f;
+    EXPECT_THROW(rig.shader.render(rig.asset, rig.env, bad), Error);
+    EXPECT_THROW(rig.shader.render(PreparedAsset(), rig.env, test::fixture_camera(8)), Error);
+    RenderOptions o;
+    o.tile_rows = 0;
+    EXPECT_THROW(rig.render(o), Error);
+}
+
+TEST(Shader, StatsJsonNamesEveryPhase) {
+    Rig rig(test::tiny_config());
+    const nlohmann::json j = rig.render().stats.to_json();
+    for (const char* k : {"primary", "tiles", "total", "features_cpu", "material_cpu", "field_cpu",
+                          "shading_cpu"})
+        EXPECT_TRUE(j["ms"].contains(k)) << k;
+    EXPECT_GT(j["lights"].get<int>(), 0);
+    EXPECT_GT(j["network_flops"].get<int64_t>(), 0);
+    EXPECT_TRUE(j["skipped"].is_array());
+    EXPECT_EQ(rig.shader.describe()["runtime"]["folded_code_inputs"], 2 * rig.cfg.code_width);
+}
+
+}  // namespace
+}  // namespace lsf
