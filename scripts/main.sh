@@ -1,48 +1,60 @@
 #!/usr/bin/env bash
-# The main job on the built-in defaults. It grows with the pipeline; today it:
+# The main job on the built-in defaults, the whole pipeline:
 #   1. installs dependencies and builds lsf (Release),
-#   2. renders a translucent (skin) sphere in a uniform environment with the reference path
-#      tracer and describes the result (lsf info),
-#   3. when the procedural generators are built in (lsf datagen), also generates a head and
-#      three HDRIs (sky, studio, random), describes them, and path-traces the head in the studio.
-# Everything goes under out/ (override with OUT=...).
+#   2. generates the demo dataset (procedural heads and HDRIs, path-traced; skipped when
+#      $OUT/demo already holds a complete one),
+#   3. trains the neural shader on it ($STEPS steps; resumes an interrupted run),
+#   4. exports the weights file and describes it,
+#   5. evaluates it with the runtime on the held-out HDRIs, views and asset (eval.json),
+#   6. renders every held-out-HDRI image with the runtime (renders/*.exr + .png) and writes a
+#      contact sheet, prediction | reference | error (contact_sheet.png).
+# Everything goes under out/ (override with OUT=...). About 20 minutes on 2 cores from scratch.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${OUT:-out}
 JOBS=${JOBS:-$(nproc)}
+STEPS=${STEPS:-1000}
 
 bash scripts/setup.sh
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j"$JOBS" --target lsf
 LSF=build/cli/lsf
 mkdir -p "$OUT"
+DATA="$OUT/demo"
+RUN="$OUT/run"
 
-cat > "$OUT/sphere.json" <<JSON
-{
-  "asset": {"procedural": "icosphere", "radius": 0.05},
-  "material": {"type": "skin", "albedo": [0.8, 0.55, 0.45], "roughness": 0.4, "ior": 1.4},
-  "hdri": {"constant": [1.0, 1.0, 1.0]},
-  "camera": {"position": [0, 0, 0.3], "look_at": [0, 0, 0], "up": [0, 1, 0],
-             "fov_y_deg": 30, "width": 128, "height": 128}
-}
-JSON
-$LSF render-reference --scene "$OUT/sphere.json" --spp 64 --out "$OUT/sphere.exr"
-
-if $LSF datagen --help >/dev/null 2>&1; then
-  $LSF datagen asset --seed 1 --out "$OUT/head.glb"
-  for kind in sky studio random; do
-    $LSF datagen hdri --kind "$kind" --seed 1 --width 1024 --out "$OUT/$kind.exr"
-  done
-  $LSF info "$OUT/head.glb"
-  for kind in sky studio random; do $LSF info "$OUT/$kind.exr"; done
-  cat > "$OUT/head.json" <<JSON
-{
-  "asset": "head.glb",
-  "hdri": {"path": "studio.exr", "rotation_deg": 0, "scale": 1.0},
-  "camera": {"position": [0, 0.02, 0.6], "look_at": [0, 0.02, 0], "up": [0, 1, 0],
-             "fov_y_deg": 30, "width": 256, "height": 256}
-}
-JSON
-  $LSF render-reference --scene "$OUT/head.json" --spp 64 --out "$OUT/head.exr"
+if [ ! -f "$DATA/manifest.json" ]; then
+  $LSF datagen dataset --preset demo --out "$DATA" --overwrite
 fi
-echo "main: outputs in $OUT/ (EXRs with PNG previews beside them)"
+$LSF info "$DATA"
+
+if [ -f "$RUN/checkpoint.bin" ]; then
+  $LSF train --data "$DATA" --out "$RUN" --steps "$STEPS" --resume
+else
+  $LSF train --data "$DATA" --out "$RUN" --steps "$STEPS"
+fi
+$LSF export --run "$RUN" --out "$OUT/model.lsfw"
+$LSF info "$OUT/model.lsfw"
+
+$LSF eval --model "$OUT/model.lsfw" --data "$DATA" --split test --json > "$OUT/eval.json"
+
+mkdir -p "$OUT/renders"
+for scene in "$DATA"/scenes/*.json; do
+  name=$(basename "$scene" .json)
+  # Held-out HDRIs only: the images whose manifest split is test_hdri.
+  if grep -q "\"path\": \"beauty/$name.exr\"" "$DATA/manifest.json" &&
+     python3 - "$DATA/manifest.json" "$name" <<'PY'
+import json, sys
+m = json.load(open(sys.argv[1]))
+sys.exit(0 if any(i["path"] == "beauty/%s.exr" % sys.argv[2] and i["split"] == "test_hdri"
+                  for i in m["images"]) else 1)
+PY
+  then
+    $LSF -q render --model "$OUT/model.lsfw" --scene "$scene" --out "$OUT/renders/$name.exr"
+    $LSF -q render --model "$OUT/model.lsfw" --scene "$scene" --out "$OUT/renders/$name.png"
+  fi
+done
+$LSF contact-sheet --data "$DATA" --renders "$OUT/renders" --split test_hdri \
+  --out "$OUT/contact_sheet.png"
+echo "main: dataset $DATA, run $RUN, model $OUT/model.lsfw, eval $OUT/eval.json,"
+echo "      renders in $OUT/renders/, contact sheet $OUT/contact_sheet.png"
