@@ -192,6 +192,38 @@ void finalize_mesh(Mesh& mesh, AssetReport& report, const std::string& where) {
             report, where,
             fmt::format("{} non-manifold edges (shared by more than two triangles)", non_manifold));
 
+    // Orientation: the renderers take the outside as where the wound normals point (features,
+    // the visibility cache, horizon culling). A closed mesh wound inside out (negative signed
+    // volume; some exporters and scan tools do this) would see every light as occluded, so it
+    // is turned right side out here. Given normals that followed the old winding are negated
+    // with it. Open meshes have no inside to test against and are left as they are.
+    if (open == 0 && non_manifold == 0 && !mesh.triangles.empty()) {
+        double volume6 = 0.0;
+        for (const Vec3i& t : mesh.triangles) {
+            const Vec3d a = mesh.positions[t[0]].cast<double>();
+            volume6 += a.dot((mesh.positions[t[1]].cast<double>() - a)
+                                 .cross(mesh.positions[t[2]].cast<double>() - a));
+        }
+        if (volume6 < 0.0) {
+            int64_t along = 0;  // given normals agreeing with the old (inward) winding
+            for (Vec3i& t : mesh.triangles) {
+                if (!mesh.normals.empty()) {
+                    const Vec3f ng = (mesh.positions[t[1]] - mesh.positions[t[0]])
+                                         .cross(mesh.positions[t[2]] - mesh.positions[t[0]]);
+                    along += ng.dot(mesh.normals[t[0]] + mesh.normals[t[1]] + mesh.normals[t[2]]) > 0
+                                 ? 1 : -1;
+                }
+                std::swap(t[1], t[2]);
+            }
+            if (along > 0)
+                for (Vec3f& nrm : mesh.normals) nrm = -nrm;
+            report.flipped_winding = true;
+            warn(report, where,
+                 along > 0 ? "closed mesh wound inside out: flipped its triangles and normals"
+                           : "closed mesh wound inside out: flipped its triangles");
+        }
+    }
+
     // Normals: generated when absent; given ones renormalised, zero-length ones regenerated.
     if (mesh.normals.empty()) {
         const int64_t fallback = detail::generate_normals(mesh);

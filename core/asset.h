@@ -51,6 +51,7 @@ struct AssetReport {
     int64_t dropped_degenerate_triangles = 0;
     int64_t open_boundary_edges = 0;
     int64_t non_manifold_edges = 0;
+    bool flipped_winding = false;  // a closed mesh wound inside out was turned right side out
     bool generated_normals = false;
     bool generated_uvs = false;
     bool generated_tangents = false;

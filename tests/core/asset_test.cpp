@@ -523,6 +523,36 @@ TEST(FinalizeMesh, DropsAndCountsDegenerateTriangles) {
     EXPECT_EQ(r.non_manifold_edges, 0);
 }
 
+TEST(FinalizeMesh, TurnsAnInsideOutClosedMeshRightSideOut) {
+    // The renderers take the wound normal as the outside: an inverted sphere would see every
+    // light as occluded. Generated normals must point away from the centre after the fix, and
+    // given normals that followed the inverted winding are negated with it.
+    for (const bool with_normals : {false, true}) {
+        Mesh m = make_icosphere(0.1f, 2);
+        m.normals.clear();
+        m.uvs.clear();
+        m.tangents.clear();
+        for (Vec3i& t : m.triangles) std::swap(t[1], t[2]);  // inside out
+        if (with_normals)
+            for (const Vec3f& p : m.positions) m.normals.push_back(-p.normalized());  // inward too
+        AssetReport r;
+        finalize_mesh(m, r, "inverted");
+        EXPECT_TRUE(r.flipped_winding);
+        for (size_t i = 0; i < m.positions.size(); ++i)
+            ASSERT_GT(m.normals[i].dot(m.positions[i]), 0.0f) << "vertex " << i;
+        for (const Vec3i& t : m.triangles) {
+            const Vec3f ng = (m.positions[t[1]] - m.positions[t[0]])
+                                 .cross(m.positions[t[2]] - m.positions[t[0]]);
+            ASSERT_GT(ng.dot(m.positions[t[0]] + m.positions[t[1]] + m.positions[t[2]]), 0.0f);
+        }
+    }
+    // A correctly wound sphere is left alone.
+    Mesh ok = make_icosphere(0.1f, 2);
+    AssetReport r;
+    finalize_mesh(ok, r, "ok");
+    EXPECT_FALSE(r.flipped_winding);
+}
+
 TEST(FinalizeMesh, CountsNonManifoldEdgesOnWeldedPositions) {
     Mesh m = two_triangle_quad();
     // A fin on the diagonal 0-2 built from duplicated vertices: welded, the edge has 3 faces.

@@ -58,11 +58,18 @@ TEST(Features, CurvatureOfASphereIsOneOverRadius) {
 
 TEST(Features, CurvatureSignIsNegativeInsideOut) {
     // Normals pointing into the sphere: the surface is concave seen from the normal's side.
+    // (finalize_mesh would turn this closed mesh right side out, so the asset is built
+    // without it: the features' sign convention is what is under test.)
     Mesh m = make_icosphere(0.1f, 2);
     for (Vec3f& n : m.normals) n = -n;
     for (Vec3i& t : m.triangles) std::swap(t[1], t[2]);
-    auto p = prepare(std::move(m), 64);
-    for (float H : p->features.curvature) ASSERT_NEAR(H, -10.0f, 10.0f * kCurvatureRelTol);
+    Prepared p;
+    p.asset.source = "inside-out sphere";
+    p.asset.mesh = std::move(m);
+    p.scene = std::make_unique<RayScene>(p.asset.mesh);
+    p.cache = build_visibility_cache(*p.scene, p.asset.mesh, 64);
+    p.features = prepare_asset_features(p.asset, *p.scene, p.cache, {});
+    for (float H : p.features.curvature) ASSERT_NEAR(H, -10.0f, 10.0f * kCurvatureRelTol);
 }
 
 TEST(Features, CurvatureOfAPlaneIsZero) {
