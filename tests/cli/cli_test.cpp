@@ -4,6 +4,7 @@
 #include "core/metrics.h"
 #include "core/weights_file.h"
 #include "test_util.h"
+#include "weights_fixtures.h"
 
 #include <nlohmann/json.hpp>
 
@@ -131,15 +132,8 @@ TEST(Cli, CompareGivesTheProjectMetricsAndRejectsMismatches) {
 
 TEST(Cli, InfoDescribesAWeightsFileAndRejectsACorruptOne) {
     const auto dir = test::temp_dir();
-    ModelConfig cfg;
-    std::vector<WeightsTensor> tensors;
-    for (const NetSpec& n : cfg.networks())
-        for (int l = 0; l < n.layers(); ++l) {
-            const int64_t in = n.widths[size_t(l)], out = n.widths[size_t(l) + 1];
-            tensors.push_back({n.weight_name(l), {out, in}, std::vector<float>(size_t(out * in), 0.01f)});
-            tensors.push_back({n.bias_name(l), {out}, std::vector<float>(size_t(out), 0.0f)});
-        }
-    write_weights_file(dir / "m.lsfw", cfg, tensors);
+    const ModelConfig cfg;
+    write_weights_file(dir / "m.lsfw", cfg, test::weights_tensors_for(cfg));
     const auto r = test::run_lsf("info --json " + (dir / "m.lsfw").string(), /*stdout_only=*/true);
     ASSERT_EQ(r.exit_code, 0) << r.output;
     const auto j = nlohmann::json::parse(r.output);

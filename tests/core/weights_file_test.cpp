@@ -2,6 +2,7 @@
 // rejected with lsf::Error (never a crash, never an out-of-bounds read: ASan checks that in CI).
 #include "core/error.h"
 #include "core/weights_file.h"
+#include "weights_fixtures.h"
 
 #include <gtest/gtest.h>
 
@@ -10,39 +11,12 @@
 namespace lsf {
 namespace {
 
-// A deliberately tiny model so a test over every byte stays fast.
-ModelConfig small_config() {
-    ModelConfig c;
-    c.skydome.candidates = 16;
-    c.skydome.K_max = 4;
-    c.lighting.token_height = 2;
-    c.lighting.token_width = 3;
-    c.encoder.hidden = {};
-    c.code_width = 2;
-    c.material.hidden = {};
-    c.field.hidden = {};
-    return c;
-}
-
-std::vector<WeightsTensor> tensors_for(const ModelConfig& c) {
-    std::vector<WeightsTensor> out;
-    float v = 0.25f;
-    for (const NetSpec& n : c.networks())
-        for (int l = 0; l < n.layers(); ++l) {
-            WeightsTensor w{n.weight_name(l), {n.widths[size_t(l) + 1], n.widths[size_t(l)]}, {}};
-            WeightsTensor b{n.bias_name(l), {n.widths[size_t(l) + 1]}, {}};
-            for (auto* t : {&w, &b}) {
-                t->data.resize(size_t(t->numel()));
-                for (float& x : t->data) x = (v = -v * 1.01f);
-                out.push_back(*t);
-            }
-        }
-    return out;
-}
-
+using test::reseal;
+using test::weights_tensors_for;
+ModelConfig small_config() { return test::tiny_weights_config(); }
+std::vector<WeightsTensor> tensors_for(const ModelConfig& c) { return weights_tensors_for(c); }
 std::vector<uint8_t> encode(const ModelConfig& c) {
-    const std::string s = encode_weights_file(c, tensors_for(c), {{"note", "test"}});
-    return {s.begin(), s.end()};
+    return test::encode_weights(c, {{"note", "test"}});
 }
 
 TEST(WeightsFile, Fnv1aKnownValues) {
@@ -95,14 +69,6 @@ TEST(WeightsFile, EverySingleByteFlipIsRejected) {
         bad[i] ^= 0x5a;
         EXPECT_THROW(decode_weights_file(bad, "flip"), Error) << "byte " << i;
     }
-}
-
-// A file whose checksum is recomputed after tampering must still be caught by the structural
-// checks (the reader never trusts the table because the checksum matched).
-std::vector<uint8_t> reseal(std::vector<uint8_t> b) {
-    const uint64_t h = fnv1a64(b.data(), b.size() - 8);
-    for (int i = 0; i < 8; ++i) b[b.size() - 8 + size_t(i)] = uint8_t(h >> (8 * i));
-    return b;
 }
 
 TEST(WeightsFile, ResealedTamperingIsCaughtStructurally) {

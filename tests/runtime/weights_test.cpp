@@ -5,6 +5,7 @@
 #include "core/fs.h"
 #include "lsf/shader.h"
 #include "test_util.h"
+#include "weights_fixtures.h"
 
 #include <gtest/gtest.h>
 
@@ -13,37 +14,9 @@
 namespace lsf {
 namespace {
 
-// A deliberately tiny model (one Linear per net) so looping over every byte stays fast.
-ModelConfig small_config() {
-    ModelConfig c;
-    c.skydome.candidates = 16;
-    c.skydome.K_max = 4;
-    c.lighting.token_height = 2;
-    c.lighting.token_width = 3;
-    c.encoder.hidden = {};
-    c.code_width = 2;
-    c.material.hidden = {};
-    c.field.hidden = {};
-    return c;
-}
-
-std::vector<uint8_t> small_file() {
-    const ModelConfig c = small_config();
-    std::vector<WeightsTensor> tensors;
-    float v = 0.5f;
-    for (const NetSpec& n : c.networks())
-        for (int l = 0; l < n.layers(); ++l) {
-            WeightsTensor w{n.weight_name(l), {n.widths[size_t(l) + 1], n.widths[size_t(l)]}, {}};
-            WeightsTensor b{n.bias_name(l), {n.widths[size_t(l) + 1]}, {}};
-            for (WeightsTensor* t : {&w, &b}) {
-                t->data.resize(size_t(t->numel()));
-                for (float& x : t->data) x = (v = -v * 0.99f);
-                tensors.push_back(*t);
-            }
-        }
-    const std::string s = encode_weights_file(c, tensors);
-    return {s.begin(), s.end()};
-}
+using test::reseal;
+ModelConfig small_config() { return test::tiny_weights_config(); }
+std::vector<uint8_t> small_file() { return test::encode_weights(small_config()); }
 
 std::string load_error(const std::vector<uint8_t>& bytes) {
     try {
@@ -52,12 +25,6 @@ std::string load_error(const std::vector<uint8_t>& bytes) {
         return e.what();
     }
     return "";
-}
-
-std::vector<uint8_t> reseal(std::vector<uint8_t> b) {
-    const uint64_t h = fnv1a64(b.data(), b.size() - 8);
-    for (int i = 0; i < 8; ++i) b[b.size() - 8 + size_t(i)] = uint8_t(h >> (8 * i));
-    return b;
 }
 
 TEST(RuntimeWeights, LoadsAValidFileFromDisk) {
