@@ -85,6 +85,8 @@ struct SceneData {
     RenderSettings settings;
     // Directional albedo of the rough dielectric for energy compensation (null: none).
     std::shared_ptr<const DielectricAlbedoTable> dielectric_albedo;
+    // The diffuse exit's internal reflectance F_dr(ior), a per-material constant.
+    float exit_reflectance = 0.0f;
 
     SceneData(const Asset& a, const EnvMap& e, const RenderSettings& s)
         : asset(a),
@@ -94,7 +96,8 @@ struct SceneData {
           env_sampler(e),
           env_black(!(e.energy().maxCoeff() > 0.0)),
           kind(material_kind(a.material, a.source.string())),
-          settings(s) {
+          settings(s),
+          exit_reflectance(internal_diffuse_reflectance(a.material.ior)) {
         const bool index_matched =
             std::abs(a.material.ior - 1.0f) < RoughDielectricBsdf::kIndexMatchedEps;
         if (kind == MaterialKind::Subsurface && s.energy_compensation && !index_matched)
@@ -295,7 +298,7 @@ Vec3f trace_path(const SceneData& sc, Ray ray, Pcg32& rng, PathStats& counters,
         const bool delta = subsurface && bsdf.dielectric.index_matched();
         if (subsurface && inside && !delta && settings.diffuse_exit) {
             bsdf.diffuse_exit = true;
-            bsdf.exit.reflectance = internal_diffuse_reflectance(material.ior);
+            bsdf.exit.reflectance = sc.exit_reflectance;
         } else if (subsurface && sc.dielectric_albedo) {  // energy compensation, 1 / E(wo)
             bsdf.dielectric.scale =
                 1.0f / sc.dielectric_albedo->albedo(ns.dot(wo), sp.alpha, inside);
