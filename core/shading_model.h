@@ -174,37 +174,62 @@ inline Vec3<T> shade_ambient_irradiance(const ShadeInputs<T>& in) {
     return E;
 }
 
-// Lo of one sample (RGB). `cull` = false evaluates every light (the reference for the culling
-// test); the result is identical either way.
+// The two light sums of the equation, per channel, before the light-independent factors:
+//   surface    S_c = sum_k V_k (L_k Omega_k)_c s f_GGX(w_k, wo; alpha) (n . w_k)+
+//   subsurface D_c = sum_k V_k (L_k Omega_k)_c g_sigma_c(n . w_k)
+// This loop is the hot spot of every renderer (~145 lights per sample); a vectorised float
+// kernel may replace it as long as it returns these two sums (to rounding) and culls exactly
+// the lights light_is_culled culls. Both sums are 0 when n . wo <= 0.
 template <typename T>
-inline Vec3<T> shade_sample(const ShadeInputs<T>& in, const LightsView& lights, bool cull = true) {
+struct LightSums {
+    Vec3<T> surface = Vec3<T>(T(0), T(0), T(0));
+    Vec3<T> subsurface = Vec3<T>(T(0), T(0), T(0));
+};
+
+template <typename T>
+inline LightSums<T> shade_light_sums(const ShadeInputs<T>& in, const detail::ShadeCommon<T>& c,
+                                     const LightsView& lights, bool cull = true) {
     using namespace shading;
-    const detail::ShadeCommon<T> c = detail::shade_common(in);
-    Vec3<T> Lo(T(0), T(0), T(0));
-    if (!(c.cos_o > T(0))) return Lo;
+    LightSums<T> sums;
+    if (!(c.cos_o > T(0))) return sums;
     for (int k = 0; k < lights.K; ++k) {
         const float Vf = in.visibility ? in.visibility[k] : 1.0f;
         const Vec3<T> wi = lights.directions[k].template cast<T>();
         const T cos_i = dot(in.n, wi);
         if (cull && detail::light_is_culled(in, c, Vf, cos_i)) continue;
         const T V = T(Vf);
-        // Surface: s f_GGX (n.wi)+, only for lights above the surface.
-        const T spec =
-            in.terms.surface
-                ? in.specular * ggx_brdf_dielectric(wi, in.wo, in.n, c.alpha, in.eta) * max0(cos_i)
-                : T(0);
         const Vec3<T> L = lights.L_Omega[k].template cast<T>();
-        for (int ch = 0; ch < 3; ++ch) {
-            // Subsurface: light that entered at the view side and scattered with g_sigma.
-            const T diffuse = in.terms.subsurface
-                                  ? c.transmit * in.albedo[ch] * scatter_cosine(cos_i, in.sigma[ch])
-                                  : T(0);
-            Lo[ch] += V * L[ch] * (spec + diffuse);
+        if (in.terms.surface) {
+            const T spec =
+                in.specular * ggx_brdf_dielectric(wi, in.wo, in.n, c.alpha, in.eta) * max0(cos_i);
+            for (int ch = 0; ch < 3; ++ch) sums.surface[ch] += V * L[ch] * spec;
         }
+        if (in.terms.subsurface)
+            for (int ch = 0; ch < 3; ++ch)
+                sums.subsurface[ch] += V * L[ch] * scatter_cosine(cos_i, in.sigma[ch]);
     }
+    return sums;
+}
+
+// Lo from the light sums: S + T_o albedo (D + E_residual + E_field). The runtime calls it
+// directly when D comes from its per-vertex cache.
+template <typename T>
+inline Vec3<T> shade_compose(const ShadeInputs<T>& in, const detail::ShadeCommon<T>& c,
+                             const LightSums<T>& sums) {
+    Vec3<T> Lo(T(0), T(0), T(0));
+    if (!(c.cos_o > T(0))) return Lo;
     const Vec3<T> E = shade_ambient_irradiance(in);
-    for (int ch = 0; ch < 3; ++ch) Lo[ch] += c.transmit * in.albedo[ch] * E[ch];
+    for (int ch = 0; ch < 3; ++ch)
+        Lo[ch] = sums.surface[ch] + c.transmit * in.albedo[ch] * (sums.subsurface[ch] + E[ch]);
     return Lo;
+}
+
+// Lo of one sample (RGB). `cull` = false evaluates every light (the reference for the culling
+// test); the result is identical either way.
+template <typename T>
+inline Vec3<T> shade_sample(const ShadeInputs<T>& in, const LightsView& lights, bool cull = true) {
+    const detail::ShadeCommon<T> c = detail::shade_common(in);
+    return shade_compose(in, c, shade_light_sums(in, c, lights, cull));
 }
 
 // Vector-Jacobian product of shade_sample: given dLoss/dLo (RGB), ADDS dLoss/d{s, sigma, rf,
