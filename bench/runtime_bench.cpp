@@ -223,10 +223,12 @@ std::string to_text(const RuntimeBenchResult& r) {
                      r.prepare_environment_ms);
     s += fmt::format("  frame (median)           {:9.1f} ms  (min {:.1f}; target <= 100)\n",
                      r.frame_ms, r.frame_min_ms);
-    s += fmt::format("  samples / lights         {} shaded, {:.1f} lights per sample of {}\n",
+    s += fmt::format("  samples / lights         {} shaded, {:.1f} lights per sample of {} ({:.1f} "
+                     "SIMD lanes, {})\n",
                      r.stats["samples_shaded"].get<int64_t>(),
-                     r.stats["mean_lights_per_sample"].get<double>(),
-                     r.stats["lights"].get<int>());
+                     r.stats["mean_lights_per_sample"].get<double>(), r.stats["lights"].get<int>(),
+                     r.stats["mean_lanes_per_sample"].get<double>(),
+                     r.stats["simd"].get<std::string>());
     s += fmt::format("  network                  {:9.2f} GFLOP/s per core, raw GEMM {:.2f}: "
                      "{:.0f}% (target >= 50%)\n",
                      r.network_gflops, r.gemm_gflops, 100.0 * r.ratio);

@@ -5,6 +5,7 @@
 #include "core/gbuffer.h"
 #include "core/parallel.h"
 #include "core/raycast.h"
+#include "core/shading_light_sums.h"
 #include "core/shading_model.h"
 #include "core/visibility.h"
 #include "lsf/frozen_network.h"
@@ -60,10 +61,9 @@ struct PreparedEnvironment::State {
     PreparedLighting lighting;
     std::vector<float> z, z_d;
     std::vector<float> field_bias0;  // b0 + W_code [z; z_d]
-    // The lights as structure of arrays for the per-sample culling pass: directions, and each
-    // light's visibility-cache bit (word, shift) of its Fibonacci candidate.
-    std::vector<float> dx, dy, dz;
-    std::vector<int> vis_word, vis_shift;
+    // The lights as the SIMD light-sum kernel reads them (with each light's visibility-cache bit),
+    // in spatial blocks of eight so the horizon culls whole blocks.
+    LightsSoA soa;
     double lighting_ms = 0, encode_ms = 0;
 };
 
@@ -135,6 +135,9 @@ json RenderStats::to_json() const {
             {"lights", lights},
             {"light_evaluations", light_evaluations},
             {"mean_lights_per_sample", mean_lights_per_sample()},
+            {"light_lanes", light_lanes},
+            {"mean_lanes_per_sample", mean_lanes_per_sample()},
+            {"simd", simd},
             {"lights_below_horizon", lights_below_horizon},
             {"lights_occluded", lights_occluded},
             {"shadow_rays", shadow_rays},
@@ -279,14 +282,7 @@ PreparedEnvironment Shader::prepare(const EnvMap& environment) const {
         s->field_bias0 = impl_->field.folded_bias(codes.data());
     }
     s->encode_ms = ms_since(t);
-    const LightSet& ls = s->lighting.lights;
-    for (size_t k = 0; k < ls.size(); ++k) {
-        s->dx.push_back(ls.directions[k].x());
-        s->dy.push_back(ls.directions[k].y());
-        s->dz.push_back(ls.directions[k].z());
-        s->vis_word.push_back(ls.candidate_index[k] >> 6);
-        s->vis_shift.push_back(ls.candidate_index[k] & 63);
-    }
+    s->soa = LightsSoA(s->lighting.lights, LightOrder::Spatial);
     PreparedEnvironment out;
     out.state_ = std::move(s);
     return out;
@@ -501,6 +497,7 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
     st.pixels = int64_t(camera.width) * camera.height;
     st.lights = int(E.lighting.lights.size());
     st.threads = tbb::this_task_arena::max_concurrency();
+    st.simd = simd_isa_name(SimdIsa::Best);
 
     // Primary visibility: only masked pixels are shaded.
     auto t = Clock::now();
@@ -542,19 +539,18 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
 
     const LightSet& lights = E.lighting.lights;
     const int K = int(lights.size());
-    const LightsView all_lights = lights_view(lights);
     const ShadeTerms shade_terms = terms.shade_terms();
     const Mesh& mesh = A.asset->mesh;
 
-    std::atomic<int64_t> n_backfacing{0}, n_nonfinite{0}, n_eval{0}, n_below{0}, n_occluded{0},
-        n_rays{0}, n_flops{0};
+    std::atomic<int64_t> n_backfacing{0}, n_nonfinite{0}, n_eval{0}, n_lanes{0}, n_below{0},
+        n_occluded{0}, n_rays{0}, n_flops{0};
     std::atomic<int64_t> ns_features{0}, ns_material{0}, ns_field{0}, ns_shading{0};
 
     t = Clock::now();
     parallel_chunks(N, options.tile_rows, [&](int64_t, int64_t b, int64_t e) {
         const int n = int(e - b);
-        int64_t backfacing = 0, nonfinite = 0, evals = 0, below = 0, occluded = 0, rays = 0,
-                flops = 0;
+        int64_t backfacing = 0, nonfinite = 0, evals = 0, lanes = 0, below = 0, occluded = 0,
+                rays = 0, flops = 0;
         // 1. Feature rows.
         auto tp = Clock::now();
         std::vector<float> feat(size_t(n) * size_t(L.count));
@@ -598,12 +594,11 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
         }
         ns_field += ns_since(tp);
 
-        // 4. Shading: cull lights, then the core kernel on the survivors.
+        // 4. Shading: the SIMD light sums (core/shading_light_sums.h), which cull whole blocks
+        // of lights below the horizon or occluded, then the light-independent terms.
         tp = Clock::now();
-        std::vector<Vec3f> kept_dir(static_cast<size_t>(K)), kept_L(static_cast<size_t>(K));
-        std::vector<float> kept_V(static_cast<size_t>(K)), all_V(static_cast<size_t>(K));
+        std::vector<float> all_V(static_cast<size_t>(K));
         std::vector<int> cand(static_cast<size_t>(K));
-        std::vector<float> cos_buf(static_cast<size_t>(K));
         std::vector<Ray> shadow(static_cast<size_t>(K));
         std::vector<uint8_t> blocked(static_cast<size_t>(K));
         for (int i = 0; i < n; ++i) {
@@ -631,91 +626,66 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
                 si.terms.subsurface = false;  // the kernel sums the surface term only
                 for (int k = 0; k < 3; ++k) D += g.bary[k] * VT->direct[size_t(tri[k])];
             }
+            LightSums<float> sums;
             const detail::ShadeCommon<float> c = detail::shade_common(si);
             Vec3f Lo = Vec3f::Zero();
             const Vec3f ng(row[L.n_geometric], row[L.n_geometric + 1], row[L.n_geometric + 2]);
+            LightVisibility vis;
+            LightSumCounts counts;
             if (!(c.cos_o > 0.0f)) {
                 ++backfacing;  // Lo = 0 by the equation
-            } else if (options.cull_lights) {
-                // Horizon test first (needs only n . w_k, vectorised over the lights), then
-                // visibility of the survivors. The margin keeps lights within rounding of the
-                // boundary for the kernel's own (exact) test, so culling here never drops a
-                // light the kernel would have kept.
-                constexpr float kHorizonMargin = 1e-6f;
-                const float nx = si.n.x(), ny = si.n.y(), nz = si.n.z();
-                for (int k = 0; k < K; ++k)
-                    cos_buf[size_t(k)] = nx * E.dx[size_t(k)] + ny * E.dy[size_t(k)] +
-                                         nz * E.dz[size_t(k)];
-                int m = 0;
-                for (int k = 0; k < K; ++k) {
-                    if (detail::light_is_culled(si, c, 1.0f, cos_buf[size_t(k)] + kHorizonMargin)) {
-                        ++below;
-                        continue;
-                    }
-                    cand[size_t(m++)] = k;
-                }
-                if (options.exact_visibility) {
-                    for (int q = 0; q < m; ++q) {
-                        const Vec3f& w = lights.directions[size_t(cand[size_t(q)])];
-                        shadow[size_t(q)] = Ray{offset_ray_origin(g.position, ng, w), w};
-                    }
-                    A.scene->occluded_serial(std::span<const Ray>(shadow.data(), size_t(m)),
-                                             std::span<uint8_t>(blocked.data(), size_t(m)));
-                    rays += m;
-                }
-                // VisibilityCache::interpolated, with the three vertices' rows fetched once.
-                const uint64_t* w0 = A.cache.vertex_words(tri[0]).data();
-                const uint64_t* w1 = A.cache.vertex_words(tri[1]).data();
-                const uint64_t* w2 = A.cache.vertex_words(tri[2]).data();
-                int kept = 0;
-                for (int q = 0; q < m; ++q) {
-                    const int k = cand[size_t(q)];
-                    float V;
-                    if (options.exact_visibility) {
-                        V = blocked[size_t(q)] ? 0.0f : 1.0f;
-                    } else {
-                        const int wd = E.vis_word[size_t(k)], sh = E.vis_shift[size_t(k)];
-                        const uint64_t b0 = (w0[wd] >> sh) & 1u, b1 = (w1[wd] >> sh) & 1u,
-                                       b2 = (w2[wd] >> sh) & 1u;
-                        if (!(b0 | b1 | b2)) {
-                            ++occluded;
-                            continue;
-                        }
-                        V = g.bary[0] * float(b0) + g.bary[1] * float(b1) + g.bary[2] * float(b2);
-                    }
-                    if (!(V > 0.0f)) {
-                        ++occluded;
-                        continue;
-                    }
-                    kept_dir[size_t(kept)] = lights.directions[size_t(k)];
-                    kept_L[size_t(kept)] = lights.L_Omega[size_t(k)];
-                    kept_V[size_t(kept)] = V;
-                    ++kept;
-                }
-                evals += kept;
-                si.visibility = kept_V.data();
-                Lo = shade_sample(si, LightsView{kept, kept_dir.data(), kept_L.data()}, true);
-            } else {
-                // Reference: every light, the kernel's own culling off.
-                if (options.exact_visibility) {
-                    for (int k = 0; k < K; ++k) {
-                        const Vec3f& w = lights.directions[size_t(k)];
-                        shadow[size_t(k)] = Ray{offset_ray_origin(g.position, ng, w), w};
-                    }
-                    A.scene->occluded_serial(std::span<const Ray>(shadow.data(), size_t(K)),
-                                             std::span<uint8_t>(blocked.data(), size_t(K)));
-                    rays += K;
-                    for (int k = 0; k < K; ++k) all_V[size_t(k)] = blocked[size_t(k)] ? 0.f : 1.f;
+            } else if (options.exact_visibility) {
+                // A shadow ray per light above the horizon (every light without culling); the
+                // others keep V = 0, which the kernel culls anyway.
+                int m = K;
+                if (options.cull_lights) {
+                    m = lights_above_horizon(si, c, E.soa, cand.data());
                 } else {
-                    sample_light_visibility(A.cache, tri, g.bary, lights.candidate_index,
-                                            all_V.data());
+                    for (int k = 0; k < K; ++k) cand[size_t(k)] = k;
                 }
-                evals += K;
-                si.visibility = all_V.data();
-                Lo = shade_sample(si, all_lights, false);
+                for (int q = 0; q < m; ++q) {
+                    const size_t k = size_t(cand[size_t(q)]);  // SoA order
+                    const Vec3f w(E.soa.dx[k], E.soa.dy[k], E.soa.dz[k]);
+                    shadow[size_t(q)] = Ray{offset_ray_origin(g.position, ng, w), w};
+                }
+                A.scene->occluded_serial(std::span<const Ray>(shadow.data(), size_t(m)),
+                                         std::span<uint8_t>(blocked.data(), size_t(m)));
+                rays += m;
+                std::fill(all_V.begin(), all_V.end(), 0.0f);
+                for (int q = 0; q < m; ++q)
+                    all_V[size_t(cand[size_t(q)])] = blocked[size_t(q)] ? 0.0f : 1.0f;
+                vis.dense = all_V.data();
+                sums = shade_light_sums_simd(si, c, E.soa, vis, options.cull_lights, &counts);
+            } else if (options.cull_lights) {
+                // VisibilityCache::interpolated inside the kernel, for the blocks it evaluates.
+                for (int v = 0; v < 3; ++v) {
+                    vis.rows[v] = A.cache.vertex_words(tri[v]).data();
+                    vis.bary[v] = g.bary[v];
+                }
+                sums = shade_light_sums_simd(si, c, E.soa, vis, true, &counts);
+            } else {
+                // Reference: every light's visibility, every light evaluated.
+                sample_light_visibility(A.cache, tri, g.bary,
+                                        std::span<const int>(E.soa.candidate.data(), size_t(K)),
+                                        all_V.data());
+                vis.dense = all_V.data();
+                sums = shade_light_sums_simd(si, c, E.soa, vis, false, &counts);
             }
-            if (vt_direct && c.cos_o > 0.0f)
-                for (int ch = 0; ch < 3; ++ch) Lo[ch] += c.transmit * si.albedo[ch] * D[ch];
+            if (c.cos_o > 0.0f) {
+                lanes += counts.lanes;
+                if (options.cull_lights) {
+                    evals += counts.contributing;
+                    below += counts.below_horizon;
+                    occluded += counts.occluded;
+                } else {
+                    evals += K;
+                }
+            }
+            if (vt_direct) {
+                sums.subsurface = D;
+                si.terms.subsurface = shade_terms.subsurface;
+            }
+            Lo = shade_compose(si, c, sums);
             if (!std::isfinite(Lo[0]) || !std::isfinite(Lo[1]) || !std::isfinite(Lo[2])) {
                 ++nonfinite;
                 Lo = Vec3f::Zero();
@@ -730,6 +700,7 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
         n_backfacing += backfacing;
         n_nonfinite += nonfinite;
         n_eval += evals;
+        n_lanes += lanes;
         n_below += below;
         n_occluded += occluded;
         n_rays += rays;
@@ -739,6 +710,7 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
     st.samples_backfacing = n_backfacing;
     st.nonfinite_samples = n_nonfinite;
     st.light_evaluations = n_eval;
+    st.light_lanes = n_lanes;
     st.lights_below_horizon = n_below;
     st.lights_occluded = n_occluded;
     st.shadow_rays = n_rays;

@@ -22,8 +22,9 @@
 // Skips (reported in RenderStats::skipped), each exact unless marked:
 //   - only masked pixels (primary ray hits) are shaded; the rest stay (0, 0, 0, 0);
 //   - per sample, lights below the horizon (surface and subsurface terms both 0) or with zero
-//     visibility are dropped before the light loop (the core kernel's own culling rule,
-//     bit-identical to summing every light; `cull_lights = false` is the reference);
+//     visibility are culled: the SIMD light-sum kernel (core/shading_light_sums.h) skips every
+//     block of eight lights that has no survivor, bit-identical to summing every light
+//     (`cull_lights = false` is the reference);
 //   - a model exported without a term (core/model_config.h ModelTerms) never evaluates it: no
 //     encoder / field without the field, no material net without learned outputs;
 //   - opaque materials (Material::has_subsurface() false: lambert, ggx) take sigma = 0 (the
@@ -90,7 +91,11 @@ struct RenderStats {
     int64_t samples_backfacing = 0;  // n . wo <= 0: Lo = 0, light loop skipped
     int64_t nonfinite_samples = 0;   // written as 0
     int lights = 0;                  // explicit SkyDome lights of the environment
-    int64_t light_evaluations = 0;   // (sample, light) pairs evaluated by the kernel
+    // (sample, light) pairs that contribute (V > 0, above the horizon); every pair when
+    // cull_lights is off. light_lanes: the SIMD lanes the kernel computed (blocks of 8 lights,
+    // culled lanes of a block that has a survivor included): the work done.
+    int64_t light_evaluations = 0;
+    int64_t light_lanes = 0;
     int64_t lights_below_horizon = 0;
     int64_t lights_occluded = 0;  // zero visibility (cache or shadow ray)
     int64_t shadow_rays = 0;      // exact_visibility only
@@ -101,6 +106,7 @@ struct RenderStats {
     std::vector<std::string> skipped;
     int64_t network_flops = 0;  // GEMM flops of the frame's material + field inference
     int threads = 0;            // worker threads available
+    std::string simd;           // instruction set of the light-sum kernel ("avx2+fma", "sse2")
 
     double primary_ms = 0.0;   // wall: primary rays (G-buffer)
     double tiles_ms = 0.0;     // wall: the parallel tile loop (features, networks, shading)
@@ -112,6 +118,9 @@ struct RenderStats {
 
     double mean_lights_per_sample() const {
         return samples_shaded ? double(light_evaluations) / double(samples_shaded) : 0.0;
+    }
+    double mean_lanes_per_sample() const {
+        return samples_shaded ? double(light_lanes) / double(samples_shaded) : 0.0;
     }
     double network_cpu_ms() const { return material_cpu_ms + field_cpu_ms; }
     nlohmann::json to_json() const;
