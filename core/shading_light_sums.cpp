@@ -135,6 +135,25 @@ inline VF vvisibility_bits(const uint64_t* const rows[3], const int32_t* candida
     return vload(V);
 }
 
+inline VF vvisibility_bytes(const unsigned bits[3], const float bary[3]) {
+    alignas(16) float V[8];
+    for (int j = 0; j < 8; ++j) {
+        float t[3];
+        for (int v = 0; v < 3; ++v) t[v] = (bits[v] >> j) & 1u ? bary[v] : 0.0f;
+        V[j] = (t[0] + t[1]) + t[2];
+    }
+    return vload(V);
+}
+
+inline unsigned vcandidate_bits(const uint64_t* row, const int32_t* candidates) {
+    unsigned b = 0;
+    for (int j = 0; j < 8; ++j) {
+        const int c = candidates[j];
+        b |= unsigned((row[c >> 6] >> (c & 63)) & 1u) << j;
+    }
+    return b;
+}
+
 #include "core/shading/light_sums_kernel.inc"
 
 }  // namespace
@@ -142,6 +161,10 @@ inline VF vvisibility_bits(const uint64_t* const rows[3], const int32_t* candida
 void light_sums_portable(const LightSumParams& p, const LightArrays& lights,
                          const VisibilitySource& vis, LightSumOut* out) {
     light_sums_kernel(p, lights, vis, out);
+}
+
+void light_bits_portable(const LightArrays& lights, const uint64_t* row, uint8_t* out) {
+    light_bits_kernel(lights, row, out);
 }
 
 }  // namespace simd
@@ -315,6 +338,7 @@ LightSums<float> shade_light_sums_simd(const ShadeInputs<float>& in,
     simd::VisibilitySource v;
     v.dense = vis.dense;
     for (int k = 0; k < 3; ++k) {
+        v.light_bits[k] = vis.light_bits[k];
         v.rows[k] = vis.rows[k];
         v.bary[k] = vis.bary[k];
     }
@@ -340,6 +364,16 @@ Vec3f shade_sample_simd(const ShadeInputs<float>& in, const LightsSoA& lights, b
                         SimdIsa isa) {
     const detail::ShadeCommon<float> c = detail::shade_common(in);
     return shade_compose(in, c, shade_light_sums_simd(in, c, lights, cull, nullptr, isa));
+}
+
+int light_bit_bytes(const LightsSoA& lights) { return int(padded(lights.K)) / simd::kLightLanes; }
+
+void light_visibility_bits(const LightsSoA& lights, const uint64_t* cache_row, uint8_t* out,
+                           SimdIsa isa) {
+    if (resolve(isa) == SimdIsa::Avx2)
+        simd::light_bits_avx2(lights.arrays(), cache_row, out);
+    else
+        simd::light_bits_portable(lights.arrays(), cache_row, out);
 }
 
 int lights_above_horizon(const ShadeInputs<float>& in, const detail::ShadeCommon<float>& c,

@@ -72,11 +72,22 @@ const char* simd_isa_name(SimdIsa isa);
 // values are in the SoA's order (dense[k] belongs to SoA light k, i.e. source[k]).
 struct LightVisibility {
     const float* dense = nullptr;
-    // Or the barycentric interpolation of three visibility-cache rows (VisibilityCache::
-    // vertex_words of the triangle's vertices), as VisibilityCache::interpolated computes it.
+    // Or the barycentric interpolation of the triangle's three vertices' visibility-cache bits,
+    // as VisibilityCache::interpolated computes it, with the bits taken from
+    // light_visibility_bits rows (light_bits, the fast way: a byte per block) or read from the
+    // cache rows (VisibilityCache::vertex_words) for the blocks evaluated.
+    const uint8_t* light_bits[3] = {nullptr, nullptr, nullptr};
     const uint64_t* rows[3] = {nullptr, nullptr, nullptr};
     float bary[3] = {0.0f, 0.0f, 0.0f};
 };
+
+// A vertex's visibility-cache bits of the lights, in the SoA's order: bit k & 7 of out[k >> 3] is
+// the cache bit of light k's candidate in `cache_row` (VisibilityCache::vertex_words). out holds
+// light_bit_bytes(lights) bytes (padding bits 0). For LightVisibility::light_bits: computed once
+// per vertex, it replaces 3 gathers per block and sample.
+int light_bit_bytes(const LightsSoA& lights);
+void light_visibility_bits(const LightsSoA& lights, const uint64_t* cache_row, uint8_t* out,
+                           SimdIsa isa = SimdIsa::Best);
 
 // What the kernel did for one sample (all lights: contributing + below + occluded = K).
 struct LightSumCounts {

@@ -72,6 +72,28 @@ inline VF vvisibility_bits(const uint64_t* const rows[3], const int32_t* candida
     return {V};
 }
 
+// bary[v] where bit v is set, summed as ((v0 + v1) + v2): bary * bit exactly, in the order of
+// VisibilityCache::interpolated.
+inline VF vvisibility_bytes(const unsigned bits[3], const float bary[3]) {
+    const __m256i lane_bit = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+    __m256 t[3];
+    for (int v = 0; v < 3; ++v) {
+        const __m256i on = _mm256_cmpeq_epi32(
+            _mm256_and_si256(_mm256_set1_epi32(int(bits[v])), lane_bit), lane_bit);
+        t[v] = _mm256_and_ps(_mm256_castsi256_ps(on), _mm256_set1_ps(bary[v]));
+    }
+    return {_mm256_add_ps(_mm256_add_ps(t[0], t[1]), t[2])};
+}
+// The cache bits of eight candidates of one row, as a byte (lane j -> bit j).
+inline unsigned vcandidate_bits(const uint64_t* row, const int32_t* candidates) {
+    const __m256i cand = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(candidates));
+    const __m256i w = _mm256_i32gather_epi32(reinterpret_cast<const int*>(row),
+                                             _mm256_srli_epi32(cand, 5), 4);
+    const __m256i bit = _mm256_slli_epi32(
+        _mm256_srlv_epi32(w, _mm256_and_si256(cand, _mm256_set1_epi32(31))), 31);
+    return unsigned(_mm256_movemask_ps(_mm256_castsi256_ps(bit)));
+}
+
 #include "core/shading/light_sums_kernel.inc"
 
 }  // namespace
@@ -81,6 +103,10 @@ bool avx2_kernel_compiled() { return true; }
 void light_sums_avx2(const LightSumParams& p, const LightArrays& lights,
                      const VisibilitySource& vis, LightSumOut* out) {
     light_sums_kernel(p, lights, vis, out);
+}
+
+void light_bits_avx2(const LightArrays& lights, const uint64_t* row, uint8_t* out) {
+    light_bits_kernel(lights, row, out);
 }
 
 }  // namespace lsf::simd
@@ -94,6 +120,10 @@ bool avx2_kernel_compiled() { return false; }
 void light_sums_avx2(const LightSumParams& p, const LightArrays& lights,
                      const VisibilitySource& vis, LightSumOut* out) {
     light_sums_portable(p, lights, vis, out);
+}
+
+void light_bits_avx2(const LightArrays& lights, const uint64_t* row, uint8_t* out) {
+    light_bits_portable(lights, row, out);
 }
 
 }  // namespace lsf::simd

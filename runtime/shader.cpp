@@ -150,6 +150,7 @@ json RenderStats::to_json() const {
             {"threads", threads},
             {"ms",
              {{"primary", primary_ms},
+              {"light_bits", light_bits_ms},
               {"tiles", tiles_ms},
               {"total", total_ms},
               {"features_cpu", features_cpu_ms},
@@ -507,6 +508,33 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
     st.samples_shaded = N;
     st.pixels_skipped = st.pixels - N;
 
+    // The visible vertices' visibility-cache bits in the lights' order (a byte per block of
+    // eight lights), so the light-sum kernel interpolates V without gathering cache bits.
+    t = Clock::now();
+    const bool cache_bits = options.cull_lights && !options.exact_visibility;
+    const int bit_bytes = light_bit_bytes(E.soa);
+    std::vector<int32_t> vertex_slot;
+    std::vector<uint8_t> light_bits;
+    if (cache_bits) {
+        vertex_slot.assign(A.asset->mesh.vertex_count(), -1);
+        std::vector<int32_t> verts;
+        for (const GBufferSample& g : px)
+            for (int c = 0; c < 3; ++c) {
+                const int v = A.asset->mesh.triangles[size_t(g.tri)][c];
+                if (vertex_slot[size_t(v)] < 0) {
+                    vertex_slot[size_t(v)] = int32_t(verts.size());
+                    verts.push_back(v);
+                }
+            }
+        light_bits.resize(verts.size() * size_t(bit_bytes));
+        parallel_chunks(int64_t(verts.size()), 2048, [&](int64_t, int64_t b, int64_t e) {
+            for (int64_t i = b; i < e; ++i)
+                light_visibility_bits(E.soa, A.cache.vertex_words(verts[size_t(i)]).data(),
+                                      light_bits.data() + i * bit_bytes);
+        });
+    }
+    st.light_bits_ms = ms_since(t);
+
     const bool opaque_skip = A.opaque && options.opaque_skips_subsurface;
     const bool has_field = !I.field.empty();
     const int S = has_field ? (opaque_skip ? 1 : cfg.shell.samples) : 0;
@@ -659,7 +687,8 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
             } else if (options.cull_lights) {
                 // VisibilityCache::interpolated inside the kernel, for the blocks it evaluates.
                 for (int v = 0; v < 3; ++v) {
-                    vis.rows[v] = A.cache.vertex_words(tri[v]).data();
+                    vis.light_bits[v] =
+                        light_bits.data() + size_t(vertex_slot[size_t(tri[v])]) * bit_bytes;
                     vis.bary[v] = g.bary[v];
                 }
                 sums = shade_light_sums_simd(si, c, E.soa, vis, true, &counts);

@@ -53,11 +53,14 @@ struct LightArrays {
     const int32_t* candidate = nullptr;               // visibility-cache bit of the light
 };
 
-// Visibility of the lights: `dense` (K values, not padded) when set; else, when rows[0] is set,
-// the barycentric interpolation sum_v bary[v] bit(rows[v], candidate_k) of three
-// visibility-cache rows (64-bit words, bit c of a row is word c >> 6, bit c & 63); else 1.
+// Visibility of the lights: `dense` (K values, not padded) when set; else the barycentric
+// interpolation sum_v bary[v] bit_v(k) of three vertices' bits, taken from `light_bits` when set
+// (per vertex, light k is bit k & 7 of byte k >> 3: the cache bits already in the lights'
+// order, see light_bits_kernel), else from `rows` when set (visibility-cache rows, 64-bit words,
+// candidate c is bit c & 63 of word c >> 6); else 1.
 struct VisibilitySource {
     const float* dense = nullptr;
+    const uint8_t* light_bits[3] = {nullptr, nullptr, nullptr};
     const uint64_t* rows[3] = {nullptr, nullptr, nullptr};
     float bary[3] = {0.0f, 0.0f, 0.0f};
 };
@@ -70,6 +73,11 @@ struct LightSumOut {
     int32_t occluded;       // lights above the horizon with V = 0
     int32_t lanes;          // lanes of the blocks evaluated (the work done)
 };
+
+// A vertex's visibility-cache bits of the K lights in the lights' order: out[b] bit j is the
+// cache bit (row, candidate[8 b + j]); out has K / kLightLanes bytes, rounded up (padding 0).
+void light_bits_portable(const LightArrays& lights, const uint64_t* row, uint8_t* out);
+void light_bits_avx2(const LightArrays& lights, const uint64_t* row, uint8_t* out);
 
 void light_sums_portable(const LightSumParams& p, const LightArrays& lights,
                          const VisibilitySource& vis, LightSumOut* out);

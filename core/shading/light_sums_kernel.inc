@@ -4,7 +4,9 @@
 //   vset1 vload vzero   + - * /   vfma(a, b, c) = a b + c   vfnma(a, b, c) = c - a b
 //   vsqrt vmax0 (max(x, 0), NaN -> 0) vmin   vgt vlt   VM & |   vsel(m, a, b) vmask(m, a)
 //   vbits (lane bit mask) vfirst(n) (lanes < n) vall vnone   vhsum (fixed order)
-//   vvisibility_bits(rows, candidates, bary)   (the interpolated visibility-cache bits)
+//   vvisibility_bits(rows, candidates, bary), vvisibility_bytes(bits, bary) (the interpolated
+//   visibility-cache bits, from the cache rows or from eight lights' bits per vertex)
+//   vcandidate_bits(row, candidates) (eight lights' cache bits of one row, as a byte)
 // Nothing else may be called from here (see core/shading/light_sums_kernel.h on why).
 //
 // The math is shade_light_sums of core/shading_model.h with the GGX / Smith / Fresnel pieces
@@ -65,6 +67,11 @@ static inline void light_sums_kernel(const LightSumParams& p, const LightArrays&
                 for (int j = 0; j < n; ++j) tail[j] = vis.dense[base + j];
                 V = vload(tail);
             }
+        } else if (vis.light_bits[0]) {
+            const int b = base / kLightLanes;
+            const unsigned bits[3] = {vis.light_bits[0][b], vis.light_bits[1][b],
+                                      vis.light_bits[2][b]};
+            V = vvisibility_bytes(bits, vis.bary);
         } else if (vis.rows[0]) {
             V = vvisibility_bits(vis.rows, L.candidate + base, vis.bary);
         } else {
@@ -120,4 +127,11 @@ static inline void light_sums_kernel(const LightSumParams& p, const LightArrays&
     out->below_horizon = below;
     out->occluded = occluded;
     out->lanes = lanes;
+}
+
+static inline void light_bits_kernel(const LightArrays& L, const uint64_t* row, uint8_t* out) {
+    for (int base = 0; base < L.K; base += kLightLanes) {
+        const int n = L.K - base < kLightLanes ? L.K - base : kLightLanes;
+        out[base / kLightLanes] = uint8_t(vcandidate_bits(row, L.candidate + base) & ((1 << n) - 1));
+    }
 }

@@ -333,8 +333,9 @@ TEST(ShadeLightSumsSimd, KZeroAndBackfacingGiveZero) {
     }
 }
 
-// The visibility-cache bits interpolated in the kernel equal VisibilityCache::interpolated's
-// values passed densely, bit for bit, with and without culling.
+// The visibility-cache bits interpolated in the kernel (from the cache rows, or from the
+// per-vertex light bits) equal VisibilityCache::interpolated's values passed densely, bit for
+// bit, with and without culling.
 TEST(ShadeLightSumsSimd, CacheBitsEqualDenseVisibility) {
     std::mt19937 rng(5);
     std::uniform_real_distribution<float> u(0.0f, 1.0f);
@@ -366,10 +367,28 @@ TEST(ShadeLightSumsSimd, CacheBitsEqualDenseVisibility) {
         const detail::ShadeCommon<float> c = detail::shade_common(cs.in);
         for (SimdIsa isa : kIsas) {
             const std::string what = cs.label + " [" + simd_isa_name(isa) + "]";
+            // The per-vertex light bits: the cache bits in the lights' order.
+            std::vector<uint8_t> lb[3];
+            LightVisibility bytes;
+            for (int v = 0; v < 3; ++v) {
+                lb[v].assign(size_t(light_bit_bytes(soa)), 0xAB);
+                light_visibility_bits(soa, rows[v].data(), lb[v].data(), isa);
+                for (int k = 0; k < light_bit_bytes(soa) * 8; ++k) {
+                    const bool want_bit =
+                        k < K && ((rows[v][size_t(cand[size_t(k)] >> 6)] >> (cand[size_t(k)] & 63)) & 1u);
+                    ASSERT_EQ(bool((lb[v][size_t(k >> 3)] >> (k & 7)) & 1u), want_bit) << what << " light " << k;
+                }
+                bytes.light_bits[v] = lb[v].data();
+                bytes.bary[v] = bits.bary[v];
+            }
             const LightSums<float> ref = shade_light_sums_simd(cs.in, c, soa, dv, false, nullptr, isa);
-            for (bool cull : {false, true})
+            for (bool cull : {false, true}) {
                 expect_sums_identical(
                     shade_light_sums_simd(cs.in, c, soa, bits, cull, nullptr, isa), ref, what);
+                expect_sums_identical(
+                    shade_light_sums_simd(cs.in, c, soa, bytes, cull, nullptr, isa), ref,
+                    what + " light bits");
+            }
         }
     }
 }

@@ -109,6 +109,7 @@ struct RenderStats {
     std::string simd;           // instruction set of the light-sum kernel ("avx2+fma", "sse2")
 
     double primary_ms = 0.0;   // wall: primary rays (G-buffer)
+    double light_bits_ms = 0.0;  // wall: the visible vertices' cache bits in the lights' order
     double tiles_ms = 0.0;     // wall: the parallel tile loop (features, networks, shading)
     double total_ms = 0.0;     // wall: the whole render call
     double features_cpu_ms = 0.0;
