@@ -152,7 +152,9 @@ json ModelConfig::to_json() const {
               {"direct_code", terms.direct_code},
               {"learned_specular", terms.learned_specular},
               {"learned_scattering", terms.learned_scattering},
-              {"roughness_correction", terms.roughness_correction}}},
+              {"roughness_correction", terms.roughness_correction},
+              {"learned_gain", terms.learned_gain},
+              {"signed_field", terms.signed_field}}},
             {"encoder", enc},
             {"material", net_to_json(material)},
             {"field", net_to_json(field)},
@@ -164,7 +166,8 @@ json ModelConfig::to_json() const {
             {"shell", {{"samples", shell.samples}, {"depth_mm", shell.depth_mm}}},
             {"heads",
              {{"specular_max", heads.specular_max},
-              {"roughness_log_range", heads.roughness_log_range}}}};
+              {"roughness_log_range", heads.roughness_log_range},
+              {"gain_log_range", heads.gain_log_range}}}};
 }
 
 ModelConfig ModelConfig::from_json(const json& j, const std::string& where) {
@@ -197,6 +200,8 @@ ModelConfig ModelConfig::from_json(const json& j, const std::string& where) {
         t.boolean("learned_specular", c.terms.learned_specular);
         t.boolean("learned_scattering", c.terms.learned_scattering);
         t.boolean("roughness_correction", c.terms.roughness_correction);
+        t.boolean("learned_gain", c.terms.learned_gain);
+        t.boolean("signed_field", c.terms.signed_field);
         t.finish();
     }
     if (const json* v = r.get("encoder"))
@@ -222,6 +227,7 @@ ModelConfig ModelConfig::from_json(const json& j, const std::string& where) {
         ObjectReader h(*v, r.field("heads"));
         h.number("specular_max", c.heads.specular_max);
         h.number("roughness_log_range", c.heads.roughness_log_range);
+        h.number("gain_log_range", c.heads.gain_log_range);
         h.finish();
     }
     r.finish();
@@ -249,6 +255,8 @@ void ModelConfig::validate(const std::string& where) const {
         fail(where, "heads.specular_max is {}; expected > 0", heads.specular_max);
     if (!(heads.roughness_log_range >= 0.0f) || !std::isfinite(heads.roughness_log_range))
         fail(where, "heads.roughness_log_range is {}; expected >= 0", heads.roughness_log_range);
+    if (!(heads.gain_log_range >= 0.0f) || !std::isfinite(heads.gain_log_range))
+        fail(where, "heads.gain_log_range is {}; expected >= 0", heads.gain_log_range);
     if (!terms.surface && !terms.subsurface && !terms.residual && !terms.field)
         fail(where, "terms: every term of the shading equation is off; the image would be black");
 }

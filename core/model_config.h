@@ -11,7 +11,7 @@
 //               z = sum_t w_t encoder(token_t) with w_t = Omega_t / 4 pi over the environment
 //               tokens; direct code z_d = the same sum over the light tokens (0 if no lights).
 //   "material"  material input -> [s_raw if learned_specular][sigma_raw x 3 if learned_scattering]
-//               [rf_raw if roughness_correction] (in that order).
+//               [rf_raw if roughness_correction][gamma_raw x 3 if learned_gain] (in that order).
 //   "field"     field input -> 12 raw SH numbers (core/shading_model.h layout) per field sample.
 // A net that no enabled term needs is absent (no encoder / field without terms.field, no
 // material net when none of its three outputs is enabled).
@@ -27,8 +27,10 @@
 //   s     = specular_max * sigmoid(x)          in (0, specular_max); s(0) = 1 with the default 2
 //   sigma = softplus(x) = log(1 + e^x)         width >= 0 of the scattering cosine
 //   rf    = exp(roughness_log_range * tanh(x)) roughness factor in e^[-r, r]; rf(0) = 1
+//   gamma = exp(gain_log_range * tanh(x))      diffuse gain in e^[-g, g]; gamma(0) = 1
 //   field = x * E                              E: the lighting's energy normaliser
-// Disabled outputs take the physical defaults s = 1, sigma = 0 (Lambert cosine), rf = 1.
+// Disabled outputs take the physical defaults s = 1, sigma = 0 (Lambert cosine), rf = 1,
+// gamma = 1.
 //
 // Shell samples (DESIGN.md section 5, "composite several samples ... in a thin shell below the
 // surface"): S = shell.samples field samples per shading sample. Sample 0 is the surface point;
@@ -117,9 +119,11 @@ struct ModelTerms {
     bool learned_specular = true;      // material net predicts s (else s = 1)
     bool learned_scattering = true;    // material net predicts sigma (else sigma = 0)
     bool roughness_correction = true;  // material net predicts rf (else rf = 1)
+    bool learned_gain = true;          // material net predicts the diffuse gain (else 1)
+    bool signed_field = true;          // E_field may be negative (core/shading_model.h)
     bool operator==(const ModelTerms&) const = default;
 
-    ShadeTerms shade_terms() const { return {surface, subsurface, residual, field}; }
+    ShadeTerms shade_terms() const { return {surface, subsurface, residual, field, signed_field}; }
 };
 
 struct PositionEncodingConfig {
@@ -140,12 +144,13 @@ struct ShellConfig {
 struct HeadConfig {
     float specular_max = 2.0f;         // s = specular_max sigmoid(x)
     float roughness_log_range = 0.5f;  // rf = exp(range tanh(x))
+    float gain_log_range = 0.5f;       // gamma = exp(range tanh(x))
     bool operator==(const HeadConfig&) const = default;
 };
 
 struct ModelConfig {
-    static constexpr int kVersion = 1;
-    uint64_t seed = 1;  // weight initialisation
+    static constexpr int kVersion = 2;  // 2: diffuse gain head, signed field, outer clamp
+    uint64_t seed = 1;                  // weight initialisation
     FeatureSettings features;
     LightingSettings lighting;
     SkyDomeSettings skydome;
@@ -170,7 +175,7 @@ struct ModelConfig {
     bool has_field() const { return terms.field; }
     int material_outputs() const {
         return (terms.learned_specular ? 1 : 0) + (terms.learned_scattering ? 3 : 0) +
-               (terms.roughness_correction ? 1 : 0);
+               (terms.roughness_correction ? 1 : 0) + (terms.learned_gain ? 3 : 0);
     }
     bool has_material() const { return material_outputs() > 0; }
     int feature_width() const { return feature_count(features); }
@@ -190,6 +195,7 @@ struct MaterialValues {
     T specular = T(1);
     Vec3<T> sigma = Vec3<T>(T(0), T(0), T(0));
     T roughness_factor = T(1);
+    Vec3<T> diffuse_gain = Vec3<T>(T(1), T(1), T(1));
 };
 
 // raw: the material net's material_outputs() numbers (may be null when there are none).
@@ -205,6 +211,9 @@ inline MaterialValues<T> material_heads(const ModelConfig& cfg, const T* raw) {
         for (int c = 0; c < 3; ++c) m.sigma[c] = apply_activation(Activation::Softplus, raw[i++]);
     if (cfg.terms.roughness_correction)
         m.roughness_factor = exp(T(cfg.heads.roughness_log_range) * tanh(raw[i++]));
+    if (cfg.terms.learned_gain)
+        for (int c = 0; c < 3; ++c)
+            m.diffuse_gain[c] = exp(T(cfg.heads.gain_log_range) * tanh(raw[i++]));
     return m;
 }
 

@@ -1,8 +1,8 @@
 // The lsf shading model of one sample (DESIGN.md section 5) and its hand-written VJP.
 //
-//   Lo = sum_k V_k (L_k Omega_k) s f_GGX(w_k, wo; alpha) (n . w_k)+              surface, direct
-//      + T_o albedo [ sum_k V_k (L_k Omega_k) g_sigma(n . w_k)                   subsurface, direct
-//                    + E_residual(n) + E_field(n) ],                             residual, field
+//   Lo = max(0, sum_k V_k (L_k Omega_k) s f_GGX(w_k, wo; alpha) (n . w_k)+         surface, direct
+//      + T_o albedo gamma [ sum_k V_k (L_k Omega_k) g_sigma(n . w_k)             subsurface, direct
+//                          + E_residual(n) + E_field(n) ])                       residual, field
 //   T_o = (1 - F(n . wo; eta)) / pi,   alpha = roughness_to_alpha(roughness * rf),
 //
 // per RGB channel, with
@@ -10,15 +10,23 @@
 //   g_sigma     the per-channel scattering cosine of width sigma_c (core/shading/scatter_cosine.h),
 //   E_residual  max(0, order-2 irradiance of the LightSet's residual SH)      (core/sh.h),
 //   E_field     the mean over the S field samples (surface + shell, see core/model_config.h) of
-//               max(0, degree-1 irradiance of the field's 12 SH numbers), per channel.
+//               the degree-1 irradiance of the field's 12 SH numbers, per channel: signed by
+//               default (terms.signed_field), so the field corrects the physical terms both ways
+//               (subsurface light bleeds into shadows and leaves the lit side); each sample's
+//               irradiance clamped to >= 0 when signed_field is false (the field only adds light).
+//   gamma       the learned diffuse gain (RGB, > 0): the effective albedo of a translucent,
+//               finite body is not the albedo map's (light leaves through the boundary, thin
+//               parts transmit), and differs per channel.
+// The outer max(0, .) only acts when a signed field pulls a channel below zero; it passes no
+// gradient there.
 // The per-light sum is exactly core/shading/shading.h shade_surface_direct, with the light-
 // independent factors (T_o, alpha) hoisted out of the loop. Lo = 0 when n . wo <= 0 (the sample
 // does not face the viewer), as in shade_surface_direct.
 //
 // Learned inputs (the VJP's outputs): s (specular strength), sigma (3 widths >= 0), rf (roughness
-// factor > 0) from the material network's heads, and the field SH (S x 12, already multiplied by
-// the lighting's energy normaliser E). n, wo, albedo, roughness, eta, visibility, lights and the
-// residual are constants of the op.
+// factor > 0), gamma (3 diffuse gains > 0) from the material network's heads, and the field SH (S x
+// 12, already multiplied by the lighting's energy normaliser E). n, wo, albedo, roughness, eta,
+// visibility, lights and the residual are constants of the op.
 //
 // Field SH layout: field_sh[j * 12 + k * 3 + c], sample j < S, SH coefficient k < 4 (order of
 // core/sh.h: Y00, Y1-1 (y), Y10 (z), Y11 (x)), channel c < 3. They are SH coefficients of the
@@ -32,9 +40,9 @@
 // relies on this to skip work.
 //
 // Known value (white furnace-like): albedo 1, uniform environment L (residual only: c_00 =
-// 2 sqrt(pi) L), specular off, sigma = 0, no field: Lo = (1 - F(n . wo)) L.
-// Scale equivariance: every term is linear in (L_Omega, residual, field_sh); scaling all three
-// by k scales Lo by k.
+// 2 sqrt(pi) L), specular off, sigma = 0, gamma = 1, no field: Lo = (1 - F(n . wo)) L.
+// Scale equivariance: every term is linear in (L_Omega, residual, field_sh) and max(0, k x) =
+// k max(0, x) for k > 0; scaling all three by k scales Lo by k.
 //
 // Templated on T (float, double, ceres::Jet) like the kernels it calls; header-only so the
 // runtime (core only) and the trainer's fused op (train/shading_op.h) share the one definition.
@@ -51,10 +59,11 @@ namespace lsf {
 
 // Which terms of the equation are evaluated (ablations; a model exported without a term skips it).
 struct ShadeTerms {
-    bool surface = true;     // s f_GGX direct specular
-    bool subsurface = true;  // T_o albedo sum_k V_k L_k g_sigma direct diffuse / subsurface
-    bool residual = true;    // T_o albedo E_residual
-    bool field = true;       // T_o albedo E_field
+    bool surface = true;       // s f_GGX direct specular
+    bool subsurface = true;    // T_o albedo sum_k V_k L_k g_sigma direct diffuse / subsurface
+    bool residual = true;      // T_o albedo E_residual
+    bool field = true;         // T_o albedo E_field
+    bool signed_field = true;  // E_field unclamped (false: each field sample's E clamped >= 0)
 };
 
 inline constexpr int kFieldShCoeffs = 4;                  // degree-1 SH
@@ -81,6 +90,7 @@ struct ShadeInputs {
     T specular = T(1);                          // s >= 0
     Vec3<T> sigma = Vec3<T>(T(0), T(0), T(0));  // scattering-cosine widths >= 0 (0: Lambert cosine)
     T roughness_factor = T(1);                  // rf > 0: roughness' = roughness * rf
+    Vec3<T> diffuse_gain = Vec3<T>(T(1), T(1), T(1));  // gamma > 0, multiplies the bracket
     // Field SH, field_samples x 12 (layout in the header comment), already times E. May be null
     // when terms.field is false.
     const T* field_sh = nullptr;
@@ -96,6 +106,7 @@ struct ShadeGrads {
     T specular = T(0);
     Vec3<T> sigma = Vec3<T>(T(0), T(0), T(0));
     T roughness_factor = T(0);
+    Vec3<T> diffuse_gain = Vec3<T>(T(0), T(0), T(0));
     T* field_sh = nullptr;  // field_samples x 12, accumulated (+=); null: not wanted
 };
 
@@ -151,7 +162,8 @@ inline Vec3<T> field_irradiance(const T* sh, const std::array<T, 4>& Y) {
 
 }  // namespace detail
 
-// E_residual + E_field of the equation (the bracket's light-independent part), each clamped >= 0.
+// E_residual + E_field of the equation (the bracket's light-independent part): E_residual
+// clamped >= 0; E_field signed, or clamped per sample when terms.signed_field is false.
 template <typename T>
 inline Vec3<T> shade_ambient_irradiance(const ShadeInputs<T>& in) {
     Vec3<T> E(T(0), T(0), T(0));
@@ -168,7 +180,7 @@ inline Vec3<T> shade_ambient_irradiance(const ShadeInputs<T>& in) {
         for (int j = 0; j < in.field_samples; ++j) {
             const Vec3<T> Ej = detail::field_irradiance(in.field_sh + j * kFieldShCount, Y);
             for (int ch = 0; ch < 3; ++ch)
-                if (Ej[ch] > T(0)) E[ch] += inv_S * Ej[ch];
+                if (in.terms.signed_field || Ej[ch] > T(0)) E[ch] += inv_S * Ej[ch];
         }
     }
     return E;
@@ -211,8 +223,8 @@ inline LightSums<T> shade_light_sums(const ShadeInputs<T>& in, const detail::Sha
     return sums;
 }
 
-// Lo from the light sums: S + T_o albedo (D + E_residual + E_field). The runtime calls it
-// directly when D comes from its per-vertex cache.
+// Lo from the light sums: max(0, S + T_o albedo gamma (D + E_residual + E_field)). The runtime
+// calls it directly when D comes from its per-vertex cache.
 template <typename T>
 inline Vec3<T> shade_compose(const ShadeInputs<T>& in, const detail::ShadeCommon<T>& c,
                              const LightSums<T>& sums) {
@@ -220,7 +232,8 @@ inline Vec3<T> shade_compose(const ShadeInputs<T>& in, const detail::ShadeCommon
     if (!(c.cos_o > T(0))) return Lo;
     const Vec3<T> E = shade_ambient_irradiance(in);
     for (int ch = 0; ch < 3; ++ch)
-        Lo[ch] = sums.surface[ch] + c.transmit * in.albedo[ch] * (sums.subsurface[ch] + E[ch]);
+        Lo[ch] = shading::max0(sums.surface[ch] + c.transmit * in.albedo[ch] * in.diffuse_gain[ch] *
+                                                      (sums.subsurface[ch] + E[ch]));
     return Lo;
 }
 
@@ -233,8 +246,10 @@ inline Vec3<T> shade_sample(const ShadeInputs<T>& in, const LightsView& lights, 
 }
 
 // Vector-Jacobian product of shade_sample: given dLoss/dLo (RGB), ADDS dLoss/d{s, sigma, rf,
-// field_sh} into `grads`. Derivatives at the kinks are one-sided like the kernels' (a clamped
-// alpha, a clamped irradiance or a zero scattering cosine pass no gradient).
+// gamma, field_sh} into `grads`. Derivatives at the kinks are one-sided like the kernels' (a
+// clamped alpha, a clamped irradiance, a zero scattering cosine or a channel clamped at Lo = 0
+// pass no gradient). One pass over the lights: the per-channel parts are accumulated, then the
+// outer clamp's mask is applied.
 template <typename T>
 inline void shade_sample_vjp(const ShadeInputs<T>& in, const LightsView& lights, const Vec3<T>& dLo,
                              ShadeGrads<T>* grads) {
@@ -247,8 +262,9 @@ inline void shade_sample_vjp(const ShadeInputs<T>& in, const LightsView& lights,
     const T co = c.cos_o;
     using std::sqrt;
     const T So = sqrt(a2 + (T(1) - a2) * co * co);
-    T g_s = T(0), g_rf = T(0);
-    Vec3<T> g_sigma(T(0), T(0), T(0));
+    // Per channel: the two light sums (forward) and the light sums of their derivatives.
+    LightSums<T> sums;
+    Vec3<T> d_s(T(0), T(0), T(0)), d_rf(T(0), T(0), T(0)), d_sigma(T(0), T(0), T(0));
     for (int k = 0; k < lights.K; ++k) {
         const float Vf = in.visibility ? in.visibility[k] : 1.0f;
         const Vec3<T> wi = lights.directions[k].template cast<T>();
@@ -266,9 +282,7 @@ inline void shade_sample_vjp(const ShadeInputs<T>& in, const LightsView& lights,
             const T Vis = T(1) / (T(2) * X);
             const T D = ggx_D(ch_, c.alpha);
             const T f = D * Vis * F;
-            T a = T(0);  // sum_c dLo_c V L_c
-            for (int ch = 0; ch < 3; ++ch) a += dLo[ch] * V * L[ch];
-            g_s += a * f * ci;
+            T df_rf = T(0);  // d(s f ci) / d rf
             if (!c.alpha_clamped && ch_ > T(0)) {
                 // dD/da2 = (t - 2 a2 c^2) / (pi t^3), t = (1 - c^2) + a2 c^2.
                 const T t = (T(1) - ch_) * (T(1) + ch_) + a2 * ch_ * ch_;
@@ -278,32 +292,47 @@ inline void shade_sample_vjp(const ShadeInputs<T>& in, const LightsView& lights,
                     co * (T(1) - ci * ci) / (T(2) * Si) + ci * (T(1) - co * co) / (T(2) * So);
                 const T dVis_da2 = -dX_da2 / (T(2) * X * X);
                 const T df_dalpha = F * (dD_da2 * Vis + D * dVis_da2) * (T(2) * c.alpha);
-                g_rf += a * in.specular * ci * df_dalpha * dalpha_drf;
+                df_rf = in.specular * ci * df_dalpha * dalpha_drf;
+            }
+            for (int ch = 0; ch < 3; ++ch) {
+                const T VL = V * L[ch];
+                sums.surface[ch] += VL * in.specular * f * ci;
+                d_s[ch] += VL * f * ci;
+                d_rf[ch] += VL * df_rf;
             }
         }
         if (in.terms.subsurface) {
             for (int ch = 0; ch < 3; ++ch) {
                 const T w = in.sigma[ch];
+                sums.subsurface[ch] += V * L[ch] * scatter_cosine(ci, w);
                 if (!(w > T(0)) || !(ci + w > T(0))) continue;  // max0(width): no gradient below 0
                 // g = (c + w) / N(w); dg/dw = 1 / N - (c + w) N' / N^2.
                 const T N = w > T(1) ? T(4) * w : sqr(T(1) + w);
                 const T dN = w > T(1) ? T(4) : T(2) * (T(1) + w);
-                const T dg_dw = T(1) / N - (ci + w) * dN / (N * N);
-                g_sigma[ch] += dLo[ch] * V * L[ch] * c.transmit * in.albedo[ch] * dg_dw;
+                d_sigma[ch] += V * L[ch] * (T(1) / N - (ci + w) * dN / (N * N));
             }
         }
     }
-    grads->specular += g_s;
-    grads->roughness_factor += g_rf;
-    grads->sigma += g_sigma;
+    const Vec3<T> E = shade_ambient_irradiance(in);
+    Vec3<T> m(T(0), T(0), T(0));  // dLo through the outer clamp
+    for (int ch = 0; ch < 3; ++ch) {
+        const T bracket = sums.subsurface[ch] + E[ch];
+        const T k = c.transmit * in.albedo[ch];
+        if (!(sums.surface[ch] + k * in.diffuse_gain[ch] * bracket > T(0))) continue;
+        m[ch] = dLo[ch];
+        grads->specular += m[ch] * d_s[ch];
+        grads->roughness_factor += m[ch] * d_rf[ch];
+        grads->sigma[ch] += m[ch] * k * in.diffuse_gain[ch] * d_sigma[ch];
+        grads->diffuse_gain[ch] += m[ch] * k * bracket;
+    }
     if (grads->field_sh && in.terms.field && in.field_sh && in.field_samples > 0) {
         const std::array<T, 4> Y = sh_basis<4>(in.n);
         const T inv_S = T(1.0 / double(in.field_samples));
         for (int j = 0; j < in.field_samples; ++j) {
             const Vec3<T> Ej = detail::field_irradiance(in.field_sh + j * kFieldShCount, Y);
             for (int ch = 0; ch < 3; ++ch) {
-                if (!(Ej[ch] > T(0))) continue;  // clamped: no gradient
-                const T up = dLo[ch] * c.transmit * in.albedo[ch] * inv_S;
+                if (!in.terms.signed_field && !(Ej[ch] > T(0))) continue;  // clamped: no gradient
+                const T up = m[ch] * c.transmit * in.albedo[ch] * in.diffuse_gain[ch] * inv_S;
                 for (int kk = 0; kk < kFieldShCoeffs; ++kk)
                     grads->field_sh[j * kFieldShCount + kk * 3 + ch] +=
                         up * T(kShIrradianceA[sh_band(size_t(kk))]) * Y[size_t(kk)];

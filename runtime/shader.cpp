@@ -644,6 +644,7 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
             si.specular = mv.specular;
             si.sigma = opaque_skip ? Vec3f::Zero() : mv.sigma;
             si.roughness_factor = mv.roughness_factor;
+            si.diffuse_gain = mv.diffuse_gain;
             si.field_sh = has_field ? field_sh.data() + size_t(i) * S * kFieldShCount : nullptr;
             si.field_samples = std::max(S, 1);
             si.residual = &lights.residual;

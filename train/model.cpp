@@ -160,9 +160,9 @@ ModelOutputs Model::forward_all(const Batch& batch, ad::Tape& tape) const {
     const ad::Tensor X_net = ad::slice(X, 1, 0, L.network_count);
     const ad::Tensor P_hat = ad::slice(X, 1, L.position, L.position + 3);
 
-    // Material network and its heads -> [N, 5] (s, sigma RGB, rf).
+    // Material network and its heads -> [N, 8] (s, sigma RGB, rf, gamma RGB).
     {
-        ad::Tensor s, sigma, rf;
+        ad::Tensor s, sigma, rf, gain;
         if (material_) {
             ad::Tensor in = X_net;
             if (pe.material && pe.frequencies > 0)
@@ -183,11 +183,17 @@ ModelOutputs Model::forward_all(const Batch& batch, ad::Tape& tape) const {
                              double(config_.heads.roughness_log_range));
                 i += 1;
             }
+            if (terms.learned_gain) {
+                gain = ad::exp(ad::tanh(ad::slice(raw, 1, i, i + 3)) *
+                               double(config_.heads.gain_log_range));
+                i += 3;
+            }
         }
         if (!s.defined()) s = tape.full(ad::Shape{N, 1}, 1.0, dtype_);
         if (!sigma.defined()) sigma = tape.zeros(ad::Shape{N, 3}, dtype_);
         if (!rf.defined()) rf = tape.full(ad::Shape{N, 1}, 1.0, dtype_);
-        out.material = ad::concat({s, sigma, rf}, 1);
+        if (!gain.defined()) gain = tape.full(ad::Shape{N, 3}, 1.0, dtype_);
+        out.material = ad::concat({s, sigma, rf, gain}, 1);
     }
 
     // Lighting codes, one row per lighting, gathered per batch row.

@@ -39,6 +39,7 @@ void load_row(const ShadingOpConfig& cfg, int64_t r, const T* material, const T*
     v.in.specular = m[0];
     v.in.sigma = Vec3<T>(m[1], m[2], m[3]);
     v.in.roughness_factor = m[4];
+    v.in.diffuse_gain = Vec3<T>(m[5], m[6], m[7]);
     v.E = T(P.field_scale());
     const T* f = field + r * S * kFieldShCount;
     for (int i = 0; i < S * kFieldShCount; ++i) v.field_scaled[size_t(i)] = f[i] * v.E;
@@ -153,6 +154,7 @@ void ShadingOp::vjp(ad::BackwardContext& ctx) const {
                     gm[2] += g.sigma[1];
                     gm[3] += g.sigma[2];
                     gm[4] += g.roughness_factor;
+                    for (int c = 0; c < 3; ++c) gm[5 + c] += g.diffuse_gain[c];
                 }
                 if (gfield) {
                     // field_scaled = raw * E: d raw = d scaled * E.

@@ -30,7 +30,7 @@
 
 namespace lsf::train {
 
-inline constexpr int kMaterialValues = 5;  // s, sigma RGB, rf
+inline constexpr int kMaterialValues = 8;  // s, sigma RGB, rf, gamma RGB
 
 struct ShadingOpConfig {
     FeatureLayout layout;

@@ -16,8 +16,9 @@
 namespace lsf {
 namespace {
 
-constexpr int kS = 2;                            // field samples in the gradient tests
-constexpr int kParams = 5 + kS * kFieldShCount;  // s, sigma x3, rf, field
+constexpr int kS = 2;                               // field samples in the gradient tests
+constexpr int kMat = 8;                             // s, sigma x3, rf, gamma x3
+constexpr int kParams = kMat + kS * kFieldShCount;  // ... then the field
 
 // Derivatives in double agree with a forward-mode Jet to rounding: the VJP and the Jet evaluate
 // the same closed forms in different orders (~1e-15 relative), far below this.
@@ -60,9 +61,10 @@ std::vector<double> default_theta(uint32_t seed) {
     t[2] = 0.3 + 0.2 * u(rng);
     t[3] = 1.4 + 0.2 * u(rng);  // sigma B > 1: the other branch of N(w)
     t[4] = 0.9 + 0.2 * u(rng);
-    for (int i = 5; i < kParams; ++i) t[size_t(i)] = 0.4 * u(rng);
+    for (int c = 0; c < 3; ++c) t[size_t(5 + c)] = 1.0 + 0.3 * u(rng);  // gamma
+    for (int i = kMat; i < kParams; ++i) t[size_t(i)] = 0.4 * u(rng);
     for (int j = 0; j < kS; ++j)  // mostly positive E in every channel
-        for (int c = 0; c < 3; ++c) t[size_t(5 + j * kFieldShCount + c)] += 1.5;
+        for (int c = 0; c < 3; ++c) t[size_t(kMat + j * kFieldShCount + c)] += 1.5;
     return t;
 }
 
@@ -77,7 +79,8 @@ ShadeInputs<T> make_inputs(const Scene& sc, const std::vector<T>& theta) {
     in.specular = theta[0];
     in.sigma = Vec3<T>(theta[1], theta[2], theta[3]);
     in.roughness_factor = theta[4];
-    in.field_sh = theta.data() + 5;
+    in.diffuse_gain = Vec3<T>(theta[5], theta[6], theta[7]);
+    in.field_sh = theta.data() + kMat;
     in.field_samples = kS;
     in.visibility = sc.V.data();
     in.residual = &sc.residual;
@@ -90,13 +93,14 @@ std::vector<double> vjp(const Scene& sc, const std::vector<double>& theta, const
     in.terms = terms;
     std::vector<double> g(kParams, 0.0);
     ShadeGrads<double> grads;
-    grads.field_sh = g.data() + 5;
+    grads.field_sh = g.data() + kMat;
     shade_sample_vjp(in, sc.view(), dLo, &grads);
     g[0] = grads.specular;
     g[1] = grads.sigma[0];
     g[2] = grads.sigma[1];
     g[3] = grads.sigma[2];
     g[4] = grads.roughness_factor;
+    for (int c = 0; c < 3; ++c) g[size_t(5 + c)] = grads.diffuse_gain[c];
     return g;
 }
 
@@ -145,7 +149,7 @@ TEST(ShadingModel, VjpMatchesCentralDifferences) {
             << "param " << i << ": central difference " << fd << ", VJP " << g[size_t(i)];
     }
     // Every learned input matters here (none is stuck at a clamp).
-    for (int i = 0; i < 5; ++i) EXPECT_NE(g[size_t(i)], 0.0) << "param " << i;
+    for (int i = 0; i < kMat; ++i) EXPECT_NE(g[size_t(i)], 0.0) << "param " << i;
 }
 
 TEST(ShadingModel, VjpPerTermMatchesJet) {
@@ -190,6 +194,7 @@ TEST(ShadingModel, PerLightSumIsShadeSurfaceDirect) {
     std::vector<double> theta = default_theta(5);
     ShadeInputs<double> in = make_inputs(sc, theta);
     in.terms.residual = in.terms.field = false;
+    in.diffuse_gain = Vec3d(1, 1, 1);  // the kernel has no gain
     const Vec3d Lo = shade_sample(in, sc.view());
     shading::SurfaceSample<double> s{
         in.n,      in.wo,
@@ -280,15 +285,70 @@ TEST(ShadingModel, ScaleEquivariance) {
         for (Vec3f& l : s2.L) l *= k;
         for (Vec3f& r : s2.residual) r *= k;
         std::vector<float> t2 = theta;
-        for (int i = 5; i < kParams; ++i) t2[size_t(i)] *= k;
+        for (int i = kMat; i < kParams; ++i) t2[size_t(i)] *= k;  // the field only
         const Vec3f scaled = shade_sample(make_inputs(s2, t2), s2.view());
         for (int c = 0; c < 3; ++c)
             EXPECT_NEAR(scaled[c] / k, base[c], kScaleRelTol * base[c]) << "k " << k;
     }
 }
 
+TEST(ShadingModel, VjpOfTheClampedFieldVariantMatchesJet) {
+    // signed_field = false: each field sample's irradiance is clamped (the field only adds).
+    using J = ceres::Jet<double, kParams>;
+    const Scene sc = random_scene(30, 5);
+    std::vector<double> theta = default_theta(5);
+    // Sample 1's red irradiance negative (its DC term below the dipole's): clamped, no gradient.
+    theta[size_t(kMat + kFieldShCount + 0)] = -1.0;
+    std::vector<J> tj(kParams);
+    for (int i = 0; i < kParams; ++i) tj[size_t(i)] = J(theta[size_t(i)], i);
+    ShadeTerms t;
+    t.signed_field = false;
+    ShadeInputs<J> in = make_inputs(sc, tj);
+    in.terms = t;
+    const Vec3<J> Lo = shade_sample(in, sc.view());
+    const Vec3d dLo(0.4, 1.0, -0.6);
+    const std::vector<double> g = vjp(sc, theta, dLo, t);
+    for (int i = 0; i < kParams; ++i) {
+        const double jet = dLo[0] * Lo[0].v[i] + dLo[1] * Lo[1].v[i] + dLo[2] * Lo[2].v[i];
+        expect_close(jet, g[size_t(i)], kJetRelTol, "param " + std::to_string(i));
+    }
+    EXPECT_EQ(g[size_t(kMat + kFieldShCount + 0)], 0.0);  // the clamped sample's red DC
+}
+
+TEST(ShadingModel, SignedFieldDarkensAndTheOuterClampPassesNoGradient) {
+    // A signed field with negative irradiance removes light from the direct terms ...
+    const Scene sc = random_scene(40, 9);
+    std::vector<double> theta = default_theta(9);
+    ShadeInputs<double> in = make_inputs(sc, theta);
+    std::vector<double> none(kS * kFieldShCount, 0.0);
+    in.field_sh = none.data();
+    const Vec3d base = shade_sample(in, sc.view());
+    std::vector<double> neg(kS * kFieldShCount, 0.0);
+    for (int j = 0; j < kS; ++j) neg[size_t(j * kFieldShCount + 0)] = -0.05;  // red DC < 0
+    in.field_sh = neg.data();
+    const Vec3d darker = shade_sample(in, sc.view());
+    const double T_o = (1.0 - shading::fresnel_dielectric(in.n.dot(in.wo), in.eta)) / kPi;
+    const double dE = kPi * kShY00 * -0.05;  // A_0 Y00 c_00, the same for both samples
+    expect_close(base[0] + T_o * in.albedo[0] * in.diffuse_gain[0] * dE, darker[0], 1e-12,
+                 "signed field");
+    EXPECT_EQ(darker[1], base[1]);
+    // ... and when it pulls a channel below zero, Lo is 0 there and passes no gradient.
+    for (int j = 0; j < kS; ++j) neg[size_t(j * kFieldShCount + 0)] = -1e3;
+    const Vec3d clamped = shade_sample(in, sc.view());
+    EXPECT_EQ(clamped[0], 0.0);
+    EXPECT_GT(clamped[1], 0.0);
+    std::vector<double> g(kS * kFieldShCount, 0.0);
+    ShadeGrads<double> grads;
+    grads.field_sh = g.data();
+    shade_sample_vjp(in, sc.view(), Vec3d(1, 0, 0), &grads);
+    EXPECT_EQ(grads.specular, 0.0);
+    EXPECT_EQ(grads.diffuse_gain[0], 0.0);
+    for (double v : g) EXPECT_EQ(v, 0.0);
+}
+
 TEST(ShadingModel, FieldIrradianceIsClampedAndPassesNoGradientWhenClamped) {
-    // A field of one strong light from +x: E(n = -x) = A0 Y00 c0 - A1 Y1 c1 < 0 -> clamped to 0.
+    // signed_field = false. A field of one strong light from +x: E(n = -x) = A0 Y00 c0 -
+    // A1 Y1 c1 < 0 -> clamped to 0.
     std::vector<double> field(kFieldShCount, 0.0);
     const double Phi = 5.0;
     for (int c = 0; c < 3; ++c) {
@@ -296,7 +356,7 @@ TEST(ShadingModel, FieldIrradianceIsClampedAndPassesNoGradientWhenClamped) {
         field[size_t(3 * 3 + c)] = kShY1 * Phi;  // Y11 = x
     }
     ShadeInputs<double> in;
-    in.terms = ShadeTerms{false, false, false, true};
+    in.terms = ShadeTerms{false, false, false, true, false};
     in.field_sh = field.data();
     in.field_samples = 1;
     in.n = Vec3d(-1, 0, 0);
@@ -323,7 +383,7 @@ TEST(ShadingModel, BackFacingSampleIsBlack) {
     const std::vector<double> g = [&] {
         std::vector<double> gg(kParams, 0.0);
         ShadeGrads<double> grads;
-        grads.field_sh = gg.data() + 5;
+        grads.field_sh = gg.data() + kMat;
         shade_sample_vjp(in, sc.view(), Vec3d(1, 1, 1), &grads);
         return gg;
     }();

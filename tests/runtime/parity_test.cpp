@@ -86,7 +86,9 @@ TEST(RuntimeParity, SwitchesAndActivations) {
     d.terms.residual = false;
     check_parity(d, test::fixture_env(), "no field, no residual");
     ModelConfig e = test::tiny_config();
-    e.terms.learned_specular = e.terms.learned_scattering = e.terms.roughness_correction = false;
+    e.terms.learned_specular = e.terms.learned_scattering = e.terms.roughness_correction =
+        e.terms.learned_gain = false;
+    e.terms.signed_field = false;
     check_parity(e, test::fixture_env(), "no material net");
 }
 

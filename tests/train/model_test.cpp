@@ -6,6 +6,7 @@
 #include "autodiff/ops.h"
 #include "core/error.h"
 #include "model_fixtures.h"
+#include "train/shading_op.h"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -243,6 +244,7 @@ TEST(Model, MatchesACoreOnlyReferenceEvaluation) {
         si.specular = mv.specular;
         si.sigma = mv.sigma;
         si.roughness_factor = mv.roughness_factor;
+        si.diffuse_gain = mv.diffuse_gain;
         si.field_sh = field.data();
         si.field_samples = cfg.shell.samples;
         si.visibility = b.visibility.data<float>() + r * b.visibility.dim(1);
@@ -317,34 +319,43 @@ TEST(Model, EveryComponentSwitchChangesTheGraphAsDocumented) {
         EXPECT_TRUE(r.has_code);
         EXPECT_TRUE(differs(r.rgb));
     }
-    {  // Fixed specular strength: s = 1, 4 material outputs.
+    {  // Fixed specular strength: s = 1, 7 material outputs.
         ModelConfig c = base;
         c.terms.learned_specular = false;
         auto r = run(c);
-        EXPECT_EQ(r.model->material()->config().widths.back(), 4);
-        for (int64_t i = 0; i < N; ++i) EXPECT_EQ(r.material[size_t(i * 5)], 1.0);
+        EXPECT_EQ(r.model->material()->config().widths.back(), 7);
+        for (int64_t i = 0; i < N; ++i) EXPECT_EQ(r.material[size_t(i * kMaterialValues)], 1.0);
         EXPECT_TRUE(differs(r.rgb));
     }
     {  // No learned scattering: sigma = 0 (Lambert cosine).
         ModelConfig c = base;
         c.terms.learned_scattering = false;
         auto r = run(c);
-        EXPECT_EQ(r.model->material()->config().widths.back(), 2);
+        EXPECT_EQ(r.model->material()->config().widths.back(), 5);
         for (int64_t i = 0; i < N; ++i)
-            for (int k = 1; k < 4; ++k) EXPECT_EQ(r.material[size_t(i * 5 + k)], 0.0);
+            for (int k = 1; k < 4; ++k) EXPECT_EQ(r.material[size_t(i * kMaterialValues + k)], 0.0);
         EXPECT_TRUE(differs(r.rgb));
     }
     {  // No roughness correction: rf = 1.
         ModelConfig c = base;
         c.terms.roughness_correction = false;
         auto r = run(c);
-        for (int64_t i = 0; i < N; ++i) EXPECT_EQ(r.material[size_t(i * 5 + 4)], 1.0);
+        for (int64_t i = 0; i < N; ++i) EXPECT_EQ(r.material[size_t(i * kMaterialValues + 4)], 1.0);
+        EXPECT_TRUE(differs(r.rgb));
+    }
+    {  // No diffuse gain: gamma = 1.
+        ModelConfig c = base;
+        c.terms.learned_gain = false;
+        auto r = run(c);
+        EXPECT_EQ(r.model->material()->config().widths.back(), 5);
+        for (int64_t i = 0; i < N; ++i)
+            for (int k = 5; k < 8; ++k) EXPECT_EQ(r.material[size_t(i * kMaterialValues + k)], 1.0);
         EXPECT_TRUE(differs(r.rgb));
     }
     {  // No material outputs at all: no material net.
         ModelConfig c = base;
         c.terms.learned_specular = c.terms.learned_scattering = c.terms.roughness_correction =
-            false;
+            c.terms.learned_gain = false;
         auto r = run(c);
         EXPECT_FALSE(has_net(*r.model, "material"));
         EXPECT_TRUE(differs(r.rgb));

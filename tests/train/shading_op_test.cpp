@@ -55,6 +55,7 @@ struct OpFixture {
             m[2] = rng.uniform(0.1, 0.6);
             m[3] = rng.uniform(1.1, 1.6);
             m[4] = rng.uniform(0.7, 1.3);
+            for (int c = 5; c < 8; ++c) m[c] = rng.uniform(0.7, 1.3);
             for (int i = 0; i < S * kFieldShCount; ++i)
                 field.data<double>()[r * S * kFieldShCount + i] =
                     (i % kFieldShCount) < 3 ? rng.uniform(0.05, 0.1) : rng.uniform(-0.02, 0.02);
@@ -128,6 +129,7 @@ TEST(ShadingOp, ForwardIsTheCoreEquation) {
         in.specular = m[0];
         in.sigma = Vec3d(m[1], m[2], m[3]);
         in.roughness_factor = m[4];
+        in.diffuse_gain = Vec3d(m[5], m[6], m[7]);
         in.field_sh = field.data();
         in.field_samples = f.S;
         in.visibility = f.visibility.data<float>() + r * K;
