@@ -22,11 +22,11 @@ Image to_checked_rgb(Image image) {
     for (int64_t p = 0; p < image.pixel_count(); ++p) {
         for (int k = 0; k < c; ++k) {
             const float x = image.pixels[size_t(p * c + k)];
-            if (!std::isfinite(x) || x < 0.0f)
+            if (!std::isfinite(x) || x < 0.0f || x > kMaxImageValue)
                 fail("EnvMap",
-                     "pixel ({}, {}) channel {} is {}; expected finite and >= 0 "
-                     "(lsf::sanitize_pixels zeroes such values)",
-                     p % image.width, p / image.width, k, x);
+                     "pixel ({}, {}) channel {} is {}; expected finite, >= 0 and <= {} "
+                     "(lsf::sanitize_pixels applies the loaders' policy to such values)",
+                     p % image.width, p / image.width, k, x, kMaxImageValue);
         }
     }
     if (c == 3) return image;
@@ -43,9 +43,21 @@ void check_rotation(const std::string& where, float deg) {
     if (!std::isfinite(deg)) fail(where, "rotation_deg is {}; expected a finite angle", deg);
 }
 
-void check_scale(const std::string& where, float scale) {
+// The scaled radiance must stay within kMaxImageValue, like every stored pixel.
+void check_scale(const std::string& where, float scale, float max_pixel) {
     if (!std::isfinite(scale) || scale < 0.0f)
         fail(where, "scale is {}; expected finite and >= 0", scale);
+    if (double(scale) * double(max_pixel) > double(kMaxImageValue))
+        fail(where,
+             "scale {} x brightest pixel value {} = {:g} exceeds the largest radiance lsf "
+             "renders ({:g}); expected a smaller scale",
+             scale, max_pixel, double(scale) * double(max_pixel), double(kMaxImageValue));
+}
+
+float max_value(const Image& image) {
+    float m = 0.0f;
+    for (float x : image.pixels) m = std::max(m, x);
+    return m;
 }
 
 // 2 sin((a + b) / 2) sin((b - a) / 2) = cos a - cos b without the cancellation near the poles.
@@ -56,9 +68,12 @@ double band_area(double theta_a, double theta_b) {
 }  // namespace
 
 EnvMap::EnvMap(Image image, float rotation_deg, float scale)
-    : image_(to_checked_rgb(std::move(image))), rotation_deg_(rotation_deg), scale_(scale) {
+    : image_(to_checked_rgb(std::move(image))),
+      max_pixel_(max_value(image_)),
+      rotation_deg_(rotation_deg),
+      scale_(scale) {
     check_rotation("EnvMap", rotation_deg);
-    check_scale("EnvMap", scale);
+    check_scale("EnvMap", scale, max_pixel_);
 }
 
 EnvMap EnvMap::constant(const Vec3f& L) {
@@ -71,11 +86,12 @@ EnvMap EnvMap::load(const std::filesystem::path& path, float rotation_deg, float
                     const ImageLoadOptions& options, ImageLoadReport* report) {
     const std::string where = path.string();
     check_rotation(where, rotation_deg);
-    check_scale(where, scale);
+    check_scale(where, scale, 0.0f);
     ImageLoadOptions opts = options;
     opts.keep_alpha = false;  // radiance only
     Image image = load_image(path, opts, report);
     if (image.empty()) fail(where, "image is empty; expected at least 1 x 1 pixels");
+    check_scale(where, scale, max_value(image));
     return EnvMap(std::move(image), rotation_deg, scale);
 }
 
@@ -85,7 +101,7 @@ void EnvMap::set_rotation_deg(float deg) {
 }
 
 void EnvMap::set_scale(float scale) {
-    check_scale("EnvMap", scale);
+    check_scale("EnvMap", scale, max_pixel_);
     scale_ = scale;
 }
 

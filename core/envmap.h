@@ -15,8 +15,10 @@
 // H, so a 1 x 1 constant map has energy 4 pi L (the midpoint rule would give 2 pi^2 L) and
 // area-correct downsampling conserves energy exactly.
 //
-// Every pixel of an EnvMap is finite and >= 0 (checked on construction); eval never returns
-// NaN. Any size from 1 x 1 upward works.
+// Every pixel of an EnvMap is finite, >= 0 and, times the scale, <= kMaxImageValue (1e18;
+// checked on construction and by set_scale); eval never returns NaN. Any size from 1 x 1
+// upward works. Loading applies the bad pixel policy of core/image.h first (NaN / Inf /
+// negative / overflowing pixels), so every renderer sees the same map.
 #pragma once
 
 #include "core/image.h"
@@ -30,17 +32,18 @@ class EnvMap {
 public:
     EnvMap() = default;  // empty: eval() returns 0, energy() is 0
 
-    // `image` must have 1 (grey), 3 (RGB) or 4 (RGBA, alpha dropped) channels and only finite,
-    // non-negative values; throws lsf::Error("EnvMap", ...) otherwise. `scale` must be finite
-    // and >= 0, `rotation_deg` finite.
+    // `image` must have 1 (grey), 3 (RGB) or 4 (RGBA, alpha dropped) channels and only finite
+    // values in [0, kMaxImageValue]; throws lsf::Error("EnvMap", ...) otherwise. `scale` must be
+    // finite and >= 0 with scale x the brightest value <= kMaxImageValue, `rotation_deg` finite.
     explicit EnvMap(Image image, float rotation_deg = 0.0f, float scale = 1.0f);
 
     // A uniform environment: radiance L from every direction (a 1 x 1 map).
     static EnvMap constant(const Vec3f& L);
 
-    // Loads an HDRI (EXR, HDR, or any format lsf::load_image reads) as RGB. Non-finite or negative
-    // pixels are zeroed and counted in `report` (or rejected with options.strict). Throws
-    // lsf::Error naming the file for unreadable files or a bad rotation / scale.
+    // Loads an HDRI (EXR, HDR, or any format lsf::load_image reads) as RGB. Bad pixels are
+    // sanitised by the policy of core/image.h and counted in `report` (or rejected with
+    // options.strict). Throws lsf::Error naming the file for unreadable files, a file with no
+    // finite pixel, or a bad rotation / scale.
     static EnvMap load(const std::filesystem::path& path, float rotation_deg = 0.0f,
                        float scale = 1.0f, const ImageLoadOptions& options = {},
                        ImageLoadReport* report = nullptr);
@@ -84,6 +87,7 @@ public:
 
 private:
     Image image_;  // RGB, map frame, unscaled
+    float max_pixel_ = 0.0f;  // largest channel value of image_
     float rotation_deg_ = 0.0f;
     float scale_ = 1.0f;
 };

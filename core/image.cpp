@@ -65,22 +65,52 @@ float srgb_decode(float x) {
     return x <= 0.04045f ? x / 12.92f : std::pow((x + 0.055f) / 1.055f, 2.4f);
 }
 
-ImageLoadReport sanitize_pixels(Image& image) {
+ImageLoadReport sanitize_pixels(Image& image, bool half_source) {
     ImageLoadReport report;
+    report.pixels = image.pixel_count();
     const int c = image.channels;
     for (int64_t i = 0; i < image.pixel_count(); ++i) {
         float* p = image.pixels.data() + i * c;
-        bool nonfinite = false, negative = false;
+        bool broken = false, saturated = false, negative = false;
         for (int k = 0; k < c; ++k) {
-            if (!std::isfinite(p[k])) nonfinite = true;
-            else if (p[k] < 0.0f) negative = true;
+            const float x = p[k];
+            if (std::isnan(x) || x == -INFINITY || (x == INFINITY && !half_source)) {
+                broken = true;
+            } else if (x == INFINITY) {
+                p[k] = kHalfMax;
+                saturated = true;
+            } else if (x > kMaxImageValue) {
+                p[k] = kMaxImageValue;
+                saturated = true;
+            } else if (x < 0.0f) {
+                p[k] = 0.0f;
+                negative = true;
+            }
         }
-        if (nonfinite || negative) {
-            for (int k = 0; k < c; ++k) p[k] = 0.0f;
-            nonfinite ? ++report.nonfinite_pixels : ++report.negative_pixels;
+        if (broken) std::fill(p, p + c, 0.0f);
+        if (!(broken || saturated || negative)) continue;
+        if (report.first_bad_x < 0) {
+            report.first_bad_x = int(i % image.width);
+            report.first_bad_y = int(i / image.width);
         }
+        ++(broken ? report.nonfinite_pixels
+                  : saturated ? report.saturated_pixels : report.negative_pixels);
     }
     return report;
+}
+
+std::string ImageLoadReport::summary() const {
+    if (sanitized_pixels() == 0) return {};
+    std::string s;
+    auto add = [&](int64_t n, const char* what) {
+        if (n == 0) return;
+        if (!s.empty()) s += ", ";
+        s += fmt::format("{} {}", n, what);
+    };
+    add(nonfinite_pixels, "NaN/Inf pixels set to 0");
+    add(saturated_pixels, "overflowing pixels clamped (+Inf in half to 65504, > 1e18 to 1e18)");
+    add(negative_pixels, "pixels with negative channels clamped to 0");
+    return s + fmt::format(", first at ({}, {})", first_bad_x, first_bad_y);
 }
 
 Image load_image(const fs::path& path, const ImageLoadOptions& options, ImageLoadReport* report) {
@@ -100,6 +130,10 @@ Image load_image(const fs::path& path, const ImageLoadOptions& options, ImageLoa
         fail(where, "cannot decode pixels (truncated or corrupt file?): {}", oiio_error(in));
     const OIIO::TypeDesc src_type = spec.format;
     const std::string format = in->format_name();
+    // +Inf in a half channel is an overflow (values above 65504 do not fit), not garbage.
+    bool half_source = false;
+    for (int k = 0; k < std::min(src_channels, 3); ++k)
+        half_source |= spec.channelformat(k).basetype == OIIO::TypeDesc::HALF;
     in->close();
 
     // 8/16-bit integer formats are display-encoded; float formats (EXR, HDR) are linear.
@@ -126,16 +160,16 @@ Image load_image(const fs::path& path, const ImageLoadOptions& options, ImageLoa
         if (out_channels == 4) d[3] = s[alpha_src];
     }
 
-    ImageLoadReport r = sanitize_pixels(image);
+    ImageLoadReport r = sanitize_pixels(image, half_source);
     r.source_format = format;
     r.source_type = src_type.c_str();
     r.source_channels = src_channels;
+    if (r.nonfinite_pixels == r.pixels)
+        fail(where, "every pixel is NaN or infinite ({} x {}); nothing usable remains",
+             spec.width, spec.height);
     if (r.sanitized_pixels() > 0) {
-        if (options.strict)
-            fail(where, "{} non-finite and {} negative pixels (rejected by --strict)",
-                 r.nonfinite_pixels, r.negative_pixels);
-        spdlog::warn("{}: {} non-finite and {} negative pixels set to 0", where,
-                     r.nonfinite_pixels, r.negative_pixels);
+        if (options.strict) fail(where, "{} (rejected by --strict)", r.summary());
+        spdlog::warn("{}: {}", where, r.summary());
     }
     if (report) *report = r;
     return image;
@@ -179,6 +213,27 @@ void write_exr(const fs::path& path, const Image& image, bool half) {
     });
 }
 
+void write_hdr(const fs::path& path, const Image& image) {
+    const std::string where = path.string();
+    if (image.empty()) fail(where, "refusing to write an empty image");
+    // RGBE holds three non-negative channels: grey is expanded, alpha and extras dropped.
+    std::vector<float> rgb(size_t(image.pixel_count()) * 3);
+    for (int64_t i = 0; i < image.pixel_count(); ++i)
+        for (int k = 0; k < 3; ++k) {
+            const float v = image.pixels[size_t(i) * image.channels + (image.channels >= 3 ? k : 0)];
+            rgb[size_t(i) * 3 + k] = std::isfinite(v) ? std::max(v, 0.0f) : 0.0f;
+        }
+    atomic_write(path, [&](const fs::path& tmp) {
+        auto out = OIIO::ImageOutput::create(tmp.string());
+        if (!out) fail(where, "cannot create HDR writer: {}", OIIO::geterror());
+        OIIO::ImageSpec spec(image.width, image.height, 3, OIIO::TypeDesc::FLOAT);
+        if (!out->open(tmp.string(), spec)) fail(where, "cannot open for writing: {}", out->geterror());
+        if (!out->write_image(OIIO::TypeDesc::FLOAT, rgb.data()))
+            fail(where, "write failed: {}", out->geterror());
+        if (!out->close()) fail(where, "close failed: {}", out->geterror());
+    });
+}
+
 void write_png(const fs::path& path, const Image& image, float exposure_stops) {
     const std::string where = path.string();
     if (image.empty()) fail(where, "refusing to write an empty image");
@@ -210,8 +265,9 @@ void write_image(const fs::path& path, const Image& image, float exposure_stops)
     std::string ext = path.extension().string();
     for (char& ch : ext) ch = char(std::tolower(ch));
     if (ext == ".exr") return write_exr(path, image);
+    if (ext == ".hdr") return write_hdr(path, image);
     if (ext == ".png" || ext == ".jpg" || ext == ".jpeg") return write_png(path, image, exposure_stops);
-    fail(path.string(), "unsupported output extension '{}' (expected .exr or .png)", ext);
+    fail(path.string(), "unsupported output extension '{}' (expected .exr, .hdr or .png)", ext);
 }
 
 }  // namespace lsf

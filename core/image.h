@@ -1,8 +1,20 @@
 // Float images and image files (OpenImageIO behind this seam; no OIIO type leaks out).
 //
 // Pixels are linear float, interleaved, row-major, row 0 at the top. Loading decodes 8/16-bit
-// formats from sRGB (PNG, JPG) to linear; EXR and HDR are taken as linear. Non-finite or
-// negative input pixels are counted, set to 0 and reported, or rejected with `strict`.
+// formats from sRGB (PNG, JPG) to linear; EXR and HDR are taken as linear.
+//
+// Bad pixel policy (sanitize_pixels; every loader applies it, so every renderer sees the same
+// map), per channel value x of a pixel:
+//   NaN or -Inf        the whole pixel is set to 0 (its other channels are not trusted either);
+//   +Inf               stored as half: 65504 (kHalfMax; a half overflows to +Inf above it, so
+//                      the true value, typically a sun, was at least that); stored as 32-bit
+//                      float or anything else: the whole pixel is set to 0, as NaN;
+//   x < 0              that channel is set to 0 (out-of-gamut colour conversions produce small
+//                      negatives next to valid channels);
+//   x > kMaxImageValue that channel is set to kMaxImageValue.
+// Every change is counted in ImageLoadReport and logged once per file with the counts and the
+// first pixel, or rejected with `strict`. A file in which no pixel is finite in every channel
+// is an error: nothing usable remains.
 // Writes are atomic: a temporary file beside the target is renamed over it, so a failed or
 // interrupted write never leaves a partial image under the final name.
 #pragma once
@@ -14,6 +26,14 @@
 #include <vector>
 
 namespace lsf {
+
+// Largest half-float value; +Inf in a half channel is read as this.
+inline constexpr float kHalfMax = 65504.0f;
+
+// Largest pixel value lsf accepts (larger ones are clamped to it on load and rejected by EnvMap):
+// its square and sums of a few thousand squares (variances, MSE, power-heuristic weights) stay
+// finite in float, and so do radiance x solid angle x any BSDF value a renderer forms.
+inline constexpr float kMaxImageValue = 1e18f;
 
 struct Image {
     int width = 0;
@@ -42,15 +62,24 @@ struct Image {
 };
 
 struct ImageLoadOptions {
-    bool strict = false;        // non-finite / negative pixels are an error instead of zeroed
+    bool strict = false;        // any sanitised pixel (see the policy above) is an error
     bool keep_alpha = false;    // keep a 4th channel if present (else RGB only)
     bool linearize_8bit = true; // sRGB-decode 8/16-bit integer formats
 };
 
 struct ImageLoadReport {
-    int64_t nonfinite_pixels = 0;  // pixels with any NaN/Inf channel (set to 0)
-    int64_t negative_pixels = 0;   // pixels with any negative channel (set to 0)
-    int64_t sanitized_pixels() const { return nonfinite_pixels + negative_pixels; }
+    // Each sanitised pixel is counted once, in the first of these that applies to it.
+    int64_t pixels = 0;             // width x height of the file
+    int64_t nonfinite_pixels = 0;   // NaN / -Inf (or +Inf outside half) in a channel: set to 0
+    int64_t saturated_pixels = 0;   // +Inf in half (-> kHalfMax) or > kMaxImageValue (-> it)
+    int64_t negative_pixels = 0;    // a negative channel, clamped to 0
+    int first_bad_x = -1, first_bad_y = -1;  // the first sanitised pixel in row-major order
+    int64_t sanitized_pixels() const {
+        return nonfinite_pixels + negative_pixels + saturated_pixels;
+    }
+    // "2 NaN/Inf pixels set to 0, 1 pixel with negative channels clamped to 0, first at (3, 1)"
+    // (empty when nothing was sanitised).
+    std::string summary() const;
     std::string source_format;     // e.g. "openexr", "hdr", "png"
     std::string source_type;       // e.g. "half", "float", "uint8"
     int source_channels = 0;
@@ -65,19 +94,23 @@ Image load_image(const std::filesystem::path& path, const ImageLoadOptions& opti
 // float, no colour decoding and no sanitising. Throws lsf::Error naming the file.
 Image load_image_channels(const std::filesystem::path& path);
 
-// Sets non-finite and negative values to 0 in place; returns counts (no throw).
-ImageLoadReport sanitize_pixels(Image& image);
+// Applies the bad pixel policy above in place; returns the counts (no throw, no log).
+// `half_source`: the values were stored as half floats (+Inf means an overflow, not garbage).
+ImageLoadReport sanitize_pixels(Image& image, bool half_source = false);
 
 // EXR with the image's channel names (defaults R,G,B,A / Y); any number of named channels,
 // e.g. AOVs "position.X", "normal.X", ... `half` stores 16-bit floats.
 void write_exr(const std::filesystem::path& path, const Image& image, bool half = false);
+
+// Radiance RGBE (.hdr): 8-bit mantissas with a shared exponent (~1% precision, no negatives).
+void write_hdr(const std::filesystem::path& path, const Image& image);
 
 // 8-bit PNG (or JPG by extension): multiply by 2^exposure_stops, clamp to [0,1], sRGB encode.
 // Non-finite values are written as 0. One or three/four channels.
 void write_png(const std::filesystem::path& path, const Image& image,
                float exposure_stops = 0.0f);
 
-// Writes by extension: .exr -> write_exr, .png/.jpg -> write_png.
+// Writes by extension: .exr -> write_exr, .hdr -> write_hdr, .png/.jpg -> write_png.
 void write_image(const std::filesystem::path& path, const Image& image,
                  float exposure_stops = 0.0f);
 

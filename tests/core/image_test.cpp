@@ -83,14 +83,18 @@ TEST(Image, NonFinitePixelsAreZeroedAndCounted) {
     const auto dir = test::temp_dir();
     Image img = Image::rgb(3, 1, 1.0f);
     img.at(0, 0)[1] = std::nanf("");
-    img.at(1, 0)[0] = INFINITY;
+    img.at(1, 0)[0] = INFINITY;  // a float file: +Inf is garbage, like NaN
     img.at(2, 0)[2] = -2.0f;
     write_exr(dir / "bad.exr", img);
     ImageLoadReport report;
     Image back = load_image(dir / "bad.exr", {}, &report);
     EXPECT_EQ(report.nonfinite_pixels, 2);
     EXPECT_EQ(report.negative_pixels, 1);
-    for (float v : back.pixels) EXPECT_EQ(v, 0.0f);
+    EXPECT_EQ(report.first_bad_x, 0);
+    // NaN / Inf pixels are zeroed whole; a negative channel alone is clamped.
+    for (int x = 0; x < 2; ++x)
+        for (int k = 0; k < 3; ++k) EXPECT_EQ(back.at(x, 0)[k], 0.0f) << x << " " << k;
+    EXPECT_EQ(back.rgb_at(2, 0), Vec3f(1.0f, 1.0f, 0.0f));
     ImageLoadOptions strict;
     strict.strict = true;
     EXPECT_THROW(load_image(dir / "bad.exr", strict), Error);
