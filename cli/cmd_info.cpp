@@ -65,6 +65,8 @@ json describe_hdri(const InfoOptions& o) {
     j["sanitized_pixels"] = report.sanitized_pixels();
     j["nonfinite_pixels"] = report.nonfinite_pixels;
     j["negative_pixels"] = report.negative_pixels;
+    j["saturated_pixels"] = report.saturated_pixels;
+    j["sanitized"] = report.summary();
     j["skydome"] = lights.stats.to_json();
     j["skydome"]["kept_energy_fraction"] = lights.stats.kept_fraction;
     j["skydome"]["clipped_energy_fraction"] = lights.stats.clipped_fraction;
@@ -82,6 +84,8 @@ json describe_asset(const InfoOptions& o) {
     j["vertices"] = a.mesh.vertex_count();
     j["triangles"] = a.mesh.triangle_count();
     j["dropped_degenerate_triangles"] = a.report.dropped_degenerate_triangles;
+    j["dropped_nonfinite_triangles"] = a.report.dropped_nonfinite_triangles;
+    j["removed_nonfinite_vertices"] = a.report.removed_nonfinite_vertices;
     j["open_boundary_edges"] = a.report.open_boundary_edges;
     j["non_manifold_edges"] = a.report.non_manifold_edges;
     j["closed"] = a.is_closed();
@@ -124,7 +128,10 @@ void print_human(const json& j) {
         if (!j["aspect_ok"].get<bool>())
             std::cout << "  warning: not 2:1 (equirectangular maps are 2:1)\n";
         std::cout << "  energy (integral of L over the sphere): " << j["energy"].dump() << "\n";
-        std::cout << "  sanitised pixels: " << j["sanitized_pixels"] << "\n";
+        std::cout << "  sanitised pixels: " << j["sanitized_pixels"];
+        if (j["sanitized_pixels"].get<int64_t>() > 0)
+            std::cout << " (" << j["sanitized"].get<std::string>() << ")";
+        std::cout << "\n";
         const json& s = j["skydome"];
         std::cout << "  SkyDome: " << s["candidates"] << " candidates, " << s["kept_lights"]
                   << " kept lights\n";
@@ -155,7 +162,8 @@ void print_human(const json& j) {
     }
     std::cout << j["path"].get<std::string>() << ": asset\n";
     std::cout << "  vertices " << j["vertices"] << ", triangles " << j["triangles"]
-              << ", dropped degenerate " << j["dropped_degenerate_triangles"] << "\n";
+              << ", dropped degenerate " << j["dropped_degenerate_triangles"]
+              << ", dropped for NaN / Inf vertices " << j["dropped_nonfinite_triangles"] << "\n";
     std::cout << "  open boundary edges " << j["open_boundary_edges"] << ", non-manifold edges "
               << j["non_manifold_edges"] << (j["closed"].get<bool>() ? " (closed)" : " (open)")
               << "\n";
@@ -190,7 +198,7 @@ Registrar reg("info", "Describe an HDRI, an asset, a weights file or a dataset f
                    "dataset folder")
         ->required();
     app.add_flag("--json", o->json, "Print one JSON object on stdout");
-    app.add_flag("--strict", o->strict, "Reject HDRIs with non-finite or negative pixels");
+    app.add_flag("--strict", o->strict, "Reject HDRIs with NaN, Inf, negative or overflowing pixels");
     app.add_option("--candidates", o->candidates, "SkyDome candidate directions")
         ->check(CLI::Range(1, 100000));
     return [o]() { return run(*o); };

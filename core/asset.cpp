@@ -106,7 +106,12 @@ Asset load_asset(const fs::path& path) {
              ext);
     asset.source = path;
     finalize_mesh(asset.mesh, asset.report, path.string());
-    if (asset.mesh.triangles.empty()) fail(path.string(), "no triangles left after clean-up");
+    if (asset.mesh.triangles.empty()) {
+        std::string why;
+        for (const std::string& w : asset.report.warnings) why += (why.empty() ? "" : "; ") + w;
+        fail(path.string(), "no triangles left after clean-up{}",
+             why.empty() ? std::string() : " (" + why + ")");
+    }
     spdlog::debug("{}: {} vertices, {} triangles", path.string(), asset.mesh.vertex_count(),
                   asset.mesh.triangle_count());
     return asset;
@@ -124,33 +129,69 @@ void finalize_mesh(Mesh& mesh, AssetReport& report, const std::string& where) {
     if (n > size_t(std::numeric_limits<int>::max()))
         fail(where, "{} vertices exceed the 32-bit index range", n);
 
-    // Validation: the first bad element is named, since a user must find it in the file.
-    for (size_t i = 0; i < n; ++i) {
-        const Vec3f& p = mesh.positions[i];
-        if (!p.allFinite())
-            fail(where, "vertex {}: position is {}", i, nonfinite_word(p.x(), p.y(), p.z()));
-    }
-    for (size_t i = 0; i < mesh.normals.size(); ++i) {
-        const Vec3f& v = mesh.normals[i];
-        if (!v.allFinite())
-            fail(where, "vertex {}: normal is {}", i, nonfinite_word(v.x(), v.y(), v.z()));
-    }
-    for (size_t i = 0; i < mesh.uvs.size(); ++i) {
-        const Vec2f& v = mesh.uvs[i];
-        if (!v.allFinite())
-            fail(where, "vertex {}: UV is {}", i, nonfinite_word(v.x(), v.y(), 0.0f));
-    }
-    for (size_t i = 0; i < mesh.tangents.size(); ++i) {
-        const Vec4f& v = mesh.tangents[i];
-        if (!v.allFinite())
-            fail(where, "vertex {}: tangent is {}", i, nonfinite_word(v.x(), v.y(), v.z(), v.w()));
-    }
+    // Structure: a bad index means the file is broken, not just a bad value: an error naming
+    // the triangle, since a user must find it in the file.
     for (size_t t = 0; t < mesh.triangles.size(); ++t)
         for (int k = 0; k < 3; ++k) {
             const int idx = mesh.triangles[t][k];
             if (idx < 0 || size_t(idx) >= n)
                 fail(where, "triangle {}: index {} out of range ({} vertices)", t, idx, n);
         }
+
+    // Non-finite values (scans and exporters produce a few): a vertex without a finite position
+    // is removed with the triangles that use it (the mesh gets a hole, counted below as open
+    // edges); a non-finite normal is regenerated, a non-finite UV becomes (0, 0), a non-finite
+    // tangent is rebuilt. The first bad vertex is named in the warning.
+    int64_t first_bad = -1, bad_positions = 0;
+    std::vector<char> bad(n, 0);
+    for (size_t i = 0; i < n; ++i)
+        if (!mesh.positions[i].allFinite()) {
+            bad[i] = 1;
+            if (bad_positions++ == 0) first_bad = int64_t(i);
+        }
+    if (bad_positions > 0) {
+        const Vec3f p = mesh.positions[size_t(first_bad)];  // a copy: compaction overwrites it
+        const size_t before = mesh.triangles.size();
+        std::erase_if(mesh.triangles, [&](const Vec3i& t) {
+            return bad[size_t(t[0])] || bad[size_t(t[1])] || bad[size_t(t[2])];
+        });
+        const int64_t dropped = int64_t(before - mesh.triangles.size());
+        report.dropped_nonfinite_triangles += dropped;
+        report.removed_nonfinite_vertices += bad_positions;
+        // Compact the vertex arrays (every user of a removed vertex is gone).
+        std::vector<int> remap(n, -1);
+        size_t kept = 0;
+        for (size_t i = 0; i < n; ++i) {
+            if (bad[i]) continue;
+            remap[i] = int(kept);
+            mesh.positions[kept] = mesh.positions[i];
+            if (!mesh.normals.empty()) mesh.normals[kept] = mesh.normals[i];
+            if (!mesh.uvs.empty()) mesh.uvs[kept] = mesh.uvs[i];
+            if (!mesh.tangents.empty()) mesh.tangents[kept] = mesh.tangents[i];
+            ++kept;
+        }
+        mesh.positions.resize(kept);
+        if (!mesh.normals.empty()) mesh.normals.resize(kept);
+        if (!mesh.uvs.empty()) mesh.uvs.resize(kept);
+        if (!mesh.tangents.empty()) mesh.tangents.resize(kept);
+        for (Vec3i& t : mesh.triangles)
+            for (int k = 0; k < 3; ++k) t[k] = remap[size_t(t[k])];
+        warn(report, where,
+             fmt::format("{} vertices with a non-finite position (first: vertex {}, {}) removed "
+                         "with the {} triangles that use them",
+                         bad_positions, first_bad, nonfinite_word(p.x(), p.y(), p.z()), dropped));
+    }
+    const size_t nv = mesh.positions.size();
+    int64_t bad_uvs = 0, bad_tangents = 0;
+    for (Vec3f& v : mesh.normals)  // regenerated below with the zero-length ones
+        if (!v.allFinite()) v = Vec3f::Zero();
+    for (Vec2f& v : mesh.uvs)
+        if (!v.allFinite()) v = Vec2f::Zero(), ++bad_uvs;
+    for (Vec4f& v : mesh.tangents)
+        if (!v.allFinite()) v = Vec4f::Zero(), ++bad_tangents;  // rebuilt below
+    if (bad_uvs > 0) warn(report, where, fmt::format("{} non-finite UVs set to (0, 0)", bad_uvs));
+    if (bad_tangents > 0)
+        warn(report, where, fmt::format("{} non-finite tangents rebuilt", bad_tangents));
 
     // Degenerate triangles carry no area and no normal: dropped, counted.
     const size_t before = mesh.triangles.size();
@@ -234,7 +275,7 @@ void finalize_mesh(Mesh& mesh, AssetReport& report, const std::string& where) {
                  fmt::format("{} vertices without triangles got normal +Y", fallback));
     } else {
         std::vector<size_t> zero;
-        for (size_t i = 0; i < n; ++i) {
+        for (size_t i = 0; i < nv; ++i) {
             const float len = mesh.normals[i].norm();
             if (len > 0.0f)
                 mesh.normals[i] /= len;
@@ -248,7 +289,8 @@ void finalize_mesh(Mesh& mesh, AssetReport& report, const std::string& where) {
             detail::generate_normals(tmp);
             for (size_t i : zero) mesh.normals[i] = tmp.normals[i];
             warn(report, where,
-                 fmt::format("{} zero-length normals replaced by generated ones", zero.size()));
+                 fmt::format("{} zero-length or non-finite normals replaced by generated ones",
+                             zero.size()));
         }
     }
 
@@ -269,7 +311,7 @@ void finalize_mesh(Mesh& mesh, AssetReport& report, const std::string& where) {
                              fallback));
     } else {
         // Keep given tangents but make them a valid frame: orthogonal to n, unit, w = +-1.
-        for (size_t i = 0; i < n; ++i) {
+        for (size_t i = 0; i < nv; ++i) {
             const Vec3f& nn = mesh.normals[i];
             Vec3f t = mesh.tangents[i].head<3>();
             t -= nn * nn.dot(t);

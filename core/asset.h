@@ -4,9 +4,16 @@
 // textures and lsf parameters in the material's `extras`; OBJ (tinyobjloader); OFF.
 // Units are meters, +Y up. Textures are decoded to linear float (baseColor from sRGB; normal and
 // metallicRoughness maps are data, kept as stored / 255).
-// Missing normals, UVs or tangents are generated with a warning. A NaN vertex or an
-// out-of-range index throws lsf::Error naming the file and element; degenerate triangles are
-// dropped and counted; open boundary edges are counted.
+// Bad mesh policy (finalize_mesh; every loader applies it):
+//   - an out-of-range index, or attribute arrays of the wrong length: lsf::Error naming the
+//     file and the element (the file is broken);
+//   - a vertex whose position is NaN / Inf: removed with the triangles that use it (counted,
+//     warned with the first vertex; the mesh gets a hole);
+//   - a non-finite normal, UV or tangent: regenerated / (0, 0) / rebuilt, counted, warned;
+//   - degenerate triangles (zero area, repeated or coincident vertices): dropped and counted;
+//   - open boundary and non-manifold edges: counted and warned (renderers handle both);
+//   - nothing left (no triangle survives): lsf::Error from load_asset.
+// Missing normals, UVs or tangents are generated with a warning.
 #pragma once
 
 #include "core/image.h"
@@ -49,6 +56,8 @@ struct Mesh {
 
 struct AssetReport {
     int64_t dropped_degenerate_triangles = 0;
+    int64_t dropped_nonfinite_triangles = 0;  // used a vertex with a NaN / Inf position
+    int64_t removed_nonfinite_vertices = 0;
     int64_t open_boundary_edges = 0;
     int64_t non_manifold_edges = 0;
     bool flipped_winding = false;  // a closed mesh wound inside out was turned right side out
@@ -78,9 +87,9 @@ Asset load_asset(const std::filesystem::path& path);
 // Writes glTF 2.0 (.glb embeds textures as PNG; .gltf writes PNGs beside it). Atomic.
 void write_gltf(const std::filesystem::path& path, const Asset& asset);
 
-// Cleans a mesh in place: validates (throws on NaN / out-of-range, naming `where`), drops
-// degenerate triangles, counts open / non-manifold edges, generates missing normals, UVs and
-// tangents. Loaders call it; procedural generators should too.
+// Cleans a mesh in place by the bad mesh policy above (throws on out-of-range indices, naming
+// `where`), drops degenerate triangles, counts open / non-manifold edges, generates missing
+// normals, UVs and tangents. Loaders call it; procedural generators should too.
 void finalize_mesh(Mesh& mesh, AssetReport& report, const std::string& where);
 
 // lsf material parameters <-> JSON {"type", "albedo", "roughness", "ior", "mfp_mm",

@@ -72,6 +72,7 @@ Image decode_image_bytes(const uint8_t* data, size_t size, const std::string& wh
     if (is_integer)
         *is_integer = base == OIIO::TypeDesc::UINT8 || base == OIIO::TypeDesc::UINT16 ||
                       base == OIIO::TypeDesc::INT8 || base == OIIO::TypeDesc::INT16;
+    const bool half_source = base == OIIO::TypeDesc::HALF;
     in->close();
 
     Image image(spec.width, spec.height, 3);
@@ -79,6 +80,11 @@ Image decode_image_bytes(const uint8_t* data, size_t size, const std::string& wh
     for (int64_t i = 0; i < image.pixel_count(); ++i)
         for (int k = 0; k < 3; ++k)
             image.pixels[i * 3 + k] = raw[i * src_channels + (colour ? k : 0)];
+    // The bad pixel policy of every image lsf loads (core/image.h).
+    const ImageLoadReport report = sanitize_pixels(image, half_source);
+    if (report.nonfinite_pixels == report.pixels)
+        fail(where, "every pixel is NaN or infinite; nothing usable remains");
+    if (report.sanitized_pixels() > 0) spdlog::warn("{}: {}", where, report.summary());
     return image;
 }
 
@@ -339,9 +345,7 @@ Primitive read_primitive(const tinygltf::Model& model, const tinygltf::Primitive
         same_count(mesh.tangents.size(), "TANGENT");
         out.has_tangents = true;
     }
-    for (size_t i = 0; i < n; ++i)
-        if (!mesh.positions[i].allFinite())
-            fail(where, "vertex {}: position is NaN or infinite", i);
+    // Non-finite positions pass through: finalize_mesh removes them with their triangles.
 
     std::vector<uint32_t> idx;
     if (prim.indices >= 0) {

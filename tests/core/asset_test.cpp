@@ -320,7 +320,7 @@ TEST(GltfLoad, MissingTextureFileNamesGltfAndUri) {
     EXPECT_CONTAINS(msg, "not found");
 }
 
-TEST(GltfLoad, NanVertexNamesFileAndVertex) {
+TEST(GltfLoad, NanVertexIsRemovedWithItsTrianglesAndNamed) {
     const fs::path dir = test::temp_dir();
     Asset in;
     in.mesh = make_slab(Vec3f(1, 1, 1));
@@ -330,9 +330,17 @@ TEST(GltfLoad, NanVertexNamesFileAndVertex) {
     const float nan = std::nanf("");
     std::memcpy(bin.data() + 3 * 12, &nan, 4);
     atomic_write_bytes(dir / "nan.bin", bin.data(), bin.size());
-    const std::string msg = error_of([&] { load_asset(dir / "nan.gltf"); });
-    EXPECT_CONTAINS(msg, "nan.gltf");
-    EXPECT_CONTAINS(msg, "vertex 3: position is NaN");
+    const Asset a = load_asset(dir / "nan.gltf");
+    EXPECT_EQ(a.report.removed_nonfinite_vertices, 1);
+    EXPECT_GT(a.report.dropped_nonfinite_triangles, 0);
+    EXPECT_EQ(a.mesh.triangle_count() + size_t(a.report.dropped_nonfinite_triangles),
+              in.mesh.triangle_count());
+    EXPECT_EQ(a.mesh.vertex_count(), in.mesh.vertex_count() - 1);
+    for (const Vec3f& p : a.mesh.positions) ASSERT_TRUE(p.allFinite());
+    EXPECT_FALSE(a.is_closed());  // the hole
+    bool named = false;
+    for (const std::string& w : a.report.warnings) named |= w.find("vertex 3, NaN") != w.npos;
+    EXPECT_TRUE(named);
 }
 
 TEST(GltfLoad, IndexOutOfRangeNamesFileAndTriangle) {
@@ -486,8 +494,9 @@ TEST(OffLoad, MalformedFilesNameTheLine) {
     EXPECT_CONTAINS(msg, "index 7 out of range (3 vertices)");
     write_text(dir / "nan.off", "OFF\n3 1 0\n0 0 0\nnan 0 0\n0 1 0\n3 0 1 2\n");
     msg = error_of([&] { load_asset(dir / "nan.off"); });
-    EXPECT_CONTAINS(msg, "nan.off");
-    EXPECT_CONTAINS(msg, "vertex 1: position is NaN");
+    EXPECT_CONTAINS(msg, "nan.off");  // its only triangle used the NaN vertex
+    EXPECT_CONTAINS(msg, "no triangles left");
+    EXPECT_CONTAINS(msg, "first: vertex 1, NaN");
     write_text(dir / "hdr.off", "PLY\n3 1 0\n");
     EXPECT_CONTAINS(error_of([&] { load_asset(dir / "hdr.off"); }), "hdr.off:1");
 }
@@ -568,11 +577,7 @@ TEST(FinalizeMesh, CountsNonManifoldEdgesOnWeldedPositions) {
 
 TEST(FinalizeMesh, ValidationNamesFileAndElement) {
     Mesh m = two_triangle_quad();
-    m.positions[2].y() = std::nanf("");
     AssetReport r;
-    EXPECT_CONTAINS(error_of([&] { finalize_mesh(m, r, "head.obj"); }),
-                    "head.obj: vertex 2: position is NaN");
-    m = two_triangle_quad();
     m.triangles[1][2] = 9001;
     EXPECT_CONTAINS(error_of([&] { finalize_mesh(m, r, "x.gltf"); }),
                     "x.gltf: triangle 1: index 9001 out of range (4 vertices)");
