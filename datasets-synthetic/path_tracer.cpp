@@ -39,12 +39,14 @@ constexpr float kInf = std::numeric_limits<float>::infinity();
 // features, near-surface exits) are never cut, long absorbing ones stop early.
 constexpr int kWalkRouletteStart = 16;
 
-// Veach's power heuristic (beta = 2) for the strategy with density pa against pb [1].
+// Veach's power heuristic (beta = 2) for the strategy with density pa against pb [1], as
+// 1 / (1 + (pb / pa)^2): pa^2 + pb^2 would underflow to 0 / 0 below ~1e-23 (a dim pixel next
+// to a 1e8 sun) and overflow to inf / inf above ~1e19 (a near-delta lobe at grazing angles).
 inline float power_heuristic(float pa, float pb) {
     if (!(pa > 0.0f)) return 0.0f;
     if (std::isinf(pa)) return 1.0f;
-    const float a = pa * pa, b = pb * pb;
-    return a / (a + b);
+    const float r = pb > 0.0f ? pb / pa : 0.0f;  // NaN pb counts as 0; r may be +inf
+    return 1.0f / (1.0f + r * r);
 }
 
 // Bilinear lookup with repeat wrapping (the glTF default sampler), uv in the glTF convention
