@@ -99,6 +99,17 @@ DatasetPreset dataset_preset(const std::string& name) {
         p.texture_size = 256;
         p.head_triangles = 8000;
         p.head_cell_mm = 3.0f;
+    } else if (name == "micro") {
+        // The trainer tests' and the stress bench's: weights, not quality, so seconds to make.
+        p.train_assets = 1, p.test_assets = 0, p.jade_assets = 0;
+        p.train_hdris = 1, p.test_hdris = 1;
+        p.train_views = 2, p.val_views = 1, p.test_views = 1;
+        p.width = p.height = 24;
+        p.train_spp = 4, p.test_spp = 8;
+        p.hdri_width = 128;
+        p.texture_size = 128;
+        p.head_triangles = 4000;
+        p.head_cell_mm = 3.0f;
     } else if (name == "demo") {
         // Sized for the 10-minute budget on 2 cores: 24 train images at 16 spp and 46
         // high-spp (val / test) images, ~60M paths.
@@ -122,7 +133,7 @@ DatasetPreset dataset_preset(const std::string& name) {
         p.head_triangles = 60000;
         p.head_cell_mm = 1.5f;
     } else {
-        fail("--preset", "unknown dataset preset '{}' (expected tiny, demo or full)", name);
+        fail("--preset", "unknown dataset preset '{}' (expected tiny, demo or full; micro for tests)", name);
     }
     return p;
 }

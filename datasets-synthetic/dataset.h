@@ -105,7 +105,8 @@ struct DatasetPreset {
     uint64_t seed = 1;
 };
 
-// "tiny" (tests: under a minute), "demo" (under 10 minutes), "full" (hours). Throws lsf::Error
+// "tiny" (tests: under a minute), "demo" (under 10 minutes), "full" (hours); "micro" (seconds:
+// the trainer tests and the stress bench, which check weights, not quality). Throws lsf::Error
 // for an unknown name.
 DatasetPreset dataset_preset(const std::string& name);
 

@@ -3,11 +3,10 @@
 #include "autodiff/serialize.h"
 #include "datasets-synthetic/dataset.h"
 #include "test_util.h"
+#include "tests/train/dataset_fixtures.h"
 #include "train/trainer.h"
 
 #include <gtest/gtest.h>
-
-#include <unistd.h>
 
 #include <chrono>
 #include <cstdlib>
@@ -20,49 +19,8 @@ namespace {
 constexpr double kRequiredLossDrop = 5.0;
 constexpr double kTimeBudgetSeconds = 60.0;
 
-// A dataset generated once per test process tree and shared by the tests of this file: built in
-// a private folder, then renamed into place (atomic), so tests running in parallel never see a
-// half-written one; a loser of the race discards its copy and loads the winner's.
-data::Dataset shared_dataset(const std::string& name, const data::DatasetPreset& preset) {
-    const char* base = std::getenv("LSF_TEST_TMP");
-    const auto root = std::filesystem::path(base ? base : "/tmp") / "shared-datasets";
-    const auto dir = root / name;
-    if (std::filesystem::exists(dir / "manifest.json")) return data::load_dataset(dir);
-    const auto tmp = root / (name + ".tmp." + std::to_string(::getpid()));
-    std::filesystem::remove_all(tmp);
-    data::DatasetOptions o;
-    o.progress = false;
-    data::generate_dataset(preset, tmp, o);
-    std::error_code ec;
-    std::filesystem::rename(tmp, dir, ec);  // fails if another process won: use theirs
-    if (ec) std::filesystem::remove_all(tmp);
-    return data::load_dataset(dir);
-}
-
-// The tiny preset, for the "5x in under a minute" acceptance test.
-const data::Dataset& tiny_dataset() {
-    static const data::Dataset d = shared_dataset("tiny", data::dataset_preset("tiny"));
-    return d;
-}
-
-// A smaller one for the determinism and resume tests (they compare weights, not quality), so
-// they stay affordable under ASan.
-const data::Dataset& micro_dataset() {
-    static const data::Dataset d = [] {
-        data::DatasetPreset p = data::dataset_preset("tiny");
-        p.name = "micro";
-        p.train_hdris = 1;
-        p.train_views = 2;
-        p.width = p.height = 24;
-        p.train_spp = 4;
-        p.test_spp = 8;
-        p.hdri_width = 128;
-        p.texture_size = 128;
-        p.head_triangles = 4000;
-        return shared_dataset("micro", p);
-    }();
-    return d;
-}
+using test::micro_dataset;
+using test::tiny_dataset;
 
 TrainConfig small_config(int64_t steps) {
     TrainConfig c;
