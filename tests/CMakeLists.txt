@@ -17,3 +17,5 @@ target_compile_definitions(runtime_install_test PRIVATE LSF_BINARY_DIR="${CMAKE_
   LSF_CXX_COMPILER="${CMAKE_CXX_COMPILER}")
 add_dependencies(runtime_cli_test lsf)  # runs `lsf render` / `lsf eval`
 lsf_add_test_dir(cli NEEDS_CLI LINK lsf_core)
+# Numerical stress (bench/stress_cases.h): the fast cases of `lsf bench stress`.
+lsf_add_test_dir(stress NEEDS_CLI LINK lsf_bench_lib)
