@@ -298,7 +298,9 @@ void material_cases(Runner& R, const StressBenchOptions& o, const Shader& shader
                       stress::surface_probe(m, white, expected, o.probe_samples);
                   const stress::RenderCheck c = stress::path_tracer_check(
                       stress::sphere_asset(m), sun, stress::front_camera(o.image_size), o.spp);
-                  f = {{"furnace", probe_figures(p)}, {"image", render_figures(c)}};
+                  f = {{"furnace", probe_figures(p)},
+                       {"furnace_check", exact_one ? "= 1" : exact_zero ? "= 0" : "<= 1"},
+                       {"image", render_figures(c)}};
                   std::string problem = render_problem(c);
                   if (!problem.empty()) return problem;
                   if (exact_one || exact_zero) return probe_problem(p, "furnace");
@@ -487,8 +489,14 @@ std::string figure_summary(const StressCaseResult& c) {
     if (f.contains("lambert_probe"))
         return image(at(f, "image")) + "; " + probe(at(f, "lambert_probe"), "Lambert probe") +
                fmt::format("; bilinear vs pixel-sum energy {:+.2e}", num(f, "reconstruction_gap"));
-    if (f.contains("furnace"))
-        return image(at(f, "image")) + "; " + probe(at(f, "furnace"), "furnace");
+    if (f.contains("furnace")) {
+        const json& p = at(f, "furnace");
+        const bool bound = at(f, "furnace_check") == "<= 1";
+        return image(at(f, "image")) + "; " +
+               (bound ? fmt::format("furnace {} <= 1 (standard error {})", triple(at(p, "mean")),
+                                    triple(at(p, "standard_error")))
+                      : probe(p, "furnace"));
+    }
     if (c.renderer == "finalize")
         return fmt::format("triangles {} -> {} (degenerate {}, NaN/Inf {}), open edges {}, "
                            "non-manifold {}",
