@@ -44,3 +44,11 @@ foreach(_forbidden lsf_autodiff lsf_train lsf_datasets lsf_bench_lib Ceres::cere
   endif()
 endforeach()
 message(VERBOSE "lsf_runtime link closure: ${_lsf_runtime_closure}")
+
+# The frozen networks' AVX2 + FMA GEMM, chosen at run time (runtime/frozen_network_avx2.cpp);
+# only that translation unit gets the flags.
+include(CheckCXXCompilerFlag)
+check_cxx_compiler_flag("-mavx2 -mfma" LSF_RUNTIME_CXX_HAS_AVX2_FMA)
+if(LSF_RUNTIME_CXX_HAS_AVX2_FMA AND CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64|i.86)$")
+  set_source_files_properties(frozen_network_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")
+endif()

@@ -1,6 +1,8 @@
 #include "lsf/frozen_network.h"
 
 #include "core/error.h"
+#include "core/shading_light_sums.h"
+#include "runtime/frozen_network_kernel.h"
 
 #include <algorithm>
 
@@ -54,6 +56,19 @@ FrozenMlp::FrozenMlp(const NetSpec& spec, const WeightsFile& file) : spec_(spec)
         layer.act = l + 1 == spec.layers() ? spec.output_activation : spec.activation;
         layers_.push_back(std::move(layer));
     }
+    pack();
+}
+
+void FrozenMlp::pack() {
+    for (Layer& l : layers_) {
+        const int in = int(l.W.cols()), out = int(l.W.rows());
+        l.out_pad = (out + 7) / 8 * 8;
+        l.Wt.assign(size_t(in) * size_t(l.out_pad), 0.0f);
+        for (int i = 0; i < in; ++i)
+            for (int o = 0; o < out; ++o) l.Wt[size_t(i) * size_t(l.out_pad) + size_t(o)] = l.W(o, i);
+        l.b_pad.assign(size_t(l.out_pad), 0.0f);
+        for (int o = 0; o < out; ++o) l.b_pad[size_t(o)] = l.b[o];
+    }
 }
 
 int FrozenMlp::in() const { return layers_.empty() ? 0 : int(layers_.front().W.cols()); }
@@ -73,6 +88,7 @@ void FrozenMlp::split_trailing_inputs(int count) {
     W_split_ = W.rightCols(count);
     RowMatrix kept = W.leftCols(keep);
     W = std::move(kept);
+    pack();
 }
 
 std::vector<float> FrozenMlp::folded_bias(const float* values) const {
@@ -97,10 +113,31 @@ void FrozenMlp::forward(const float* X, int rows, int x_stride, float* Y,
     using Stride = Eigen::OuterStride<>;
     const float* in = X;
     int in_stride = x_stride;
+    static const bool avx2 = best_simd_isa() == SimdIsa::Avx2 && gemm::avx2_gemm_compiled();
     for (int l = 0; l < layers(); ++l) {
         const Layer& L = layers_[size_t(l)];
         const int n_in = int(L.W.cols()), n_out = int(L.W.rows());
         float* out = l + 1 == layers() ? Y : bufs[l % 2];
+        if (avx2) {
+            // Bias fused, and ReLU; another activation in a pass of its own (over a zero bias).
+            std::vector<float> folded;
+            const float* bias = L.b_pad.data();
+            if (l == 0 && bias0) {
+                folded.assign(size_t(L.out_pad), 0.0f);
+                std::copy(bias0, bias0 + n_out, folded.begin());
+                bias = folded.data();
+            }
+            const bool relu = L.act == Activation::ReLU;
+            gemm::gemm_bias_avx2(in, rows, in_stride, L.Wt.data(), n_in, n_out, L.out_pad, bias,
+                                 relu ? 1 : 0, out);
+            if (!relu && L.act != Activation::None) {
+                const std::vector<float> zero(size_t(n_out), 0.0f);
+                add_bias_activate(out, rows, n_out, zero.data(), L.act);
+            }
+            in = out;
+            in_stride = n_out;
+            continue;
+        }
         Eigen::Map<const RowMatrix, 0, Stride> Xm(in, rows, n_in, Stride(in_stride));
         Eigen::Map<RowMatrix> Ym(out, rows, n_out);
         Ym.noalias() = Xm * L.W.transpose();

@@ -2,9 +2,13 @@
 // core/model_config.h) evaluated on row-major tiles of samples.
 //
 // A layer is y = act(x W^T + b) with W [out, in] row-major as stored in the file. forward runs,
-// per layer, one Eigen GEMM of the whole tile (rows x in) x (in x out) into a row-major buffer,
-// then one fused pass adding the bias and applying the activation (the activation switch is
-// hoisted out of the loop so the pass vectorises). Everything runs on the calling thread: the
+// per layer, one GEMM of the whole tile (rows x in) x (in x out) into a row-major buffer, then
+// one fused pass adding the bias and applying the activation (the activation switch is hoisted
+// out of the loop so the pass vectorises). The GEMM is Eigen's, except where the CPU has AVX2 +
+// FMA (lsf::best_simd_isa, core/shading_light_sums.h): then a register-blocked AVX2 kernel over
+// W^T packed at load time, with the bias and a ReLU fused into its stores
+// (runtime/frozen_network_avx2.cpp). The two round differently (FMA), so results are
+// reproducible per instruction set. Everything runs on the calling thread: the
 // renderer parallelises over tiles, so Eigen never spawns threads of its own.
 //
 // Input folding (an honest speedup, exact up to float rounding): when the trailing `count`
@@ -63,10 +67,16 @@ public:
         RowMatrix W;        // [out, in]
         Eigen::VectorXf b;  // [out]
         Activation act = Activation::None;
+        // W^T packed [in][out_pad] (out_pad = out rounded up to 8, zeros) and b padded, for the
+        // AVX2 + FMA kernel (runtime/frozen_network_avx2.cpp).
+        std::vector<float> Wt, b_pad;
+        int out_pad = 0;
     };
     const Layer& layer(int i) const { return layers_[size_t(i)]; }
 
 private:
+    void pack();  // fills each layer's Wt / b_pad from W / b
+
     NetSpec spec_;
     std::vector<Layer> layers_;
     RowMatrix W_split_;  // [out0, count] the split-off columns of layer 0
