@@ -18,6 +18,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <ctime>
 
 namespace lsf::bench {
 
@@ -28,6 +29,14 @@ using RowMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::Ro
 
 double ms_since(Clock::time_point t0) {
     return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+// CPU time of the whole process (every thread), ms: on a shared machine it moves far less with
+// the load than wall time does.
+double process_cpu_ms() {
+    timespec ts;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return double(ts.tv_sec) * 1e3 + double(ts.tv_nsec) * 1e-6;
 }
 
 double median(std::vector<double> v) {
@@ -124,14 +133,17 @@ RuntimeBenchResult run_runtime_bench(const RuntimeBenchOptions& o) {
     RenderOptions ro;
     ro.tile_rows = o.tile_rows;
     for (int i = 0; i < o.warmup; ++i) shader.render(pa, pe, camera, ro);
-    std::vector<double> frames, net_ms;
+    std::vector<double> frames, frame_cpu, net_ms;
     RenderResult last;
     for (int i = 0; i < o.repeats; ++i) {
+        const double cpu0 = process_cpu_ms();
         last = shader.render(pa, pe, camera, ro);
+        frame_cpu.push_back(process_cpu_ms() - cpu0);
         frames.push_back(last.stats.total_ms);
         net_ms.push_back(last.stats.network_cpu_ms());
     }
     r.frame_ms = median(frames);
+    r.frame_cpu_ms = median(frame_cpu);
     r.frame_min_ms = *std::min_element(frames.begin(), frames.end());
     r.stats = last.stats.to_json();
 
@@ -201,6 +213,7 @@ nlohmann::json to_json(const RuntimeBenchResult& r) {
             {"prepare_vertex_terms_ms", r.prepare_vertex_terms_ms},
             {"frame_ms", r.frame_ms},
             {"frame_min_ms", r.frame_min_ms},
+            {"frame_cpu_ms", r.frame_cpu_ms},
             {"network_gflops_per_core", r.network_gflops},
             {"gemm_gflops_per_core", r.gemm_gflops},
             {"network_vs_gemm", r.ratio},
@@ -221,8 +234,8 @@ std::string to_text(const RuntimeBenchResult& r) {
                      r.prepare_asset_ms);
     s += fmt::format("  prepare environment      {:9.1f} ms (SkyDome + lighting codes)\n",
                      r.prepare_environment_ms);
-    s += fmt::format("  frame (median)           {:9.1f} ms  (min {:.1f}; target <= 100)\n",
-                     r.frame_ms, r.frame_min_ms);
+    s += fmt::format("  frame (median)           {:9.1f} ms  (min {:.1f}; target <= 100), {:.1f} ms CPU\n",
+                     r.frame_ms, r.frame_min_ms, r.frame_cpu_ms);
     s += fmt::format("  samples / lights         {} shaded, {:.1f} lights per sample of {} ({:.1f} "
                      "SIMD lanes, {})\n",
                      r.stats["samples_shaded"].get<int64_t>(),

@@ -5,6 +5,8 @@
 // SkyDome; the weights do not change the cost), rendered at width x height by lsf::Shader.
 // Figures:
 //   frame_ms        median wall time of `repeats` renders after `warmup` (prepare excluded);
+//   frame_cpu_ms    median process CPU time of one render (both threads; steadier than wall
+//                   time on a shared machine);
 //   prepare_*_ms    asset (Embree scene, visibility cache, features) and environment (SkyDome,
 //                   lighting codes) once, reported apart;
 //   network GFLOP/s GEMM flops of the material + field inference over the CPU time the
@@ -46,6 +48,7 @@ struct RuntimeBenchResult {
     double head_build_ms = 0;
     double prepare_asset_ms = 0, prepare_environment_ms = 0, prepare_vertex_terms_ms = 0;
     double frame_ms = 0, frame_min_ms = 0;
+    double frame_cpu_ms = 0;  // median process CPU time of a render (all threads)
     double vertex_cache_frame_ms = 0, vertex_cache_psnr = 0;
     nlohmann::json stats;  // RenderStats of one frame
     nlohmann::json vertex_cache_stats;

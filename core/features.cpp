@@ -252,7 +252,14 @@ Vec3f sample_texture_bilinear(const Image& image, const Vec2f& uv) {
     if (!std::isfinite(x) || !std::isfinite(y)) return Vec3f::Zero();
     const float fx0 = std::floor(x), fy0 = std::floor(y);
     const float tx = x - fx0, ty = y - fy0;
-    auto wrap = [](int64_t i, int n) { return int(((i % n) + n) % n); };
+    // Wrapped texel index; the neighbours of an in-range UV need no division (this runs 12 times
+    // per shading sample).
+    auto wrap = [](int64_t i, int n) {
+        if (i >= 0 && i < n) return int(i);
+        if (i == -1) return n - 1;
+        if (i == n) return 0;
+        return int(((i % n) + n) % n);
+    };
     const int x0 = wrap(int64_t(fx0), image.width), x1 = wrap(int64_t(fx0) + 1, image.width);
     const int y0 = wrap(int64_t(fy0), image.height), y1 = wrap(int64_t(fy0) + 1, image.height);
     return (1.0f - ty) * ((1.0f - tx) * image.rgb_at(x0, y0) + tx * image.rgb_at(x1, y0)) +

@@ -228,13 +228,20 @@ TEST(Shader, ScaleEquivariance) {
     Rig rig(test::tiny_config());
     constexpr float k = 1e3f;
     constexpr double kScaleRelTol = 1e-5;  // one float rounding of the normalised inputs, carried
+    // A channel where terms of opposite sign (a signed field) nearly cancel keeps the rounding of
+    // the terms, not of the result: allow that much relative to the image's largest value.
+    constexpr double kScaleAbsTolOfMax = 1e-6;
     const PreparedEnvironment scaled = rig.shader.prepare(test::fixture_env(k));
     const RenderResult a = rig.render();
     const RenderResult b = rig.shader.render(rig.asset, scaled, test::fixture_camera(16));
+    double max_a = 0.0;
+    for (size_t i = 0; i < a.image.pixels.size(); i += 4)
+        for (int c = 0; c < 3; ++c) max_a = std::max(max_a, double(std::abs(a.image.pixels[i + c])));
     for (size_t i = 0; i < a.image.pixels.size(); i += 4)
         for (int c = 0; c < 3; ++c)
             EXPECT_NEAR(b.image.pixels[i + size_t(c)] / k, a.image.pixels[i + size_t(c)],
-                        kScaleRelTol * std::abs(a.image.pixels[i + size_t(c)]) + 1e-12);
+                        kScaleRelTol * std::abs(a.image.pixels[i + size_t(c)]) +
+                            kScaleAbsTolOfMax * max_a + 1e-12);
 }
 
 TEST(Shader, RejectsForeignStateAndBadCameras) {
