@@ -284,33 +284,32 @@ void material_cases(Runner& R, const StressBenchOptions& o, const Shader& shader
     const EnvMap white = EnvMap::constant(Vec3f::Ones());
     for (const stress::MaterialCase& mc : stress::material_cases()) {
         const Material& m = mc.material;
-        // Exactly 1: non-absorbing (albedo 1) lambert and skin; exactly 0: albedo-0 lambert;
-        // every other material reflects at most the environment.
-        const bool exact_one = (m.type == "lambert" || m.type == "skin") && m.albedo.minCoeff() == 1.0f;
-        const bool exact_zero = m.type == "lambert" && m.albedo.maxCoeff() == 0.0f;
+        const stress::FurnaceExpectation e = stress::furnace_expectation(m);
+        const char* check = e == stress::FurnaceExpectation::One    ? "= 1"
+                            : e == stress::FurnaceExpectation::Zero ? "= 0"
+                                                                    : "<= 1";
         R.run("material", mc.name, "path_tracer",
-              fmt::format("{} albedo {} roughness {} ior {}: furnace probe (uniform white), {} "
-                          "normals; sphere {}^2 under the sun map",
-                          m.type, m.albedo.x(), m.roughness, m.ior, o.probe_samples, o.image_size),
+              fmt::format("{} albedo {} roughness {} ior {}: furnace probe (uniform white, mean "
+                          "free paths 20 mm), {} normals, expect {}; sphere {}^2 under the sun map",
+                          m.type, m.albedo.x(), m.roughness, m.ior, o.probe_samples, check,
+                          o.image_size),
               false, [&](json& f) {
-                  const Vec3d expected = exact_zero ? Vec3d::Zero() : Vec3d::Ones();
-                  const stress::ProbeResult p =
-                      stress::surface_probe(m, white, expected, o.probe_samples);
+                  const stress::ProbeResult p = stress::surface_probe(
+                      stress::furnace_material(m), white,
+                      e == stress::FurnaceExpectation::Zero ? Vec3d::Zero() : Vec3d::Ones(),
+                      o.probe_samples);
                   const stress::RenderCheck c = stress::path_tracer_check(
                       stress::sphere_asset(m), sun, stress::front_camera(o.image_size), o.spp);
                   f = {{"furnace", probe_figures(p)},
-                       {"furnace_check", exact_one ? "= 1" : exact_zero ? "= 0" : "<= 1"},
+                       {"furnace_check", check},
                        {"image", render_figures(c)}};
                   std::string problem = render_problem(c);
                   if (!problem.empty()) return problem;
-                  if (exact_one || exact_zero) return probe_problem(p, "furnace");
-                  if (p.nonfinite > 0) return probe_problem(p, "furnace");
-                  for (int k = 0; k < 3; ++k)
-                      if (p.mean[k] > 1.0 + stress::kProbeSigmas * p.standard_error[k] +
-                                          stress::kProbeRelFloor)
-                          return fmt::format("furnace: reflects {:.6g} > 1 in channel {}",
-                                             p.mean[k], k);
-                  return std::string();
+                  if (stress::furnace_ok(p, e)) return std::string();
+                  if (e != stress::FurnaceExpectation::AtMostOne)
+                      return probe_problem(p, "furnace");
+                  return fmt::format("furnace: reflects ({:.6g}, {:.6g}, {:.6g}), more than 1",
+                                     p.mean.x(), p.mean.y(), p.mean.z());
               });
         R.run("material", mc.name, "runtime",
               fmt::format("{} albedo {} roughness {} ior {}: sphere {}^2 under the sun map",

@@ -12,8 +12,8 @@
 //   mesh      each mesh case: finalize (what the policy dropped / counted), path_tracer, runtime;
 //   camera    grazing plane, sphere silhouette, inside the sphere: path_tracer, runtime;
 //   material  roughness 0, albedo 0 / 1, ior 1 / 3: path_tracer (a furnace probe in a uniform
-//             white environment: albedo-1 lambert and skin reflect exactly 1, every material at
-//             most 1, albedo-0 lambert exactly 0), runtime;
+//             white environment, stress::furnace_expectation: non-absorbing materials reflect
+//             exactly 1, albedo-0 lambert exactly 0, every material at most 1), runtime;
 //   train     `train_steps` steps at 1000 x the default learning rate on a micro dataset:
 //             weights, checkpoint and exported .lsfw all finite.
 // Outcomes: "finite" (output finite and every check passed), "clear error" (an unusable input
@@ -34,7 +34,7 @@ struct StressBenchOptions {
     int large_width = 8192, large_height = 4096;  // the large map (0: skipped)
     int image_size = 48;                          // path tracer / runtime images
     int spp = 4;                                  // path tracer images
-    int probe_samples = 4096;                     // Lambert / furnace probes
+    int probe_samples = 32768;                    // Lambert / furnace probes
     int train_steps = 200;                        // huge-LR training (0: skipped)
     std::filesystem::path out;                    // files (default: a temporary folder)
 };

@@ -572,6 +572,26 @@ TrainingCheck huge_lr_training(const data::Dataset& dataset, int steps,
     return c;
 }
 
+FurnaceExpectation furnace_expectation(const Material& m) {
+    if (m.albedo.minCoeff() == 1.0f && m.type != "ggx") return FurnaceExpectation::One;
+    if (m.albedo.maxCoeff() == 0.0f && m.type == "lambert") return FurnaceExpectation::Zero;
+    return FurnaceExpectation::AtMostOne;
+}
+
+Material furnace_material(const Material& m) {
+    Material f = m;
+    if (f.has_subsurface()) f.mfp_mm = Vec3f::Constant(20.0f);
+    return f;
+}
+
+bool furnace_ok(const ProbeResult& p, FurnaceExpectation e) {
+    if (e != FurnaceExpectation::AtMostOne) return p.ok();
+    if (p.nonfinite > 0) return false;
+    for (int k = 0; k < 3; ++k)
+        if (p.mean[k] > 1.0 + kProbeSigmas * p.standard_error[k] + kProbeRelFloor) return false;
+    return true;
+}
+
 bool all_finite(const Image& image) {
     for (float v : image.pixels)
         if (!std::isfinite(v)) return false;

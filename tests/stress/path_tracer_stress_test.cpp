@@ -56,30 +56,25 @@ TEST(PathTracerStress, BlackMapIsExactlyBlack) {
 }
 
 TEST(PathTracerStress, MaterialFurnaces) {
-    // A uniform white environment: albedo-1 lambert and skin (a non-absorbing medium) return
-    // exactly 1, albedo-0 lambert exactly 0, everything else at most 1.
+    // A uniform white environment: non-absorbing materials return exactly 1, albedo-0 lambert
+    // exactly 0, everything else at most 1 (stress::furnace_expectation).
     const EnvMap white = EnvMap::constant(Vec3f::Ones());
-    for (MaterialCase mc : material_cases()) {
+    int exact = 0;
+    for (const MaterialCase& mc : material_cases()) {
         SCOPED_TRACE(mc.name);
-        Material& m = mc.material;
-        const bool one = (m.type == "lambert" || m.type == "skin") && m.albedo.minCoeff() == 1.0f;
-        const bool zero = m.type == "lambert" && m.albedo.maxCoeff() == 0.0f;
-        // Long enough mean free paths that a non-absorbing walk in the 0.1 m sphere ends well
-        // inside max_walk_steps (a truncated walk loses energy by design).
-        if (m.has_subsurface()) m.mfp_mm = Vec3f::Constant(20.0f);
+        const FurnaceExpectation e = furnace_expectation(mc.material);
+        exact += e != FurnaceExpectation::AtMostOne;
         const ProbeResult p =
-            surface_probe(m, white, zero ? Vec3d::Zero() : Vec3d::Ones(), kProbeSamples);
-        if (one || zero) {
-            expect_probe(p, mc.name);
-        } else {
-            EXPECT_EQ(p.nonfinite, 0);
-            for (int k = 0; k < 3; ++k)
-                EXPECT_LE(p.mean[k], 1.0 + kProbeSigmas * p.standard_error[k] + kProbeRelFloor)
-                    << "channel " << k;
-        }
-        expect_clean(path_tracer_check(sphere_asset(m), sun_env(), front_camera(kSize), kSpp),
+            surface_probe(furnace_material(mc.material), white,
+                          e == FurnaceExpectation::Zero ? Vec3d::Zero() : Vec3d::Ones(),
+                          kProbeSamples);
+        EXPECT_TRUE(furnace_ok(p, e)) << "mean (" << p.mean.transpose() << ") standard error ("
+                                      << p.standard_error.transpose() << ")";
+        expect_clean(path_tracer_check(sphere_asset(mc.material), sun_env(), front_camera(kSize),
+                                       kSpp),
                      mc.name + " under the sun");
     }
+    EXPECT_EQ(exact, 3);  // lambert albedo 0 and 1, skin albedo 1
 }
 
 TEST(PathTracerStress, BadMeshesRenderFiniteOrAreRefused) {
