@@ -2,6 +2,9 @@
 // dropped, removed and counted, and that nothing non-finite survives.
 #include "bench/stress_cases.h"
 #include "core/error.h"
+#include "core/fs.h"
+#include "core/procedural_mesh.h"
+#include "test_util.h"
 
 #include <gtest/gtest.h>
 
@@ -106,6 +109,30 @@ TEST(MeshStress, AllDegenerateLeavesNoTriangles) {
     const Asset a = mesh_asset(mesh_case("all_degenerate").mesh, "flat.obj");
     EXPECT_EQ(a.mesh.triangle_count(), 0u);
     EXPECT_EQ(a.report.dropped_degenerate_triangles, 3);
+}
+
+TEST(MeshStress, TextureTexelsGetTheImagePolicy) {
+    // A glTF whose albedo texture is a float EXR with NaN, +Inf and negative texels (the decoder
+    // goes by the bytes' signature, so the EXR may sit under the PNG's name).
+    const auto dir = lsf::test::temp_dir();
+    Asset in;
+    in.mesh = make_slab(Vec3f(0.1f, 0.1f, 0.1f));
+    in.albedo_map = Image::rgb(4, 4, 0.5f);
+    write_gltf(dir / "box.gltf", in);
+    Image texels = Image::rgb(4, 4, 0.5f);
+    texels.at(0, 0)[0] = std::nanf("");
+    texels.at(1, 0)[1] = INFINITY;
+    texels.at(2, 0)[2] = -0.25f;
+    write_exr(dir / "texels.exr", texels);
+    const std::vector<uint8_t> bytes = read_file_bytes(dir / "texels.exr");
+    atomic_write_bytes(dir / "box_albedo.png", bytes.data(), bytes.size());
+    const Asset a = load_asset(dir / "box.gltf");
+    ASSERT_TRUE(a.albedo_map.has_value());
+    for (float v : a.albedo_map->pixels) ASSERT_TRUE(std::isfinite(v) && v >= 0.0f);
+    EXPECT_EQ(a.albedo_map->rgb_at(0, 0), Vec3f::Zero());
+    EXPECT_EQ(a.albedo_map->rgb_at(1, 0), Vec3f::Zero());  // +Inf in a float file: garbage
+    EXPECT_EQ(a.albedo_map->rgb_at(2, 0), Vec3f(0.5f, 0.5f, 0.0f));
+    EXPECT_EQ(a.albedo_map->rgb_at(3, 0), Vec3f::Constant(0.5f));
 }
 
 }  // namespace
