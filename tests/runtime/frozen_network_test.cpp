@@ -1,0 +1,145 @@
+// The frozen networks (runtime/include/lsf/frozen_network.h) against a plain double-precision
+// MLP: shapes that are not multiples of the GEMM kernel's blocks (rows % 4, outputs % 8 and
+// % 16), every activation, strided inputs, and the folded-bias path of split_trailing_inputs.
+// Whatever GEMM this machine runs (AVX2 + FMA or Eigen) is the one under test.
+#include "core/shading_light_sums.h"
+#include "lsf/frozen_network.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <string>
+#include <vector>
+
+namespace lsf {
+namespace {
+
+// Float GEMM against double: each output carries ~in roundings of products of magnitude
+// |x_i w_i|; relative to sum_i |x_i w_i| (+ |b|) that stays below this for widths <= 100.
+constexpr double kRelTolOfMagnitude = 1e-5;
+
+struct Net {
+    NetSpec spec;
+    WeightsFile file;
+};
+
+Net make_net(const std::vector<int>& widths, Activation act, Activation out_act, uint32_t seed) {
+    Net n;
+    n.spec.name = "field";
+    n.spec.widths = widths;
+    n.spec.activation = act;
+    n.spec.output_activation = out_act;
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+    for (int l = 0; l < n.spec.layers(); ++l) {
+        const int in = widths[size_t(l)], out = widths[size_t(l) + 1];
+        WeightsTensor W{n.spec.weight_name(l), {out, in}, {}}, b{n.spec.bias_name(l), {out}, {}};
+        for (int i = 0; i < out * in; ++i) W.data.push_back(u(rng) / std::sqrt(float(in)));
+        for (int i = 0; i < out; ++i) b.data.push_back(0.3f * u(rng));
+        n.file.tensors.push_back(W);
+        n.file.tensors.push_back(b);
+    }
+    return n;
+}
+
+double act_d(Activation a, double v) {
+    switch (a) {
+        case Activation::None:
+            return v;
+        case Activation::ReLU:
+            return v > 0 ? v : 0;
+        case Activation::LeakyReLU:
+            return v > 0 ? v : kLeakyReluSlope * v;
+        case Activation::Softplus:
+            return v > 0 ? v + std::log1p(std::exp(-v)) : std::log1p(std::exp(v));
+        case Activation::Sigmoid:
+            return 1.0 / (1.0 + std::exp(-v));
+        case Activation::Tanh:
+            return std::tanh(v);
+    }
+    return v;
+}
+
+// Row-wise reference: returns outputs and the magnitude scale of the last layer's sums.
+void reference(const Net& n, const std::vector<float>& x, int rows, int stride,
+               std::vector<double>* y, std::vector<double>* scale) {
+    const int L = n.spec.layers();
+    for (int r = 0; r < rows; ++r) {
+        std::vector<double> v(x.begin() + r * stride, x.begin() + r * stride + n.spec.widths[0]);
+        std::vector<double> mag;
+        for (int l = 0; l < L; ++l) {
+            const WeightsTensor& W = n.file.tensors[size_t(2 * l)];
+            const WeightsTensor& b = n.file.tensors[size_t(2 * l + 1)];
+            const int in = n.spec.widths[size_t(l)], out = n.spec.widths[size_t(l) + 1];
+            std::vector<double> o(static_cast<size_t>(out));
+            mag.assign(size_t(out), 0.0);
+            for (int j = 0; j < out; ++j) {
+                double a = b.data[size_t(j)], m = std::abs(b.data[size_t(j)]);
+                for (int i = 0; i < in; ++i) {
+                    a += double(W.data[size_t(j * in + i)]) * v[size_t(i)];
+                    m += std::abs(double(W.data[size_t(j * in + i)]) * v[size_t(i)]);
+                }
+                o[size_t(j)] = act_d(l + 1 == L ? n.spec.output_activation : n.spec.activation, a);
+                mag[size_t(j)] = m;
+            }
+            v = o;
+        }
+        y->insert(y->end(), v.begin(), v.end());
+        scale->insert(scale->end(), mag.begin(), mag.end());
+    }
+}
+
+void check(const std::vector<int>& widths, Activation act, Activation out_act, int rows,
+           int extra_stride, uint32_t seed) {
+    const std::string what = "widths " + std::to_string(widths.front()) + ".." +
+                             std::to_string(widths.back()) + " rows " + std::to_string(rows) +
+                             " act " + std::to_string(int(act)) + " out " +
+                             std::to_string(int(out_act)) + " [" +
+                             simd_isa_name(SimdIsa::Best) + "]";
+    const Net n = make_net(widths, act, out_act, seed);
+    const FrozenMlp net(n.spec, n.file);
+    const int stride = widths.front() + extra_stride;
+    std::mt19937 rng(seed + 1);
+    std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+    std::vector<float> x(size_t(rows) * size_t(stride));
+    for (float& v : x) v = u(rng);
+    std::vector<double> want, scale;
+    reference(n, x, rows, stride, &want, &scale);
+    std::vector<float> y(size_t(rows) * size_t(widths.back()), -7.0f), scratch;
+    net.forward(x.data(), rows, stride, y.data(), scratch);
+    for (size_t i = 0; i < y.size(); ++i)
+        ASSERT_NEAR(y[i], want[i], kRelTolOfMagnitude * scale[i] + 1e-7) << what << " at " << i;
+
+    // Trailing inputs folded into the bias: the same function of the leading inputs.
+    const int fold = widths.front() / 3;
+    if (fold < 1) return;
+    FrozenMlp split(n.spec, n.file);
+    split.split_trailing_inputs(fold);
+    std::vector<float> tail(x.begin() + (widths.front() - fold), x.begin() + widths.front());
+    for (int r = 1; r < rows; ++r)  // every row shares row 0's trailing inputs
+        std::copy(tail.begin(), tail.end(), x.begin() + r * stride + (widths.front() - fold));
+    want.clear();
+    scale.clear();
+    reference(n, x, rows, stride, &want, &scale);
+    const std::vector<float> b0 = split.folded_bias(tail.data());
+    std::fill(y.begin(), y.end(), -7.0f);
+    split.forward(x.data(), rows, stride, y.data(), scratch, b0.data());
+    for (size_t i = 0; i < y.size(); ++i)
+        ASSERT_NEAR(y[i], want[i], kRelTolOfMagnitude * scale[i] + 1e-7)
+            << what << " folded, at " << i;
+}
+
+TEST(FrozenMlp, MatchesADoubleMlpOnAwkwardShapes) {
+    uint32_t seed = 0;
+    for (int rows : {1, 3, 4, 5, 17, 64})
+        for (const auto& widths : std::vector<std::vector<int>>{
+                 {7, 32, 32, 16}, {25, 64, 64, 64, 12}, {9, 13, 5}, {3, 8}, {40, 17, 24, 1}})
+            check(widths, Activation::ReLU, Activation::None, rows, rows % 2 ? 3 : 0, seed++);
+    for (Activation a : {Activation::None, Activation::LeakyReLU, Activation::Softplus,
+                         Activation::Sigmoid, Activation::Tanh})
+        check({11, 20, 9}, a, a, 13, 1, seed++);
+}
+
+}  // namespace
+}  // namespace lsf
