@@ -217,6 +217,16 @@ inline MaterialValues<T> material_heads(const ModelConfig& cfg, const T* raw) {
     return m;
 }
 
+// The heads' values into the equation's inputs (every learned input of core/shading_model.h), so
+// a new head cannot be forgotten by one caller.
+template <typename T>
+inline void set_material(ShadeInputs<T>& in, const MaterialValues<T>& m) {
+    in.specular = m.specular;
+    in.sigma = m.sigma;
+    in.roughness_factor = m.roughness_factor;
+    in.diffuse_gain = m.diffuse_gain;
+}
+
 // ---- Pooling, position encoding, shell --------------------------------------------------------
 
 // z[d] = sum_t weights[t] emb[t * width + d] (the lighting code), accumulated in double in token

@@ -641,10 +641,8 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
             si.eta = geo.ior;
             const MaterialValues<float> mv =
                 material_heads(cfg, raw.empty() ? nullptr : raw.data() + size_t(i) * mo);
-            si.specular = mv.specular;
-            si.sigma = opaque_skip ? Vec3f::Zero() : mv.sigma;
-            si.roughness_factor = mv.roughness_factor;
-            si.diffuse_gain = mv.diffuse_gain;
+            set_material(si, mv);
+            if (opaque_skip) si.sigma = Vec3f::Zero();
             si.field_sh = has_field ? field_sh.data() + size_t(i) * S * kFieldShCount : nullptr;
             si.field_samples = std::max(S, 1);
             si.residual = &lights.residual;

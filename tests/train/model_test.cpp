@@ -241,10 +241,7 @@ TEST(Model, MatchesACoreOnlyReferenceEvaluation) {
         si.albedo = g.albedo;
         si.roughness = g.roughness;
         si.eta = g.ior;
-        si.specular = mv.specular;
-        si.sigma = mv.sigma;
-        si.roughness_factor = mv.roughness_factor;
-        si.diffuse_gain = mv.diffuse_gain;
+        set_material(si, mv);
         si.field_sh = field.data();
         si.field_samples = cfg.shell.samples;
         si.visibility = b.visibility.data<float>() + r * b.visibility.dim(1);
