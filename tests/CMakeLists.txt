@@ -19,3 +19,4 @@ add_dependencies(runtime_cli_test lsf)  # runs `lsf render` / `lsf eval`
 lsf_add_test_dir(cli NEEDS_CLI LINK lsf_core)
 # Numerical stress (bench/stress_cases.h): the fast cases of `lsf bench stress`.
 lsf_add_test_dir(stress NEEDS_CLI LINK lsf_bench_lib)
+lsf_add_test_dir(bench LINK lsf_bench_lib Ceres::ceres)
