@@ -265,10 +265,20 @@ std::vector<float> encode_tokens(const FrozenMlp& encoder, const std::vector<flo
 }  // namespace
 
 PreparedEnvironment Shader::prepare(const EnvMap& environment) const {
+    return prepare(environment, impl_->config.skydome);
+}
+
+PreparedEnvironment Shader::prepare(const EnvMap& environment,
+                                    const SkyDomeSettings& skydome) const {
+    skydome.validate("Shader::prepare: SkyDome settings");
+    if (skydome.candidates != impl_->config.skydome.candidates)
+        fail("Shader::prepare: SkyDome settings",
+             "candidates is {}, but the model's visibility cache has {} (one bit per candidate)",
+             skydome.candidates, impl_->config.skydome.candidates);
     auto s = std::make_shared<PreparedEnvironment::State>();
     s->shader_checksum = checksum();
     auto t = Clock::now();
-    s->lighting = prepare_lighting(environment, impl_->config.skydome, impl_->config.lighting);
+    s->lighting = prepare_lighting(environment, skydome, impl_->config.lighting);
     s->lighting_ms = ms_since(t);
     t = Clock::now();
     if (!impl_->field.empty()) {

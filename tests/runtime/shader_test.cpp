@@ -249,6 +249,39 @@ TEST(Shader, ScaleEquivariance) {
                             kScaleAbsTolOfMax * max_a + 1e-12);
 }
 
+TEST(Shader, SkyDomeOverrideChangesTheLightsButNotTheCandidates) {
+    Rig rig(test::tiny_config());
+    const SkyDomeSettings model = rig.shader.config().skydome;
+    // The model's own settings through the override: the same image, bit for bit.
+    const PreparedEnvironment same = rig.shader.prepare(test::fixture_env(), model);
+    expect_identical(rig.shader.render(rig.asset, same, test::fixture_camera(16)).image,
+                     rig.render().image, "override = the model's settings");
+    // Every candidate explicit: more lights than the model keeps, and all of the energy in them.
+    SkyDomeSettings all = model;
+    all.tau_I = 0, all.tau_w = 0, all.K_max = all.candidates, all.min_energy_in_lights = 1;
+    const PreparedEnvironment uniform = rig.shader.prepare(test::fixture_env(), all);
+    EXPECT_GT(uniform.lighting().lights.size(), rig.env.lighting().lights.size());
+    EXPECT_NEAR(uniform.lighting().lights.stats.kept_fraction, 1.0, 1e-6);
+    const RenderResult r = rig.shader.render(rig.asset, uniform, test::fixture_camera(16));
+    EXPECT_EQ(r.stats.lights, int(uniform.lighting().lights.size()));
+    EXPECT_TRUE(all_finite(r.image));
+    SkyDomeSettings few = model;
+    few.K_max = 2;
+    EXPECT_LE(rig.shader.prepare(test::fixture_env(), few).lighting().lights.size(), 2u);
+    // The visibility cache has one bit per candidate: another N is an error naming it.
+    SkyDomeSettings other = model;
+    other.candidates = model.candidates + 1;
+    try {
+        (void)rig.shader.prepare(test::fixture_env(), other);
+        ADD_FAILURE() << "another candidate count was accepted";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("candidates"), std::string::npos) << e.what();
+    }
+    SkyDomeSettings bad = model;
+    bad.tau_w = 2;
+    EXPECT_THROW((void)rig.shader.prepare(test::fixture_env(), bad), Error);
+}
+
 TEST(Shader, RejectsForeignStateAndBadCameras) {
     Rig rig(test::tiny_config());
     ModelConfig other_cfg = test::tiny_config();

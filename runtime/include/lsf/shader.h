@@ -203,6 +203,10 @@ public:
     PreparedAsset prepare(const Asset& asset) const;
     PreparedAsset prepare(std::shared_ptr<const Asset> asset) const;
     PreparedEnvironment prepare(const EnvMap& environment) const;
+    // The same with other SkyDome settings than the model's (ablations: K_max, thresholds,
+    // intensity mode). The candidates N must stay the model's: the visibility cache has one bit
+    // per candidate. Throws lsf::Error for invalid settings or another N.
+    PreparedEnvironment prepare(const EnvMap& environment, const SkyDomeSettings& skydome) const;
     // Per-vertex view-independent terms (RenderOptions::vertex_cache), for the given options'
     // opaque_skips_subsurface (render checks they match).
     PreparedVertexTerms prepare(const PreparedAsset& asset, const PreparedEnvironment& environment,
