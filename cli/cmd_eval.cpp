@@ -73,17 +73,10 @@ int run(const Opts& o) {
         const lsf::RenderResult r =
             shader.render(assets[im->asset], envs[im->hdri], d.view(im->view).camera, ro);
         const lsf::Image ref = lsf::load_image(d.resolve(im->path));
-        std::vector<uint8_t> mask(size_t(r.image.pixel_count()));
-        if (const auto* gb = d.gbuffer(im->asset, im->view)) {
-            const lsf::Image g = lsf::load_image_channels(d.resolve(gb->path));
-            const int mc = g.channel_index("mask.Y");
-            if (mc < 0) lsf::fail(d.resolve(gb->path).string(), "no mask.Y channel");
-            if (g.pixel_count() != r.image.pixel_count())
-                lsf::fail(d.resolve(gb->path).string(), "G-buffer is {} x {}, the view {} x {}",
-                          g.width, g.height, r.image.width, r.image.height);
-            for (size_t i = 0; i < mask.size(); ++i)
-                mask[i] = g.pixels[i * size_t(g.channels) + size_t(mc)] > 0.5f;
-        } else {
+        std::vector<uint8_t> mask =
+            lsf::data::load_gbuffer_mask(d, im->asset, im->view, r.image.width, r.image.height);
+        if (mask.empty()) {
+            mask.resize(size_t(r.image.pixel_count()));
             for (size_t i = 0; i < mask.size(); ++i) mask[i] = r.image.pixels[i * 4 + 3] > 0.5f;
         }
         const lsf::ImageMetrics m = lsf::compare_images(r.image, ref, mask);

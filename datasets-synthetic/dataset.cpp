@@ -61,8 +61,6 @@ std::string split_of_image(const std::string& asset_split, const std::string& hd
     return "";
 }
 
-json vec3_json(const Vec3f& v) { return {v.x(), v.y(), v.z()}; }
-
 void write_beauty(const fs::path& path, const Image& beauty, const Image* mask_source) {
     write_exr(path, beauty, /*half=*/false);
     // Preview exposure by the DESIGN.md rule: masked median luminance -> 0.18.
@@ -153,6 +151,23 @@ const DatasetView& Dataset::view(const std::string& id) const {
         if (v.id == id) return v;
     fail((root / kManifest).string(), "unknown view id '{}'", id);
 }
+std::vector<uint8_t> load_gbuffer_mask(const Dataset& d, const std::string& asset,
+                                       const std::string& view, int width, int height) {
+    const DatasetGBuffer* gb = d.gbuffer(asset, view);
+    if (!gb) return {};
+    const fs::path path = d.resolve(gb->path);
+    const Image g = load_image_channels(path);
+    const int mc = g.channel_index("mask.Y");
+    if (mc < 0) fail(path.string(), "no mask.Y channel");
+    if (g.width != width || g.height != height)
+        fail(path.string(), "G-buffer is {} x {}, expected {} x {}", g.width, g.height, width,
+             height);
+    std::vector<uint8_t> mask(size_t(g.pixel_count()));
+    for (size_t i = 0; i < mask.size(); ++i)
+        mask[i] = g.pixels[i * size_t(g.channels) + size_t(mc)] > 0.5f;
+    return mask;
+}
+
 const DatasetGBuffer* Dataset::gbuffer(const std::string& a, const std::string& v) const {
     for (const auto& g : gbuffers)
         if (g.asset == a && g.view == v) return &g;

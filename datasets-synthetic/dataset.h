@@ -26,6 +26,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cstdint>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -123,6 +124,12 @@ Dataset generate_dataset(const DatasetPreset& preset, const std::filesystem::pat
 // Reads and validates manifest.json: version, required fields, ids referenced by images, every
 // file present. Throws lsf::Error naming the manifest and the field.
 Dataset load_dataset(const std::filesystem::path& root);
+
+// The pixel-centre hit mask (1 = the asset) of the (asset, view) G-buffer, which every metric
+// against the dataset's references uses; empty when the dataset has no G-buffer for the pair.
+// Throws lsf::Error naming the file when it has no mask.Y channel or is not width x height.
+std::vector<uint8_t> load_gbuffer_mask(const Dataset& d, const std::string& asset,
+                                       const std::string& view, int width, int height);
 
 nlohmann::json dataset_to_json(const Dataset& d);
 // Summary for `lsf info DIR`: counts per split, spp, render time, sizes.
