@@ -46,7 +46,10 @@ json export_run(const std::filesystem::path& run_dir, const std::filesystem::pat
                      {"run", run_dir.string()},
                      {"step", ckpt.step},
                      {"elapsed_seconds", ckpt.elapsed_seconds},
-                     {"metrics", ckpt.extra}};
+                     {"metrics", ckpt.extra},
+                     // The trainer settings, so a variant of this model can be retrained alike
+                     // (`lsf bench ablations`).
+                     {"train_config", cfg.to_json()}};
     export_model(model, out, producer);
     return producer;
 }
