@@ -14,6 +14,7 @@ PACKAGES=(
   libembree-dev
   libtbb-dev
   libcli11-dev nlohmann-json3-dev
+  fonts-dejavu-core
 )
 
 missing=()
