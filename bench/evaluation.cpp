@@ -121,6 +121,7 @@ MethodRow eval_neural(const Shader& shader, SceneCache& scenes, const std::vecto
     std::map<std::string, PreparedEnvironment> envs;
     std::vector<ImageScore> scores;
     double lights = 0, prepare_ms = 0;
+    json last_stats;
     for (const EvalImage& e : images) {
         const auto& im = *e.image;
         const auto t0 = std::chrono::steady_clock::now();
@@ -138,13 +139,15 @@ MethodRow eval_neural(const Shader& shader, SceneCache& scenes, const std::vecto
             ms.push_back(r.stats.total_ms);
         }
         lights += r.stats.lights;
+        last_stats = r.stats.to_json();
         scores.push_back(score(r.image, e, median(ms)));
     }
     MethodRow row;
     fill_scores(row, images, scores);
     row.info = {{"mean_lights", lights / double(std::max<size_t>(1, images.size()))},
                 {"prepare_ms", prepare_ms},
-                {"exact_visibility", setup.render.exact_visibility}};
+                {"exact_visibility", setup.render.exact_visibility},
+                {"last_frame_stats", last_stats}};  // where the time goes
     if (setup.skydome) row.info["skydome"] = setup.skydome->to_json();
     return row;
 }

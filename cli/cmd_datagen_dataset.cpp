@@ -15,6 +15,7 @@ struct Options {
     bool json = false;
     uint64_t seed = 1;
     int train_spp = 0, test_spp = 0, size = 0;
+    int train_hdris = 0, test_hdris = 0;
 };
 
 int run(const Options& o) {
@@ -23,6 +24,8 @@ int run(const Options& o) {
     if (o.train_spp > 0) p.train_spp = o.train_spp;
     if (o.test_spp > 0) p.test_spp = o.test_spp;
     if (o.size > 0) p.width = p.height = o.size;
+    if (o.train_hdris > 0) p.train_hdris = o.train_hdris;
+    if (o.test_hdris > 0) p.test_hdris = o.test_hdris;
     data::DatasetOptions opts;
     opts.overwrite = o.overwrite;
     const data::Dataset d = data::generate_dataset(p, o.out, opts);
@@ -39,6 +42,11 @@ Registrar reg("datagen dataset", "Generate a synthetic dataset (assets, HDRIs, p
                   app.add_option("--seed", o->seed, "Dataset seed");
                   app.add_option("--train-spp", o->train_spp, "Override the preset's training spp");
                   app.add_option("--test-spp", o->test_spp, "Override the preset's test spp");
+                  app.add_option("--train-hdris", o->train_hdris,
+                                 "Override the preset's training HDRIs (cycled sky / studio / random)")
+                      ->check(CLI::PositiveNumber);
+                  app.add_option("--test-hdris", o->test_hdris, "Override the preset's held-out HDRIs")
+                      ->check(CLI::PositiveNumber);
                   app.add_option("--size", o->size, "Override the image size (square, pixels)")
                       ->check(CLI::Range(8, 4096));
                   app.add_flag("--overwrite", o->overwrite, "Replace an existing dataset");

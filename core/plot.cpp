@@ -92,6 +92,12 @@ public:
         const float col[3] = {c.x(), c.y(), c.z()};
         OIIO::ImageBufAlgo::render_text(buf_, x, y, s, size, font_path(), col, ax, ay);
     }
+    // Width in pixels of s at `size` (0 without a font).
+    int text_width(const std::string& s, int size) const {
+        if (font_path().empty() || s.empty()) return 0;
+        const OIIO::ROI r = OIIO::ImageBufAlgo::text_size(s, size, font_path());
+        return r.defined() ? r.width() : 0;
+    }
     Image image() const {
         const auto& sp = buf_.spec();
         Image out = Image::rgb(sp.width, sp.height);
@@ -222,14 +228,21 @@ Image plot_chart(const PlotSpec& spec) {
             if (!usable(s.x[i], s.y[i])) continue;
             const double x = X(s.x[i]), y = Y(s.y[i]);
             if (s.markers) cv.disc(x, y, 4.5, s.colour);
-            if (!s.point_labels.empty())
-                cv.text(int(x) + 7, int(y) - 7, s.point_labels[i], 12, s.colour);
+            if (!s.point_labels.empty()) {
+                // Right of the point, or left of it where the label would leave the frame.
+                const int w = cv.text_width(s.point_labels[i], 12);
+                const int lx = int(x) + 7 + w < right - 2 ? int(x) + 7 : int(x) - 7 - w;
+                cv.text(lx, int(y) - 7, s.point_labels[i], 12, s.colour);
+            }
         }
     }
-    int ly = bottom - 12 - 20 * int(spec.series.size() - 1);
+    int legend_width = 0, entries = 0;
+    for (const PlotSeries& s : spec.series)
+        if (!s.label.empty()) legend_width = std::max(legend_width, cv.text_width(s.label, 13)), ++entries;
+    int ly = bottom - 12 - 20 * (entries - 1);
     for (const PlotSeries& s : spec.series) {
         if (s.label.empty()) continue;
-        const int lx = right - 250;
+        const int lx = right - 12 - 30 - std::max(legend_width, 120);
         if (s.line) cv.line(lx, ly - 5, lx + 22, ly - 5, s.colour, 2);
         if (s.markers) cv.disc(lx + 11, ly - 5, 4.5, s.colour);
         cv.text(lx + 30, ly, s.label, 13, ink);
