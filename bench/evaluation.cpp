@@ -611,7 +611,7 @@ TimeVsErrorResult run_time_vs_error(const TimeVsErrorOptions& o) {
     int c = 0;
     for (const MethodRow& r : res.rows)
         if (r.kind != "path_tracer")
-            plot.series.push_back({r.method, {r.all.ms}, {r.all.psnr}, {}, plot_colour(c++), false,
+            plot.series.push_back({r.method, {r.all.ms}, {r.all.psnr}, {r.id}, plot_colour(c++), false,
                                    true});
     std::string md = rows_markdown(res.rows);
     std::vector<std::string> per_split;
@@ -732,7 +732,8 @@ AblationResult run_ablations(const AblationOptions& o) {
     plot.log_x = true;
     for (size_t i = 0; i < res.rows.size(); ++i)
         plot.series.push_back({res.rows[i].method, {res.rows[i].all.ms}, {res.rows[i].all.psnr},
-                               {}, plot_colour(int(i)), false, true});
+                               {res.rows[i].id}, i == 0 ? plot_colour(7) : plot_colour(int(i) - 1),
+                               false, true});
     std::string md = rows_markdown(res.rows);
     json j = res.to_json();
     j["data"] = o.data.string();

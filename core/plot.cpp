@@ -113,12 +113,13 @@ private:
 }  // namespace
 
 Vec3f plot_colour(int i) {
-    // Okabe-Ito, black last.
-    static const std::array<Vec3f, 8> c = {
+    // Okabe-Ito (colour-blind safe), then four darker ones; black is 7.
+    static const std::array<Vec3f, 12> c = {
         Vec3f(0.000f, 0.447f, 0.698f), Vec3f(0.835f, 0.369f, 0.000f), Vec3f(0.000f, 0.620f, 0.451f),
         Vec3f(0.800f, 0.475f, 0.655f), Vec3f(0.902f, 0.624f, 0.000f), Vec3f(0.337f, 0.706f, 0.914f),
-        Vec3f(0.941f, 0.894f, 0.259f), Vec3f(0.0f, 0.0f, 0.0f)};
-    return c[size_t(((i % 8) + 8) % 8)];
+        Vec3f(0.941f, 0.894f, 0.259f), Vec3f(0.0f, 0.0f, 0.0f),       Vec3f(0.55f, 0.55f, 0.55f),
+        Vec3f(0.60f, 0.10f, 0.10f),    Vec3f(0.40f, 0.45f, 0.05f),    Vec3f(0.15f, 0.15f, 0.50f)};
+    return c[size_t(((i % 12) + 12) % 12)];
 }
 
 Image plot_chart(const PlotSpec& spec) {
@@ -179,9 +180,15 @@ Image plot_chart(const PlotSpec& spec) {
                 cv.line(x, bottom, x, bottom + 5, ink);
                 cv.text(int(x), bottom + 20, time_tick(v), 13, ink, AX::Center);
             }
+            // Minor ticks; under two decades of span, 2x and 5x get a grid line and a label.
+            const bool narrow = ax.hi - ax.lo < 2.0;
             for (int k = 2; k < 10; ++k)
                 if (std::log10(k * v) >= ax.lo && std::log10(k * v) <= ax.hi) {
                     const double xm = X(k * v);
+                    if (narrow && (k == 2 || k == 5)) {
+                        cv.line(xm, top, xm, bottom, grid);
+                        cv.text(int(xm), bottom + 20, time_tick(k * v), 13, ink, AX::Center);
+                    }
                     cv.line(xm, bottom, xm, bottom + 3, ink);
                 }
         }
