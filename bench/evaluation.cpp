@@ -600,7 +600,7 @@ TimeVsErrorResult run_time_vs_error(const TimeVsErrorOptions& o) {
     plot.x_label = "time per frame (log)";
     plot.y_label = "PSNR (dB)";
     plot.log_x = true;
-    PlotSeries pt{"path tracer", {}, {}, {}, plot_colour(7), true, true};
+    PlotSeries pt{"path tracer", {}, {}, {}, plot_black(), true, true};
     for (const MethodRow& r : res.rows)
         if (r.kind == "path_tracer") {
             pt.x.push_back(r.all.ms);
@@ -732,7 +732,7 @@ AblationResult run_ablations(const AblationOptions& o) {
     plot.log_x = true;
     for (size_t i = 0; i < res.rows.size(); ++i)
         plot.series.push_back({res.rows[i].method, {res.rows[i].all.ms}, {res.rows[i].all.psnr},
-                               {res.rows[i].id}, i == 0 ? plot_colour(7) : plot_colour(int(i) - 1),
+                               {res.rows[i].id}, i == 0 ? plot_black() : plot_colour(int(i) - 1),
                                false, true});
     std::string md = rows_markdown(res.rows);
     json j = res.to_json();

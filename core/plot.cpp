@@ -113,14 +113,17 @@ private:
 }  // namespace
 
 Vec3f plot_colour(int i) {
-    // Okabe-Ito (colour-blind safe), then four darker ones; black is 7.
+    // Okabe-Ito (colour-blind safe; its yellow darkened to read as text on white), then darker
+    // tones. No black: that is plot_black(), for the reference curve.
     static const std::array<Vec3f, 12> c = {
-        Vec3f(0.000f, 0.447f, 0.698f), Vec3f(0.835f, 0.369f, 0.000f), Vec3f(0.000f, 0.620f, 0.451f),
-        Vec3f(0.800f, 0.475f, 0.655f), Vec3f(0.902f, 0.624f, 0.000f), Vec3f(0.337f, 0.706f, 0.914f),
-        Vec3f(0.941f, 0.894f, 0.259f), Vec3f(0.0f, 0.0f, 0.0f),       Vec3f(0.55f, 0.55f, 0.55f),
-        Vec3f(0.60f, 0.10f, 0.10f),    Vec3f(0.40f, 0.45f, 0.05f),    Vec3f(0.15f, 0.15f, 0.50f)};
+        Vec3f(0.000f, 0.447f, 0.698f), Vec3f(0.902f, 0.624f, 0.000f), Vec3f(0.000f, 0.620f, 0.451f),
+        Vec3f(0.835f, 0.369f, 0.000f), Vec3f(0.800f, 0.475f, 0.655f), Vec3f(0.337f, 0.706f, 0.914f),
+        Vec3f(0.60f, 0.10f, 0.10f),    Vec3f(0.40f, 0.45f, 0.05f),    Vec3f(0.15f, 0.15f, 0.50f),
+        Vec3f(0.55f, 0.55f, 0.55f),    Vec3f(0.80f, 0.70f, 0.10f),    Vec3f(0.50f, 0.30f, 0.10f)};
     return c[size_t(((i % 12) + 12) % 12)];
 }
+
+Vec3f plot_black() { return Vec3f(0.0f, 0.0f, 0.0f); }
 
 Image plot_chart(const PlotSpec& spec) {
     if (spec.width < 160 || spec.height < 120)

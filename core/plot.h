@@ -35,7 +35,9 @@ struct PlotSpec {
 // differ. Axis ranges cover every finite point with a margin.
 Image plot_chart(const PlotSpec& spec);
 
-// A distinct colour for series i (a fixed, colour-blind-friendly cycle).
+// A distinct colour for series i (a fixed cycle of 12, colour-blind-friendly first, never
+// black), and black for the reference series.
 Vec3f plot_colour(int i);
+Vec3f plot_black();
 
 }  // namespace lsf
