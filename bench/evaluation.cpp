@@ -164,6 +164,13 @@ SkyDomeSettings uniform_skydome(const SkyDomeSettings& model) {
 
 // ---- trained variants --------------------------------------------------------------------------
 
+// The direct-only variant: no light sampling field of either kind, so no encoder either.
+void drop_field(ModelConfig& c) {
+    c.terms.field = false;
+    c.terms.direct_code = false;
+    c.terms.transfer_field = false;
+}
+
 // The model's trainer settings with `edit` applied to its model config; trained (or reused) under
 // out/variants/<name>; returns the weights file.
 fs::path trained_variant(const fs::path& data_dir, const fs::path& model_path, const fs::path& out,
@@ -551,7 +558,7 @@ TimeVsErrorResult run_time_vs_error(const TimeVsErrorOptions& o) {
         if (direct.empty()) {
             direct = trained_variant(
                 o.data, o.model, o.out, "no_field",
-                [](ModelConfig& c) { c.terms.field = false, c.terms.direct_code = false; },
+                drop_field,
                 o.train_steps, o.progress);
         }
         spdlog::info("time vs error: direct-only model {}", direct.string());
@@ -636,7 +643,7 @@ TimeVsErrorResult run_time_vs_error(const TimeVsErrorOptions& o) {
 
 std::vector<std::string> ablation_ids() {
     return {"thresholds", "paper_clip", "k_max_64", "k_max_128", "k_max_256", "exact_visibility",
-            "no_field", "no_subsurface", "shell"};
+            "no_field", "field_kind", "no_subsurface", "shell"};
 }
 
 json AblationResult::to_json() const {
@@ -713,7 +720,14 @@ AblationResult run_ablations(const AblationOptions& o) {
     };
     if (want("no_field"))
         trained("no_field", "no light sampling field (trained)",
-                [](ModelConfig& c) { c.terms.field = false, c.terms.direct_code = false; });
+                drop_field);
+    if (want("field_kind") && mc.terms.field) {
+        const bool to_transfer = !mc.terms.transfer_field;
+        trained(to_transfer ? "transfer_field" : "code_field",
+                to_transfer ? "transfer field instead of the code field (trained)"
+                            : "code field instead of the transfer field (trained)",
+                [to_transfer](ModelConfig& c) { c.terms.transfer_field = to_transfer; });
+    }
     if (want("no_subsurface"))
         trained("no_subsurface", "no subsurface branch (trained: sigma = 0)",
                 [](ModelConfig& c) { c.terms.learned_scattering = false; });

@@ -1,5 +1,7 @@
 #include "core/lighting.h"
 
+#include "core/sh.h"
+
 #include "core/error.h"
 #include "core/math.h"
 
@@ -93,6 +95,9 @@ PreparedLighting prepare_lighting(const EnvMap& env, const SkyDomeSettings& skyd
                 P.env_weights[t] = float(omega / (4.0 * kPi));
             }
         }
+        const SH9d sh = sh_project_double(small);
+        for (int i = 0; i < 9; ++i)
+            for (int c = 0; c < 3; ++c) P.env_sh[size_t(i * 3 + c)] = float(sh[size_t(i)][c] * inv_E);
     }
 
     const size_t K = P.lights.size();

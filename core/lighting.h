@@ -28,6 +28,8 @@
 
 #include <nlohmann/json_fwd.hpp>
 
+#include <array>
+
 #include <string>
 #include <vector>
 
@@ -59,6 +61,10 @@ struct PreparedLighting {
     std::vector<float> env_weights;
     std::vector<float> light_tokens;
     std::vector<float> light_weights;
+
+    // The environment's order-2 SH projection (of the token map) over E, [i * 3 + channel]:
+    // what a transfer field (ModelTerms::transfer_field) maps to the field SH.
+    std::array<float, 27> env_sh{};
 
     int env_token_count() const { return int(env_weights.size()); }
     int light_token_count() const { return int(light_weights.size()); }

@@ -154,7 +154,8 @@ json ModelConfig::to_json() const {
               {"learned_scattering", terms.learned_scattering},
               {"roughness_correction", terms.roughness_correction},
               {"learned_gain", terms.learned_gain},
-              {"signed_field", terms.signed_field}}},
+              {"signed_field", terms.signed_field},
+              {"transfer_field", terms.transfer_field}}},
             {"encoder", enc},
             {"material", net_to_json(material)},
             {"field", net_to_json(field)},
@@ -202,6 +203,7 @@ ModelConfig ModelConfig::from_json(const json& j, const std::string& where) {
         t.boolean("roughness_correction", c.terms.roughness_correction);
         t.boolean("learned_gain", c.terms.learned_gain);
         t.boolean("signed_field", c.terms.signed_field);
+        t.boolean("transfer_field", c.terms.transfer_field);
         t.finish();
     }
     if (const json* v = r.get("encoder"))
@@ -257,6 +259,8 @@ void ModelConfig::validate(const std::string& where) const {
         fail(where, "heads.roughness_log_range is {}; expected >= 0", heads.roughness_log_range);
     if (!(heads.gain_log_range >= 0.0f) || !std::isfinite(heads.gain_log_range))
         fail(where, "heads.gain_log_range is {}; expected >= 0", heads.gain_log_range);
+    if (terms.transfer_field && !terms.field)
+        fail(where, "terms.transfer_field: needs terms.field (it is a kind of light sampling field)");
     if (!terms.surface && !terms.subsurface && !terms.residual && !terms.field)
         fail(where, "terms: every term of the shading equation is off; the image would be black");
 }
@@ -266,8 +270,13 @@ int ModelConfig::material_input_width() const {
 }
 
 int ModelConfig::field_input_width() const {
+    const int codes = terms.transfer_field ? 0 : code_width + (terms.direct_code ? code_width : 0);
     return network_feature_width() + (position_encoding.field ? position_encoding.width() : 0) +
-           (shell.samples > 1 ? 1 : 0) + code_width + (terms.direct_code ? code_width : 0);
+           (shell.samples > 1 ? 1 : 0) + codes;
+}
+
+int ModelConfig::field_outputs() const {
+    return terms.transfer_field ? kFieldTransferCount : kFieldShCount;
 }
 
 std::vector<NetSpec> ModelConfig::networks() const {
@@ -284,7 +293,7 @@ std::vector<NetSpec> ModelConfig::networks() const {
     };
     if (has_encoder()) add("encoder", encoder, kTokenWidth, code_width);
     if (has_material()) add("material", material, material_input_width(), material_outputs());
-    if (has_field()) add("field", field, field_input_width(), kFieldShCount);
+    if (has_field()) add("field", field, field_input_width(), field_outputs());
     return out;
 }
 

@@ -12,7 +12,8 @@
 //               tokens; direct code z_d = the same sum over the light tokens (0 if no lights).
 //   "material"  material input -> [s_raw if learned_specular][sigma_raw x 3 if learned_scattering]
 //               [rf_raw if roughness_correction][gamma_raw x 3 if learned_gain] (in that order).
-//   "field"     field input -> 12 raw SH numbers (core/shading_model.h layout) per field sample.
+//   "field"     field input -> 12 raw SH numbers (core/shading_model.h layout) per field sample,
+//               or with terms.transfer_field 36 numbers t per sample, a transfer (below).
 // A net that no enabled term needs is absent (no encoder / field without terms.field, no
 // material net when none of its three outputs is enabled).
 //
@@ -21,7 +22,18 @@
 //   field input    = features[0, network_count) | PE(p_hat_j)        if position_encoding.field
 //                    | depth_j / depth_max       if shell.samples > 1
 //                    | z (code_width) | z_d (code_width) if terms.direct_code
+//                    (no codes with terms.transfer_field)
 // with features the row of core/features.h and PE the Fourier encoding below.
+//
+// Transfer field (terms.transfer_field): the field sees no lighting code and predicts, per
+// sample, a 4 x 9 matrix t[kk * 9 + i] that maps the environment's order-2 SH (normalised by E,
+// PreparedLighting::env_sh[i * 3 + ch]) to the field's degree-1 SH:
+//   field_raw[kk * 3 + ch] = sum_i t[kk * 9 + i] env_sh[i * 3 + ch]    (apply_field_transfer)
+// then field = field_raw * E as above. Light transport (occlusion of the residual, bounces,
+// subsurface transport) is linear in the environment, and so is this field: the network learns
+// only how the local geometry and material transfer light, never a function of the lighting,
+// so it cannot overfit to the few HDRIs it was trained on (a code field sees each training HDRI
+// as one point of its code space and must extrapolate to a new one). No encoder.
 //
 // Heads (raw network output x -> value the equation uses, core/shading_model.h):
 //   s     = specular_max * sigmoid(x)          in (0, specular_max); s(0) = 1 with the default 2
@@ -121,6 +133,7 @@ struct ModelTerms {
     bool roughness_correction = true;  // material net predicts rf (else rf = 1)
     bool learned_gain = true;          // material net predicts the diffuse gain (else 1)
     bool signed_field = true;          // E_field may be negative (core/shading_model.h)
+    bool transfer_field = false;       // the field is a linear transfer of the HDRI's SH (above)
     bool operator==(const ModelTerms&) const = default;
 
     ShadeTerms shade_terms() const { return {surface, subsurface, residual, field, signed_field}; }
@@ -171,7 +184,7 @@ struct ModelConfig {
     static ModelConfig from_json(const nlohmann::json& j, const std::string& where = "ModelConfig");
 
     // Derived shapes.
-    bool has_encoder() const { return terms.field; }
+    bool has_encoder() const { return terms.field && !terms.transfer_field; }
     bool has_field() const { return terms.field; }
     int material_outputs() const {
         return (terms.learned_specular ? 1 : 0) + (terms.learned_scattering ? 3 : 0) +
@@ -182,11 +195,26 @@ struct ModelConfig {
     int network_feature_width() const { return feature_network_count(features); }
     int material_input_width() const;
     int field_input_width() const;
+    int field_outputs() const;  // per field sample: kFieldShCount, or kFieldTransferCount
     // The networks present, in the order encoder, material, field.
     std::vector<NetSpec> networks() const;
 
     bool operator==(const ModelConfig& o) const;
 };
+
+// ---- Transfer field (the header comment's "Transfer field") ---------------------------------
+
+inline constexpr int kFieldTransferCount = kFieldShCoeffs * 9;  // 36 numbers per field sample
+
+template <typename T>
+void apply_field_transfer(const T* t, const float* env_sh, T* field_raw) {
+    for (int kk = 0; kk < kFieldShCoeffs; ++kk)
+        for (int ch = 0; ch < 3; ++ch) {
+            T acc = T(0);
+            for (int i = 0; i < 9; ++i) acc += t[kk * 9 + i] * T(env_sh[i * 3 + ch]);
+            field_raw[kk * 3 + ch] = acc;
+        }
+}
 
 // ---- Heads (the header comment's table) -----------------------------------------------------
 

@@ -189,7 +189,7 @@ Shader Shader::from_weights(const WeightsFile& file) {
         else
             impl->field = std::move(net);
     }
-    if (!impl->field.empty()) {
+    if (!impl->field.empty() && !impl->config.terms.transfer_field) {
         // The field input ends with z (+ z_d): fold them into a per-lighting bias.
         impl->folded_code_inputs =
             impl->config.code_width * (impl->config.terms.direct_code ? 2 : 1);
@@ -281,7 +281,7 @@ PreparedEnvironment Shader::prepare(const EnvMap& environment,
     s->lighting = prepare_lighting(environment, skydome, impl_->config.lighting);
     s->lighting_ms = ms_since(t);
     t = Clock::now();
-    if (!impl_->field.empty()) {
+    if (!impl_->field.empty() && !impl_->encoder.empty()) {  // a transfer field has no codes
         const int D = impl_->config.code_width;
         const PreparedLighting& P = s->lighting;
         s->z = encode_tokens(impl_->encoder, P.env_tokens, P.env_weights, D);
@@ -364,14 +364,17 @@ int field_gemm_input_width(const ModelConfig& cfg) {
            (cfg.shell.samples > 1 ? 1 : 0);
 }
 
-// Runs the field over a tile for samples j < S, writing field_sh [rows][S][12] times E.
+// Runs the field over a tile for samples j < S, writing field_sh [rows][S][12] times E (a
+// transfer field's 36 outputs first through apply_field_transfer with the environment's SH).
 void eval_field_tile(const Shader::Impl& I, const PreparedEnvironment::State& E, const float* feat,
                      int rows, int S, std::vector<float>& in_buf, std::vector<float>& out_buf,
                      std::vector<float>& scratch, float* field_sh) {
     const FeatureLayout& L = I.layout;
     const int width = field_gemm_input_width(I.config);
     const float scale = E.lighting.field_scale();
-    out_buf.resize(size_t(rows) * kFieldShCount);
+    const bool transfer = I.config.terms.transfer_field;
+    const int outs = I.config.field_outputs();
+    out_buf.resize(size_t(rows) * size_t(outs));
     for (int j = 0; j < S; ++j) {
         const float* X;
         int stride;
@@ -384,11 +387,18 @@ void eval_field_tile(const Shader::Impl& I, const PreparedEnvironment::State& E,
             X = in_buf.data();
             stride = width;
         }
-        I.field.forward(X, rows, stride, out_buf.data(), scratch, E.field_bias0.data());
-        for (int r = 0; r < rows; ++r)
-            for (int k = 0; k < kFieldShCount; ++k)
-                field_sh[(int64_t(r) * S + j) * kFieldShCount + k] =
-                    out_buf[size_t(r) * kFieldShCount + size_t(k)] * scale;
+        I.field.forward(X, rows, stride, out_buf.data(), scratch,
+                        E.field_bias0.empty() ? nullptr : E.field_bias0.data());
+        for (int r = 0; r < rows; ++r) {
+            float* o = field_sh + (int64_t(r) * S + j) * kFieldShCount;
+            const float* raw = out_buf.data() + size_t(r) * size_t(outs);
+            float t[kFieldShCount];
+            if (transfer) {
+                apply_field_transfer(raw, E.lighting.env_sh.data(), t);
+                raw = t;
+            }
+            for (int k = 0; k < kFieldShCount; ++k) o[k] = raw[k] * scale;
+        }
     }
 }
 

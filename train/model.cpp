@@ -200,8 +200,11 @@ ModelOutputs Model::forward_all(const Batch& batch, ad::Tape& tape) const {
     const int field_samples = field_ ? S : 1;
     if (field_) {
         const int D = config_.code_width;
+        const bool transfer = terms.transfer_field;
+        const std::vector<int64_t> index(batch.lighting.begin(), batch.lighting.end());
         std::vector<ad::Tensor> z, zd;
         for (const auto& P : batch.lightings) {
+            if (transfer) break;  // a transfer field sees no code
             auto encode = [&](const std::vector<float>& tokens, const std::vector<float>& weights) {
                 const int64_t T = int64_t(weights.size());
                 if (T == 0) return tape.zeros(ad::Shape{1, D}, dtype_);
@@ -213,15 +216,38 @@ ModelOutputs Model::forward_all(const Batch& batch, ad::Tape& tape) const {
             z.push_back(encode(P->env_tokens, P->env_weights));
             if (terms.direct_code) zd.push_back(encode(P->light_tokens, P->light_weights));
         }
-        out.lighting_code = ad::concat(std::span<const ad::Tensor>(z), 0);
-        if (terms.direct_code) out.direct_code = ad::concat(std::span<const ad::Tensor>(zd), 0);
-        const std::vector<int64_t> index(batch.lighting.begin(), batch.lighting.end());
-        const ad::Tensor z_rows = ad::gather(out.lighting_code, 0, index);
-        const ad::Tensor zd_rows =
-            terms.direct_code ? ad::gather(out.direct_code, 0, index) : ad::Tensor();
+        ad::Tensor z_rows, zd_rows, env_rows;
+        if (!transfer) {
+            out.lighting_code = ad::concat(std::span<const ad::Tensor>(z), 0);
+            if (terms.direct_code) out.direct_code = ad::concat(std::span<const ad::Tensor>(zd), 0);
+            z_rows = ad::gather(out.lighting_code, 0, index);
+            if (terms.direct_code) zd_rows = ad::gather(out.direct_code, 0, index);
+        } else {
+            // The environments' normalised SH per batch row, [N, 27] as [channel * 9 + i].
+            std::vector<float> env(batch.lightings.size() * 27);
+            for (size_t h = 0; h < batch.lightings.size(); ++h)
+                for (int i = 0; i < 9; ++i)
+                    for (int ch = 0; ch < 3; ++ch)
+                        env[h * 27 + size_t(ch * 9 + i)] =
+                            batch.lightings[h]->env_sh[size_t(i * 3 + ch)];
+            env_rows = ad::gather(
+                tape.constant(heap_from_floats(env.data(), int64_t(batch.lightings.size()), 27,
+                                               dtype_)),
+                0, index);
+        }
+        // apply_field_transfer (core/model_config.h) on tape tensors: [N, 36] -> [N, 12].
+        auto apply_transfer = [&](const ad::Tensor& t) {
+            std::vector<ad::Tensor> cols;
+            for (int kk = 0; kk < kFieldShCoeffs; ++kk)
+                for (int ch = 0; ch < 3; ++ch)
+                    cols.push_back(ad::sum(ad::slice(t, 1, kk * 9, kk * 9 + 9) *
+                                               ad::slice(env_rows, 1, ch * 9, ch * 9 + 9),
+                                           {1}, /*keepdim=*/true));
+            return ad::concat(std::span<const ad::Tensor>(cols), 1);
+        };
 
         // Field samples: j = 0 the surface, j >= 1 the shell below it along -n_geometric.
-        std::vector<ad::Tensor> field_out;
+        std::vector<ad::Tensor> field_out, transfer_out;
         for (int j = 0; j < S; ++j) {
             std::vector<ad::Tensor> parts{X_net};
             const bool need_pe = pe.field && pe.frequencies > 0;
@@ -250,13 +276,21 @@ ModelOutputs Model::forward_all(const Batch& batch, ad::Tape& tape) const {
                         ad::fourier_features(tape.constant(p_j), pe.frequencies, pe.include_input));
                 if (S > 1) parts.push_back(tape.constant(depth));
             }
-            parts.push_back(z_rows);
-            if (terms.direct_code) parts.push_back(zd_rows);
-            field_out.push_back(
-                field_->forward(tape, ad::concat(std::span<const ad::Tensor>(parts), 1)));
+            if (!transfer) {
+                parts.push_back(z_rows);
+                if (terms.direct_code) parts.push_back(zd_rows);
+            }
+            const ad::Tensor raw =
+                field_->forward(tape, ad::concat(std::span<const ad::Tensor>(parts), 1));
+            field_out.push_back(transfer ? apply_transfer(raw) : raw);
+            if (transfer) transfer_out.push_back(raw);
         }
         out.field = field_out.size() == 1 ? field_out[0]
                                           : ad::concat(std::span<const ad::Tensor>(field_out), 1);
+        if (transfer)
+            out.transfer = transfer_out.size() == 1
+                               ? transfer_out[0]
+                               : ad::concat(std::span<const ad::Tensor>(transfer_out), 1);
     } else {
         out.field = tape.zeros(ad::Shape{N, kFieldShCount}, dtype_);
     }

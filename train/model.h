@@ -89,6 +89,7 @@ struct ModelOutputs {
     ad::Tensor rgb;            // [N, 3]
     ad::Tensor material;       // [N, 5] s, sigma RGB, rf (constants where disabled)
     ad::Tensor field;          // [N, S * 12] raw field SH (before the E scale); zeros if off
+    ad::Tensor transfer;       // [N, S * 36] a transfer field's outputs t; undefined otherwise
     ad::Tensor lighting_code;  // [L, code_width] or undefined without the field
     ad::Tensor direct_code;    // [L, code_width] or undefined
 };

@@ -34,6 +34,8 @@ void TrainConfig::validate(const std::string& where) const {
     if (loss != "relative_l2" && loss != "log_l2" && loss != "l2")
         fail(where + ".loss", "expected relative_l2 | log_l2 | l2, got \"{}\"", loss);
     if (!(loss_eps > 0)) fail(where + ".loss_eps", "must be > 0");
+    if (!(transfer_l2 >= 0) || !std::isfinite(transfer_l2))
+        fail(where + ".transfer_l2", "must be a finite number >= 0, got {}", transfer_l2);
     if (!(optimizer.lr > 0)) fail(where + ".lr", "must be > 0");
     if (optimizer.clip_norm < 0) fail(where + ".grad_clip", "must be >= 0");
     if (val_interval < 0 || checkpoint_interval < 0 || preview_interval < 0)
@@ -48,6 +50,7 @@ json TrainConfig::to_json() const {
             {"seed", seed},
             {"loss", loss},
             {"loss_eps", loss_eps},
+            {"transfer_l2", transfer_l2},
             {"optimizer", optimizer.type},
             {"lr", optimizer.lr},
             {"beta1", optimizer.beta1},
@@ -79,7 +82,7 @@ TrainConfig TrainConfig::from_json(const json& j, const std::string& where) {
             fail(where + "." + key, "wrong type: {}", it->dump());
         }
     };
-    static const char* known[] = {"steps", "batch_rows", "seed", "loss", "loss_eps", "optimizer",
+    static const char* known[] = {"steps", "batch_rows", "seed", "loss", "loss_eps", "transfer_l2", "optimizer",
                                   "lr", "beta1", "beta2", "eps", "weight_decay", "grad_clip",
                                   "schedule", "min_lr", "warmup_steps", "step_size", "gamma",
                                   "val_interval", "checkpoint_interval", "preview_interval",
@@ -93,6 +96,7 @@ TrainConfig TrainConfig::from_json(const json& j, const std::string& where) {
     get("seed", c.seed);
     get("loss", c.loss);
     get("loss_eps", c.loss_eps);
+    get("transfer_l2", c.transfer_l2);
     get("optimizer", c.optimizer.type);
     get("lr", c.optimizer.lr);
     get("beta1", c.optimizer.beta1);
@@ -336,9 +340,11 @@ struct Trainer::Impl {
 
         optimizer->zero_grad();
         tape.reset();
-        const ad::Tensor rgb = model.forward(batch, tape);
-        const ad::Tensor loss =
-            hdr_loss(config.loss, ad::mul(rgb, tape.constant(k)), tape.constant(t), config.loss_eps);
+        const ModelOutputs out = model.forward_all(batch, tape);
+        ad::Tensor loss = hdr_loss(config.loss, ad::mul(out.rgb, tape.constant(k)),
+                                   tape.constant(t), config.loss_eps);
+        if (out.transfer.defined() && config.transfer_l2 > 0)
+            loss = loss + ad::mean(ad::square(out.transfer)) * config.transfer_l2;
         const double value = loss.item();
         tape.backward(loss);
         optimizer->set_learning_rate(schedule->lr(step));

@@ -62,6 +62,11 @@ struct TrainConfig {
     int64_t checkpoint_interval = 200; // checkpoint every this many steps (and at the end)
     int64_t preview_interval = 0;      // preview PNGs (0: at each validation)
     int val_images = 4;                // validation images rendered per validation (0 = all)
+    // Transfer field (ModelTerms::transfer_field): loss += transfer_l2 x mean(t^2) over its
+    // outputs. A few training HDRIs span only a few directions of the environment SH; ridge
+    // regression keeps the transfer small along the others, so a new HDRI's unseen components
+    // get no correction instead of an arbitrary one.
+    double transfer_l2 = 0.0;
     ModelConfig model;
 
     void validate(const std::string& where = "TrainConfig") const;

@@ -92,6 +92,14 @@ TEST(RuntimeParity, SwitchesAndActivations) {
     check_parity(e, test::fixture_env(), "no material net");
 }
 
+TEST(RuntimeParity, TransferField) {
+    ModelConfig c = test::tiny_config();
+    c.terms.transfer_field = true;
+    check_parity(c, test::fixture_env(), "transfer");
+    c.shell.samples = 3;
+    check_parity(c, test::fixture_env(2.0f, 40.0f), "transfer+shell");
+}
+
 TEST(RuntimeParity, DefaultSizedNetworks) {
     // The shipped network widths and SkyDome (800 candidates, up to 256 lights), tokens reduced
     // to keep the test fast.

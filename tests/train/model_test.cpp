@@ -124,6 +124,60 @@ TEST(Model, GradcheckWithShellAndPositionEncoding) {
     check_model_gradients(c, "shell+pe");
 }
 
+TEST(Model, GradcheckTransferField) {
+    ModelConfig c = test::tiny_config();
+    c.terms.transfer_field = true;
+    check_model_gradients(c, "transfer");
+    c.shell.samples = 2;
+    check_model_gradients(c, "transfer+shell");
+}
+
+// ---- transfer field: linear in the environment ---------------------------------------------------
+
+// A field-only model's output for environments A, B and A + B (pixel sums of two maps).
+std::array<std::vector<double>, 3> field_only_outputs(bool transfer) {
+    ModelConfig c = test::tiny_config();
+    c.terms.surface = c.terms.subsurface = c.terms.residual = false;
+    c.terms.transfer_field = transfer;
+    Image a = Image::rgb(32, 16), b = Image::rgb(32, 16), ab = Image::rgb(32, 16);
+    for (int y = 0; y < 16; ++y)
+        for (int x = 0; x < 32; ++x) {
+            const Vec3f va(0.2f + 0.05f * float(y), 0.4f, 0.6f + (x < 8 ? 2.0f : 0.0f));
+            const Vec3f vb(1.5f * float(x % 5 == 0), 0.1f + 0.02f * float(x), 0.3f);
+            a.set_rgb(x, y, va);
+            b.set_rgb(x, y, vb);
+            ab.set_rgb(x, y, va + vb);
+        }
+    World w(c, {EnvMap(a, 0.0f, 1.0f), EnvMap(b, 0.0f, 1.0f), EnvMap(ab, 0.0f, 1.0f)});
+    Model model(c, DType::F64);
+    const std::vector<double> y = forward_values(model, w.batch(DType::F64));
+    const size_t third = y.size() / 3;
+    return {std::vector<double>(y.begin(), y.begin() + long(third)),
+            std::vector<double>(y.begin() + long(third), y.begin() + long(2 * third)),
+            std::vector<double>(y.begin() + long(2 * third), y.end())};
+}
+
+// Light transport is linear in the environment; a transfer field keeps that by construction
+// (core/model_config.h), a field of lighting codes does not: out(A + B) = out(A) + out(B) for
+// the transfer field only, on every channel the outer clamp leaves alone.
+TEST(Model, TransferFieldIsLinearInTheEnvironment) {
+    for (bool transfer : {true, false}) {
+        const auto [ya, yb, yab] = field_only_outputs(transfer);
+        double worst = 0.0;
+        int compared = 0;
+        for (size_t i = 0; i < ya.size(); ++i) {
+            if (!(ya[i] > 0.0 && yb[i] > 0.0 && yab[i] > 0.0)) continue;  // clamped somewhere
+            worst = std::max(worst, std::abs(yab[i] - ya[i] - yb[i]) / yab[i]);
+            ++compared;
+        }
+        ASSERT_GT(compared, int(ya.size() / 4)) << "transfer " << transfer;
+        if (transfer)
+            EXPECT_LT(worst, 1e-6);  // the environment SH is stored in float (PreparedLighting)
+        else
+            EXPECT_GT(worst, 1e-3) << "a code field happened to be linear: the test shows nothing";
+    }
+}
+
 // ---- scale equivariance ------------------------------------------------------------------------
 
 // Networks in float32: the normalised inputs of k x HDRI equal those of the HDRI up to one float
@@ -420,6 +474,7 @@ TEST(ModelConfig, JsonRoundTrip) {
     c.skydome.tau_I = 50.0f;
     c.terms.direct_code = false;
     c.terms.roughness_correction = false;
+    c.terms.transfer_field = true;
     c.field.activation = Activation::Softplus;
     c.material.output_activation = Activation::Tanh;
     c.encoder.hidden = {8, 4};
@@ -455,6 +510,9 @@ TEST(ModelConfig, RejectsBadFieldsNamingThem) {
               {{"surface", false}, {"subsurface", false}, {"residual", false}, {"field", false}}}})
             .find("black"),
         std::string::npos);
+    EXPECT_NE(message({{"terms", {{"field", false}, {"transfer_field", true}}}})
+                  .find("terms.transfer_field"),
+              std::string::npos);
 }
 
 TEST(Model, StateDictNamesShapesAndRoundTrip) {

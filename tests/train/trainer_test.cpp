@@ -1,10 +1,13 @@
 // The trainer on the tiny synthetic dataset: the loss falls, runs are deterministic for a seed,
 // and a resumed run is bit-identical to an uninterrupted one.
 #include "autodiff/serialize.h"
+#include "core/error.h"
 #include "datasets-synthetic/dataset.h"
 #include "test_util.h"
 #include "tests/train/dataset_fixtures.h"
 #include "train/trainer.h"
+#include "tests/train/model_fixtures.h"
+#include "autodiff/ops.h"
 
 #include <gtest/gtest.h>
 
@@ -52,6 +55,44 @@ TEST(TrainerSlow, LowersValidationLossFivefoldWithinAMinute) {
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     EXPECT_LT(seconds, kTimeBudgetSeconds);
     EXPECT_GT(before / after, kRequiredLossDrop) << "before " << before << " after " << after;
+}
+
+// Mean square of a transfer field's outputs t over the fixture sphere under the fixture HDRI.
+double transfer_mean_square(Trainer& t) {
+    const ModelConfig& cfg = t.config().model;
+    const auto scene = test::fixture_scene(cfg);
+    const auto lighting = std::make_shared<PreparedLighting>(
+        prepare_lighting(test::fixture_env(), cfg.skydome, cfg.lighting));
+    std::vector<SampleRow> rows;
+    const int F = cfg.feature_width();
+    for (size_t r = 0; r < scene->pixels.size(); ++r)
+        rows.push_back({scene->rows.data() + r * size_t(F), &scene->cache,
+                        scene->asset.mesh.triangles[size_t(scene->pixels[r].tri)],
+                        scene->pixels[r].bary, 0});
+    const Batch b = make_batch(cfg, rows, {lighting});
+    ad::Tape tape;
+    ad::NoGrad ng(tape);
+    const ModelOutputs out = t.model().forward_all(b, tape);
+    EXPECT_TRUE(out.transfer.defined());
+    return ad::mean(ad::square(out.transfer)).item();
+}
+
+TEST(Trainer, TransferL2ShrinksTheTransfer) {
+    const auto& d = micro_dataset();
+    TrainOptions o;
+    o.progress = false;
+    TrainConfig c = small_config(40);
+    c.model.terms.transfer_field = true;
+    Trainer free(d, c);
+    c.transfer_l2 = 10.0;
+    Trainer ridge(d, c);
+    free.train(o);
+    ridge.train(o);
+    EXPECT_LT(transfer_mean_square(ridge), 0.5 * transfer_mean_square(free));
+    c.transfer_l2 = -1.0;
+    EXPECT_THROW(c.validate(), Error);
+    c.transfer_l2 = 0.25;
+    EXPECT_EQ(TrainConfig::from_json(c.to_json()).transfer_l2, 0.25);
 }
 
 TEST(Trainer, DeterministicFromScratch) {
