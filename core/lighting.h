@@ -65,6 +65,8 @@ struct PreparedLighting {
     // The environment's order-2 SH projection (of the token map) over E, [i * 3 + channel]:
     // what a transfer field (ModelTerms::transfer_field) maps to the field SH.
     std::array<float, 27> env_sh{};
+    // The same for the residual SH (LightSet::residual: the cells not kept as explicit lights).
+    std::array<float, 27> residual_sh{};
 
     int env_token_count() const { return int(env_weights.size()); }
     int light_token_count() const { return int(light_weights.size()); }

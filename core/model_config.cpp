@@ -155,7 +155,8 @@ json ModelConfig::to_json() const {
               {"roughness_correction", terms.roughness_correction},
               {"learned_gain", terms.learned_gain},
               {"signed_field", terms.signed_field},
-              {"transfer_field", terms.transfer_field}}},
+              {"transfer_field", terms.transfer_field},
+              {"transfer_residual", terms.transfer_residual}}},
             {"encoder", enc},
             {"material", net_to_json(material)},
             {"field", net_to_json(field)},
@@ -175,9 +176,11 @@ ModelConfig ModelConfig::from_json(const json& j, const std::string& where) {
     ModelConfig c;
     ObjectReader r(j, where);
     if (const json* v = r.get("version")) {
-        if (!v->is_number_integer() || v->get<int64_t>() != kVersion)
-            fail(r.field("version"), "expected model config version {}, got {}", kVersion,
+        if (!v->is_number_integer() || v->get<int64_t>() < 2 || v->get<int64_t>() > kVersion)
+            fail(r.field("version"), "expected model config version 2 .. {}, got {}", kVersion,
                  v->dump());
+        // Version 2 had no transfer field: its files mean the code field.
+        if (v->get<int64_t>() < 3) c.terms.transfer_field = c.terms.transfer_residual = false;
     }
     if (const json* v = r.get("seed")) {
         if (!v->is_number_unsigned() && !(v->is_number_integer() && v->get<int64_t>() >= 0))
@@ -204,6 +207,7 @@ ModelConfig ModelConfig::from_json(const json& j, const std::string& where) {
         t.boolean("learned_gain", c.terms.learned_gain);
         t.boolean("signed_field", c.terms.signed_field);
         t.boolean("transfer_field", c.terms.transfer_field);
+        t.boolean("transfer_residual", c.terms.transfer_residual);
         t.finish();
     }
     if (const json* v = r.get("encoder"))
@@ -259,8 +263,6 @@ void ModelConfig::validate(const std::string& where) const {
         fail(where, "heads.roughness_log_range is {}; expected >= 0", heads.roughness_log_range);
     if (!(heads.gain_log_range >= 0.0f) || !std::isfinite(heads.gain_log_range))
         fail(where, "heads.gain_log_range is {}; expected >= 0", heads.gain_log_range);
-    if (terms.transfer_field && !terms.field)
-        fail(where, "terms.transfer_field: needs terms.field (it is a kind of light sampling field)");
     if (!terms.surface && !terms.subsurface && !terms.residual && !terms.field)
         fail(where, "terms: every term of the shading equation is off; the image would be black");
 }

@@ -33,7 +33,10 @@
 // subsurface transport) is linear in the environment, and so is this field: the network learns
 // only how the local geometry and material transfer light, never a function of the lighting,
 // so it cannot overfit to the few HDRIs it was trained on (a code field sees each training HDRI
-// as one point of its code space and must extrapolate to a new one). No encoder.
+// as one point of its code space and must extrapolate to a new one). No encoder. With
+// terms.transfer_residual the source is the residual SH (PreparedLighting::residual_sh: the
+// light the explicit SkyDome lights do not carry, which the equation applies unshadowed)
+// instead of the whole map's.
 //
 // Heads (raw network output x -> value the equation uses, core/shading_model.h):
 //   s     = specular_max * sigmoid(x)          in (0, specular_max); s(0) = 1 with the default 2
@@ -133,7 +136,10 @@ struct ModelTerms {
     bool roughness_correction = true;  // material net predicts rf (else rf = 1)
     bool learned_gain = true;          // material net predicts the diffuse gain (else 1)
     bool signed_field = true;          // E_field may be negative (core/shading_model.h)
-    bool transfer_field = false;       // the field is a linear transfer of the HDRI's SH (above)
+    // The kind of field (ignored without `field`): a linear transfer of the HDRI's SH (above),
+    // of the residual SH only (ignored without transfer_field); false: the code field.
+    bool transfer_field = true;
+    bool transfer_residual = true;
     bool operator==(const ModelTerms&) const = default;
 
     ShadeTerms shade_terms() const { return {surface, subsurface, residual, field, signed_field}; }
@@ -162,7 +168,9 @@ struct HeadConfig {
 };
 
 struct ModelConfig {
-    static constexpr int kVersion = 2;  // 2: diffuse gain head, signed field, outer clamp
+    // 2: diffuse gain head, signed field, outer clamp; 3: the transfer field of the residual SH
+    // is the default (a version-2 file reads as the code field it was).
+    static constexpr int kVersion = 3;
     uint64_t seed = 1;                  // weight initialisation
     FeatureSettings features;
     LightingSettings lighting;
@@ -205,6 +213,12 @@ struct ModelConfig {
 // ---- Transfer field (the header comment's "Transfer field") ---------------------------------
 
 inline constexpr int kFieldTransferCount = kFieldShCoeffs * 9;  // 36 numbers per field sample
+
+// The SH the transfer reads (the header comment's "Transfer field").
+inline const std::array<float, 27>& transfer_source(const ModelTerms& terms,
+                                                    const PreparedLighting& P) {
+    return terms.transfer_residual ? P.residual_sh : P.env_sh;
+}
 
 template <typename T>
 void apply_field_transfer(const T* t, const float* env_sh, T* field_raw) {

@@ -394,7 +394,7 @@ void eval_field_tile(const Shader::Impl& I, const PreparedEnvironment::State& E,
             const float* raw = out_buf.data() + size_t(r) * size_t(outs);
             float t[kFieldShCount];
             if (transfer) {
-                apply_field_transfer(raw, E.lighting.env_sh.data(), t);
+                apply_field_transfer(raw, transfer_source(I.config.terms, E.lighting).data(), t);
                 raw = t;
             }
             for (int k = 0; k < kFieldShCount; ++k) o[k] = raw[k] * scale;

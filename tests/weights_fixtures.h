@@ -22,6 +22,7 @@ inline ModelConfig tiny_weights_config() {
     c.code_width = 2;
     c.material.hidden = {};
     c.field.hidden = {};
+    c.terms.transfer_field = false;  // the code field: every network present, encoder included
     return c;
 }
 

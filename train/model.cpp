@@ -229,7 +229,7 @@ ModelOutputs Model::forward_all(const Batch& batch, ad::Tape& tape) const {
                 for (int i = 0; i < 9; ++i)
                     for (int ch = 0; ch < 3; ++ch)
                         env[h * 27 + size_t(ch * 9 + i)] =
-                            batch.lightings[h]->env_sh[size_t(i * 3 + ch)];
+                            transfer_source(terms, *batch.lightings[h])[size_t(i * 3 + ch)];
             env_rows = ad::gather(
                 tape.constant(heap_from_floats(env.data(), int64_t(batch.lightings.size()), 27,
                                                dtype_)),

@@ -17,8 +17,10 @@ namespace {
 // few 1e-6 relative; the contract is 1e-4.
 constexpr double kParityRelTol = 1e-4;
 // Relative to the image's largest value: a channel that cancels to ~0 cannot be compared
-// relatively (1e-7 x max is far below one 16-bit half step of any stored image).
-constexpr double kParityAbsTolOfMax = 1e-7;
+// relatively. A transfer field's SH is a 9-term signed sum of network outputs per coefficient,
+// so a near-cancelling channel keeps those terms' rounding (measured: 4e-7 x max on the default
+// networks); 1e-6 x max is still far below one 16-bit half step (1e-3) of any stored image.
+constexpr double kParityAbsTolOfMax = 1e-6;
 
 void check_parity(const ModelConfig& cfg, const EnvMap& env, const std::string& label,
                   int size = 12) {

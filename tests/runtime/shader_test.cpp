@@ -307,7 +307,10 @@ TEST(Shader, StatsJsonNamesEveryPhase) {
     EXPECT_GT(j["lights"].get<int>(), 0);
     EXPECT_GT(j["network_flops"].get<int64_t>(), 0);
     EXPECT_TRUE(j["skipped"].is_array());
-    EXPECT_EQ(rig.shader.describe()["runtime"]["folded_code_inputs"], 2 * rig.cfg.code_width);
+    EXPECT_EQ(rig.shader.describe()["runtime"]["folded_code_inputs"], 0);  // a transfer field
+    ModelConfig code = test::tiny_config();
+    code.terms.transfer_field = false;
+    EXPECT_EQ(Rig(code).shader.describe()["runtime"]["folded_code_inputs"], 2 * code.code_width);
 }
 
 }  // namespace

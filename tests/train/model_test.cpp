@@ -124,9 +124,16 @@ TEST(Model, GradcheckWithShellAndPositionEncoding) {
     check_model_gradients(c, "shell+pe");
 }
 
+TEST(Model, GradcheckCodeField) {
+    ModelConfig c = test::tiny_config();
+    c.terms.transfer_field = false;
+    check_model_gradients(c, "code field");
+}
+
 TEST(Model, GradcheckTransferField) {
     ModelConfig c = test::tiny_config();
     c.terms.transfer_field = true;
+    c.terms.transfer_residual = false;
     check_model_gradients(c, "transfer");
     c.shell.samples = 2;
     check_model_gradients(c, "transfer+shell");
@@ -139,6 +146,9 @@ std::array<std::vector<double>, 3> field_only_outputs(bool transfer) {
     ModelConfig c = test::tiny_config();
     c.terms.surface = c.terms.subsurface = c.terms.residual = false;
     c.terms.transfer_field = transfer;
+    // The whole map's SH: the residual's depends on which cells the SkyDome keeps, which is
+    // not linear in the map.
+    c.terms.transfer_residual = false;
     Image a = Image::rgb(32, 16), b = Image::rgb(32, 16), ab = Image::rgb(32, 16);
     for (int y = 0; y < 16; ++y)
         for (int x = 0; x < 32; ++x) {
@@ -250,8 +260,9 @@ std::vector<float> code_ref(const NetSpec& enc, const std::map<std::string, Tens
 // Float32 GEMMs and sums in different orders: ~1e-6 relative; the runtime contract is 1e-4.
 constexpr double kReferenceRelTol = 2e-5;
 
-TEST(Model, MatchesACoreOnlyReferenceEvaluation) {
+void check_core_only_reference(bool transfer) {
     ModelConfig cfg = test::tiny_config();
+    cfg.terms.transfer_field = transfer;
     cfg.shell.samples = 2;
     cfg.position_encoding.frequencies = 1;
     World w(cfg);
@@ -269,10 +280,11 @@ TEST(Model, MatchesACoreOnlyReferenceEvaluation) {
         std::vector<float> x_net(row, row + L.network_count);
         const std::vector<float> raw = mlp_ref(nets.at("material"), sd, x_net);
         const MaterialValues<float> mv = material_heads(cfg, raw.data());
-        const std::vector<float> z =
-            code_ref(nets.at("encoder"), sd, P.env_tokens, P.env_weights, D);
-        const std::vector<float> zd =
-            code_ref(nets.at("encoder"), sd, P.light_tokens, P.light_weights, D);
+        std::vector<float> z, zd;
+        if (!transfer) {
+            z = code_ref(nets.at("encoder"), sd, P.env_tokens, P.env_weights, D);
+            zd = code_ref(nets.at("encoder"), sd, P.light_tokens, P.light_weights, D);
+        }
         std::vector<float> field;
         for (int j = 0; j < cfg.shell.samples; ++j) {
             std::vector<float> in = x_net;
@@ -286,7 +298,14 @@ TEST(Model, MatchesACoreOnlyReferenceEvaluation) {
             in.push_back(d / (cfg.shell.depth_mm * 1e-3f));
             in.insert(in.end(), z.begin(), z.end());
             in.insert(in.end(), zd.begin(), zd.end());
-            for (float v : mlp_ref(nets.at("field"), sd, in)) field.push_back(v * P.field_scale());
+            std::vector<float> raw_field = mlp_ref(nets.at("field"), sd, in);
+            if (transfer) {
+                std::vector<float> sh(kFieldShCount);
+                apply_field_transfer(raw_field.data(), transfer_source(cfg.terms, P).data(),
+                                     sh.data());
+                raw_field = sh;
+            }
+            for (float v : raw_field) field.push_back(v * P.field_scale());
         }
         const ShadeGeometry<float> g = shade_geometry_from_row(L, row);
         ShadeInputs<float> si;
@@ -304,8 +323,13 @@ TEST(Model, MatchesACoreOnlyReferenceEvaluation) {
         const Vec3f ref = shade_sample(si, lights_view(P.lights));
         for (int c = 0; c < 3; ++c)
             EXPECT_NEAR(y[size_t(r * 3 + c)], ref[c], kReferenceRelTol * std::abs(ref[c]) + 1e-12)
-                << "row " << r << " channel " << c;
+                << (transfer ? "transfer" : "code") << " field, row " << r << " channel " << c;
     }
+}
+
+TEST(Model, MatchesACoreOnlyReferenceEvaluation) {
+    check_core_only_reference(/*transfer=*/true);
+    check_core_only_reference(/*transfer=*/false);
 }
 
 // ---- switches ----------------------------------------------------------------------------------
@@ -322,7 +346,10 @@ bool has_net(const Model& m, const std::string& net) {
 }
 
 TEST(Model, EveryComponentSwitchChangesTheGraphAsDocumented) {
-    const ModelConfig base = test::tiny_config();
+    // The code field, whose switches (codes, direct code) are the most; the transfer field's
+    // graph is the block below.
+    ModelConfig base = test::tiny_config();
+    base.terms.transfer_field = false;
     World w(base);
     const Batch b = w.batch(DType::F32, 10);
     const int64_t N = b.rows();
@@ -360,6 +387,22 @@ TEST(Model, EveryComponentSwitchChangesTheGraphAsDocumented) {
         EXPECT_FALSE(r.has_code);
         for (double v : r.field) EXPECT_EQ(v, 0.0);
         EXPECT_TRUE(differs(r.rgb));
+    }
+    {  // Transfer field: no encoder, no codes in the field input, 36 outputs a sample, mapped
+       // to the 12 field SH numbers.
+        for (bool residual : {false, true}) {
+            ModelConfig c = base;
+            c.terms.transfer_field = true;
+            c.terms.transfer_residual = residual;
+            auto r = run(c);
+            EXPECT_FALSE(has_net(*r.model, "encoder"));
+            EXPECT_EQ(r.model->field()->layer(0).config().in, base.network_feature_width());
+            EXPECT_EQ(r.model->field()->layer(int(r.model->field()->num_layers()) - 1).config().out,
+                      kFieldTransferCount);
+            EXPECT_FALSE(r.has_code);
+            EXPECT_EQ(r.field.size(), size_t(N) * kFieldShCount);
+            EXPECT_TRUE(differs(r.rgb));
+        }
     }
     {  // No direct code: the field input loses code_width columns.
         ModelConfig c = base;
@@ -510,9 +553,7 @@ TEST(ModelConfig, RejectsBadFieldsNamingThem) {
               {{"surface", false}, {"subsurface", false}, {"residual", false}, {"field", false}}}})
             .find("black"),
         std::string::npos);
-    EXPECT_NE(message({{"terms", {{"field", false}, {"transfer_field", true}}}})
-                  .find("terms.transfer_field"),
-              std::string::npos);
+    EXPECT_NE(message({{"version", 1}}).find("version"), std::string::npos);
 }
 
 TEST(Model, StateDictNamesShapesAndRoundTrip) {
