@@ -473,6 +473,11 @@ std::vector<EvalImage> select_and_reference(const data::Dataset& d, int images_p
         if (e.mask.empty())
             fail(d.root.string(), "no G-buffer for asset {} view {}: the metrics need its mask",
                  im.asset, im.view);
+        // A preview to look at, exposed like the metrics (masked median -> 0.18).
+        const fs::path png = o.dir / (e.name + ".png");
+        std::error_code ec;
+        if (!fs::exists(png, ec))
+            write_png(png, e.reference, float(std::log2(metrics_exposure(e.reference, e.mask))));
     }
     progress.finish();
     return sel;

@@ -6,7 +6,8 @@
 //     spread evenly over the split's list (deterministic);
 //   - references: the path tracer at `reference.spp` (default 1024) with its own seed, cached
 //     in <out>/references as EXR + a JSON sidecar written after the EXR (a sidecar means the
-//     EXR is complete; another spp or seed renders again). The dataset's own test references
+//     EXR is complete; another spp or seed renders again), with a PNG preview exposed like the
+//     metrics (masked median luminance -> 0.18). The dataset's own test references
 //     (128 spp in the demo preset) are ~28.5 dB from converged, too noisy to score a model
 //     that is closer than that;
 //   - metrics: core/metrics.h compare_images (tone-mapped, masked by the dataset G-buffer),

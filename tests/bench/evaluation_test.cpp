@@ -125,6 +125,7 @@ TEST(TimeVsError, ScoresThePathTracerCurveAndTheRuntimeAndCachesReferences) {
     for (const auto& e : again) {
         EXPECT_TRUE(e.reference_cached) << e.name;
         EXPECT_FALSE(e.mask.empty());
+        EXPECT_TRUE(fs::exists(ro.dir / (e.name + ".png"))) << "the reference's preview";
     }
     ro.spp = 8;
     const auto other = lsf::bench::select_and_reference(d, 1, ro);
