@@ -386,6 +386,32 @@ void write_outputs(const fs::path& out, const std::string& stem, const std::vect
     write_png(out / (stem + ".png"), plot);
 }
 
+}  // namespace
+
+std::vector<const data::DatasetImage*> pick_diverse(
+    const std::vector<const data::DatasetImage*>& all, int n) {
+    std::vector<const data::DatasetImage*> out;
+    std::set<std::string> assets, hdris, views;
+    std::vector<bool> taken(all.size(), false);
+    while (int(out.size()) < n && out.size() < all.size()) {
+        int best = -1, best_new = -1;
+        for (size_t i = 0; i < all.size(); ++i) {
+            if (taken[i]) continue;
+            const int fresh = int(!assets.count(all[i]->asset)) + int(!hdris.count(all[i]->hdri)) +
+                              int(!views.count(all[i]->view));
+            if (fresh > best_new) best = int(i), best_new = fresh;
+        }
+        taken[size_t(best)] = true;
+        out.push_back(all[size_t(best)]);
+        assets.insert(all[size_t(best)]->asset);
+        hdris.insert(all[size_t(best)]->hdri);
+        views.insert(all[size_t(best)]->view);
+    }
+    return out;
+}
+
+namespace {
+
 std::vector<EvalImage> images_for(const data::Dataset& d, int per_split, ReferenceOptions ref,
                                   const fs::path& out) {
     if (ref.dir.empty()) ref.dir = out / "references";
@@ -409,11 +435,10 @@ std::vector<EvalImage> select_and_reference(const data::Dataset& d, int images_p
                          d.root.string(), split);
             continue;
         }
-        const int n = std::min<int>(images_per_split, int(all.size()));
-        for (int i = 0; i < n; ++i) {
+        for (const data::DatasetImage* im : pick_diverse(all, images_per_split)) {
             EvalImage e;
-            e.image = all[size_t(int64_t(i) * int64_t(all.size()) / n)];
-            e.name = image_name(*e.image);
+            e.image = im;
+            e.name = image_name(*im);
             sel.push_back(std::move(e));
         }
     }

@@ -3,7 +3,7 @@
 //
 // Both score methods on the same images against converged references:
 //   - images: `images_per_split` of each held-out split (test_hdri, test_view, test_asset),
-//     spread evenly over the split's list (deterministic);
+//     as different as possible (pick_diverse: so two held-out-HDRI images are two HDRIs);
 //   - references: the path tracer at `reference.spp` (default 1024) with its own seed, cached
 //     in <out>/references as EXR + a JSON sidecar written after the EXR (a sidecar means the
 //     EXR is complete; another spp or seed renders again), with a PNG preview exposed like the
@@ -80,6 +80,11 @@ struct EvalImage {
 // is left out (with a warning); throws lsf::Error when none has any, or images_per_split < 1.
 std::vector<EvalImage> select_and_reference(const data::Dataset& d, int images_per_split,
                                             const ReferenceOptions& options);
+
+// n images of `all` (or all of them), greedily: each next one has the most asset, HDRI and view
+// values not picked yet (ties: the earliest). Deterministic.
+std::vector<const data::DatasetImage*> pick_diverse(
+    const std::vector<const data::DatasetImage*>& all, int n);
 
 struct SplitScore {
     int images = 0;

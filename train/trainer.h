@@ -65,8 +65,8 @@ struct TrainConfig {
     // Transfer field (ModelTerms::transfer_field): loss += transfer_l2 x mean(t^2) over its
     // outputs. A few training HDRIs span only a few directions of the environment SH; ridge
     // regression keeps the transfer small along the others, so a new HDRI's unseen components
-    // get no correction instead of an arbitrary one.
-    double transfer_l2 = 0.0;
+    // get no correction instead of an arbitrary one. 1.0 measured best (bench/RESULTS.md).
+    double transfer_l2 = 1.0;
     ModelConfig model;
 
     void validate(const std::string& where = "TrainConfig") const;

@@ -48,6 +48,24 @@ TEST(TimeVsError, EqualPsnrTimeFlagsTheEndsAndRejectsBadPoints) {
     EXPECT_THROW(path_tracer_time_at({{1, NAN}}, 30.0), lsf::Error);
 }
 
+TEST(TimeVsError, PicksImagesAsDifferentAsPossible) {
+    // Asset-major order, as a dataset lists them: the first two entries share asset and HDRI.
+    std::vector<lsf::data::DatasetImage> store;
+    for (const char* a : {"a0", "a1"})
+        for (const char* h : {"h0", "h1"})
+            for (const char* v : {"v0", "v1"}) store.push_back({a, h, v, "", "test_hdri"});
+    std::vector<const lsf::data::DatasetImage*> all;
+    for (const auto& im : store) all.push_back(&im);
+    const auto two = lsf::bench::pick_diverse(all, 2);
+    ASSERT_EQ(two.size(), 2u);
+    EXPECT_EQ(two[0], all[0]);
+    EXPECT_NE(two[1]->asset, two[0]->asset);
+    EXPECT_NE(two[1]->hdri, two[0]->hdri);
+    EXPECT_NE(two[1]->view, two[0]->view);
+    EXPECT_EQ(lsf::bench::pick_diverse(all, 20).size(), all.size());
+    EXPECT_EQ(lsf::bench::pick_diverse(all, 3), lsf::bench::pick_diverse(all, 3));
+}
+
 // An untrained model of the default config: its PSNR is poor, but every row is computed the
 // same way as for a trained one.
 fs::path untrained_model(const fs::path& dir) {

@@ -83,6 +83,7 @@ TEST(Trainer, TransferL2ShrinksTheTransfer) {
     o.progress = false;
     TrainConfig c = small_config(40);
     c.model.terms.transfer_field = true;
+    c.transfer_l2 = 0.0;
     Trainer free(d, c);
     c.transfer_l2 = 10.0;
     Trainer ridge(d, c);
