@@ -412,10 +412,14 @@ std::vector<const data::DatasetImage*> pick_diverse(
 
 namespace {
 
-std::vector<EvalImage> images_for(const data::Dataset& d, int per_split, ReferenceOptions ref,
+std::vector<EvalImage> references_in(SceneCache& scenes, int images_per_split,
+                                     const ReferenceOptions& o);
+
+// The benches' images, loading assets and HDRIs into the cache the methods then share.
+std::vector<EvalImage> images_for(SceneCache& scenes, int per_split, ReferenceOptions ref,
                                   const fs::path& out) {
     if (ref.dir.empty()) ref.dir = out / "references";
-    return select_and_reference(d, per_split, ref);
+    return references_in(scenes, per_split, ref);
 }
 
 }  // namespace
@@ -424,6 +428,15 @@ std::vector<EvalImage> images_for(const data::Dataset& d, int per_split, Referen
 
 std::vector<EvalImage> select_and_reference(const data::Dataset& d, int images_per_split,
                                             const ReferenceOptions& o) {
+    SceneCache scenes{d, {}, {}};
+    return references_in(scenes, images_per_split, o);
+}
+
+namespace {
+
+std::vector<EvalImage> references_in(SceneCache& scenes, int images_per_split,
+                                     const ReferenceOptions& o) {
+    const data::Dataset& d = scenes.d;
     if (images_per_split < 1)
         fail("--images-per-split", "is {}; expected at least 1", images_per_split);
     if (o.spp < 1) fail("--reference-spp", "is {}; expected at least 1", o.spp);
@@ -446,33 +459,29 @@ std::vector<EvalImage> select_and_reference(const data::Dataset& d, int images_p
         fail(d.root.string(), "no image in the held-out splits (test_hdri, test_view, "
                               "test_asset): nothing to score");
     fs::create_directories(o.dir);
-    SceneCache scenes{d, {}, {}};
     int64_t total = 0;
-    std::vector<bool> cached(sel.size(), false);
-    for (size_t i = 0; i < sel.size(); ++i) {
-        const fs::path side = o.dir / (sel[i].name + ".json");
+    for (EvalImage& e : sel) {
+        const fs::path side = o.dir / (e.name + ".json");
         std::error_code ec;
-        if (fs::exists(side, ec) && fs::exists(o.dir / (sel[i].name + ".exr"), ec)) {
+        if (fs::exists(side, ec) && fs::exists(o.dir / (e.name + ".exr"), ec)) {
             const json j = json::parse(read_file_text(side), nullptr, false);
-            cached[i] = j.is_object() && j.value("spp", 0) == o.spp &&
-                        j.value("seed", uint64_t(0)) == o.seed &&
-                        j.value("dataset_seed", uint64_t(0)) == sel[i].image->seed;
+            e.reference_cached = j.is_object() && j.value("spp", 0) == o.spp &&
+                                 j.value("seed", uint64_t(0)) == o.seed &&
+                                 j.value("dataset_seed", uint64_t(0)) == e.image->seed;
+            if (e.reference_cached) e.reference_seconds = j.value("seconds", 0.0);
         }
-        if (!cached[i]) {
-            const Camera& c = d.view(sel[i].image->view).camera;
+        if (!e.reference_cached) {
+            const Camera& c = d.view(e.image->view).camera;
             total += int64_t(c.width) * c.height * o.spp;
         }
     }
     Progress progress(fmt::format("references at {} spp", o.spp), std::max<int64_t>(1, total));
     if (!o.progress || total == 0) progress.finish();
-    for (size_t i = 0; i < sel.size(); ++i) {
-        EvalImage& e = sel[i];
+    for (EvalImage& e : sel) {
         const auto& im = *e.image;
         const fs::path exr = o.dir / (e.name + ".exr"), side = o.dir / (e.name + ".json");
-        if (cached[i]) {
+        if (e.reference_cached) {
             e.reference = load_image(exr);
-            e.reference_seconds = json::parse(read_file_text(side)).value("seconds", 0.0);
-            e.reference_cached = true;
         } else {
             data::RenderSettings rs;
             rs.spp = o.spp;
@@ -507,6 +516,8 @@ std::vector<EvalImage> select_and_reference(const data::Dataset& d, int images_p
     progress.finish();
     return sel;
 }
+
+}  // namespace
 
 EqualPsnrTime path_tracer_time_at(std::vector<std::pair<double, double>> pts, double psnr) {
     if (pts.empty()) fail("path_tracer_time_at", "no path tracer points");
@@ -570,8 +581,9 @@ TimeVsErrorResult run_time_vs_error(const TimeVsErrorOptions& o) {
         if (s < 1) fail("--spp", "{} is not a sample count; expected >= 1", s);
     const data::Dataset d = data::load_dataset(o.data);
     const Shader shader = Shader::load(o.model);
-    const std::vector<EvalImage> images = images_for(d, o.images_per_split, o.reference, o.out);
     SceneCache scenes{d, {}, {}};
+    const std::vector<EvalImage> images =
+        images_for(scenes, o.images_per_split, o.reference, o.out);
     TimeVsErrorResult res;
 
     res.rows = eval_path_tracer(scenes, images, o.path_tracer_spp, 0x7ace7ace, o.progress);
@@ -694,8 +706,9 @@ AblationResult run_ablations(const AblationOptions& o) {
     const data::Dataset d = data::load_dataset(o.data);
     const Shader shader = Shader::load(o.model);
     const ModelConfig& mc = shader.config();
-    const std::vector<EvalImage> images = images_for(d, o.images_per_split, o.reference, o.out);
     SceneCache scenes{d, {}, {}};
+    const std::vector<EvalImage> images =
+        images_for(scenes, o.images_per_split, o.reference, o.out);
     AblationResult res;
 
     auto push = [&](MethodRow row, std::string id, std::string method) {

@@ -202,9 +202,8 @@ ModelOutputs Model::forward_all(const Batch& batch, ad::Tape& tape) const {
         const int D = config_.code_width;
         const bool transfer = terms.transfer_field;
         const std::vector<int64_t> index(batch.lighting.begin(), batch.lighting.end());
-        std::vector<ad::Tensor> z, zd;
-        for (const auto& P : batch.lightings) {
-            if (transfer) break;  // a transfer field sees no code
+        ad::Tensor z_rows, zd_rows, env_rows;
+        if (!transfer) {  // a transfer field sees no code: no encoder
             auto encode = [&](const std::vector<float>& tokens, const std::vector<float>& weights) {
                 const int64_t T = int64_t(weights.size());
                 if (T == 0) return tape.zeros(ad::Shape{1, D}, dtype_);
@@ -213,11 +212,11 @@ ModelOutputs Model::forward_all(const Batch& batch, ad::Tape& tape) const {
                 const ad::Tensor emb = encoder_->forward(tape, tape.constant(tok));
                 return ad::sum(emb * tape.constant(w), {0}, /*keepdim=*/true);  // [1, D]
             };
-            z.push_back(encode(P->env_tokens, P->env_weights));
-            if (terms.direct_code) zd.push_back(encode(P->light_tokens, P->light_weights));
-        }
-        ad::Tensor z_rows, zd_rows, env_rows;
-        if (!transfer) {
+            std::vector<ad::Tensor> z, zd;
+            for (const auto& P : batch.lightings) {
+                z.push_back(encode(P->env_tokens, P->env_weights));
+                if (terms.direct_code) zd.push_back(encode(P->light_tokens, P->light_weights));
+            }
             out.lighting_code = ad::concat(std::span<const ad::Tensor>(z), 0);
             if (terms.direct_code) out.direct_code = ad::concat(std::span<const ad::Tensor>(zd), 0);
             z_rows = ad::gather(out.lighting_code, 0, index);

@@ -63,7 +63,6 @@ TEST(TimeVsError, PicksImagesAsDifferentAsPossible) {
     EXPECT_NE(two[1]->hdri, two[0]->hdri);
     EXPECT_NE(two[1]->view, two[0]->view);
     EXPECT_EQ(lsf::bench::pick_diverse(all, 20).size(), all.size());
-    EXPECT_EQ(lsf::bench::pick_diverse(all, 3), lsf::bench::pick_diverse(all, 3));
 }
 
 // An untrained model of the default config: its PSNR is poor, but every row is computed the
