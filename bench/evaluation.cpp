@@ -132,10 +132,12 @@ MethodRow eval_neural(const Shader& shader, SceneCache& scenes, const std::vecto
         prepare_ms +=
             std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
         const Camera& cam = scenes.d.view(im.view).camera;
-        RenderResult r = shader.render(assets[im.asset], envs[im.hdri], cam, setup.render);  // warm
+        RenderOptions ro = setup.render;
+        ro.background = scenes.env(im.hdri).get();  // the references show the HDRI
+        RenderResult r = shader.render(assets[im.asset], envs[im.hdri], cam, ro);  // warm
         std::vector<double> ms;
         for (int k = 0; k < std::max(1, repeats); ++k) {
-            r = shader.render(assets[im.asset], envs[im.hdri], cam, setup.render);
+            r = shader.render(assets[im.asset], envs[im.hdri], cam, ro);
             ms.push_back(r.stats.total_ms);
         }
         lights += r.stats.lights;
@@ -147,6 +149,7 @@ MethodRow eval_neural(const Shader& shader, SceneCache& scenes, const std::vecto
     row.info = {{"mean_lights", lights / double(std::max<size_t>(1, images.size()))},
                 {"prepare_ms", prepare_ms},
                 {"exact_visibility", setup.render.exact_visibility},
+                {"antialias", setup.render.antialias},
                 {"last_frame_stats", last_stats}};  // where the time goes
     if (setup.skydome) row.info["skydome"] = setup.skydome->to_json();
     return row;
@@ -685,7 +688,7 @@ TimeVsErrorResult run_time_vs_error(const TimeVsErrorOptions& o) {
 
 std::vector<std::string> ablation_ids() {
     return {"thresholds", "paper_clip", "k_max_64", "k_max_128", "k_max_256", "exact_visibility",
-            "no_field", "field_kind", "no_subsurface", "shell"};
+            "antialias_1", "antialias_2", "no_field", "field_kind", "no_subsurface", "shell"};
 }
 
 json AblationResult::to_json() const {
@@ -746,6 +749,15 @@ AblationResult run_ablations(const AblationOptions& o) {
         s.render.exact_visibility = true;
         push(eval_neural(shader, scenes, images, s, o.repeats), "exact_visibility",
              "exact visibility (shadow rays)");
+    }
+    for (int n : {1, 2}) {
+        const std::string id = fmt::format("antialias_{}", n);
+        if (!want(id) || n == RenderOptions{}.antialias) continue;
+        NeuralSetup s;
+        s.render.antialias = n;
+        push(eval_neural(shader, scenes, images, s, o.repeats), id,
+             n == 1 ? std::string("pixel centres only (no antialiasing)")
+                    : fmt::format("{0} x {0} sub-pixel rays on edge pixels", n));
     }
     auto trained = [&](const std::string& id, const std::string& method,
                        const std::function<void(ModelConfig&)>& edit) {

@@ -28,6 +28,7 @@ struct Opts {
     std::string model, data, split = "test";
     bool json = false;
     bool exact_visibility = false;
+    int antialias = 3;
 };
 
 struct Acc {
@@ -54,9 +55,11 @@ int run(const Opts& o) {
 
     std::map<std::string, lsf::PreparedAsset> assets;
     std::map<std::string, lsf::PreparedEnvironment> envs;
+    std::map<std::string, lsf::EnvMap> maps;  // the background of each HDRI's renders
     double prepare_ms = 0.0;
     lsf::RenderOptions ro;
     ro.exact_visibility = o.exact_visibility;
+    ro.antialias = o.antialias;
     nlohmann::json rows = nlohmann::json::array();
     std::map<std::string, Acc> by_split;
     Acc all;
@@ -67,8 +70,11 @@ int run(const Opts& o) {
             assets[im->asset] = shader.prepare(lsf::load_asset(d.resolve(d.asset(im->asset).path)));
         if (!envs.count(im->hdri)) {
             const auto& h = d.hdri(im->hdri);
-            envs[im->hdri] = shader.prepare(lsf::EnvMap::load(d.resolve(h.path), h.rotation_deg));
+            maps[im->hdri] = lsf::EnvMap::load(d.resolve(h.path), h.rotation_deg);
+            envs[im->hdri] = shader.prepare(maps[im->hdri]);
         }
+        // The references show the HDRI where the pixel is not covered.
+        ro.background = &maps[im->hdri];
         prepare_ms += std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
         const lsf::RenderResult r =
             shader.render(assets[im->asset], envs[im->hdri], d.view(im->view).camera, ro);
@@ -140,6 +146,10 @@ lsf::cli::Registrar reg(
             ->default_val("test");
         app.add_flag("--exact-visibility", o->exact_visibility,
                      "Per-sample shadow rays instead of the visibility cache");
+        app.add_option("--antialias", o->antialias,
+                       "Sub-pixel rays per axis on silhouette and depth-edge pixels (1: centres only)")
+            ->default_val(3)
+            ->check(CLI::Range(1, 16));
         app.add_flag("--json", o->json, "Print one JSON object on stdout");
         return [o]() { return run(*o); };
     });

@@ -37,6 +37,8 @@ struct Opts {
     bool stats = false, json = false;
     bool exact_visibility = false, vertex_cache = false, no_cull = false,
          keep_opaque_subsurface = false;
+    int antialias = 3;
+    std::string background = "env";
 };
 
 double ms_since(std::chrono::steady_clock::time_point t0) {
@@ -85,6 +87,8 @@ int run(const Opts& o) {
     ro.exact_visibility = o.exact_visibility;
     ro.cull_lights = !o.no_cull;
     ro.opaque_skips_subsurface = !o.keep_opaque_subsurface;
+    ro.antialias = o.antialias;
+    if (o.background == "env") ro.background = &env;
     std::optional<lsf::PreparedVertexTerms> vt;
     double prep_vt_ms = 0.0;
     if (o.vertex_cache) {
@@ -172,6 +176,15 @@ lsf::cli::Registrar reg(
         app.add_flag("--no-cull", o->no_cull, "Evaluate every light for every sample (reference)");
         app.add_flag("--keep-opaque-subsurface", o->keep_opaque_subsurface,
                      "Keep learned scattering and shell samples for opaque materials");
+        app.add_option("--antialias", o->antialias,
+                       "Sub-pixel rays per axis on silhouette and depth-edge pixels (1: centres only)")
+            ->default_val(3)
+            ->check(CLI::Range(1, 16));
+        app.add_option("--background", o->background,
+                       "What rays that miss the asset see: env (the HDRI, as the path tracer shows "
+                       "it) or none (black, alpha = coverage)")
+            ->default_val("env")
+            ->check(CLI::IsMember({"env", "none"}));
         return [o]() { return run(*o); };
     });
 

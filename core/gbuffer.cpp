@@ -3,6 +3,8 @@
 #include "core/parallel.h"
 #include "core/raycast.h"
 
+#include <algorithm>
+#include <cmath>
 #include <vector>
 
 namespace lsf {
@@ -41,6 +43,112 @@ std::vector<GBufferSample> cast_primary(const Camera& camera, const RayScene& sc
     std::vector<GBufferSample> out;
     out.reserve(total);
     for (const auto& p : parts) out.insert(out.end(), p.begin(), p.end());
+    return out;
+}
+
+std::vector<uint8_t> edge_pixels(const Camera& camera, const std::vector<GBufferSample>& centre,
+                                 bool depth_edges) {
+    const int W = camera.width, H = camera.height;
+    // Centre distance per pixel, -1 for a miss.
+    std::vector<float> dist(size_t(W) * size_t(H), -1.0f);
+    for (const GBufferSample& g : centre)
+        dist[size_t(g.pixel)] = (g.position - camera.position).norm();
+    std::vector<uint8_t> edge(dist.size(), 0);
+    parallel_chunks(H, 16, [&](int64_t, int64_t y0, int64_t y1) {
+        for (int y = int(y0); y < int(y1); ++y)
+            for (int x = 0; x < W; ++x) {
+                const float d = dist[size_t(y) * W + x];
+                bool is_edge = false;
+                for (int dy = -1; dy <= 1 && !is_edge; ++dy)
+                    for (int dx = -1; dx <= 1 && !is_edge; ++dx) {
+                        const int u = x + dx, v = y + dy;
+                        if ((dx == 0 && dy == 0) || u < 0 || v < 0 || u >= W || v >= H) continue;
+                        const float e = dist[size_t(v) * W + u];
+                        if ((d < 0.0f) != (e < 0.0f)) is_edge = true;
+                        else if (depth_edges && d >= 0.0f && std::abs(d - e) > kDepthEdgeRelative * d)
+                            is_edge = true;
+                    }
+                edge[size_t(y) * W + x] = is_edge;
+            }
+    });
+    return edge;
+}
+
+PrimarySamples cast_primary_antialiased(const Camera& camera, const RayScene& scene, int n) {
+    if (n < 1) n = 1;
+    PrimarySamples out;
+    std::vector<GBufferSample> centre = cast_primary(camera, scene);
+    out.masked_pixels = int64_t(centre.size());
+    if (n == 1) {
+        out.weight.assign(centre.size(), 1.0f);
+        out.hits = std::move(centre);
+        return out;
+    }
+    const int W = camera.width;
+    const std::vector<uint8_t> edge = edge_pixels(camera, centre, /*depth_edges=*/true);
+    std::vector<int> edges;
+    for (size_t p = 0; p < edge.size(); ++p)
+        if (edge[p]) edges.push_back(int(p));
+    out.edge_pixels = int64_t(edges.size());
+
+    // Sub-pixel rays of the edge pixels, in parallel chunks joined in order.
+    const CameraBasis basis = camera.basis();
+    const int n2 = n * n;
+    const float w = 1.0f / float(n2);
+    constexpr int64_t kEdgeChunk = 256;
+    const int64_t E = int64_t(edges.size());
+    const int64_t chunks = (E + kEdgeChunk - 1) / kEdgeChunk;
+    std::vector<std::vector<GBufferSample>> hit_parts(static_cast<size_t>(chunks));
+    std::vector<std::vector<PrimarySamples::Miss>> miss_parts(static_cast<size_t>(chunks));
+    parallel_chunks(E, kEdgeChunk, [&](int64_t c, int64_t b, int64_t e) {
+        std::vector<Ray> rays(static_cast<size_t>((e - b) * n2));
+        for (int64_t i = b; i < e; ++i) {
+            const int p = edges[size_t(i)];
+            for (int s = 0; s < n2; ++s)
+                rays[size_t((i - b) * n2 + s)] = camera.generate_ray(
+                    basis, float(p % W) + (float(s % n) + 0.5f) / float(n),
+                    float(p / W) + (float(s / n) + 0.5f) / float(n));
+        }
+        std::vector<Hit> hits(rays.size());
+        scene.intersect_serial(rays, hits);
+        for (size_t k = 0; k < rays.size(); ++k) {
+            const int p = edges[size_t(b + int64_t(k) / n2)];
+            const Vec3f d = rays[k].d.normalized();
+            if (!hits[k].valid()) {
+                miss_parts[size_t(c)].push_back({p, d, w});
+                continue;
+            }
+            GBufferSample g;
+            g.pixel = p;
+            g.tri = hits[k].prim;
+            g.bary = hits[k].barycentrics();
+            g.position = rays[k].at(hits[k].t);
+            g.wo = -d;
+            hit_parts[size_t(c)].push_back(g);
+        }
+    });
+    std::vector<GBufferSample> sub;
+    for (const auto& part : hit_parts) sub.insert(sub.end(), part.begin(), part.end());
+    for (const auto& part : miss_parts) out.misses.insert(out.misses.end(), part.begin(), part.end());
+
+    // Merge: the centre hits of the other pixels and the edge pixels' sub-pixel hits, both in
+    // pixel order.
+    out.hits.reserve(centre.size() + sub.size());
+    out.weight.reserve(centre.size() + sub.size());
+    size_t j = 0;
+    for (const GBufferSample& g : centre) {
+        if (edge[size_t(g.pixel)]) continue;
+        while (j < sub.size() && sub[j].pixel < g.pixel) {
+            out.hits.push_back(sub[j++]);
+            out.weight.push_back(w);
+        }
+        out.hits.push_back(g);
+        out.weight.push_back(1.0f);
+    }
+    for (; j < sub.size(); ++j) {
+        out.hits.push_back(sub[j]);
+        out.weight.push_back(w);
+    }
     return out;
 }
 

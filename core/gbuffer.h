@@ -27,4 +27,35 @@ struct GBufferSample {
 // Casts camera.width x camera.height centre rays through `scene` in parallel.
 std::vector<GBufferSample> cast_primary(const Camera& camera, const RayScene& scene);
 
+// Antialiased primary visibility. A path tracer averages each pixel's area, so a silhouette pixel
+// mixes the surface with the background and a depth-edge pixel mixes two surfaces; shading the
+// centre alone misses both (up to ~1 dB of a 96 x 96 face's PSNR). Edge pixels are those whose
+// centre hit status differs from one of their 8 neighbours', or whose centre distance differs from
+// a neighbour's by more than kDepthEdgeRelative of it. Each is re-cast as n x n stratified
+// sub-pixel rays (offsets (i + 0.5) / n); every other pixel keeps its one centre ray.
+inline constexpr float kDepthEdgeRelative = 0.02f;
+
+struct PrimarySamples {
+    // The hits, in pixel order; an edge pixel's sub-pixel hits are consecutive.
+    std::vector<GBufferSample> hits;
+    std::vector<float> weight;  // per hit: its share of the pixel (1, or 1 / n^2)
+    struct Miss {
+        int pixel = 0;
+        Vec3f direction = Vec3f::Zero();  // unit ray direction (toward the scene)
+        float weight = 0.0f;
+    };
+    std::vector<Miss> misses;      // the sub-pixel rays of edge pixels that hit nothing
+    int64_t masked_pixels = 0;     // pixels whose centre ray hits (cast_primary's count)
+    int64_t edge_pixels = 0;       // pixels split into n x n rays
+};
+
+// Per pixel (row-major), 1 where the pixel is an edge pixel of cast_primary's `centre` samples:
+// silhouettes always, depth edges too when `depth_edges`.
+std::vector<uint8_t> edge_pixels(const Camera& camera, const std::vector<GBufferSample>& centre,
+                                 bool depth_edges);
+
+// n >= 1; n = 1 returns cast_primary's samples, all of weight 1. Deterministic for any thread
+// count.
+PrimarySamples cast_primary_antialiased(const Camera& camera, const RayScene& scene, int n);
+
 }  // namespace lsf

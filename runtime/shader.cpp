@@ -130,6 +130,8 @@ json RenderStats::to_json() const {
             {"pixels", pixels},
             {"samples_shaded", samples_shaded},
             {"pixels_skipped", pixels_skipped},
+            {"masked_pixels", masked_pixels},
+            {"edge_pixels", edge_pixels},
             {"samples_backfacing", samples_backfacing},
             {"nonfinite_samples", nonfinite_samples},
             {"lights", lights},
@@ -495,6 +497,9 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
     validate_camera(camera, "Shader::render", "camera");
     if (options.tile_rows < 1)
         fail("Shader::render", "options.tile_rows: expected >= 1, got {}", options.tile_rows);
+    if (options.antialias < 1 || options.antialias > 16)
+        fail("Shader::render", "options.antialias: expected 1 to 16 sub-pixel rays per axis, got {}",
+             options.antialias);
     const Impl& I = *impl_;
     const ModelConfig& cfg = I.config;
     const FeatureLayout& L = I.layout;
@@ -520,13 +525,20 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
     st.threads = tbb::this_task_arena::max_concurrency();
     st.simd = simd_isa_name(SimdIsa::Best);
 
-    // Primary visibility: only masked pixels are shaded.
+    // Primary visibility: only pixels a ray hits are shaded; edge pixels at sub-pixel points.
     auto t = Clock::now();
-    const std::vector<GBufferSample> px = cast_primary(camera, *A.scene);
+    const PrimarySamples primary = cast_primary_antialiased(camera, *A.scene, options.antialias);
+    const std::vector<GBufferSample>& px = primary.hits;
     st.primary_ms = ms_since(t);
     const int64_t N = int64_t(px.size());
     st.samples_shaded = N;
-    st.pixels_skipped = st.pixels - N;
+    st.masked_pixels = primary.masked_pixels;
+    st.edge_pixels = primary.edge_pixels;
+    int64_t covered = 0;
+    for (int64_t i = 0; i < N; ++i)
+        if (i == 0 || px[size_t(i)].pixel != px[size_t(i - 1)].pixel) ++covered;
+    st.pixels_skipped = st.pixels - covered;
+    std::vector<Vec3f> shaded(size_t(N), Vec3f::Zero());
 
     // The visible vertices' visibility-cache bits in the lights' order (a byte per block of
     // eight lights), so the light-sum kernel interpolates V without gathering cache bits.
@@ -738,11 +750,7 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
                 ++nonfinite;
                 Lo = Vec3f::Zero();
             }
-            float* p = img.pixels.data() + int64_t(g.pixel) * 4;
-            p[0] = Lo[0];
-            p[1] = Lo[1];
-            p[2] = Lo[2];
-            p[3] = 1.0f;
+            shaded[size_t(b + i)] = Lo;
         }
         ns_shading += ns_since(tp);
         n_backfacing += backfacing;
@@ -755,6 +763,42 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
         n_flops += flops;
     });
     st.tiles_ms = ms_since(t);
+
+    // Resolve: each pixel is the weighted sum of its samples (one, or the sub-pixel ones) and of
+    // its rays' background; alpha is the covered share.
+    if (options.background) {
+        const CameraBasis basis = camera.basis();
+        parallel_chunks(st.pixels, 4096, [&](int64_t, int64_t b, int64_t e) {
+            for (int64_t q = b; q < e; ++q) {
+                const Ray r = camera.generate_ray(basis, float(q % camera.width) + 0.5f,
+                                                  float(q / camera.width) + 0.5f);
+                const Vec3f Le = options.background->eval(r.d.normalized());
+                float* p = img.pixels.data() + q * 4;
+                for (int c = 0; c < 3; ++c) p[c] = Le[c];
+            }
+        });
+        // Pixels with a sample, and edge pixels, start from 0: their background comes from
+        // their sub-pixel misses.
+        for (const GBufferSample& g : px)
+            std::fill_n(img.pixels.data() + int64_t(g.pixel) * 4, 3, 0.0f);
+        for (const PrimarySamples::Miss& m : primary.misses)
+            std::fill_n(img.pixels.data() + int64_t(m.pixel) * 4, 3, 0.0f);
+        for (const PrimarySamples::Miss& m : primary.misses) {
+            const Vec3f Le = options.background->eval(m.direction);
+            float* p = img.pixels.data() + int64_t(m.pixel) * 4;
+            for (int c = 0; c < 3; ++c) p[c] += m.weight * Le[c];
+        }
+    }
+    for (int64_t i = 0; i < N; ++i) {
+        const float w = primary.weight[size_t(i)];
+        float* p = img.pixels.data() + int64_t(px[size_t(i)].pixel) * 4;
+        for (int c = 0; c < 3; ++c) p[c] += w * shaded[size_t(i)][c];
+        p[3] += w;
+    }
+    for (int64_t q = 0; q < st.pixels; ++q) {
+        float& a = img.pixels[size_t(q) * 4 + 3];
+        a = std::min(a, 1.0f);  // the sub-pixel weights sum to 1 up to rounding
+    }
     st.samples_backfacing = n_backfacing;
     st.nonfinite_samples = n_nonfinite;
     st.light_evaluations = n_eval;

@@ -51,6 +51,7 @@ json TrainConfig::to_json() const {
             {"loss", loss},
             {"loss_eps", loss_eps},
             {"transfer_l2", transfer_l2},
+            {"skip_silhouettes", skip_silhouettes},
             {"optimizer", optimizer.type},
             {"lr", optimizer.lr},
             {"beta1", optimizer.beta1},
@@ -82,7 +83,7 @@ TrainConfig TrainConfig::from_json(const json& j, const std::string& where) {
             fail(where + "." + key, "wrong type: {}", it->dump());
         }
     };
-    static const char* known[] = {"steps", "batch_rows", "seed", "loss", "loss_eps", "transfer_l2", "optimizer",
+    static const char* known[] = {"steps", "batch_rows", "seed", "loss", "loss_eps", "transfer_l2", "skip_silhouettes", "optimizer",
                                   "lr", "beta1", "beta2", "eps", "weight_decay", "grad_clip",
                                   "schedule", "min_lr", "warmup_steps", "step_size", "gamma",
                                   "val_interval", "checkpoint_interval", "preview_interval",
@@ -97,6 +98,7 @@ TrainConfig TrainConfig::from_json(const json& j, const std::string& where) {
     get("loss", c.loss);
     get("loss_eps", c.loss_eps);
     get("transfer_l2", c.transfer_l2);
+    get("skip_silhouettes", c.skip_silhouettes);
     get("optimizer", c.optimizer.type);
     get("lr", c.optimizer.lr);
     get("beta1", c.optimizer.beta1);
@@ -161,6 +163,7 @@ struct ViewData {  // one (asset, view)
     std::vector<GBufferSample> pixels;
     std::vector<float> rows;  // pixels x F
     std::vector<uint8_t> mask;
+    std::vector<uint32_t> train_pixels;  // indices into pixels the training batches draw from
 };
 
 struct ImageData {  // one dataset image
@@ -242,7 +245,7 @@ struct Trainer::Impl {
         if (train.empty()) fail(d.root.string(), "dataset has no training images");
         int64_t acc = 0;
         for (const auto& im : train) {
-            acc += int64_t(views[size_t(im.view)].pixels.size());
+            acc += int64_t(views[size_t(im.view)].train_pixels.size());
             train_prefix.push_back(acc);
         }
         if (acc == 0) fail(d.root.string(), "training images have no masked pixels");
@@ -283,6 +286,14 @@ struct Trainer::Impl {
                             v.rows.data() + i * F);
             v.mask[size_t(v.pixels[i].pixel)] = 1;
         }
+        const std::vector<uint8_t> silhouette = config.skip_silhouettes
+                                                    ? edge_pixels(v.camera, v.pixels, false)
+                                                    : std::vector<uint8_t>();
+        for (size_t i = 0; i < v.pixels.size(); ++i)
+            if (silhouette.empty() || !silhouette[size_t(v.pixels[i].pixel)])
+                v.train_pixels.push_back(uint32_t(i));
+        if (v.train_pixels.empty())  // a view that is all silhouette (tiny images): keep it all
+            for (size_t i = 0; i < v.pixels.size(); ++i) v.train_pixels.push_back(uint32_t(i));
         views.push_back(std::move(v));
         return view_index[{asset, view_id}] = int(views.size() - 1);
     }
@@ -327,7 +338,7 @@ struct Trainer::Impl {
             const size_t i = size_t(std::upper_bound(train_prefix.begin(), train_prefix.end(), g) -
                                     train_prefix.begin());
             const int64_t base = i == 0 ? 0 : train_prefix[i - 1];
-            const size_t px = size_t(g - base);
+            const size_t px = views[size_t(train[i].view)].train_pixels[size_t(g - base)];
             rows[size_t(r)] = sample_row(train[i], px);
             for (int k = 0; k < 3; ++k)
                 target[size_t(r) * 3 + size_t(k)] = train[i].target[px * 3 + size_t(k)];

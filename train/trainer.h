@@ -67,6 +67,11 @@ struct TrainConfig {
     // regression keeps the transfer small along the others, so a new HDRI's unseen components
     // get no correction instead of an arbitrary one. 1.0 measured best (bench/RESULTS.md).
     double transfer_l2 = 1.0;
+    // Leave silhouette pixels (a neighbour's centre ray misses) out of the training batches:
+    // their reference averages the surface with the background, which a pixel-centre sample
+    // cannot explain (the runtime antialiases them, RenderOptions::antialias). Off by default:
+    // on the demo dataset it lost 0.03-0.24 dB (bench/RESULTS.md, "Antialiasing").
+    bool skip_silhouettes = false;
     ModelConfig model;
 
     void validate(const std::string& where = "TrainConfig") const;

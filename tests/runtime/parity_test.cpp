@@ -47,7 +47,9 @@ void check_parity(const ModelConfig& cfg, const EnvMap& env, const std::string& 
     // Runtime side.
     const PreparedAsset pa = shader.prepare(scene->asset);
     const PreparedEnvironment pe = shader.prepare(env);
-    const RenderResult r = shader.render(pa, pe, test::fixture_camera(size));
+    RenderOptions centre_only;  // the trainer shades pixel centres
+    centre_only.antialias = 1;
+    const RenderResult r = shader.render(pa, pe, test::fixture_camera(size), centre_only);
     ASSERT_EQ(r.stats.samples_shaded, int64_t(rows.size()));
 
     double max_y = 0.0;

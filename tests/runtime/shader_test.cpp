@@ -155,7 +155,9 @@ TEST(Shader, VertexCacheApproximatesThePerSampleImage) {
 
 TEST(Shader, OnlyMaskedPixelsAreShaded) {
     Rig rig(test::tiny_config());
-    const RenderResult r = rig.render();
+    RenderOptions centre_only;
+    centre_only.antialias = 1;
+    const RenderResult r = rig.render(centre_only);
     int64_t masked = 0;
     for (int64_t p = 0; p < r.image.pixel_count(); ++p) {
         const float* v = r.image.pixels.data() + p * 4;
@@ -168,6 +170,64 @@ TEST(Shader, OnlyMaskedPixelsAreShaded) {
     EXPECT_EQ(r.stats.pixels_skipped + r.stats.samples_shaded, r.stats.pixels);
     EXPECT_GT(r.stats.pixels_skipped, 0);
     EXPECT_EQ(r.image.channel_names, (std::vector<std::string>{"R", "G", "B", "A"}));
+}
+
+// An edge pixel at antialias n is the mean of the n x n pixel centres of the same camera at n
+// times the resolution (the sub-pixel rays are exactly those rays), background included; every
+// other pixel is its centre sample.
+TEST(Shader, AntialiasingAveragesTheSubPixelRaysOfEdgePixels) {
+    Rig rig(test::tiny_config());
+    const EnvMap background = test::fixture_env();
+    constexpr int kSize = 16, kN = 3;
+    for (const EnvMap* bg : {static_cast<const EnvMap*>(nullptr), &background}) {
+        SCOPED_TRACE(bg ? "environment background" : "no background");
+        RenderOptions aa, centre, fine;
+        aa.antialias = kN;
+        centre.antialias = fine.antialias = 1;
+        aa.background = centre.background = fine.background = bg;
+        const RenderResult a = rig.render(aa, kSize);
+        const RenderResult c = rig.render(centre, kSize);
+        const RenderResult f = rig.render(fine, kSize * kN);
+        EXPECT_EQ(a.stats.masked_pixels, c.stats.samples_shaded);
+        ASSERT_GT(a.stats.edge_pixels, 0);
+        EXPECT_GT(a.stats.samples_shaded, c.stats.samples_shaded);
+        int64_t edges = 0, partial = 0;
+        for (int y = 0; y < kSize; ++y)
+            for (int x = 0; x < kSize; ++x) {
+                const float* pa = a.image.at(x, y);
+                const float* pc = c.image.at(x, y);
+                bool same = true;
+                for (int k = 0; k < 4; ++k) same = same && pa[k] == pc[k];
+                float box[4] = {0, 0, 0, 0};
+                for (int j = 0; j < kN; ++j)
+                    for (int i = 0; i < kN; ++i)
+                        for (int k = 0; k < 4; ++k)
+                            box[k] += f.image.at(x * kN + i, y * kN + j)[k] / float(kN * kN);
+                bool is_box = true;
+                for (int k = 0; k < 4; ++k)
+                    is_box = is_box && std::abs(pa[k] - box[k]) <= 1e-4f * (1.0f + std::abs(box[k]));
+                if (!same) {
+                    ++edges;
+                    EXPECT_TRUE(is_box) << "edge pixel " << x << "," << y << ": " << pa[0]
+                                        << " vs the fine mean " << box[0];
+                }
+                if (pa[3] > 0.0f && pa[3] < 1.0f) ++partial;
+                for (int k = 0; k < 4; ++k) EXPECT_TRUE(std::isfinite(pa[k]));
+            }
+        EXPECT_GT(edges, 0);
+        EXPECT_GT(partial, 0) << "silhouette pixels have fractional coverage";
+        EXPECT_LE(edges, a.stats.edge_pixels);
+    }
+    // Unmasked pixels show the background, with alpha 0.
+    RenderOptions shown;
+    shown.background = &background;
+    const RenderResult r = rig.render(shown, kSize);
+    const float* corner = r.image.at(0, 0);
+    EXPECT_EQ(corner[3], 0.0f);
+    EXPECT_GT(corner[0] + corner[1] + corner[2], 0.0f);
+    RenderOptions bad;
+    bad.antialias = 0;
+    EXPECT_THROW((void)rig.render(bad), Error);
 }
 
 TEST(Shader, NewCameraReusesPreparedStateWithoutChangingIt) {

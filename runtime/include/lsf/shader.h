@@ -5,11 +5,13 @@
 //   lsf::PreparedAsset asset = shader.prepare(lsf::load_asset("face.glb"));   // once per asset
 //   lsf::PreparedEnvironment env = shader.prepare(lsf::EnvMap::load("studio.exr"));  // per HDRI
 //   lsf::RenderResult r = shader.render(asset, env, camera);    // const, thread-safe
-//   lsf::write_exr("out.exr", r.image);                         // linear RGBA, alpha = mask
+//   lsf::write_exr("out.exr", r.image);                         // linear RGBA, alpha = coverage
 //
 // What render computes is exactly the trainer's forward (train/model.h, the function defined by
 // core/model_config.h and core/shading_model.h) on every masked pixel, with u = 0.5 shell
-// placement; the runtime tests hold it to 1e-4 relative of Model::forward.
+// placement; the runtime tests hold it to 1e-4 relative of Model::forward. With
+// RenderOptions::antialias > 1 (the default) the edge pixels average that function over
+// sub-pixel points instead.
 //
 // Prepared state. prepare(asset) builds the Embree scene, the per-vertex visibility cache (N =
 // the model's SkyDome candidates) and the per-vertex features; prepare(environment) builds the
@@ -20,7 +22,8 @@
 // RenderOptions::vertex_cache), reused across frames.
 //
 // Skips (reported in RenderStats::skipped), each exact unless marked:
-//   - only masked pixels (primary ray hits) are shaded; the rest stay (0, 0, 0, 0);
+//   - only pixels a primary ray hits are shaded; the rest stay (0, 0, 0, 0), or show
+//     RenderOptions::background (alpha 0);
 //   - per sample, lights below the horizon (surface and subsurface terms both 0) or with zero
 //     visibility are culled: the SIMD light-sum kernel (core/shading_light_sums.h) skips every
 //     block of eight lights that has no survivor, bit-identical to summing every light
@@ -79,6 +82,15 @@ struct RenderOptions {
     // `lsf bench runtime` reports its PSNR against the per-sample image.
     bool vertex_cache = true;
     int tile_rows = 512;  // samples per inference tile (GEMM rows), >= 1
+    // Antialiasing: silhouette and depth-edge pixels are shaded at antialias x antialias
+    // stratified sub-pixel points and averaged, as the path tracer averages a pixel's area
+    // (core/gbuffer.h cast_primary_antialiased); every other pixel is shaded at its centre.
+    // 1 = centre only, which is exactly the trainer's forward on every masked pixel.
+    int antialias = 3;
+    // What the rays that hit nothing see: null = nothing (RGB 0; alpha is the pixel's coverage),
+    // or this map (the HDRI the frame is lit by, as the path tracer shows it): unmasked pixels
+    // show it, and it fills the uncovered part of silhouette pixels. Not owned.
+    const EnvMap* background = nullptr;
 };
 
 // Wall-clock figures are milliseconds of the frame; the per-phase figures inside the tile loop
@@ -86,8 +98,10 @@ struct RenderOptions {
 struct RenderStats {
     int width = 0, height = 0;
     int64_t pixels = 0;              // width x height
-    int64_t samples_shaded = 0;      // masked pixels: one surface sample each
-    int64_t pixels_skipped = 0;      // unmasked pixels (no primary hit): not shaded
+    int64_t samples_shaded = 0;      // surface samples: one per masked pixel, plus sub-pixel ones
+    int64_t pixels_skipped = 0;      // pixels with no surface sample: not shaded
+    int64_t masked_pixels = 0;       // pixels whose centre ray hits the asset
+    int64_t edge_pixels = 0;         // pixels shaded at antialias^2 sub-pixel points
     int64_t samples_backfacing = 0;  // n . wo <= 0: Lo = 0, light loop skipped
     int64_t nonfinite_samples = 0;   // written as 0
     int lights = 0;                  // explicit SkyDome lights of the environment
