@@ -150,6 +150,7 @@ MethodRow eval_neural(const Shader& shader, SceneCache& scenes, const std::vecto
                 {"prepare_ms", prepare_ms},
                 {"exact_visibility", setup.render.exact_visibility},
                 {"antialias", setup.render.antialias},
+                {"antialias_all_pixels", setup.render.antialias_all_pixels},
                 {"last_frame_stats", last_stats}};  // where the time goes
     if (setup.skydome) row.info["skydome"] = setup.skydome->to_json();
     return row;
@@ -688,7 +689,7 @@ TimeVsErrorResult run_time_vs_error(const TimeVsErrorOptions& o) {
 
 std::vector<std::string> ablation_ids() {
     return {"thresholds", "paper_clip", "k_max_64", "k_max_128", "k_max_256", "exact_visibility",
-            "antialias_1", "antialias_2", "no_field", "field_kind", "no_subsurface", "shell"};
+            "antialias_1", "antialias_2", "antialias_all", "no_field", "field_kind", "no_subsurface", "shell"};
 }
 
 json AblationResult::to_json() const {
@@ -758,6 +759,12 @@ AblationResult run_ablations(const AblationOptions& o) {
         push(eval_neural(shader, scenes, images, s, o.repeats), id,
              n == 1 ? std::string("pixel centres only (no antialiasing)")
                     : fmt::format("{0} x {0} sub-pixel rays on edge pixels", n));
+    }
+    if (want("antialias_all")) {
+        NeuralSetup s;
+        s.render.antialias_all_pixels = true;
+        push(eval_neural(shader, scenes, images, s, o.repeats), "antialias_all",
+             fmt::format("every pixel supersampled ({0} x {0})", s.render.antialias));
     }
     auto trained = [&](const std::string& id, const std::string& method,
                        const std::function<void(ModelConfig&)>& edit) {

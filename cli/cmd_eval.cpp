@@ -29,6 +29,7 @@ struct Opts {
     bool json = false;
     bool exact_visibility = false;
     int antialias = 3;
+    bool antialias_all = false;
 };
 
 struct Acc {
@@ -60,6 +61,7 @@ int run(const Opts& o) {
     lsf::RenderOptions ro;
     ro.exact_visibility = o.exact_visibility;
     ro.antialias = o.antialias;
+    ro.antialias_all_pixels = o.antialias_all;
     nlohmann::json rows = nlohmann::json::array();
     std::map<std::string, Acc> by_split;
     Acc all;
@@ -150,6 +152,9 @@ lsf::cli::Registrar reg(
                        "Sub-pixel rays per axis on silhouette and depth-edge pixels (1: centres only)")
             ->default_val(3)
             ->check(CLI::Range(1, 16));
+        app.add_flag("--antialias-all", o->antialias_all,
+                     "Supersample every pixel with --antialias^2 rays, not only the edges "
+                     "(also averages sub-pixel texture detail; slower)");
         app.add_flag("--json", o->json, "Print one JSON object on stdout");
         return [o]() { return run(*o); };
     });

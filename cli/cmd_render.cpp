@@ -38,6 +38,7 @@ struct Opts {
     bool exact_visibility = false, vertex_cache = false, no_cull = false,
          keep_opaque_subsurface = false;
     int antialias = 3;
+    bool antialias_all = false;
     std::string background = "env";
 };
 
@@ -88,6 +89,7 @@ int run(const Opts& o) {
     ro.cull_lights = !o.no_cull;
     ro.opaque_skips_subsurface = !o.keep_opaque_subsurface;
     ro.antialias = o.antialias;
+    ro.antialias_all_pixels = o.antialias_all;
     if (o.background == "env") ro.background = &env;
     std::optional<lsf::PreparedVertexTerms> vt;
     double prep_vt_ms = 0.0;
@@ -180,6 +182,9 @@ lsf::cli::Registrar reg(
                        "Sub-pixel rays per axis on silhouette and depth-edge pixels (1: centres only)")
             ->default_val(3)
             ->check(CLI::Range(1, 16));
+        app.add_flag("--antialias-all", o->antialias_all,
+                     "Supersample every pixel with --antialias^2 rays, not only the edges "
+                     "(also averages sub-pixel texture detail; slower)");
         app.add_option("--background", o->background,
                        "What rays that miss the asset see: env (the HDRI, as the path tracer shows "
                        "it) or none (black, alpha = coverage)")

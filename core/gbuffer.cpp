@@ -74,7 +74,8 @@ std::vector<uint8_t> edge_pixels(const Camera& camera, const std::vector<GBuffer
     return edge;
 }
 
-PrimarySamples cast_primary_antialiased(const Camera& camera, const RayScene& scene, int n) {
+PrimarySamples cast_primary_antialiased(const Camera& camera, const RayScene& scene, int n,
+                                        bool all_pixels) {
     if (n < 1) n = 1;
     PrimarySamples out;
     std::vector<GBufferSample> centre = cast_primary(camera, scene);
@@ -85,7 +86,9 @@ PrimarySamples cast_primary_antialiased(const Camera& camera, const RayScene& sc
         return out;
     }
     const int W = camera.width;
-    const std::vector<uint8_t> edge = edge_pixels(camera, centre, /*depth_edges=*/true);
+    std::vector<uint8_t> edge = edge_pixels(camera, centre, /*depth_edges=*/true);
+    if (all_pixels)
+        for (const GBufferSample& g : centre) edge[size_t(g.pixel)] = 1;
     std::vector<int> edges;
     for (size_t p = 0; p < edge.size(); ++p)
         if (edge[p]) edges.push_back(int(p));

@@ -46,7 +46,7 @@ struct PrimarySamples {
     };
     std::vector<Miss> misses;      // the sub-pixel rays of edge pixels that hit nothing
     int64_t masked_pixels = 0;     // pixels whose centre ray hits (cast_primary's count)
-    int64_t edge_pixels = 0;       // pixels split into n x n rays
+    int64_t edge_pixels = 0;       // pixels split into n x n rays (edges, or all with all_pixels)
 };
 
 // Per pixel (row-major), 1 where the pixel is an edge pixel of cast_primary's `centre` samples:
@@ -54,8 +54,10 @@ struct PrimarySamples {
 std::vector<uint8_t> edge_pixels(const Camera& camera, const std::vector<GBufferSample>& centre,
                                  bool depth_edges);
 
-// n >= 1; n = 1 returns cast_primary's samples, all of weight 1. Deterministic for any thread
-// count.
-PrimarySamples cast_primary_antialiased(const Camera& camera, const RayScene& scene, int n);
+// n >= 1; n = 1 returns cast_primary's samples, all of weight 1. `all_pixels` splits every
+// masked pixel too (full supersampling: it also averages texture and normal-map detail finer
+// than a pixel, as the path tracer does). Deterministic for any thread count.
+PrimarySamples cast_primary_antialiased(const Camera& camera, const RayScene& scene, int n,
+                                        bool all_pixels = false);
 
 }  // namespace lsf

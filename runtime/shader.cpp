@@ -527,7 +527,8 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
 
     // Primary visibility: only pixels a ray hits are shaded; edge pixels at sub-pixel points.
     auto t = Clock::now();
-    const PrimarySamples primary = cast_primary_antialiased(camera, *A.scene, options.antialias);
+    const PrimarySamples primary = cast_primary_antialiased(camera, *A.scene, options.antialias,
+                                                            options.antialias_all_pixels);
     const std::vector<GBufferSample>& px = primary.hits;
     st.primary_ms = ms_since(t);
     const int64_t N = int64_t(px.size());

@@ -107,6 +107,13 @@ TEST(CastPrimaryAntialiased, CentreOnlyIsCastPrimaryAndSubPixelWeightsSumToOne) 
             if (s.weight[i] < 1.0f && weight[s.hits[i].pixel] > 0) ++partial;
         EXPECT_GT(partial, 0);
         EXPECT_FALSE(s.misses.empty()) << "silhouette pixels have sub-pixel rays that miss";
+
+        const PrimarySamples all = cast_primary_antialiased(cam, scene, n, /*all_pixels=*/true);
+        std::map<int, int> all_rays;
+        for (const GBufferSample& g : all.hits) ++all_rays[g.pixel];
+        for (const PrimarySamples::Miss& m : all.misses) ++all_rays[m.pixel];
+        for (const GBufferSample& g : centre) EXPECT_EQ(all_rays[g.pixel], n * n) << g.pixel;
+        EXPECT_GT(all.hits.size(), s.hits.size());
     }
 }
 

@@ -217,6 +217,26 @@ TEST(Shader, AntialiasingAveragesTheSubPixelRaysOfEdgePixels) {
         EXPECT_GT(edges, 0);
         EXPECT_GT(partial, 0) << "silhouette pixels have fractional coverage";
         EXPECT_LE(edges, a.stats.edge_pixels);
+
+        // Supersampling every pixel: the whole frame is the fine frame's box average.
+        RenderOptions all = aa;
+        all.antialias_all_pixels = true;
+        const RenderResult s = rig.render(all, kSize);
+        EXPECT_GE(s.stats.edge_pixels, s.stats.masked_pixels);  // + unmasked edge pixels
+        int64_t covered = 0;
+        for (int y = 0; y < kSize; ++y)
+            for (int x = 0; x < kSize; ++x)
+                for (int k = 3; k >= 0; --k) {  // alpha first: covered pixels only
+                    float box = 0.0f;
+                    for (int j = 0; j < kN; ++j)
+                        for (int i = 0; i < kN; ++i)
+                            box += f.image.at(x * kN + i, y * kN + j)[k] / float(kN * kN);
+                    if (k == 3 && box == 0.0f) break;  // background only: shown at the centre
+                    covered += k == 3;
+                    EXPECT_NEAR(s.image.at(x, y)[k], box, 1e-4f * (1.0f + std::abs(box)))
+                        << x << "," << y << " channel " << k;
+                }
+        EXPECT_GT(covered, s.stats.masked_pixels / 2);
     }
     // Unmasked pixels show the background, with alpha 0.
     RenderOptions shown;
