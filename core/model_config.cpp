@@ -156,7 +156,8 @@ json ModelConfig::to_json() const {
               {"learned_gain", terms.learned_gain},
               {"signed_field", terms.signed_field},
               {"transfer_field", terms.transfer_field},
-              {"transfer_residual", terms.transfer_residual}}},
+              {"transfer_residual", terms.transfer_residual},
+              {"transmission", terms.transmission}}},
             {"encoder", enc},
             {"material", net_to_json(material)},
             {"field", net_to_json(field)},
@@ -181,6 +182,8 @@ ModelConfig ModelConfig::from_json(const json& j, const std::string& where) {
                  v->dump());
         // Version 2 had no transfer field: its files mean the code field.
         if (v->get<int64_t>() < 3) c.terms.transfer_field = c.terms.transfer_residual = false;
+        // Version 3 had no transmission term.
+        if (v->get<int64_t>() < 4) c.terms.transmission = false;
     }
     if (const json* v = r.get("seed")) {
         if (!v->is_number_unsigned() && !(v->is_number_integer() && v->get<int64_t>() >= 0))
@@ -208,6 +211,7 @@ ModelConfig ModelConfig::from_json(const json& j, const std::string& where) {
         t.boolean("signed_field", c.terms.signed_field);
         t.boolean("transfer_field", c.terms.transfer_field);
         t.boolean("transfer_residual", c.terms.transfer_residual);
+        t.boolean("transmission", c.terms.transmission);
         t.finish();
     }
     if (const json* v = r.get("encoder"))

@@ -43,9 +43,10 @@
 //   sigma = softplus(x) = log(1 + e^x)         width >= 0 of the scattering cosine
 //   rf    = exp(roughness_log_range * tanh(x)) roughness factor in e^[-r, r]; rf(0) = 1
 //   gamma = exp(gain_log_range * tanh(x))      diffuse gain in e^[-g, g]; gamma(0) = 1
+//   tau   = sigmoid(x)                         transmittance in (0, 1) of thin parts (RGB)
 //   field = x * E                              E: the lighting's energy normaliser
 // Disabled outputs take the physical defaults s = 1, sigma = 0 (Lambert cosine), rf = 1,
-// gamma = 1.
+// gamma = 1, tau = 0.
 //
 // Shell samples (DESIGN.md section 5, "composite several samples ... in a thin shell below the
 // surface"): S = shell.samples field samples per shading sample. Sample 0 is the surface point;
@@ -140,9 +141,14 @@ struct ModelTerms {
     // of the residual SH only (ignored without transfer_field); false: the code field.
     bool transfer_field = true;
     bool transfer_residual = true;
+    // Light through thin parts (core/transmission.h): T_o albedo tau B with a learned
+    // per-channel transmittance tau (material net head); needs the back-visibility cache.
+    bool transmission = true;
     bool operator==(const ModelTerms&) const = default;
 
-    ShadeTerms shade_terms() const { return {surface, subsurface, residual, field, signed_field}; }
+    ShadeTerms shade_terms() const {
+        return {surface, subsurface, residual, field, signed_field, transmission};
+    }
 };
 
 struct PositionEncodingConfig {
@@ -169,8 +175,9 @@ struct HeadConfig {
 
 struct ModelConfig {
     // 2: diffuse gain head, signed field, outer clamp; 3: the transfer field of the residual SH
-    // is the default (a version-2 file reads as the code field it was).
-    static constexpr int kVersion = 3;
+    // is the default (a version-2 file reads as the code field it was); 4: the transmission
+    // term (a version-3 file reads without it).
+    static constexpr int kVersion = 4;
     uint64_t seed = 1;                  // weight initialisation
     FeatureSettings features;
     LightingSettings lighting;
@@ -196,7 +203,8 @@ struct ModelConfig {
     bool has_field() const { return terms.field; }
     int material_outputs() const {
         return (terms.learned_specular ? 1 : 0) + (terms.learned_scattering ? 3 : 0) +
-               (terms.roughness_correction ? 1 : 0) + (terms.learned_gain ? 3 : 0);
+               (terms.roughness_correction ? 1 : 0) + (terms.learned_gain ? 3 : 0) +
+               (terms.transmission ? 3 : 0);
     }
     bool has_material() const { return material_outputs() > 0; }
     int feature_width() const { return feature_count(features); }
@@ -238,6 +246,7 @@ struct MaterialValues {
     Vec3<T> sigma = Vec3<T>(T(0), T(0), T(0));
     T roughness_factor = T(1);
     Vec3<T> diffuse_gain = Vec3<T>(T(1), T(1), T(1));
+    Vec3<T> transmittance = Vec3<T>(T(0), T(0), T(0));
 };
 
 // raw: the material net's material_outputs() numbers (may be null when there are none).
@@ -256,6 +265,9 @@ inline MaterialValues<T> material_heads(const ModelConfig& cfg, const T* raw) {
     if (cfg.terms.learned_gain)
         for (int c = 0; c < 3; ++c)
             m.diffuse_gain[c] = exp(T(cfg.heads.gain_log_range) * tanh(raw[i++]));
+    if (cfg.terms.transmission)
+        for (int c = 0; c < 3; ++c)
+            m.transmittance[c] = apply_activation(Activation::Sigmoid, raw[i++]);
     return m;
 }
 
@@ -267,6 +279,7 @@ inline void set_material(ShadeInputs<T>& in, const MaterialValues<T>& m) {
     in.sigma = m.sigma;
     in.roughness_factor = m.roughness_factor;
     in.diffuse_gain = m.diffuse_gain;
+    in.transmittance = m.transmittance;
 }
 
 // ---- Pooling, position encoding, shell --------------------------------------------------------

@@ -7,6 +7,7 @@
 #include "core/raycast.h"
 #include "core/shading_light_sums.h"
 #include "core/shading_model.h"
+#include "core/transmission.h"
 #include "core/visibility.h"
 #include "lsf/frozen_network.h"
 
@@ -53,7 +54,8 @@ struct PreparedAsset::State {
     VisibilityCache cache;
     AssetFeatures features;  // features.visibility points at `cache` (State never moves)
     bool opaque = false;
-    double scene_ms = 0, visibility_ms = 0, features_ms = 0;
+    VisibilityCache back;  // back-visibility cache of the transmission term (with the term only)
+    double scene_ms = 0, visibility_ms = 0, features_ms = 0, back_ms = 0;
 };
 
 struct PreparedEnvironment::State {
@@ -93,6 +95,7 @@ json PreparedAsset::stats() const {
             {"visibility_candidates", s.cache.candidates()},
             {"scene_ms", s.scene_ms},
             {"visibility_ms", s.visibility_ms},
+            {"back_visibility_ms", s.back_ms},
             {"features_ms", s.features_ms}};
 }
 
@@ -241,6 +244,12 @@ PreparedAsset Shader::prepare(std::shared_ptr<const Asset> asset) const {
     t = Clock::now();
     s->features = prepare_asset_features(*s->asset, *s->scene, s->cache, impl_->config.features);
     s->features_ms = ms_since(t);
+    if (impl_->config.terms.transmission) {
+        t = Clock::now();
+        s->back = build_back_visibility_cache(*s->scene, s->asset->mesh,
+                                              impl_->config.skydome.candidates);
+        s->back_ms = ms_since(t);
+    }
     PreparedAsset out;
     out.state_ = std::move(s);
     return out;
@@ -569,6 +578,11 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
     st.light_bits_ms = ms_since(t);
 
     const bool opaque_skip = A.opaque && options.opaque_skips_subsurface;
+    // The transmission term's per-vertex back irradiance for this environment (thin vertices
+    // only; core/transmission.h). Opaque materials transmit nothing.
+    const bool transmission = cfg.terms.transmission && !opaque_skip;
+    std::vector<Vec3f> back;
+    if (transmission) back = back_irradiance(A.back, E.lighting.lights);
     const bool has_field = !I.field.empty();
     const int S = has_field ? (opaque_skip ? 1 : cfg.shell.samples) : 0;
     const int mo = cfg.material_outputs();
@@ -585,8 +599,10 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
     if (!terms.residual) st.skipped.push_back("residual SH (not in the model)");
     if (!terms.field) st.skipped.push_back("light sampling field and encoder (not in the model)");
     if (mo == 0) st.skipped.push_back("material network (not in the model)");
+    if (!terms.transmission) st.skipped.push_back("transmission term (not in the model)");
     if (opaque_skip) {
         st.skipped.push_back("subsurface scattering width (opaque material: sigma = 0)");
+        if (terms.transmission) st.skipped.push_back("transmission (opaque material)");
         if (cfg.shell.samples > 1 && has_field)
             st.skipped.push_back("shell field samples (opaque material)");
     }
@@ -676,11 +692,13 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
                 material_heads(cfg, raw.empty() ? nullptr : raw.data() + size_t(i) * mo);
             set_material(si, mv);
             if (opaque_skip) si.sigma = Vec3f::Zero();
+            const Vec3i tri = mesh.triangles[size_t(g.tri)];
+            if (transmission) si.back = interpolate_back(back, tri, g.bary);
             si.field_sh = has_field ? field_sh.data() + size_t(i) * S * kFieldShCount : nullptr;
             si.field_samples = std::max(S, 1);
             si.residual = &lights.residual;
             si.terms = shade_terms;
-            const Vec3i tri = mesh.triangles[size_t(g.tri)];
+            si.terms.transmission = transmission;
             Vec3f D = Vec3f::Zero();  // the vertex-cached direct subsurface irradiance
             if (vt_direct) {
                 si.terms.subsurface = false;  // the kernel sums the surface term only

@@ -62,6 +62,7 @@ struct Batch {
     std::vector<int32_t> lighting;  // [N] index into `lightings`
     std::vector<std::shared_ptr<const PreparedLighting>> lightings;
     ad::Tensor shell_jitter;  // [N, S - 1] heap f64 in [0, 1), or undefined (u = 0.5)
+    std::vector<Vec3f> back;  // [N] back-side irradiance B (core/transmission.h), or empty (0)
 
     int64_t rows() const { return features.defined() ? features.dim(0) : 0; }
 };
@@ -73,6 +74,9 @@ struct SampleRow {
     Vec3i tri = Vec3i::Zero();                    // the triangle's vertex indices
     Vec3f bary = Vec3f(1.0f, 0.0f, 0.0f);
     int lighting = 0;  // index into the lightings passed to make_batch
+    // The asset's per-vertex back-side irradiance for this row's lighting (core/transmission.h
+    // back_irradiance), or null: B = 0.
+    const std::vector<Vec3f>* back = nullptr;
 };
 
 // Gathers rows into a Batch (features converted to `dtype`, visibility interpolated for the
@@ -87,7 +91,8 @@ void fill_shell_jitter(Batch& batch, const ModelConfig& config, ad::Rng& rng);
 // Everything forward computes, for tests, AOVs and debugging (tape tensors of the step).
 struct ModelOutputs {
     ad::Tensor rgb;            // [N, 3]
-    ad::Tensor material;       // [N, 5] s, sigma RGB, rf (constants where disabled)
+    ad::Tensor material;       // [N, 11] s, sigma RGB, rf, gamma RGB, tau RGB (constants where
+                               // disabled)
     ad::Tensor field;          // [N, S * 12] raw field SH (before the E scale); zeros if off
     ad::Tensor transfer;       // [N, S * 36] a transfer field's outputs t; undefined otherwise
     ad::Tensor lighting_code;  // [L, code_width] or undefined without the field

@@ -40,6 +40,9 @@ void load_row(const ShadingOpConfig& cfg, int64_t r, const T* material, const T*
     v.in.sigma = Vec3<T>(m[1], m[2], m[3]);
     v.in.roughness_factor = m[4];
     v.in.diffuse_gain = Vec3<T>(m[5], m[6], m[7]);
+    v.in.transmittance = Vec3<T>(m[8], m[9], m[10]);
+    v.in.back = cfg.row_back.empty() ? Vec3<T>(T(0), T(0), T(0))
+                                     : cfg.row_back[size_t(r)].template cast<T>();
     v.E = T(P.field_scale());
     const T* f = field + r * S * kFieldShCount;
     for (int i = 0; i < S * kFieldShCount; ++i) v.field_scaled[size_t(i)] = f[i] * v.E;
@@ -65,6 +68,9 @@ ShadingOp::ShadingOp(ShadingOpConfig config) : config_(std::move(config)) {
             fail("lsf_shade: row ", r, " has lighting index ", l, "; expected 0 .. ",
                  int64_t(config_.lightings.size()) - 1);
     }
+    if (!config_.row_back.empty() && config_.row_back.size() != config_.row_lighting.size())
+        fail("lsf_shade: ", config_.row_back.size(), " back irradiances for ",
+             config_.row_lighting.size(), " rows");
     if (config_.layout.wo < 0 || config_.layout.roughness < 0 || config_.layout.ior < 0)
         fail("lsf_shade: the feature layout lacks wo / roughness / ior columns");
 }
@@ -78,7 +84,7 @@ std::vector<ad::OutputSpec> ShadingOp::output_specs(std::span<const ad::TensorVi
     const int S = config_.field_samples;
     if (mat.shape != ad::Shape{N, kMaterialValues})
         fail("lsf_shade: material is ", mat.shape.str(), "; expected [", N, ", ", kMaterialValues,
-             "] (s, sigma RGB, rf)");
+             "] (s, sigma RGB, rf, gamma RGB, tau RGB)");
     if (field.shape != ad::Shape{N, int64_t(S) * kFieldShCount})
         fail("lsf_shade: field is ", field.shape.str(), "; expected [", N, ", ", S * kFieldShCount,
              "]");
@@ -155,6 +161,7 @@ void ShadingOp::vjp(ad::BackwardContext& ctx) const {
                     gm[3] += g.sigma[2];
                     gm[4] += g.roughness_factor;
                     for (int c = 0; c < 3; ++c) gm[5 + c] += g.diffuse_gain[c];
+                    for (int c = 0; c < 3; ++c) gm[8 + c] += g.transmittance[c];
                 }
                 if (gfield) {
                     // field_scaled = raw * E: d raw = d scaled * E.

@@ -4,7 +4,7 @@
 // chunks (lsf::ad::parallel_chunks), so results are bit-identical for any thread count.
 //
 // Inputs (N rows; F = layout.count; S = field_samples; K >= the largest light count):
-//   0 material    [N, 5]      s, sigma_R, sigma_G, sigma_B, rf (after the heads,
+//   0 material    [N, 11]     s, sigma RGB, rf, gamma RGB, tau RGB (after the heads,
 //                             core/model_config.h); tracked or constant, f32 or f64
 //   1 field       [N, S * 12] raw field SH (layout of core/shading_model.h), NOT yet scaled:
 //                             the op multiplies row r by E of its lighting; same dtype as 0
@@ -30,7 +30,7 @@
 
 namespace lsf::train {
 
-inline constexpr int kMaterialValues = 8;  // s, sigma RGB, rf, gamma RGB
+inline constexpr int kMaterialValues = 11;  // s, sigma RGB, rf, gamma RGB, tau RGB
 
 struct ShadingOpConfig {
     FeatureLayout layout;
@@ -39,6 +39,9 @@ struct ShadingOpConfig {
     // Lightings of the batch (not owned: keep them alive for the step) and each row's index.
     std::vector<const PreparedLighting*> lightings;
     std::vector<int32_t> row_lighting;
+    // Per row, the back-side irradiance B of the transmission term (core/transmission.h); empty:
+    // 0 for every row.
+    std::vector<Vec3f> row_back;
 };
 
 class ShadingOp final : public ad::CustomOp {

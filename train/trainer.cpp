@@ -7,6 +7,7 @@
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/gbuffer.h"
+#include "core/transmission.h"
 #include "core/log.h"
 #include "core/metrics.h"
 #include "core/raycast.h"
@@ -154,6 +155,7 @@ struct AssetData {
     Asset asset;
     std::unique_ptr<RayScene> scene;
     VisibilityCache cache;
+    VisibilityCache back;  // back-visibility cache (core/transmission.h), with the term only
     AssetFeatures features;
 };
 
@@ -171,6 +173,7 @@ struct ImageData {  // one dataset image
     int view = 0;     // into views
     int lighting = 0; // into lightings
     Image reference;
+    const std::vector<Vec3f>* back = nullptr;  // per-vertex B of (asset, lighting), or null
     std::vector<float> target;  // pixels x 3, exposed
     float exposure = 1.0f;
 };
@@ -231,6 +234,7 @@ struct Trainer::Impl {
     std::vector<int64_t> train_prefix;  // cumulative masked pixels of train images
     std::map<std::string, int> asset_index, hdri_index;
     std::map<std::pair<int, std::string>, int> view_index;
+    std::map<std::pair<int, int>, std::vector<Vec3f>> backs;  // (asset, lighting) -> per-vertex B
 
     Impl(const data::Dataset& d, const TrainConfig& c)
         : dataset(d), config(c), model(c.model), rng(c.seed) {
@@ -257,6 +261,9 @@ struct Trainer::Impl {
         a->asset = load_asset(dataset.resolve(dataset.asset(id).path));
         a->scene = std::make_unique<RayScene>(a->asset.mesh);
         a->cache = build_visibility_cache(*a->scene, a->asset.mesh, config.model.skydome.candidates);
+        if (config.model.terms.transmission)
+            a->back = build_back_visibility_cache(*a->scene, a->asset.mesh,
+                                                  config.model.skydome.candidates);
         a->features = prepare_asset_features(a->asset, *a->scene, a->cache, config.model.features);
         assets.push_back(std::move(a));
         return asset_index[id] = int(assets.size() - 1);
@@ -305,6 +312,15 @@ struct Trainer::Impl {
         const int asset = get_asset(im.asset);
         d.lighting = get_lighting(im.hdri);
         d.view = get_view(asset, im.view);
+        if (config.model.terms.transmission) {
+            auto key = std::make_pair(asset, d.lighting);
+            auto it = backs.find(key);
+            if (it == backs.end())
+                it = backs.emplace(key, back_irradiance(assets[size_t(asset)]->back,
+                                                        lightings[size_t(d.lighting)]->lights))
+                         .first;
+            d.back = &it->second;
+        }
         d.reference = load_image(dataset.resolve(im.path));
         const ViewData& v = views[size_t(d.view)];
         if (d.reference.width != v.camera.width || d.reference.height != v.camera.height)
@@ -325,7 +341,7 @@ struct Trainer::Impl {
         const AssetData& a = *assets[size_t(v.asset)];
         const GBufferSample& g = v.pixels[pixel];
         return {v.rows.data() + pixel * size_t(a.features.layout.count), &a.cache,
-                a.asset.mesh.triangles[size_t(g.tri)], g.bary, im.lighting};
+                a.asset.mesh.triangles[size_t(g.tri)], g.bary, im.lighting, im.back};
     }
 
     // One optimisation step; returns the loss (NaN when the step was skipped).

@@ -17,7 +17,7 @@ namespace lsf {
 namespace {
 
 constexpr int kS = 2;                               // field samples in the gradient tests
-constexpr int kMat = 8;                             // s, sigma x3, rf, gamma x3
+constexpr int kMat = 11;                            // s, sigma x3, rf, gamma x3, tau x3
 constexpr int kParams = kMat + kS * kFieldShCount;  // ... then the field
 
 // Derivatives in double agree with a forward-mode Jet to rounding: the VJP and the Jet evaluate
@@ -62,6 +62,7 @@ std::vector<double> default_theta(uint32_t seed) {
     t[3] = 1.4 + 0.2 * u(rng);  // sigma B > 1: the other branch of N(w)
     t[4] = 0.9 + 0.2 * u(rng);
     for (int c = 0; c < 3; ++c) t[size_t(5 + c)] = 1.0 + 0.3 * u(rng);  // gamma
+    for (int c = 0; c < 3; ++c) t[size_t(8 + c)] = 0.5 + 0.3 * u(rng);  // tau
     for (int i = kMat; i < kParams; ++i) t[size_t(i)] = 0.4 * u(rng);
     for (int j = 0; j < kS; ++j)  // mostly positive E in every channel
         for (int c = 0; c < 3; ++c) t[size_t(kMat + j * kFieldShCount + c)] += 1.5;
@@ -80,6 +81,8 @@ ShadeInputs<T> make_inputs(const Scene& sc, const std::vector<T>& theta) {
     in.sigma = Vec3<T>(theta[1], theta[2], theta[3]);
     in.roughness_factor = theta[4];
     in.diffuse_gain = Vec3<T>(theta[5], theta[6], theta[7]);
+    in.transmittance = Vec3<T>(theta[8], theta[9], theta[10]);
+    in.back = Vec3<T>(T(0.9), T(0.4), T(0.2));  // light through the sample's thin part
     in.field_sh = theta.data() + kMat;
     in.field_samples = kS;
     in.visibility = sc.V.data();
@@ -101,6 +104,7 @@ std::vector<double> vjp(const Scene& sc, const std::vector<double>& theta, const
     g[3] = grads.sigma[2];
     g[4] = grads.roughness_factor;
     for (int c = 0; c < 3; ++c) g[size_t(5 + c)] = grads.diffuse_gain[c];
+    for (int c = 0; c < 3; ++c) g[size_t(8 + c)] = grads.transmittance[c];
     return g;
 }
 
@@ -160,8 +164,9 @@ TEST(ShadingModel, VjpPerTermMatchesJet) {
     std::vector<J> tj(kParams);
     for (int i = 0; i < kParams; ++i) tj[size_t(i)] = J(theta[size_t(i)], i);
     const Vec3d dLo(1.0, 0.5, 0.25);
-    for (int term = 0; term < 4; ++term) {
+    for (int term = 0; term < 5; ++term) {
         ShadeTerms t{term == 0, term == 1, term == 2, term == 3};
+        t.transmission = term == 4;
         ShadeInputs<J> in = make_inputs(sc, tj);
         in.terms = t;
         const Vec3<J> Lo = shade_sample(in, sc.view());
@@ -193,7 +198,7 @@ TEST(ShadingModel, PerLightSumIsShadeSurfaceDirect) {
     const Scene sc = random_scene(50, 5);
     std::vector<double> theta = default_theta(5);
     ShadeInputs<double> in = make_inputs(sc, theta);
-    in.terms.residual = in.terms.field = false;
+    in.terms.residual = in.terms.field = in.terms.transmission = false;
     in.diffuse_gain = Vec3d(1, 1, 1);  // the kernel has no gain
     const Vec3d Lo = shade_sample(in, sc.view());
     shading::SurfaceSample<double> s{
@@ -214,15 +219,23 @@ TEST(ShadingModel, TermFlagsSelectTerms) {
     ShadeInputs<double> in = make_inputs(sc, theta);
     const Vec3d all = shade_sample(in, sc.view());
     Vec3d sum = Vec3d::Zero();
-    for (int term = 0; term < 4; ++term) {
+    for (int term = 0; term < 5; ++term) {
         in.terms = ShadeTerms{term == 0, term == 1, term == 2, term == 3};
+        in.terms.transmission = term == 4;
         const Vec3d one = shade_sample(in, sc.view());
         EXPECT_GT(one.minCoeff(), 0.0) << "term " << term << " alone contributes nothing";
         sum += one;
+        if (term == 4) {  // transmission alone: T_o albedo tau B
+            const double T_o = (1.0 - shading::fresnel_dielectric(in.n.dot(in.wo), 1.4)) / kPi;
+            for (int c = 0; c < 3; ++c)
+                expect_close(T_o * in.albedo[c] * in.transmittance[c] * in.back[c], one[c], 1e-12,
+                             "transmission");
+        }
     }
     for (int c = 0; c < 3; ++c) expect_close(all[c], sum[c], 1e-12, "sum of terms");
     // Surface alone is grey (s f_GGX does not depend on the albedo) up to the light colours.
     in.terms = ShadeTerms{false, false, false, false};
+    in.terms.transmission = false;
     EXPECT_EQ(shade_sample(in, sc.view()), Vec3d::Zero());
 }
 
@@ -286,7 +299,9 @@ TEST(ShadingModel, ScaleEquivariance) {
         for (Vec3f& r : s2.residual) r *= k;
         std::vector<float> t2 = theta;
         for (int i = kMat; i < kParams; ++i) t2[size_t(i)] *= k;  // the field only
-        const Vec3f scaled = shade_sample(make_inputs(s2, t2), s2.view());
+        ShadeInputs<float> in2 = make_inputs(s2, t2);
+        in2.back *= k;  // B is light too
+        const Vec3f scaled = shade_sample(in2, s2.view());
         for (int c = 0; c < 3; ++c)
             EXPECT_NEAR(scaled[c] / k, base[c], kScaleRelTol * base[c]) << "k " << k;
     }

@@ -3,6 +3,7 @@
 // the function (shell samples, position encoding, direct code, terms, activations).
 #include "autodiff/tape.h"
 #include "core/error.h"
+#include "core/transmission.h"
 #include "runtime_fixtures.h"
 
 #include <gtest/gtest.h>
@@ -23,21 +24,33 @@ constexpr double kParityRelTol = 1e-4;
 constexpr double kParityAbsTolOfMax = 1e-6;
 
 void check_parity(const ModelConfig& cfg, const EnvMap& env, const std::string& label,
-                  int size = 12) {
+                  int size = 12, bool thin = false) {
     SCOPED_TRACE(label);
     const test::ExportedModel em = test::export_tiny_model(cfg);
     const Shader shader = Shader::from_bytes(em.bytes, label);
-    auto scene = test::fixture_scene(cfg, size);
+    auto scene = test::fixture_scene(cfg, size, thin);
 
     // Trainer side: every masked pixel of the fixture camera through Model::forward.
     const auto lighting = std::make_shared<const PreparedLighting>(
         prepare_lighting(env, cfg.skydome, cfg.lighting));
+    std::vector<Vec3f> back;  // the transmission term's B, as the trainer computes it
+    if (cfg.terms.transmission)
+        back = back_irradiance(build_back_visibility_cache(*scene->scene, scene->asset.mesh,
+                                                           cfg.skydome.candidates),
+                               lighting->lights);
+    double max_back = 0.0;
+    for (const Vec3f& b : back) max_back = std::max(max_back, double(b.maxCoeff()));
+    if (thin && cfg.terms.transmission) {
+        EXPECT_GT(max_back, 0.0) << "the slab should pass light from behind";
+    } else {
+        EXPECT_EQ(max_back, 0.0) << "the sphere is too thick to pass light";
+    }
     std::vector<train::SampleRow> rows;
     const int F = scene->features.layout.count;
     for (size_t i = 0; i < scene->pixels.size(); ++i)
         rows.push_back({scene->rows.data() + i * size_t(F), &scene->cache,
                         scene->asset.mesh.triangles[size_t(scene->pixels[i].tri)],
-                        scene->pixels[i].bary, 0});
+                        scene->pixels[i].bary, 0, back.empty() ? nullptr : &back});
     ASSERT_GT(rows.size(), 20u);
     const train::Batch batch = train::make_batch(cfg, rows, {lighting});
     ad::Tape tape;
@@ -102,6 +115,15 @@ TEST(RuntimeParity, TransferField) {
     check_parity(c, test::fixture_env(), "transfer");
     c.shell.samples = 3;
     check_parity(c, test::fixture_env(2.0f, 40.0f), "transfer+shell");
+}
+
+TEST(RuntimeParity, TransmissionThroughAThinSlab) {
+    // Lit from behind (the map's hot spot turned behind the slab): B > 0 on the visible face.
+    ModelConfig c = test::tiny_config();
+    c.terms.transmission = true;
+    check_parity(c, test::fixture_env(1.0f, 180.0f), "thin slab", 12, /*thin=*/true);
+    c.terms.transmission = false;
+    check_parity(c, test::fixture_env(1.0f, 180.0f), "thin slab, no transmission", 12, true);
 }
 
 TEST(RuntimeParity, DefaultSizedNetworks) {

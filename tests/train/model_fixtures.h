@@ -57,9 +57,11 @@ struct FixtureScene {
     std::vector<float> rows;  // pixels.size() x feature_count
 };
 
-inline std::unique_ptr<FixtureScene> fixture_scene(const ModelConfig& cfg, int image_size = 8) {
+// The sphere, or with `thin` a 4 mm slab facing the camera (the transmission term's case).
+inline std::unique_ptr<FixtureScene> fixture_scene(const ModelConfig& cfg, int image_size = 8,
+                                                   bool thin = false) {
     auto f = std::make_unique<FixtureScene>();
-    f->asset.mesh = make_icosphere(0.1f, 2);
+    f->asset.mesh = thin ? make_slab(Vec3f(0.16f, 0.16f, 0.004f)) : make_icosphere(0.1f, 2);
     finalize_mesh(f->asset.mesh, f->asset.report, "fixture");
     f->scene = std::make_unique<RayScene>(f->asset.mesh);
     f->cache = build_visibility_cache(*f->scene, f->asset.mesh, cfg.skydome.candidates);

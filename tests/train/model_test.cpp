@@ -413,11 +413,11 @@ TEST(Model, EveryComponentSwitchChangesTheGraphAsDocumented) {
         EXPECT_TRUE(r.has_code);
         EXPECT_TRUE(differs(r.rgb));
     }
-    {  // Fixed specular strength: s = 1, 7 material outputs.
+    {  // Fixed specular strength: s = 1, 10 material outputs.
         ModelConfig c = base;
         c.terms.learned_specular = false;
         auto r = run(c);
-        EXPECT_EQ(r.model->material()->config().widths.back(), 7);
+        EXPECT_EQ(r.model->material()->config().widths.back(), 10);
         for (int64_t i = 0; i < N; ++i) EXPECT_EQ(r.material[size_t(i * kMaterialValues)], 1.0);
         EXPECT_TRUE(differs(r.rgb));
     }
@@ -425,7 +425,7 @@ TEST(Model, EveryComponentSwitchChangesTheGraphAsDocumented) {
         ModelConfig c = base;
         c.terms.learned_scattering = false;
         auto r = run(c);
-        EXPECT_EQ(r.model->material()->config().widths.back(), 5);
+        EXPECT_EQ(r.model->material()->config().widths.back(), 8);
         for (int64_t i = 0; i < N; ++i)
             for (int k = 1; k < 4; ++k) EXPECT_EQ(r.material[size_t(i * kMaterialValues + k)], 0.0);
         EXPECT_TRUE(differs(r.rgb));
@@ -441,15 +441,23 @@ TEST(Model, EveryComponentSwitchChangesTheGraphAsDocumented) {
         ModelConfig c = base;
         c.terms.learned_gain = false;
         auto r = run(c);
-        EXPECT_EQ(r.model->material()->config().widths.back(), 5);
+        EXPECT_EQ(r.model->material()->config().widths.back(), 8);
         for (int64_t i = 0; i < N; ++i)
             for (int k = 5; k < 8; ++k) EXPECT_EQ(r.material[size_t(i * kMaterialValues + k)], 1.0);
         EXPECT_TRUE(differs(r.rgb));
     }
+    {  // No transmission: tau = 0, 8 material outputs.
+        ModelConfig c = base;
+        c.terms.transmission = false;
+        auto r = run(c);
+        EXPECT_EQ(r.model->material()->config().widths.back(), 8);
+        for (int64_t i = 0; i < N; ++i)
+            for (int k = 8; k < 11; ++k) EXPECT_EQ(r.material[size_t(i * kMaterialValues + k)], 0.0);
+    }
     {  // No material outputs at all: no material net.
         ModelConfig c = base;
         c.terms.learned_specular = c.terms.learned_scattering = c.terms.roughness_correction =
-            c.terms.learned_gain = false;
+            c.terms.learned_gain = c.terms.transmission = false;
         auto r = run(c);
         EXPECT_FALSE(has_net(*r.model, "material"));
         EXPECT_TRUE(differs(r.rgb));
@@ -529,6 +537,23 @@ TEST(ModelConfig, JsonRoundTrip) {
     EXPECT_TRUE(back == c) << text << "\nvs\n" << back.to_json().dump();
     EXPECT_EQ(back.to_json(), c.to_json());
     EXPECT_TRUE(ModelConfig::from_json(nlohmann::json::object()) == ModelConfig());
+    ModelConfig off = c;
+    off.terms.transmission = false;
+    EXPECT_TRUE(ModelConfig::from_json(off.to_json()) == off);
+}
+
+TEST(ModelConfig, OlderVersionsReadAsTheModelsTheyWere) {
+    // Version 3 files have no transmission term; version 2 files also mean the code field.
+    EXPECT_TRUE(ModelConfig().terms.transmission);
+    const ModelConfig v3 = ModelConfig::from_json({{"version", 3}});
+    EXPECT_FALSE(v3.terms.transmission);
+    EXPECT_TRUE(v3.terms.transfer_field);
+    EXPECT_EQ(v3.material_outputs(), ModelConfig().material_outputs() - 3);
+    const ModelConfig v2 = ModelConfig::from_json({{"version", 2}});
+    EXPECT_FALSE(v2.terms.transmission);
+    EXPECT_FALSE(v2.terms.transfer_field);
+    EXPECT_TRUE(ModelConfig::from_json({{"version", 3}, {"terms", {{"transmission", true}}}})
+                    .terms.transmission);
 }
 
 TEST(ModelConfig, RejectsBadFieldsNamingThem) {

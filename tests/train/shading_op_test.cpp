@@ -25,6 +25,7 @@ struct OpFixture {
     int S = 2;
     Tensor features, visibility, material, field;
     std::vector<int32_t> row_lighting;
+    std::vector<Vec3f> row_back;  // B of the transmission term: every third row is "thin"
 
     OpFixture() {
         lightings.push_back(std::make_shared<PreparedLighting>(
@@ -56,6 +57,9 @@ struct OpFixture {
             m[3] = rng.uniform(1.1, 1.6);
             m[4] = rng.uniform(0.7, 1.3);
             for (int c = 5; c < 8; ++c) m[c] = rng.uniform(0.7, 1.3);
+            for (int c = 8; c < 11; ++c) m[c] = rng.uniform(0.2, 0.8);
+            row_back.push_back(r % 3 == 0 ? Vec3f(float(rng.uniform(0.5, 2.0)), 0.6f, 0.2f)
+                                          : Vec3f::Zero());
             for (int i = 0; i < S * kFieldShCount; ++i)
                 field.data<double>()[r * S * kFieldShCount + i] =
                     (i % kFieldShCount) < 3 ? rng.uniform(0.05, 0.1) : rng.uniform(-0.02, 0.02);
@@ -69,6 +73,7 @@ struct OpFixture {
         c.field_samples = S;
         for (const auto& P : lightings) c.lightings.push_back(P.get());
         c.row_lighting = row_lighting;
+        c.row_back = row_back;
         return c;
     }
 };
@@ -90,9 +95,10 @@ TEST(ShadingOp, GradcheckFloat64) {
 
 TEST(ShadingOp, GradcheckPerTerm) {
     OpFixture f;
-    for (int term = 0; term < 4; ++term) {
+    for (int term = 0; term < 5; ++term) {
         ShadingOpConfig cfg = f.op_config();
         cfg.terms = ShadeTerms{term == 0, term == 1, term == 2, term == 3};
+        cfg.terms.transmission = term == 4;
         auto fn = [&](std::span<const Tensor> in) {
             return shade(cfg, in[0], in[1], f.features, f.visibility);
         };
@@ -130,6 +136,8 @@ TEST(ShadingOp, ForwardIsTheCoreEquation) {
         in.sigma = Vec3d(m[1], m[2], m[3]);
         in.roughness_factor = m[4];
         in.diffuse_gain = Vec3d(m[5], m[6], m[7]);
+        in.transmittance = Vec3d(m[8], m[9], m[10]);
+        in.back = f.row_back[size_t(r)].cast<double>();
         in.field_sh = field.data();
         in.field_samples = f.S;
         in.visibility = f.visibility.data<float>() + r * K;
@@ -166,6 +174,7 @@ TEST(ShadingOp, FieldIsScaledByTheLightingEnergy) {
     OpFixture f;
     ShadingOpConfig cfg = f.op_config();
     cfg.terms = ShadeTerms{false, false, false, true};
+    cfg.terms.transmission = false;  // the field alone
     const Tensor y1 = shade(cfg, f.material, f.field, f.features, f.visibility);
     // The same env at 4 x the scale: E is 4 x, so the same raw field gives 4 x the light.
     f.lightings[0] = std::make_shared<PreparedLighting>(
@@ -193,6 +202,9 @@ TEST(ShadingOp, RejectsBadShapes) {
     ShadingOpConfig bad = cfg;
     bad.row_lighting[0] = 5;
     EXPECT_THROW(shade(bad, f.material, f.field, f.features, f.visibility), ad::Error);
+    ShadingOpConfig short_back = cfg;
+    short_back.row_back.pop_back();
+    EXPECT_THROW(shade(short_back, f.material, f.field, f.features, f.visibility), ad::Error);
 }
 
 }  // namespace
