@@ -688,8 +688,9 @@ TimeVsErrorResult run_time_vs_error(const TimeVsErrorOptions& o) {
 // ---- ablations -----------------------------------------------------------------------------------
 
 std::vector<std::string> ablation_ids() {
-    return {"thresholds", "paper_clip", "k_max_64", "k_max_128", "k_max_256", "exact_visibility",
-            "antialias_1", "antialias_2", "antialias_all", "no_field", "field_kind", "no_subsurface", "shell"};
+    return {"thresholds",  "paper_clip",  "k_max_64",      "k_max_128", "k_max_256",
+            "exact_visibility", "antialias_1", "antialias_2", "antialias_all", "no_field",
+            "field_kind",  "no_subsurface", "transmission", "shell"};
 }
 
 json AblationResult::to_json() const {
@@ -793,6 +794,11 @@ AblationResult run_ablations(const AblationOptions& o) {
     if (want("no_subsurface"))
         trained("no_subsurface", "no subsurface branch (trained: sigma = 0)",
                 [](ModelConfig& c) { c.terms.learned_scattering = false; });
+    if (want("transmission"))
+        trained(mc.terms.transmission ? "no_transmission" : "transmission",
+                mc.terms.transmission ? "no transmission term (trained)"
+                                      : "with the transmission term (trained)",
+                [](ModelConfig& c) { c.terms.transmission = !c.terms.transmission; });
     if (want("shell")) {
         const int S = mc.shell.samples > 1 ? 1 : 3;
         trained(S == 1 ? "shell_1" : "shell_3",

@@ -79,6 +79,38 @@ TEST(RuntimeCli, RenderPngWithExposure) {
     EXPECT_EQ(img.width, 20);
 }
 
+TEST(RuntimeCli, RenderBackgroundAndAntialiasOptions) {
+    const Files f = make_files();
+    auto render = [&](const std::string& opts, const std::string& name) {
+        const auto r = test::run_lsf("--quiet render --model " + q(f.model) + " --scene " +
+                                     q(f.scene) + " --out " + q(f.dir / name) + " " + opts);
+        EXPECT_EQ(r.exit_code, 0) << opts << ": " << r.output;
+        return load_image_channels(f.dir / name);
+    };
+    const Image env = render("", "env.exr");  // defaults: 3 x 3 edges, the HDRI behind
+    const Image none = render("--background none", "none.exr");
+    const Image centre = render("--antialias 1 --background none", "centre.exr");
+    int64_t background = 0, partial = 0;
+    for (int64_t p = 0; p < env.pixel_count(); ++p) {
+        const float* e = env.pixels.data() + p * 4;
+        const float* n = none.pixels.data() + p * 4;
+        const float* c = centre.pixels.data() + p * 4;
+        EXPECT_EQ(e[3], n[3]) << "alpha is the coverage either way";
+        if (n[3] == 0.0f) {
+            EXPECT_EQ(n[0] + n[1] + n[2], 0.0f);
+            background += e[0] + e[1] + e[2] > 0.0f;
+        }
+        partial += n[3] > 0.0f && n[3] < 1.0f;
+        EXPECT_TRUE(c[3] == 0.0f || c[3] == 1.0f) << "centres only: alpha is the mask";
+    }
+    EXPECT_GT(background, 0) << "--background env shows the HDRI";
+    EXPECT_GT(partial, 0) << "silhouette pixels are partly covered";
+    const auto bad = test::run_lsf("render --model " + q(f.model) + " --scene " + q(f.scene) +
+                                   " --out " + q(f.dir / "x.exr") + " --antialias 0");
+    EXPECT_NE(bad.exit_code, 0);
+    EXPECT_NE(bad.output.find("antialias"), std::string::npos) << bad.output;
+}
+
 TEST(RuntimeCli, RenderBadInputFailsNamingIt) {
     const Files f = make_files();
     // Both a scene and parts; parts without a camera; a bad extension; a corrupt model.
