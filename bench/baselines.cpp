@@ -160,7 +160,7 @@ SampleShading sample_shading(const BaselineAsset& A, const GBufferSample& g,
                              std::vector<float>& row) {
     const AssetFeatures& F = *A.features;
     row.resize(size_t(F.layout.count));
-    sample_features(F, *A.asset, g.tri, g.bary, g.wo, row.data());
+    sample_features(F, *A.asset, g.tri, g.bary, g.wo, row.data(), g.footprint_m);
     const ShadeGeometry<float> geo = shade_geometry_from_row(F.layout, row.data());
     SampleShading s;
     s.n = geo.n;

@@ -34,7 +34,8 @@ nlohmann::json FeatureSettings::to_json() const {
             {"curvature", curvature},
             {"thickness", thickness},
             {"visibility", visibility},
-            {"vis_sh_order", vis_sh_order}};
+            {"vis_sh_order", vis_sh_order},
+            {"texture_filtering", texture_filtering}};
 }
 
 FeatureSettings FeatureSettings::from_json(const nlohmann::json& j, const std::string& where) {
@@ -60,13 +61,15 @@ FeatureSettings FeatureSettings::from_json(const nlohmann::json& j, const std::s
             s.thickness = boolean();
         else if (key == "visibility")
             s.visibility = boolean();
+        else if (key == "texture_filtering")
+            s.texture_filtering = boolean();
         else if (key == "vis_sh_order") {
             if (!value.is_number_integer()) fail(field, "expected 0, 1 or 2, got {}", value.dump());
             s.vis_sh_order = value.get<int>();
         } else
             fail(field,
                  "unknown field (expected thickness_max_mm, curvature_scale_m, curvature, "
-                 "thickness, visibility, vis_sh_order)");
+                 "thickness, visibility, vis_sh_order, texture_filtering)");
     }
     s.validate(where);
     return s;
@@ -233,6 +236,12 @@ AssetFeatures prepare_asset_features(const Asset& asset, const RayScene& scene,
         for (int k = 0; k < 9; ++k) f.vis_sh[size_t(v)][size_t(k)] = float(c[size_t(k)]);
     });
 
+    if (settings.texture_filtering) {
+        if (asset.albedo_map) f.albedo_mips = build_mips(*asset.albedo_map);
+        if (asset.normal_map) f.normal_mips = build_mips(*asset.normal_map);
+        if (asset.metallic_roughness_map) f.roughness_mips = build_mips(*asset.metallic_roughness_map);
+    }
+
     const Eigen::AlignedBox3f box = asset.bounds();
     if (!box.isEmpty()) {
         f.center = box.center();
@@ -266,8 +275,44 @@ Vec3f sample_texture_bilinear(const Image& image, const Vec2f& uv) {
            ty * ((1.0f - tx) * image.rgb_at(x0, y1) + tx * image.rgb_at(x1, y1));
 }
 
+std::vector<Image> build_mips(const Image& image) {
+    std::vector<Image> mips;
+    const Image* prev = &image;
+    while (prev->width > 1 || prev->height > 1) {
+        const int W = std::max(1, prev->width / 2), H = std::max(1, prev->height / 2);
+        Image next = Image::rgb(W, H);
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x) {
+                // Source texels [x0, x1) x [y0, y1): 2 x 2, or 3 wide at an odd side's end.
+                const int x0 = std::min(2 * x, prev->width - 1);
+                const int x1 = x == W - 1 ? prev->width : std::min(2 * x + 2, prev->width);
+                const int y0 = std::min(2 * y, prev->height - 1);
+                const int y1 = y == H - 1 ? prev->height : std::min(2 * y + 2, prev->height);
+                Vec3f acc = Vec3f::Zero();
+                for (int v = y0; v < y1; ++v)
+                    for (int u = x0; u < x1; ++u) acc += prev->rgb_at(u, v);
+                next.set_rgb(x, y, acc / float((x1 - x0) * (y1 - y0)));
+            }
+        mips.push_back(std::move(next));
+        prev = &mips.back();
+    }
+    return mips;
+}
+
+Vec3f sample_texture_trilinear(const Image& base, const std::vector<Image>& mips,
+                               const Vec2f& uv, float lod) {
+    if (!(lod > 0.0f) || mips.empty()) return sample_texture_bilinear(base, uv);
+    const float top = float(mips.size());
+    if (lod >= top) return sample_texture_bilinear(mips.back(), uv);
+    const int l0 = int(std::floor(lod));
+    const float t = lod - float(l0);
+    const Image& a = l0 == 0 ? base : mips[size_t(l0 - 1)];
+    const Image& b = mips[size_t(l0)];
+    return (1.0f - t) * sample_texture_bilinear(a, uv) + t * sample_texture_bilinear(b, uv);
+}
+
 void sample_features(const AssetFeatures& af, const Asset& asset, int tri, const Vec3f& bary,
-                     const Vec3f& wo, float* out) {
+                     const Vec3f& wo, float* out, float footprint_m) {
     const Mesh& mesh = asset.mesh;
     const Material& mat = asset.material;
     const FeatureLayout& L = af.layout;
@@ -297,6 +342,28 @@ void sample_features(const AssetFeatures& af, const Asset& asset, int tri, const
                                               bary[1] * mesh.uvs[size_t(t[1])] +
                                               bary[2] * mesh.uvs[size_t(t[2])]);
 
+    // Mip level of a texture of w x h texels: log2 of the footprint in texels. The footprint on
+    // the surface is footprint_m / cos along the view and footprint_m across it: the isotropic
+    // mean is footprint_m / sqrt(cos). Texels per metre from the triangle's UV and world areas.
+    float texels_per_m2 = 0.0f;  // (texels / m)^2 per texel of a 1 x 1 texture
+    if (footprint_m > 0.0f && af.settings.texture_filtering && !mesh.uvs.empty()) {
+        const Vec2f d1 = mesh.uvs[size_t(t[1])] - mesh.uvs[size_t(t[0])];
+        const Vec2f d2 = mesh.uvs[size_t(t[2])] - mesh.uvs[size_t(t[0])];
+        const float a_uv = std::abs(d1.x() * d2.y() - d1.y() * d2.x());
+        const float a_w = (p1 - p0).cross(p2 - p0).norm();
+        if (a_w > 0.0f && std::isfinite(a_uv)) texels_per_m2 = a_uv / a_w;
+    }
+    const float cos_v = std::max(std::abs(ng.dot(wo)), 0.1f);
+    const float fp = footprint_m / std::sqrt(cos_v);
+    auto lod_of = [&](const Image& img) {
+        if (!(texels_per_m2 > 0.0f)) return 0.0f;
+        const float texels = fp * std::sqrt(texels_per_m2 * float(img.width) * float(img.height));
+        return texels > 1.0f ? std::log2(texels) : 0.0f;
+    };
+    auto lookup = [&](const Image& img, const std::vector<Image>& mips) {
+        return sample_texture_trilinear(img, mips, uv, lod_of(img));
+    };
+
     // Shading normal: tangent-space normal map in the mesh's (t, b = w n x t, n) frame.
     Vec3f ns = n;
     if (asset.normal_map && mesh.tangents.size() == mesh.vertex_count()) {
@@ -307,7 +374,7 @@ void sample_features(const AssetFeatures& af, const Asset& asset, int tri, const
         if (tan.squaredNorm() > 1e-12f) {
             tan.normalize();
             const Vec3f bit = (t0[3] < 0.0f ? -1.0f : 1.0f) * n.cross(tan);
-            Vec3f m = 2.0f * sample_texture_bilinear(*asset.normal_map, uv) - Vec3f::Ones();
+            Vec3f m = 2.0f * lookup(*asset.normal_map, af.normal_mips) - Vec3f::Ones();
             if (mat.normal_map_directx) m[1] = -m[1];
             const Vec3f bent = m[0] * tan + m[1] * bit + m[2] * n;
             if (bent.squaredNorm() > 1e-12f && bent.dot(n) > 0.0f) ns = bent.normalized();
@@ -321,10 +388,10 @@ void sample_features(const AssetFeatures& af, const Asset& asset, int tri, const
 
     Vec3f albedo = mat.albedo;
     if (asset.albedo_map)
-        albedo = albedo.cwiseProduct(sample_texture_bilinear(*asset.albedo_map, uv));
+        albedo = albedo.cwiseProduct(lookup(*asset.albedo_map, af.albedo_mips));
     float roughness = mat.roughness;
     if (asset.metallic_roughness_map)
-        roughness *= sample_texture_bilinear(*asset.metallic_roughness_map, uv)[1];
+        roughness *= lookup(*asset.metallic_roughness_map, af.roughness_mips)[1];
 
     auto put3 = [&](int at, const Vec3f& v) {
         out[at] = v[0];

@@ -63,6 +63,10 @@ struct FeatureSettings {
     bool thickness = true;            // include the thickness column
     bool visibility = true;           // include AO + vis SH columns
     int vis_sh_order = 2;             // 0 (none), 1 (4 numbers) or 2 (9 numbers)
+    // Texture lookups filtered over the pixel's footprint (mip-mapped, trilinear): a path
+    // tracer averages the albedo and normal-map detail inside a pixel, a single bilinear tap at
+    // the pixel centre aliases it into noise.
+    bool texture_filtering = true;
 
     void validate(const std::string& where = "FeatureSettings") const;
     nlohmann::json to_json() const;
@@ -118,6 +122,9 @@ struct AssetFeatures {
     Vec3f center = Vec3f::Zero();              // AABB centre (m)
     float half_extent = 1.0f;                  // max AABB half side (m), > 0
     const VisibilityCache* visibility = nullptr;  // the cache it was built from (not owned)
+    // Mip levels 1, 2, ... of the asset's textures (2x2 box means; level 0 is the asset's own
+    // image), with settings.texture_filtering; empty otherwise or without that texture.
+    std::vector<Image> albedo_mips, normal_mips, roughness_mips;
 
     Vec3f normalize_position(const Vec3f& p) const { return (p - center) / half_extent; }
 };
@@ -130,8 +137,20 @@ AssetFeatures prepare_asset_features(const Asset& asset, const RayScene& scene,
 
 // The feature row of one sample on triangle `tri` at barycentrics `bary` (weights of the three
 // vertices, summing to 1) seen from unit direction wo. Writes features.layout.count floats.
+// footprint_m: the width (m) of the pixel (or sub-pixel) the sample stands for, at the hit
+// distance and facing the camera (GBufferSample::footprint_m); with texture filtering the
+// textures are read at the mip level of that footprint on the surface. 0: a bilinear tap.
 void sample_features(const AssetFeatures& features, const Asset& asset, int tri, const Vec3f& bary,
-                     const Vec3f& wo, float* out);
+                     const Vec3f& wo, float* out, float footprint_m = 0.0f);
+
+// Mip levels 1, 2, ... of `image` (2 x 2 box means; an odd side keeps its last texel row or
+// column in the last output texel's mean), down to 1 x 1.
+std::vector<Image> build_mips(const Image& image);
+
+// Trilinear lookup: bilinear at levels floor(lod) and floor(lod) + 1 (level 0 = base, level i
+// = mips[i - 1]), blended; lod <= 0 is sample_texture_bilinear(base).
+Vec3f sample_texture_trilinear(const Image& base, const std::vector<Image>& mips,
+                               const Vec2f& uv, float lod);
 
 // Per-light visibility of a sample: out[k] = cache.interpolated(tri, bary, candidate_index[k]),
 // for k < candidate_index.size().

@@ -1,5 +1,6 @@
 #include "core/gbuffer.h"
 
+#include "core/math.h"
 #include "core/parallel.h"
 #include "core/raycast.h"
 
@@ -9,8 +10,14 @@
 
 namespace lsf {
 
+float pixel_angle(const Camera& camera) {
+    return 2.0f * std::tan(0.5f * float(camera.fov_y_deg) * float(kPi / 180.0)) /
+           float(std::max(1, camera.height));
+}
+
 std::vector<GBufferSample> cast_primary(const Camera& camera, const RayScene& scene) {
     const int W = camera.width, H = camera.height;
+    const float angle = pixel_angle(camera);
     const CameraBasis basis = camera.basis();
     // Ray generation, tracing and G-buffer compaction all in parallel chunks of pixels; each
     // chunk keeps its hits in pixel order and the chunks are joined in order, so the result is
@@ -35,6 +42,7 @@ std::vector<GBufferSample> cast_primary(const Camera& camera, const RayScene& sc
             g.bary = h.barycentrics();
             g.position = rays[k].at(h.t);
             g.wo = -rays[k].d.normalized();
+            g.footprint_m = h.t * rays[k].d.norm() * angle;
             out.push_back(g);
         }
     });
@@ -98,6 +106,7 @@ PrimarySamples cast_primary_antialiased(const Camera& camera, const RayScene& sc
     const CameraBasis basis = camera.basis();
     const int n2 = n * n;
     const float w = 1.0f / float(n2);
+    const float sub_angle = pixel_angle(camera) / float(n);
     constexpr int64_t kEdgeChunk = 256;
     const int64_t E = int64_t(edges.size());
     const int64_t chunks = (E + kEdgeChunk - 1) / kEdgeChunk;
@@ -127,6 +136,7 @@ PrimarySamples cast_primary_antialiased(const Camera& camera, const RayScene& sc
             g.bary = hits[k].barycentrics();
             g.position = rays[k].at(hits[k].t);
             g.wo = -d;
+            g.footprint_m = hits[k].t * rays[k].d.norm() * sub_angle;
             hit_parts[size_t(c)].push_back(g);
         }
     });

@@ -22,7 +22,14 @@ struct GBufferSample {
     Vec3f bary = Vec3f(1.0f, 0.0f, 0.0f);  // weights of the triangle's three vertices
     Vec3f position = Vec3f::Zero();        // world hit point (m)
     Vec3f wo = Vec3f(0.0f, 0.0f, 1.0f);    // unit, toward the camera
+    // Width (m) of the pixel, or of the sub-pixel a sample stands for, at the hit distance,
+    // facing the camera: the texture filter's footprint (sample_features).
+    float footprint_m = 0.0f;
 };
+
+// The angle (radians) one pixel of `camera` subtends at the image centre: footprint_m = hit
+// distance x this (/ n for an n x n sub-pixel).
+float pixel_angle(const Camera& camera);
 
 // Casts camera.width x camera.height centre rays through `scene` in parallel.
 std::vector<GBufferSample> cast_primary(const Camera& camera, const RayScene& scene);

@@ -192,6 +192,9 @@ ModelConfig ModelConfig::from_json(const json& j, const std::string& where) {
     }
     if (const json* v = r.get("features"))
         c.features = FeatureSettings::from_json(*v, r.field("features"));
+    // Versions before 4 read their textures with one bilinear tap.
+    if (const json* v = j.is_object() ? r.get("version") : nullptr; v && v->get<int64_t>() < 4)
+        c.features.texture_filtering = false;
     if (const json* v = r.get("lighting"))
         c.lighting = LightingSettings::from_json(*v, r.field("lighting"));
     if (const json* v = r.get("skydome")) {

@@ -634,7 +634,7 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
         for (int i = 0; i < n; ++i) {
             const GBufferSample& g = px[size_t(b + i)];
             sample_features(A.features, *A.asset, g.tri, g.bary, g.wo,
-                            feat.data() + size_t(i) * L.count);
+                            feat.data() + size_t(i) * L.count, g.footprint_m);
         }
         ns_features += ns_since(tp);
 

@@ -290,7 +290,7 @@ struct Trainer::Impl {
         v.mask.assign(size_t(v.camera.width) * size_t(v.camera.height), 0);
         for (size_t i = 0; i < v.pixels.size(); ++i) {
             sample_features(a.features, a.asset, v.pixels[i].tri, v.pixels[i].bary, v.pixels[i].wo,
-                            v.rows.data() + i * F);
+                            v.rows.data() + i * F, v.pixels[i].footprint_m);
             v.mask[size_t(v.pixels[i].pixel)] = 1;
         }
         const std::vector<uint8_t> silhouette = config.skip_silhouettes

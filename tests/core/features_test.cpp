@@ -271,6 +271,78 @@ TEST(Features, NormalMapBendsTheShadingNormal) {
     EXPECT_NEAR(tilted.z(), 0.0f, 1e-5f);
 }
 
+TEST(Features, MipsHalveDownToOneTexelAndKeepTheMean) {
+    for (const auto& [w, h] : {std::pair{16, 8}, std::pair{7, 5}, std::pair{1, 6}}) {
+        Image img = Image::rgb(w, h);
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x)
+                img.set_rgb(x, y, Vec3f(float((x * 7 + y * 3) % 5), float(x), float(y)));
+        const std::vector<Image> mips = build_mips(img);
+        ASSERT_FALSE(mips.empty());
+        EXPECT_EQ(mips.back().width, 1);
+        EXPECT_EQ(mips.back().height, 1);
+        for (size_t i = 0; i < mips.size(); ++i) {
+            const Image& prev = i == 0 ? img : mips[i - 1];
+            EXPECT_EQ(mips[i].width, std::max(1, prev.width / 2));
+            EXPECT_EQ(mips[i].height, std::max(1, prev.height / 2));
+        }
+        if (w == 16) {  // power-of-two sides: every level keeps the mean exactly
+            Vec3f mean = Vec3f::Zero();
+            for (int y = 0; y < h; ++y)
+                for (int x = 0; x < w; ++x) mean += img.rgb_at(x, y) / float(w * h);
+            EXPECT_LT((mips.back().rgb_at(0, 0) - mean).norm(), 1e-5f);
+        }
+    }
+}
+
+TEST(Features, TextureFilteringAveragesDetailFinerThanThePixel) {
+    // A plane with a 64 x 64 checkerboard albedo (black / white texels): a bilinear tap at a
+    // texel centre reads 0 or 1; a footprint of many texels reads the mean 0.5, and a footprint
+    // below one texel reads the tap.
+    Asset a = asset_from(make_plane(0.1f, 0.1f, 1));
+    Image checker = Image::rgb(64, 64);
+    for (int y = 0; y < 64; ++y)
+        for (int x = 0; x < 64; ++x)
+            checker.set_rgb(x, y, Vec3f::Constant(float((x + y) % 2)));
+    a.albedo_map = checker;
+    RayScene scene(a.mesh);
+    VisibilityCache cache = build_visibility_cache(scene, a.mesh, 64);
+    const AssetFeatures f = prepare_asset_features(a, scene, cache);
+    ASSERT_EQ(f.albedo_mips.size(), 6u);
+    const FeatureLayout& L = f.layout;
+    std::vector<float> row(static_cast<size_t>(L.count));
+    const Vec3f wo(0.0f, 1.0f, 0.0f);
+    // The point at texel (10, 20)'s centre of triangle 0 (the plane's UVs span [0, 1]).
+    const Mesh& m = a.mesh;
+    const Vec3i t = m.triangles[0];
+    // A texel centre inside triangle 0: solve uv = sum bary_i uv_i.
+    const Vec2f u0 = m.uvs[size_t(t[0])], u1 = m.uvs[size_t(t[1])], u2 = m.uvs[size_t(t[2])];
+    Eigen::Matrix2f M;
+    M << u1 - u0, u2 - u0;
+    Vec3f bary(-1.0f, 0.0f, 0.0f);
+    for (const Vec2f& texel : {Vec2f(10, 20), Vec2f(20, 10), Vec2f(40, 50), Vec2f(50, 40)}) {
+        const Vec2f b12 = M.inverse() * ((texel + Vec2f(0.5f, 0.5f)) / 64.0f - u0);
+        if (b12.minCoeff() >= 0.0f && b12.sum() <= 1.0f) bary = Vec3f(1.0f - b12.sum(), b12[0], b12[1]);
+    }
+    ASSERT_GE(bary.minCoeff(), 0.0f) << "no candidate texel lies in triangle 0";
+    auto albedo_at = [&](float footprint_m, const AssetFeatures& af) {
+        sample_features(af, a, 0, bary, wo, row.data(), footprint_m);
+        return row[size_t(L.albedo)];
+    };
+    const float k = a.material.albedo[0];  // the material's albedo scales the map
+    const float tap = albedo_at(0.0f, f);
+    EXPECT_TRUE(tap == 0.0f || tap == k) << tap;
+    EXPECT_NEAR(albedo_at(0.1f * 1e-3f, f), tap, 1e-6f) << "0.1 mm: below one texel (1.6 mm)";
+    EXPECT_NEAR(albedo_at(0.05f, f), 0.5f * k, 1e-3f) << "5 cm: 32 texels";
+    const float mid = albedo_at(0.1f / 64.0f * 3.0f, f);  // 3 texels: between levels 1 and 2
+    EXPECT_GT(std::abs(mid - tap), 0.3f * k);
+    FeatureSettings off;
+    off.texture_filtering = false;
+    const AssetFeatures g = prepare_asset_features(a, scene, cache, off);
+    EXPECT_TRUE(g.albedo_mips.empty());
+    EXPECT_EQ(albedo_at(0.05f, g), tap) << "without filtering the footprint is ignored";
+}
+
 TEST(Features, ShadingNormalIsBentTowardTheViewer) {
     auto p = prepare(make_icosphere(0.1f, 2), 64);
     std::vector<float> row(static_cast<size_t>(p->features.layout.count));

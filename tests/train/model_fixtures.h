@@ -57,11 +57,19 @@ struct FixtureScene {
     std::vector<float> rows;  // pixels.size() x feature_count
 };
 
-// The sphere, or with `thin` a 4 mm slab facing the camera (the transmission term's case).
+// The sphere, or with `thin` a 4 mm slab with a checker albedo facing the camera (the
+// transmission term's and the texture filter's case).
 inline std::unique_ptr<FixtureScene> fixture_scene(const ModelConfig& cfg, int image_size = 8,
                                                    bool thin = false) {
     auto f = std::make_unique<FixtureScene>();
     f->asset.mesh = thin ? make_slab(Vec3f(0.16f, 0.16f, 0.004f)) : make_icosphere(0.1f, 2);
+    if (thin) {  // a fine checker albedo: the texture filter reads it at the pixel footprint
+        Image checker = Image::rgb(64, 64);
+        for (int y = 0; y < 64; ++y)
+            for (int x = 0; x < 64; ++x)
+                checker.set_rgb(x, y, (x + y) % 2 ? Vec3f(0.9f, 0.7f, 0.6f) : Vec3f(0.3f, 0.2f, 0.2f));
+        f->asset.albedo_map = checker;
+    }
     finalize_mesh(f->asset.mesh, f->asset.report, "fixture");
     f->scene = std::make_unique<RayScene>(f->asset.mesh);
     f->cache = build_visibility_cache(*f->scene, f->asset.mesh, cfg.skydome.candidates);
@@ -75,7 +83,7 @@ inline std::unique_ptr<FixtureScene> fixture_scene(const ModelConfig& cfg, int i
     f->rows.resize(f->pixels.size() * size_t(F));
     for (size_t i = 0; i < f->pixels.size(); ++i)
         sample_features(f->features, f->asset, f->pixels[i].tri, f->pixels[i].bary, f->pixels[i].wo,
-                        f->rows.data() + i * size_t(F));
+                        f->rows.data() + i * size_t(F), f->pixels[i].footprint_m);
     return f;
 }
 

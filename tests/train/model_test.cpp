@@ -547,6 +547,8 @@ TEST(ModelConfig, OlderVersionsReadAsTheModelsTheyWere) {
     EXPECT_TRUE(ModelConfig().terms.transmission);
     const ModelConfig v3 = ModelConfig::from_json({{"version", 3}});
     EXPECT_FALSE(v3.terms.transmission);
+    EXPECT_FALSE(v3.features.texture_filtering) << "version 3 read textures with one tap";
+    EXPECT_TRUE(ModelConfig().features.texture_filtering);
     EXPECT_TRUE(v3.terms.transfer_field);
     EXPECT_EQ(v3.material_outputs(), ModelConfig().material_outputs() - 3);
     const ModelConfig v2 = ModelConfig::from_json({{"version", 2}});
