@@ -53,6 +53,9 @@ VisibilityCache build_back_visibility_cache(const RayScene& scene, const Mesh& m
 std::vector<Vec3f> back_irradiance(const VisibilityCache& back, const LightSet& lights) {
     const int nv = back.vertex_count();
     std::vector<Vec3f> B(size_t(nv), Vec3f::Zero());
+    if (lights.candidate_index.size() != lights.size() || lights.L_Omega.size() != lights.size())
+        fail("back irradiance", "light set has {} directions, {} candidate indices, {} L_Omega",
+             lights.size(), lights.candidate_index.size(), lights.L_Omega.size());
     for (int c : lights.candidate_index)
         if (c < 0 || c >= back.candidates())
             fail("back irradiance", "light candidate {} is outside the cache's {} candidates", c,

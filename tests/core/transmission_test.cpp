@@ -123,6 +123,8 @@ TEST(Transmission, InterpolationAndBadInput) {
     LightSet bad = one_light(Vec3f(0, 0, 1), Vec3f(1, 1, 1));
     bad.candidate_index[0] = kCandidates;  // outside the cache
     EXPECT_THROW((void)back_irradiance(back, bad), Error);
+    bad.candidate_index.clear();  // inconsistent light set
+    EXPECT_THROW((void)back_irradiance(back, bad), Error);
 }
 
 }  // namespace
