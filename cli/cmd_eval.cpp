@@ -28,7 +28,7 @@ struct Opts {
     std::string model, data, split = "test";
     bool json = false;
     bool exact_visibility = false;
-    int antialias = 3;
+    int antialias = lsf::RenderOptions{}.antialias;
     bool antialias_all = false;
 };
 
@@ -148,13 +148,7 @@ lsf::cli::Registrar reg(
             ->default_val("test");
         app.add_flag("--exact-visibility", o->exact_visibility,
                      "Per-sample shadow rays instead of the visibility cache");
-        app.add_option("--antialias", o->antialias,
-                       "Sub-pixel rays per axis on silhouette and depth-edge pixels (1: centres only)")
-            ->default_val(3)
-            ->check(CLI::Range(1, 16));
-        app.add_flag("--antialias-all", o->antialias_all,
-                     "Supersample every pixel with --antialias^2 rays, not only the edges "
-                     "(also averages sub-pixel texture detail; slower)");
+        lsf::cli::add_antialias_options(app, o->antialias, o->antialias_all);
         app.add_flag("--json", o->json, "Print one JSON object on stdout");
         return [o]() { return run(*o); };
     });

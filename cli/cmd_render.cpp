@@ -37,7 +37,7 @@ struct Opts {
     bool stats = false, json = false;
     bool exact_visibility = false, vertex_cache = false, no_cull = false,
          keep_opaque_subsurface = false;
-    int antialias = 3;
+    int antialias = lsf::RenderOptions{}.antialias;
     bool antialias_all = false;
     std::string background = "env";
 };
@@ -178,13 +178,7 @@ lsf::cli::Registrar reg(
         app.add_flag("--no-cull", o->no_cull, "Evaluate every light for every sample (reference)");
         app.add_flag("--keep-opaque-subsurface", o->keep_opaque_subsurface,
                      "Keep learned scattering and shell samples for opaque materials");
-        app.add_option("--antialias", o->antialias,
-                       "Sub-pixel rays per axis on silhouette and depth-edge pixels (1: centres only)")
-            ->default_val(3)
-            ->check(CLI::Range(1, 16));
-        app.add_flag("--antialias-all", o->antialias_all,
-                     "Supersample every pixel with --antialias^2 rays, not only the edges "
-                     "(also averages sub-pixel texture detail; slower)");
+        lsf::cli::add_antialias_options(app, o->antialias, o->antialias_all);
         app.add_option("--background", o->background,
                        "What rays that miss the asset see: env (the HDRI, as the path tracer shows "
                        "it) or none (black, alpha = coverage)")

@@ -37,4 +37,16 @@ struct GlobalOptions {
 };
 const GlobalOptions& global_options();
 
+// --antialias N and --antialias-all (lsf::RenderOptions::antialias / antialias_all_pixels),
+// shared by the commands that render with the runtime; the variables' values are the defaults.
+inline void add_antialias_options(CLI::App& app, int& antialias, bool& all_pixels) {
+    app.add_option("--antialias", antialias,
+                   "Sub-pixel rays per axis on silhouette and depth-edge pixels (1: centres only)")
+        ->capture_default_str()
+        ->check(CLI::Range(1, 16));
+    app.add_flag("--antialias-all", all_pixels,
+                 "Supersample every pixel with --antialias^2 rays, not only the edges (also "
+                 "averages the shading variation inside a pixel; slower)");
+}
+
 }  // namespace lsf::cli

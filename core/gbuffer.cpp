@@ -42,7 +42,7 @@ std::vector<GBufferSample> cast_primary(const Camera& camera, const RayScene& sc
             g.bary = h.barycentrics();
             g.position = rays[k].at(h.t);
             g.wo = -rays[k].d.normalized();
-            g.footprint_m = h.t * rays[k].d.norm() * angle;
+            g.footprint_m = h.t * angle;  // generate_ray's directions are unit
             out.push_back(g);
         }
     });
@@ -125,7 +125,7 @@ PrimarySamples cast_primary_antialiased(const Camera& camera, const RayScene& sc
         scene.intersect_serial(rays, hits);
         for (size_t k = 0; k < rays.size(); ++k) {
             const int p = edges[size_t(b + int64_t(k) / n2)];
-            const Vec3f d = rays[k].d.normalized();
+            const Vec3f& d = rays[k].d;
             if (!hits[k].valid()) {
                 miss_parts[size_t(c)].push_back({p, d, w});
                 continue;
@@ -136,7 +136,7 @@ PrimarySamples cast_primary_antialiased(const Camera& camera, const RayScene& sc
             g.bary = hits[k].barycentrics();
             g.position = rays[k].at(hits[k].t);
             g.wo = -d;
-            g.footprint_m = hits[k].t * rays[k].d.norm() * sub_angle;
+            g.footprint_m = hits[k].t * sub_angle;
             hit_parts[size_t(c)].push_back(g);
         }
     });

@@ -62,8 +62,8 @@ std::vector<uint8_t> edge_pixels(const Camera& camera, const std::vector<GBuffer
                                  bool depth_edges);
 
 // n >= 1; n = 1 returns cast_primary's samples, all of weight 1. `all_pixels` splits every
-// masked pixel too (full supersampling: it also averages texture and normal-map detail finer
-// than a pixel, as the path tracer does). Deterministic for any thread count.
+// masked pixel too (full supersampling: it also averages the shading variation inside a pixel,
+// as the path tracer does). Deterministic for any thread count.
 PrimarySamples cast_primary_antialiased(const Camera& camera, const RayScene& scene, int n,
                                         bool all_pixels = false);
 

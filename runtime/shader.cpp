@@ -786,22 +786,22 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
     // Resolve: each pixel is the weighted sum of its samples (one, or the sub-pixel ones) and of
     // its rays' background; alpha is the covered share.
     if (options.background) {
+        // A pixel with samples or sub-pixel misses gets its background from those misses; every
+        // other pixel shows the map through its centre.
+        std::vector<uint8_t> sampled(size_t(st.pixels), 0);
+        for (const GBufferSample& g : px) sampled[size_t(g.pixel)] = 1;
+        for (const PrimarySamples::Miss& m : primary.misses) sampled[size_t(m.pixel)] = 1;
         const CameraBasis basis = camera.basis();
         parallel_chunks(st.pixels, 4096, [&](int64_t, int64_t b, int64_t e) {
             for (int64_t q = b; q < e; ++q) {
+                if (sampled[size_t(q)]) continue;
                 const Ray r = camera.generate_ray(basis, float(q % camera.width) + 0.5f,
                                                   float(q / camera.width) + 0.5f);
-                const Vec3f Le = options.background->eval(r.d.normalized());
+                const Vec3f Le = options.background->eval(r.d);
                 float* p = img.pixels.data() + q * 4;
                 for (int c = 0; c < 3; ++c) p[c] = Le[c];
             }
         });
-        // Pixels with a sample, and edge pixels, start from 0: their background comes from
-        // their sub-pixel misses.
-        for (const GBufferSample& g : px)
-            std::fill_n(img.pixels.data() + int64_t(g.pixel) * 4, 3, 0.0f);
-        for (const PrimarySamples::Miss& m : primary.misses)
-            std::fill_n(img.pixels.data() + int64_t(m.pixel) * 4, 3, 0.0f);
         for (const PrimarySamples::Miss& m : primary.misses) {
             const Vec3f Le = options.background->eval(m.direction);
             float* p = img.pixels.data() + int64_t(m.pixel) * 4;

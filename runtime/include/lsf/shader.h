@@ -88,8 +88,8 @@ struct RenderOptions {
     // 1 = centre only, which is exactly the trainer's forward on every masked pixel.
     int antialias = 3;
     // Split every masked pixel into antialias x antialias rays, not only the edges: full
-    // supersampling, which also averages albedo and normal-map detail finer than a pixel as the
-    // path tracer does (on the 96 x 96 demo: +0.3-0.5 dB against 1024 spp at ~2.3x the time).
+    // supersampling, which also averages the shading variation inside a pixel as the path
+    // tracer does (on the 96 x 96 demo: +0.56 dB against 1024 spp at ~3x the frame time).
     bool antialias_all_pixels = false;
     // What the rays that hit nothing see: null = nothing (RGB 0; alpha is the pixel's coverage),
     // or this map (the HDRI the frame is lit by, as the path tracer shows it): unmasked pixels
