@@ -690,7 +690,7 @@ TimeVsErrorResult run_time_vs_error(const TimeVsErrorOptions& o) {
 std::vector<std::string> ablation_ids() {
     return {"thresholds",  "paper_clip",  "k_max_64",      "k_max_128", "k_max_256",
             "exact_visibility", "antialias_1", "antialias_2", "antialias_all", "no_field",
-            "field_kind",  "no_subsurface", "transmission", "shell"};
+            "field_kind",  "no_subsurface", "transmission", "diffusion", "shell"};
 }
 
 json AblationResult::to_json() const {
@@ -799,6 +799,11 @@ AblationResult run_ablations(const AblationOptions& o) {
                 mc.terms.transmission ? "no transmission term (trained)"
                                       : "with the transmission term (trained)",
                 [](ModelConfig& c) { c.terms.transmission = !c.terms.transmission; });
+    if (want("diffusion"))
+        trained(mc.terms.diffusion ? "no_diffusion" : "diffusion",
+                mc.terms.diffusion ? "no diffusion term (trained)"
+                                   : "with the diffusion term (trained)",
+                [](ModelConfig& c) { c.terms.diffusion = !c.terms.diffusion; });
     if (want("shell")) {
         const int S = mc.shell.samples > 1 ? 1 : 3;
         trained(S == 1 ? "shell_1" : "shell_3",

@@ -157,7 +157,8 @@ json ModelConfig::to_json() const {
               {"signed_field", terms.signed_field},
               {"transfer_field", terms.transfer_field},
               {"transfer_residual", terms.transfer_residual},
-              {"transmission", terms.transmission}}},
+              {"transmission", terms.transmission},
+              {"diffusion", terms.diffusion}}},
             {"encoder", enc},
             {"material", net_to_json(material)},
             {"field", net_to_json(field)},
@@ -184,6 +185,8 @@ ModelConfig ModelConfig::from_json(const json& j, const std::string& where) {
         if (v->get<int64_t>() < 3) c.terms.transfer_field = c.terms.transfer_residual = false;
         // Version 3 had no transmission term.
         if (v->get<int64_t>() < 4) c.terms.transmission = false;
+        // Version 4 had no diffusion term.
+        if (v->get<int64_t>() < 5) c.terms.diffusion = false;
     }
     if (const json* v = r.get("seed")) {
         if (!v->is_number_unsigned() && !(v->is_number_integer() && v->get<int64_t>() >= 0))
@@ -215,6 +218,7 @@ ModelConfig ModelConfig::from_json(const json& j, const std::string& where) {
         t.boolean("transfer_field", c.terms.transfer_field);
         t.boolean("transfer_residual", c.terms.transfer_residual);
         t.boolean("transmission", c.terms.transmission);
+        t.boolean("diffusion", c.terms.diffusion);
         t.finish();
     }
     if (const json* v = r.get("encoder"))

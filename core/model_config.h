@@ -44,9 +44,10 @@
 //   rf    = exp(roughness_log_range * tanh(x)) roughness factor in e^[-r, r]; rf(0) = 1
 //   gamma = exp(gain_log_range * tanh(x))      diffuse gain in e^[-g, g]; gamma(0) = 1
 //   tau   = sigmoid(x)                         transmittance in (0, 1) of thin parts (RGB)
+//   beta  = sigmoid(x)                         share in (0, 1) of the blurred irradiance (RGB)
 //   field = x * E                              E: the lighting's energy normaliser
 // Disabled outputs take the physical defaults s = 1, sigma = 0 (Lambert cosine), rf = 1,
-// gamma = 1, tau = 0.
+// gamma = 1, tau = 0, beta = 0.
 //
 // Shell samples (DESIGN.md section 5, "composite several samples ... in a thin shell below the
 // surface"): S = shell.samples field samples per shading sample. Sample 0 is the surface point;
@@ -144,10 +145,13 @@ struct ModelTerms {
     // Light through thin parts (core/transmission.h): T_o albedo tau B with a learned
     // per-channel transmittance tau (material net head); needs the back-visibility cache.
     bool transmission = true;
+    // Light carried sideways under the skin (core/diffusion.h): T_o albedo beta Delta with a
+    // learned per-channel share beta (material net head); needs the diffusion kernel.
+    bool diffusion = true;
     bool operator==(const ModelTerms&) const = default;
 
     ShadeTerms shade_terms() const {
-        return {surface, subsurface, residual, field, signed_field, transmission};
+        return {surface, subsurface, residual, field, signed_field, transmission, diffusion};
     }
 };
 
@@ -176,8 +180,9 @@ struct HeadConfig {
 struct ModelConfig {
     // 2: diffuse gain head, signed field, outer clamp; 3: the transfer field of the residual SH
     // is the default (a version-2 file reads as the code field it was); 4: the transmission
-    // term (a version-3 file reads without it).
-    static constexpr int kVersion = 4;
+    // term (a version-3 file reads without it); 5: the diffusion term (a version-4 file reads
+    // without it).
+    static constexpr int kVersion = 5;
     uint64_t seed = 1;                  // weight initialisation
     FeatureSettings features;
     LightingSettings lighting;
@@ -204,7 +209,7 @@ struct ModelConfig {
     int material_outputs() const {
         return (terms.learned_specular ? 1 : 0) + (terms.learned_scattering ? 3 : 0) +
                (terms.roughness_correction ? 1 : 0) + (terms.learned_gain ? 3 : 0) +
-               (terms.transmission ? 3 : 0);
+               (terms.transmission ? 3 : 0) + (terms.diffusion ? 3 : 0);
     }
     bool has_material() const { return material_outputs() > 0; }
     int feature_width() const { return feature_count(features); }
@@ -247,6 +252,7 @@ struct MaterialValues {
     T roughness_factor = T(1);
     Vec3<T> diffuse_gain = Vec3<T>(T(1), T(1), T(1));
     Vec3<T> transmittance = Vec3<T>(T(0), T(0), T(0));
+    Vec3<T> diffusion_weight = Vec3<T>(T(0), T(0), T(0));
 };
 
 // raw: the material net's material_outputs() numbers (may be null when there are none).
@@ -268,6 +274,9 @@ inline MaterialValues<T> material_heads(const ModelConfig& cfg, const T* raw) {
     if (cfg.terms.transmission)
         for (int c = 0; c < 3; ++c)
             m.transmittance[c] = apply_activation(Activation::Sigmoid, raw[i++]);
+    if (cfg.terms.diffusion)
+        for (int c = 0; c < 3; ++c)
+            m.diffusion_weight[c] = apply_activation(Activation::Sigmoid, raw[i++]);
     return m;
 }
 
@@ -280,6 +289,7 @@ inline void set_material(ShadeInputs<T>& in, const MaterialValues<T>& m) {
     in.roughness_factor = m.roughness_factor;
     in.diffuse_gain = m.diffuse_gain;
     in.transmittance = m.transmittance;
+    in.diffusion_weight = m.diffusion_weight;
 }
 
 // ---- Pooling, position encoding, shell --------------------------------------------------------

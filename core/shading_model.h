@@ -3,7 +3,8 @@
 //   Lo = max(0, sum_k V_k (L_k Omega_k) s f_GGX(w_k, wo; alpha) (n . w_k)+         surface, direct
 //      + T_o albedo gamma [ sum_k V_k (L_k Omega_k) g_sigma(n . w_k)             subsurface, direct
 //                          + E_residual(n) + E_field(n) ]                        residual, field
-//      + T_o albedo tau B)                                                       transmission
+//      + T_o albedo tau B                                                        transmission
+//      + T_o albedo beta Delta)                                                  diffusion
 //   T_o = (1 - F(n . wo; eta)) / pi,   alpha = roughness_to_alpha(roughness * rf),
 //
 // per RGB channel, with
@@ -20,6 +21,9 @@
 //               parts transmit), and differs per channel.
 //   tau B       light through thin parts: B the back-side irradiance (core/transmission.h, a
 //               constant input), tau in [0, 1] the learned per-channel transmittance.
+//   beta Delta  light carried sideways under the skin: Delta the blurred minus the local direct
+//               irradiance (core/diffusion.h, a constant input), beta in [0, 1] the learned
+//               per-channel share of the blur.
 // The outer max(0, .) only acts when a signed field pulls a channel below zero; it passes no
 // gradient there.
 // The per-light sum is exactly core/shading/shading.h shade_surface_direct, with the light-
@@ -28,8 +32,9 @@
 //
 // Learned inputs (the VJP's outputs): s (specular strength), sigma (3 widths >= 0), rf (roughness
 // factor > 0), gamma (3 diffuse gains > 0), tau (3 transmittances) from the material network's
-// heads, and the field SH (S x 12, already multiplied by the lighting's energy normaliser E). n,
-// wo, albedo, roughness, eta, visibility, lights, the residual and B are constants of the op.
+// heads, beta (3 diffusion weights), and the field SH (S x 12, already multiplied by the lighting's energy normaliser E). n,
+// wo, albedo, roughness, eta, visibility, lights, the residual, B and Delta are constants of the
+// op.
 //
 // Field SH layout: field_sh[j * 12 + k * 3 + c], sample j < S, SH coefficient k < 4 (order of
 // core/sh.h: Y00, Y1-1 (y), Y10 (z), Y11 (x)), channel c < 3. They are SH coefficients of the
@@ -68,6 +73,7 @@ struct ShadeTerms {
     bool field = true;         // T_o albedo E_field
     bool signed_field = true;  // E_field unclamped (false: each field sample's E clamped >= 0)
     bool transmission = true;  // T_o albedo tau B (0 anyway while B = 0)
+    bool diffusion = true;     // T_o albedo beta Delta (0 anyway while Delta = 0)
 };
 
 inline constexpr int kFieldShCoeffs = 4;                  // degree-1 SH
@@ -97,6 +103,8 @@ struct ShadeInputs {
     Vec3<T> diffuse_gain = Vec3<T>(T(1), T(1), T(1));  // gamma > 0, multiplies the bracket
     Vec3<T> transmittance = Vec3<T>(T(0), T(0), T(0));  // tau in [0, 1]
     Vec3<T> back = Vec3<T>(T(0), T(0), T(0));  // B, the back-side irradiance (core/transmission.h)
+    Vec3<T> diffusion_weight = Vec3<T>(T(0), T(0), T(0));  // beta in [0, 1]
+    Vec3<T> diffusion = Vec3<T>(T(0), T(0), T(0));  // Delta (core/diffusion.h)
     // Field SH, field_samples x 12 (layout in the header comment), already times E. May be null
     // when terms.field is false.
     const T* field_sh = nullptr;
@@ -114,6 +122,7 @@ struct ShadeGrads {
     T roughness_factor = T(0);
     Vec3<T> diffuse_gain = Vec3<T>(T(0), T(0), T(0));
     Vec3<T> transmittance = Vec3<T>(T(0), T(0), T(0));
+    Vec3<T> diffusion_weight = Vec3<T>(T(0), T(0), T(0));
     T* field_sh = nullptr;  // field_samples x 12, accumulated (+=); null: not wanted
 };
 
@@ -230,15 +239,17 @@ inline LightSums<T> shade_light_sums(const ShadeInputs<T>& in, const detail::Sha
     return sums;
 }
 
-// T_o albedo tau B of one channel (0 without the term).
+// T_o albedo (tau B + beta Delta) of one channel (the terms present).
 template <typename T>
 inline T transmission_term(const ShadeInputs<T>& in, const detail::ShadeCommon<T>& c, int ch) {
-    return in.terms.transmission ? c.transmit * in.albedo[ch] * in.transmittance[ch] * in.back[ch]
-                                 : T(0);
+    T x = T(0);
+    if (in.terms.transmission) x += in.transmittance[ch] * in.back[ch];
+    if (in.terms.diffusion) x += in.diffusion_weight[ch] * in.diffusion[ch];
+    return c.transmit * in.albedo[ch] * x;
 }
 
-// Lo from the light sums: max(0, S + T_o albedo gamma (D + E_residual + E_field) + T_o albedo tau
-// B). The runtime calls it directly when D comes from its per-vertex cache.
+// Lo from the light sums: max(0, S + T_o albedo gamma (D + E_residual + E_field) + T_o albedo
+// (tau B + beta Delta)). The runtime calls it directly when D comes from its per-vertex cache.
 template <typename T>
 inline Vec3<T> shade_compose(const ShadeInputs<T>& in, const detail::ShadeCommon<T>& c,
                              const LightSums<T>& sums) {
@@ -262,7 +273,7 @@ inline Vec3<T> shade_sample(const ShadeInputs<T>& in, const LightsView& lights, 
 }
 
 // Vector-Jacobian product of shade_sample: given dLoss/dLo (RGB), ADDS dLoss/d{s, sigma, rf,
-// gamma, tau, field_sh} into `grads`. Derivatives at the kinks are one-sided like the kernels' (a
+// gamma, tau, beta, field_sh} into `grads`. Derivatives at the kinks are one-sided like the kernels' (a
 // clamped alpha, a clamped irradiance, a zero scattering cosine or a channel clamped at Lo = 0
 // pass no gradient). One pass over the lights: the per-channel parts are accumulated, then the
 // outer clamp's mask is applied.
@@ -339,6 +350,7 @@ inline void shade_sample_vjp(const ShadeInputs<T>& in, const LightsView& lights,
             continue;
         m[ch] = dLo[ch];
         if (in.terms.transmission) grads->transmittance[ch] += m[ch] * k * in.back[ch];
+        if (in.terms.diffusion) grads->diffusion_weight[ch] += m[ch] * k * in.diffusion[ch];
         grads->specular += m[ch] * d_s[ch];
         grads->roughness_factor += m[ch] * d_rf[ch];
         grads->sigma[ch] += m[ch] * k * in.diffuse_gain[ch] * d_sigma[ch];

@@ -1,5 +1,6 @@
 #include "core/transmission.h"
 
+#include "core/diffusion.h"
 #include "core/error.h"
 #include "core/parallel.h"
 #include "core/raycast.h"
@@ -51,33 +52,8 @@ VisibilityCache build_back_visibility_cache(const RayScene& scene, const Mesh& m
 }
 
 std::vector<Vec3f> back_irradiance(const VisibilityCache& back, const LightSet& lights) {
-    const int nv = back.vertex_count();
-    std::vector<Vec3f> B(size_t(nv), Vec3f::Zero());
-    if (lights.candidate_index.size() != lights.size() || lights.L_Omega.size() != lights.size())
-        fail("back irradiance", "light set has {} directions, {} candidate indices, {} L_Omega",
-             lights.size(), lights.candidate_index.size(), lights.L_Omega.size());
-    for (int c : lights.candidate_index)
-        if (c < 0 || c >= back.candidates())
-            fail("back irradiance", "light candidate {} is outside the cache's {} candidates", c,
-                 back.candidates());
-    parallel_chunks(nv, 256, [&](int64_t, int64_t b, int64_t e) {
-        for (int64_t v = b; v < e; ++v) {
-            const auto w = back.vertex_words(int(v));
-            bool any = false;
-            for (uint64_t x : w) any = any || x != 0;
-            if (!any) continue;
-            const Vec3f nb = back.normals()[size_t(v)];
-            Vec3f acc = Vec3f::Zero();
-            for (size_t k = 0; k < lights.size(); ++k) {
-                const int c = lights.candidate_index[k];
-                if (!((w[size_t(c >> 6)] >> (c & 63)) & 1u)) continue;
-                const float cosb = nb.dot(lights.directions[k]);
-                if (cosb > 0.0f) acc += cosb * lights.L_Omega[k];
-            }
-            B[size_t(v)] = acc;
-        }
-    });
-    return B;
+    // The back cache's normals are -n_v, so this is the cache irradiance on the back side.
+    return cache_irradiance(back, lights);
 }
 
 }  // namespace lsf

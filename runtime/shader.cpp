@@ -1,5 +1,6 @@
 #include "lsf/shader.h"
 
+#include "core/diffusion.h"
 #include "core/error.h"
 #include "core/features.h"
 #include "core/gbuffer.h"
@@ -17,6 +18,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <mutex>
 
 namespace lsf {
 
@@ -55,7 +57,20 @@ struct PreparedAsset::State {
     AssetFeatures features;  // features.visibility points at `cache` (State never moves)
     bool opaque = false;
     VisibilityCache back;  // back-visibility cache of the transmission term (with the term only)
-    double scene_ms = 0, visibility_ms = 0, features_ms = 0, back_ms = 0;
+    DiffusionKernel diffusion;  // the diffusion term's blur (with the term and subsurface only)
+    double scene_ms = 0, visibility_ms = 0, features_ms = 0, back_ms = 0, diffusion_ms = 0;
+
+    // The per-vertex terms that depend on the lighting but not on the camera (B, Delta), for the
+    // environments this asset was last rendered in, so that the next frame reuses them. render
+    // is const and may run concurrently: the list is guarded; entries are immutable.
+    struct Lit {
+        std::weak_ptr<const PreparedEnvironment::State> environment;
+        bool transmission = false, diffusion = false;
+        std::vector<Vec3f> back, delta;
+    };
+    static constexpr size_t kLitCached = 4;
+    mutable std::mutex lit_mutex;
+    mutable std::vector<std::shared_ptr<const Lit>> lit;  // most recent last
 };
 
 struct PreparedEnvironment::State {
@@ -96,6 +111,8 @@ json PreparedAsset::stats() const {
             {"scene_ms", s.scene_ms},
             {"visibility_ms", s.visibility_ms},
             {"back_visibility_ms", s.back_ms},
+            {"diffusion_kernel_ms", s.diffusion_ms},
+            {"diffusion_kernel_entries", s.diffusion.neighbours.size()},
             {"features_ms", s.features_ms}};
 }
 
@@ -150,12 +167,14 @@ json RenderStats::to_json() const {
             {"material_network", material_network},
             {"field_network", field_network},
             {"vertex_cache", vertex_cache},
+            {"vertex_lighting_cached", vertex_lighting_cached},
             {"skipped", skipped},
             {"network_flops", network_flops},
             {"threads", threads},
             {"ms",
              {{"primary", primary_ms},
               {"light_bits", light_bits_ms},
+              {"vertex_lighting", vertex_lighting_ms},
               {"tiles", tiles_ms},
               {"total", total_ms},
               {"features_cpu", features_cpu_ms},
@@ -249,6 +268,12 @@ PreparedAsset Shader::prepare(std::shared_ptr<const Asset> asset) const {
         s->back = build_back_visibility_cache(*s->scene, s->asset->mesh,
                                               impl_->config.skydome.candidates);
         s->back_ms = ms_since(t);
+    }
+    if (impl_->config.terms.diffusion) {
+        t = Clock::now();
+        s->diffusion =
+            build_diffusion_kernel(s->asset->mesh, diffusion_widths_m(s->asset->material));
+        s->diffusion_ms = ms_since(t);
     }
     PreparedAsset out;
     out.state_ = std::move(s);
@@ -499,6 +524,43 @@ PreparedVertexTerms Shader::prepare(const PreparedAsset& asset,
 
 // ---- render -------------------------------------------------------------------------------------
 
+namespace {
+
+const std::vector<Vec3f> kNoVertexTerms;
+
+// B and Delta of (asset, environment) from the asset's small cache, computed for every vertex on
+// a miss (so any later camera finds them). Computed outside the lock: two concurrent first frames
+// may both compute, and the results are identical.
+std::shared_ptr<const PreparedAsset::State::Lit> lit_vertex_terms(
+    const PreparedAsset::State& A, const std::shared_ptr<const PreparedEnvironment::State>& E,
+    bool transmission, bool diffusion, bool* cached) {
+    using Lit = PreparedAsset::State::Lit;
+    {
+        std::lock_guard<std::mutex> lock(A.lit_mutex);
+        for (const auto& l : A.lit)
+            if (l->environment.lock() == E && l->transmission == transmission &&
+                l->diffusion == diffusion) {
+                *cached = true;
+                return l;
+            }
+    }
+    auto l = std::make_shared<Lit>();
+    l->environment = E;
+    l->transmission = transmission;
+    l->diffusion = diffusion;
+    if (transmission) l->back = back_irradiance(A.back, E->lighting.lights);
+    if (diffusion)
+        l->delta = diffusion_delta(A.diffusion, cache_irradiance(A.cache, E->lighting.lights));
+    std::lock_guard<std::mutex> lock(A.lit_mutex);
+    std::erase_if(A.lit, [](const auto& x) { return x->environment.expired(); });
+    if (A.lit.size() >= PreparedAsset::State::kLitCached) A.lit.erase(A.lit.begin());
+    A.lit.push_back(l);
+    *cached = false;
+    return l;
+}
+
+}  // namespace
+
 RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironment& environment,
                             const Camera& camera, const RenderOptions& options,
                             const PreparedVertexTerms* vertex_terms) const {
@@ -581,8 +643,16 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
     // The transmission term's per-vertex back irradiance for this environment (thin vertices
     // only; core/transmission.h). Opaque materials transmit nothing.
     const bool transmission = cfg.terms.transmission && !opaque_skip;
-    std::vector<Vec3f> back;
-    if (transmission) back = back_irradiance(A.back, E.lighting.lights);
+    // The diffusion term's per-vertex Delta (core/diffusion.h); opaque materials have no kernel.
+    const bool diffusion = cfg.terms.diffusion && !opaque_skip && !A.diffusion.empty();
+    t = Clock::now();
+    const std::shared_ptr<const PreparedAsset::State::Lit> lit =
+        transmission || diffusion ? lit_vertex_terms(A, environment.state_, transmission, diffusion,
+                                                     &st.vertex_lighting_cached)
+                                  : nullptr;
+    st.vertex_lighting_ms = ms_since(t);
+    const std::vector<Vec3f>& back = lit ? lit->back : kNoVertexTerms;
+    const std::vector<Vec3f>& delta = lit ? lit->delta : kNoVertexTerms;
     const bool has_field = !I.field.empty();
     const int S = has_field ? (opaque_skip ? 1 : cfg.shell.samples) : 0;
     const int mo = cfg.material_outputs();
@@ -600,9 +670,11 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
     if (!terms.field) st.skipped.push_back("light sampling field and encoder (not in the model)");
     if (mo == 0) st.skipped.push_back("material network (not in the model)");
     if (!terms.transmission) st.skipped.push_back("transmission term (not in the model)");
+    if (!terms.diffusion) st.skipped.push_back("diffusion term (not in the model)");
     if (opaque_skip) {
         st.skipped.push_back("subsurface scattering width (opaque material: sigma = 0)");
         if (terms.transmission) st.skipped.push_back("transmission (opaque material)");
+        if (terms.diffusion) st.skipped.push_back("diffusion (opaque material)");
         if (cfg.shell.samples > 1 && has_field)
             st.skipped.push_back("shell field samples (opaque material)");
     }
@@ -694,11 +766,13 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
             if (opaque_skip) si.sigma = Vec3f::Zero();
             const Vec3i tri = mesh.triangles[size_t(g.tri)];
             if (transmission) si.back = interpolate_back(back, tri, g.bary);
+            if (diffusion) si.diffusion = interpolate_back(delta, tri, g.bary);
             si.field_sh = has_field ? field_sh.data() + size_t(i) * S * kFieldShCount : nullptr;
             si.field_samples = std::max(S, 1);
             si.residual = &lights.residual;
             si.terms = shade_terms;
             si.terms.transmission = transmission;
+            si.terms.diffusion = diffusion;
             Vec3f D = Vec3f::Zero();  // the vertex-cached direct subsurface irradiance
             if (vt_direct) {
                 si.terms.subsurface = false;  // the kernel sums the surface term only

@@ -60,14 +60,19 @@ Batch make_batch(const ModelConfig& config, std::span<const SampleRow> rows,
                      int64_t(lightings.size()) - 1);
             for (int i = 0; i < F; ++i) feat[r * F + i] = T(s.features[i]);
             b.lighting[size_t(r)] = s.lighting;
-            if (s.back) {
-                if (b.back.empty()) b.back.assign(size_t(N), Vec3f::Zero());
+            // Per-vertex constant inputs of the op, interpolated at the row's sample.
+            auto interpolate = [&](const std::vector<Vec3f>* per_vertex, std::vector<Vec3f>& out,
+                                   const char* what) {
+                if (!per_vertex) return;
+                if (out.empty()) out.assign(size_t(N), Vec3f::Zero());
                 for (int c = 0; c < 3; ++c)
-                    if (s.tri[c] < 0 || size_t(s.tri[c]) >= s.back->size())
-                        fail("make_batch", "row {}: vertex {} is outside the back irradiance's {}",
-                             r, s.tri[c], s.back->size());
-                b.back[size_t(r)] = interpolate_back(*s.back, s.tri, s.bary);
-            }
+                    if (s.tri[c] < 0 || size_t(s.tri[c]) >= per_vertex->size())
+                        fail("make_batch", "row {}: vertex {} is outside the {}'s {}", r, s.tri[c],
+                             what, per_vertex->size());
+                out[size_t(r)] = interpolate_back(*per_vertex, s.tri, s.bary);
+            };
+            interpolate(s.back, b.back, "back irradiance");
+            interpolate(s.diffusion, b.diffusion, "diffusion delta");
             const LightSet& ls = lightings[size_t(s.lighting)]->lights;
             if (ls.size() > 0) {
                 if (!s.visibility) fail("make_batch", "row {} has no visibility cache", r);
@@ -169,9 +174,9 @@ ModelOutputs Model::forward_all(const Batch& batch, ad::Tape& tape) const {
     const ad::Tensor X_net = ad::slice(X, 1, 0, L.network_count);
     const ad::Tensor P_hat = ad::slice(X, 1, L.position, L.position + 3);
 
-    // Material network and its heads -> [N, 11] (s, sigma RGB, rf, gamma RGB, tau RGB).
+    // Material network and its heads -> [N, 14] (s, sigma RGB, rf, gamma RGB, tau RGB, beta RGB).
     {
-        ad::Tensor s, sigma, rf, gain, tau;
+        ad::Tensor s, sigma, rf, gain, tau, beta;
         if (material_) {
             ad::Tensor in = X_net;
             if (pe.material && pe.frequencies > 0)
@@ -201,13 +206,18 @@ ModelOutputs Model::forward_all(const Batch& batch, ad::Tape& tape) const {
                 tau = ad::sigmoid(ad::slice(raw, 1, i, i + 3));
                 i += 3;
             }
+            if (terms.diffusion) {
+                beta = ad::sigmoid(ad::slice(raw, 1, i, i + 3));
+                i += 3;
+            }
         }
         if (!s.defined()) s = tape.full(ad::Shape{N, 1}, 1.0, dtype_);
         if (!sigma.defined()) sigma = tape.zeros(ad::Shape{N, 3}, dtype_);
         if (!rf.defined()) rf = tape.full(ad::Shape{N, 1}, 1.0, dtype_);
         if (!gain.defined()) gain = tape.full(ad::Shape{N, 3}, 1.0, dtype_);
         if (!tau.defined()) tau = tape.zeros(ad::Shape{N, 3}, dtype_);
-        out.material = ad::concat({s, sigma, rf, gain, tau}, 1);
+        if (!beta.defined()) beta = tape.zeros(ad::Shape{N, 3}, dtype_);
+        out.material = ad::concat({s, sigma, rf, gain, tau, beta}, 1);
     }
 
     // Lighting codes, one row per lighting, gathered per batch row.
@@ -318,6 +328,7 @@ ModelOutputs Model::forward_all(const Batch& batch, ad::Tape& tape) const {
     }
     op.row_lighting = batch.lighting;
     if (terms.transmission) op.row_back = batch.back;
+    if (terms.diffusion) op.row_diffusion = batch.diffusion;
     out.rgb = shade(std::move(op), out.material, out.field, X, tape.constant(batch.visibility));
     return out;
 }

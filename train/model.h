@@ -63,6 +63,7 @@ struct Batch {
     std::vector<std::shared_ptr<const PreparedLighting>> lightings;
     ad::Tensor shell_jitter;  // [N, S - 1] heap f64 in [0, 1), or undefined (u = 0.5)
     std::vector<Vec3f> back;  // [N] back-side irradiance B (core/transmission.h), or empty (0)
+    std::vector<Vec3f> diffusion;  // [N] Delta (core/diffusion.h), or empty (0)
 
     int64_t rows() const { return features.defined() ? features.dim(0) : 0; }
 };
@@ -77,6 +78,8 @@ struct SampleRow {
     // The asset's per-vertex back-side irradiance for this row's lighting (core/transmission.h
     // back_irradiance), or null: B = 0.
     const std::vector<Vec3f>* back = nullptr;
+    // The asset's per-vertex Delta for this row's lighting (core/diffusion.h), or null: 0.
+    const std::vector<Vec3f>* diffusion = nullptr;
 };
 
 // Gathers rows into a Batch (features converted to `dtype`, visibility interpolated for the
@@ -91,7 +94,7 @@ void fill_shell_jitter(Batch& batch, const ModelConfig& config, ad::Rng& rng);
 // Everything forward computes, for tests, AOVs and debugging (tape tensors of the step).
 struct ModelOutputs {
     ad::Tensor rgb;            // [N, 3]
-    ad::Tensor material;       // [N, 11] s, sigma RGB, rf, gamma RGB, tau RGB (constants where
+    ad::Tensor material;       // [N, 14] s, sigma RGB, rf, gamma RGB, tau RGB, beta RGB (constants where
                                // disabled)
     ad::Tensor field;          // [N, S * 12] raw field SH (before the E scale); zeros if off
     ad::Tensor transfer;       // [N, S * 36] a transfer field's outputs t; undefined otherwise

@@ -43,6 +43,9 @@ void load_row(const ShadingOpConfig& cfg, int64_t r, const T* material, const T*
     v.in.transmittance = Vec3<T>(m[8], m[9], m[10]);
     v.in.back = cfg.row_back.empty() ? Vec3<T>(T(0), T(0), T(0))
                                      : cfg.row_back[size_t(r)].template cast<T>();
+    v.in.diffusion_weight = Vec3<T>(m[11], m[12], m[13]);
+    v.in.diffusion = cfg.row_diffusion.empty() ? Vec3<T>(T(0), T(0), T(0))
+                                               : cfg.row_diffusion[size_t(r)].template cast<T>();
     v.E = T(P.field_scale());
     const T* f = field + r * S * kFieldShCount;
     for (int i = 0; i < S * kFieldShCount; ++i) v.field_scaled[size_t(i)] = f[i] * v.E;
@@ -71,6 +74,10 @@ ShadingOp::ShadingOp(ShadingOpConfig config) : config_(std::move(config)) {
     if (!config_.row_back.empty() && config_.row_back.size() != config_.row_lighting.size())
         fail("lsf_shade: ", config_.row_back.size(), " back irradiances for ",
              config_.row_lighting.size(), " rows");
+    if (!config_.row_diffusion.empty() &&
+        config_.row_diffusion.size() != config_.row_lighting.size())
+        fail("lsf_shade: ", config_.row_diffusion.size(), " diffusion deltas for ",
+             config_.row_lighting.size(), " rows");
     if (config_.layout.wo < 0 || config_.layout.roughness < 0 || config_.layout.ior < 0)
         fail("lsf_shade: the feature layout lacks wo / roughness / ior columns");
 }
@@ -84,7 +91,7 @@ std::vector<ad::OutputSpec> ShadingOp::output_specs(std::span<const ad::TensorVi
     const int S = config_.field_samples;
     if (mat.shape != ad::Shape{N, kMaterialValues})
         fail("lsf_shade: material is ", mat.shape.str(), "; expected [", N, ", ", kMaterialValues,
-             "] (s, sigma RGB, rf, gamma RGB, tau RGB)");
+             "] (s, sigma RGB, rf, gamma RGB, tau RGB, beta RGB)");
     if (field.shape != ad::Shape{N, int64_t(S) * kFieldShCount})
         fail("lsf_shade: field is ", field.shape.str(), "; expected [", N, ", ", S * kFieldShCount,
              "]");
@@ -162,6 +169,7 @@ void ShadingOp::vjp(ad::BackwardContext& ctx) const {
                     gm[4] += g.roughness_factor;
                     for (int c = 0; c < 3; ++c) gm[5 + c] += g.diffuse_gain[c];
                     for (int c = 0; c < 3; ++c) gm[8 + c] += g.transmittance[c];
+                    for (int c = 0; c < 3; ++c) gm[11 + c] += g.diffusion_weight[c];
                 }
                 if (gfield) {
                     // field_scaled = raw * E: d raw = d scaled * E.

@@ -4,7 +4,7 @@
 // chunks (lsf::ad::parallel_chunks), so results are bit-identical for any thread count.
 //
 // Inputs (N rows; F = layout.count; S = field_samples; K >= the largest light count):
-//   0 material    [N, 11]     s, sigma RGB, rf, gamma RGB, tau RGB (after the heads,
+//   0 material    [N, 14]     s, sigma RGB, rf, gamma RGB, tau RGB, beta RGB (after the heads,
 //                             core/model_config.h); tracked or constant, f32 or f64
 //   1 field       [N, S * 12] raw field SH (layout of core/shading_model.h), NOT yet scaled:
 //                             the op multiplies row r by E of its lighting; same dtype as 0
@@ -30,7 +30,7 @@
 
 namespace lsf::train {
 
-inline constexpr int kMaterialValues = 11;  // s, sigma RGB, rf, gamma RGB, tau RGB
+inline constexpr int kMaterialValues = 14;  // s, sigma RGB, rf, gamma RGB, tau RGB, beta RGB
 
 struct ShadingOpConfig {
     FeatureLayout layout;
@@ -42,6 +42,8 @@ struct ShadingOpConfig {
     // Per row, the back-side irradiance B of the transmission term (core/transmission.h); empty:
     // 0 for every row.
     std::vector<Vec3f> row_back;
+    // Per row, Delta of the diffusion term (core/diffusion.h); empty: 0 for every row.
+    std::vector<Vec3f> row_diffusion;
 };
 
 class ShadingOp final : public ad::CustomOp {

@@ -3,14 +3,15 @@
 #include "autodiff/ops.h"
 #include "autodiff/serialize.h"
 #include "core/asset.h"
+#include "core/diffusion.h"
 #include "core/envmap.h"
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/gbuffer.h"
-#include "core/transmission.h"
 #include "core/log.h"
 #include "core/metrics.h"
 #include "core/raycast.h"
+#include "core/transmission.h"
 #include "core/visibility.h"
 #include "datasets-synthetic/dataset.h"
 #include "train/checkpoint.h"
@@ -156,6 +157,7 @@ struct AssetData {
     std::unique_ptr<RayScene> scene;
     VisibilityCache cache;
     VisibilityCache back;  // back-visibility cache (core/transmission.h), with the term only
+    DiffusionKernel diffusion;  // core/diffusion.h, with the term and a subsurface material only
     AssetFeatures features;
 };
 
@@ -174,6 +176,7 @@ struct ImageData {  // one dataset image
     int lighting = 0; // into lightings
     Image reference;
     const std::vector<Vec3f>* back = nullptr;  // per-vertex B of (asset, lighting), or null
+    const std::vector<Vec3f>* diffusion = nullptr;  // per-vertex Delta, or null
     std::vector<float> target;  // pixels x 3, exposed
     float exposure = 1.0f;
 };
@@ -235,6 +238,7 @@ struct Trainer::Impl {
     std::map<std::string, int> asset_index, hdri_index;
     std::map<std::pair<int, std::string>, int> view_index;
     std::map<std::pair<int, int>, std::vector<Vec3f>> backs;  // (asset, lighting) -> per-vertex B
+    std::map<std::pair<int, int>, std::vector<Vec3f>> diffusions;  // (asset, lighting) -> Delta
 
     Impl(const data::Dataset& d, const TrainConfig& c)
         : dataset(d), config(c), model(c.model), rng(c.seed) {
@@ -264,6 +268,9 @@ struct Trainer::Impl {
         if (config.model.terms.transmission)
             a->back = build_back_visibility_cache(*a->scene, a->asset.mesh,
                                                   config.model.skydome.candidates);
+        if (config.model.terms.diffusion)
+            a->diffusion =
+                build_diffusion_kernel(a->asset.mesh, diffusion_widths_m(a->asset.material));
         a->features = prepare_asset_features(a->asset, *a->scene, a->cache, config.model.features);
         assets.push_back(std::move(a));
         return asset_index[id] = int(assets.size() - 1);
@@ -321,6 +328,20 @@ struct Trainer::Impl {
                          .first;
             d.back = &it->second;
         }
+        if (config.model.terms.diffusion && !assets[size_t(asset)]->diffusion.empty()) {
+            auto key = std::make_pair(asset, d.lighting);
+            auto it = diffusions.find(key);
+            if (it == diffusions.end()) {
+                const AssetData& a = *assets[size_t(asset)];
+                it = diffusions
+                         .emplace(key, diffusion_delta(a.diffusion,
+                                                       cache_irradiance(
+                                                           a.cache,
+                                                           lightings[size_t(d.lighting)]->lights)))
+                         .first;
+            }
+            d.diffusion = &it->second;
+        }
         d.reference = load_image(dataset.resolve(im.path));
         const ViewData& v = views[size_t(d.view)];
         if (d.reference.width != v.camera.width || d.reference.height != v.camera.height)
@@ -341,7 +362,7 @@ struct Trainer::Impl {
         const AssetData& a = *assets[size_t(v.asset)];
         const GBufferSample& g = v.pixels[pixel];
         return {v.rows.data() + pixel * size_t(a.features.layout.count), &a.cache,
-                a.asset.mesh.triangles[size_t(g.tri)], g.bary, im.lighting, im.back};
+                a.asset.mesh.triangles[size_t(g.tri)], g.bary, im.lighting, im.back, im.diffusion};
     }
 
     // One optimisation step; returns the loss (NaN when the step was skipped).

@@ -17,7 +17,7 @@ namespace lsf {
 namespace {
 
 constexpr int kS = 2;                               // field samples in the gradient tests
-constexpr int kMat = 11;                            // s, sigma x3, rf, gamma x3, tau x3
+constexpr int kMat = 14;  // s, sigma x3, rf, gamma x3, tau x3, beta x3
 constexpr int kParams = kMat + kS * kFieldShCount;  // ... then the field
 
 // Derivatives in double agree with a forward-mode Jet to rounding: the VJP and the Jet evaluate
@@ -63,6 +63,7 @@ std::vector<double> default_theta(uint32_t seed) {
     t[4] = 0.9 + 0.2 * u(rng);
     for (int c = 0; c < 3; ++c) t[size_t(5 + c)] = 1.0 + 0.3 * u(rng);  // gamma
     for (int c = 0; c < 3; ++c) t[size_t(8 + c)] = 0.5 + 0.3 * u(rng);  // tau
+    for (int c = 0; c < 3; ++c) t[size_t(11 + c)] = 0.3 + 0.4 * u(rng);  // beta
     for (int i = kMat; i < kParams; ++i) t[size_t(i)] = 0.4 * u(rng);
     for (int j = 0; j < kS; ++j)  // mostly positive E in every channel
         for (int c = 0; c < 3; ++c) t[size_t(kMat + j * kFieldShCount + c)] += 1.5;
@@ -83,6 +84,8 @@ ShadeInputs<T> make_inputs(const Scene& sc, const std::vector<T>& theta) {
     in.diffuse_gain = Vec3<T>(theta[5], theta[6], theta[7]);
     in.transmittance = Vec3<T>(theta[8], theta[9], theta[10]);
     in.back = Vec3<T>(T(0.9), T(0.4), T(0.2));  // light through the sample's thin part
+    in.diffusion_weight = Vec3<T>(theta[11], theta[12], theta[13]);
+    in.diffusion = Vec3<T>(T(0.6), T(0.3), T(0.1));  // a shadowed sample's neighbours are lit
     in.field_sh = theta.data() + kMat;
     in.field_samples = kS;
     in.visibility = sc.V.data();
@@ -105,6 +108,7 @@ std::vector<double> vjp(const Scene& sc, const std::vector<double>& theta, const
     g[4] = grads.roughness_factor;
     for (int c = 0; c < 3; ++c) g[size_t(5 + c)] = grads.diffuse_gain[c];
     for (int c = 0; c < 3; ++c) g[size_t(8 + c)] = grads.transmittance[c];
+    for (int c = 0; c < 3; ++c) g[size_t(11 + c)] = grads.diffusion_weight[c];
     return g;
 }
 
@@ -164,9 +168,10 @@ TEST(ShadingModel, VjpPerTermMatchesJet) {
     std::vector<J> tj(kParams);
     for (int i = 0; i < kParams; ++i) tj[size_t(i)] = J(theta[size_t(i)], i);
     const Vec3d dLo(1.0, 0.5, 0.25);
-    for (int term = 0; term < 5; ++term) {
+    for (int term = 0; term < 6; ++term) {
         ShadeTerms t{term == 0, term == 1, term == 2, term == 3};
         t.transmission = term == 4;
+        t.diffusion = term == 5;
         ShadeInputs<J> in = make_inputs(sc, tj);
         in.terms = t;
         const Vec3<J> Lo = shade_sample(in, sc.view());
@@ -198,7 +203,7 @@ TEST(ShadingModel, PerLightSumIsShadeSurfaceDirect) {
     const Scene sc = random_scene(50, 5);
     std::vector<double> theta = default_theta(5);
     ShadeInputs<double> in = make_inputs(sc, theta);
-    in.terms.residual = in.terms.field = in.terms.transmission = false;
+    in.terms.residual = in.terms.field = in.terms.transmission = in.terms.diffusion = false;
     in.diffuse_gain = Vec3d(1, 1, 1);  // the kernel has no gain
     const Vec3d Lo = shade_sample(in, sc.view());
     shading::SurfaceSample<double> s{
@@ -219,9 +224,10 @@ TEST(ShadingModel, TermFlagsSelectTerms) {
     ShadeInputs<double> in = make_inputs(sc, theta);
     const Vec3d all = shade_sample(in, sc.view());
     Vec3d sum = Vec3d::Zero();
-    for (int term = 0; term < 5; ++term) {
+    for (int term = 0; term < 6; ++term) {
         in.terms = ShadeTerms{term == 0, term == 1, term == 2, term == 3};
         in.terms.transmission = term == 4;
+        in.terms.diffusion = term == 5;
         const Vec3d one = shade_sample(in, sc.view());
         EXPECT_GT(one.minCoeff(), 0.0) << "term " << term << " alone contributes nothing";
         sum += one;
@@ -231,11 +237,17 @@ TEST(ShadingModel, TermFlagsSelectTerms) {
                 expect_close(T_o * in.albedo[c] * in.transmittance[c] * in.back[c], one[c], 1e-12,
                              "transmission");
         }
+        if (term == 5) {  // diffusion alone: T_o albedo beta Delta
+            const double T_o = (1.0 - shading::fresnel_dielectric(in.n.dot(in.wo), 1.4)) / kPi;
+            for (int c = 0; c < 3; ++c)
+                expect_close(T_o * in.albedo[c] * in.diffusion_weight[c] * in.diffusion[c],
+                             one[c], 1e-12, "diffusion");
+        }
     }
     for (int c = 0; c < 3; ++c) expect_close(all[c], sum[c], 1e-12, "sum of terms");
     // Surface alone is grey (s f_GGX does not depend on the albedo) up to the light colours.
     in.terms = ShadeTerms{false, false, false, false};
-    in.terms.transmission = false;
+    in.terms.transmission = in.terms.diffusion = false;
     EXPECT_EQ(shade_sample(in, sc.view()), Vec3d::Zero());
 }
 
@@ -300,7 +312,8 @@ TEST(ShadingModel, ScaleEquivariance) {
         std::vector<float> t2 = theta;
         for (int i = kMat; i < kParams; ++i) t2[size_t(i)] *= k;  // the field only
         ShadeInputs<float> in2 = make_inputs(s2, t2);
-        in2.back *= k;  // B is light too
+        in2.back *= k;       // B is light too
+        in2.diffusion *= k;  // and so is Delta
         const Vec3f scaled = shade_sample(in2, s2.view());
         for (int c = 0; c < 3; ++c)
             EXPECT_NEAR(scaled[c] / k, base[c], kScaleRelTol * base[c]) << "k " << k;

@@ -2,6 +2,7 @@
 // (same features, visibility and lighting) within 1e-4 relative, for the switches that change
 // the function (shell samples, position encoding, direct code, terms, activations).
 #include "autodiff/tape.h"
+#include "core/diffusion.h"
 #include "core/error.h"
 #include "core/transmission.h"
 #include "runtime_fixtures.h"
@@ -45,12 +46,23 @@ void check_parity(const ModelConfig& cfg, const EnvMap& env, const std::string& 
     } else {
         EXPECT_EQ(max_back, 0.0) << "the sphere is too thick to pass light";
     }
+    std::vector<Vec3f> delta;  // the diffusion term's Delta, as the trainer computes it
+    if (cfg.terms.diffusion)
+        delta = diffusion_delta(
+            build_diffusion_kernel(scene->asset.mesh, diffusion_widths_m(scene->asset.material)),
+            cache_irradiance(scene->cache, lighting->lights));
+    double max_delta = 0.0;
+    for (const Vec3f& d : delta) max_delta = std::max(max_delta, double(d.cwiseAbs().maxCoeff()));
+    // The slab's faces are millimetres apart, so its lit back bleeds into the front; the sphere's
+    // vertices are farther apart than the kernel reaches.
+    if (thin && cfg.terms.diffusion) EXPECT_GT(max_delta, 0.0) << "the slab should diffuse light";
     std::vector<train::SampleRow> rows;
     const int F = scene->features.layout.count;
     for (size_t i = 0; i < scene->pixels.size(); ++i)
         rows.push_back({scene->rows.data() + i * size_t(F), &scene->cache,
                         scene->asset.mesh.triangles[size_t(scene->pixels[i].tri)],
-                        scene->pixels[i].bary, 0, back.empty() ? nullptr : &back});
+                        scene->pixels[i].bary, 0, back.empty() ? nullptr : &back,
+                        delta.empty() ? nullptr : &delta});
     ASSERT_GT(rows.size(), 20u);
     const train::Batch batch = train::make_batch(cfg, rows, {lighting});
     ad::Tape tape;
@@ -124,6 +136,8 @@ TEST(RuntimeParity, TransmissionThroughAThinSlab) {
     check_parity(c, test::fixture_env(1.0f, 180.0f), "thin slab", 12, /*thin=*/true);
     c.terms.transmission = false;
     check_parity(c, test::fixture_env(1.0f, 180.0f), "thin slab, no transmission", 12, true);
+    c.terms.diffusion = false;
+    check_parity(c, test::fixture_env(1.0f, 180.0f), "thin slab, no diffusion", 12, true);
 }
 
 TEST(RuntimeParity, DefaultSizedNetworks) {

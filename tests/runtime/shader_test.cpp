@@ -261,6 +261,26 @@ TEST(Shader, NewCameraReusesPreparedStateWithoutChangingIt) {
     EXPECT_GT(b.stats.samples_shaded, 0);
 }
 
+TEST(Shader, LightingDependentVertexTermsAreCachedPerAssetAndEnvironment) {
+    // B and Delta depend on the lighting, not on the camera: the second frame reuses them.
+    Rig rig(test::tiny_config());
+    const RenderResult first = rig.render();
+    EXPECT_FALSE(first.stats.vertex_lighting_cached);
+    const RenderResult again = rig.render();
+    EXPECT_TRUE(again.stats.vertex_lighting_cached);
+    expect_identical(first.image, again.image, "cached vertex lighting");
+    // Another environment is another entry; the first one stays cached.
+    const PreparedEnvironment other = rig.shader.prepare(test::fixture_env(2.0f, 90.0f));
+    EXPECT_FALSE(rig.shader.render(rig.asset, other, test::fixture_camera(16)).stats
+                     .vertex_lighting_cached);
+    EXPECT_TRUE(rig.render().stats.vertex_lighting_cached);
+    // The same map prepared again is a new environment (the cache keys on the prepared state).
+    const PreparedEnvironment same = rig.shader.prepare(test::fixture_env());
+    const RenderResult fresh = rig.shader.render(rig.asset, same, test::fixture_camera(16));
+    EXPECT_FALSE(fresh.stats.vertex_lighting_cached);
+    expect_identical(first.image, fresh.image, "recomputed vertex lighting");
+}
+
 TEST(Shader, ConcurrentRendersEqualSerialOnes) {
     Rig rig(test::tiny_config());
     const RenderResult ref = rig.render();

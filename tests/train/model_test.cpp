@@ -413,11 +413,11 @@ TEST(Model, EveryComponentSwitchChangesTheGraphAsDocumented) {
         EXPECT_TRUE(r.has_code);
         EXPECT_TRUE(differs(r.rgb));
     }
-    {  // Fixed specular strength: s = 1, 10 material outputs.
+    {  // Fixed specular strength: s = 1, 13 material outputs.
         ModelConfig c = base;
         c.terms.learned_specular = false;
         auto r = run(c);
-        EXPECT_EQ(r.model->material()->config().widths.back(), 10);
+        EXPECT_EQ(r.model->material()->config().widths.back(), 13);
         for (int64_t i = 0; i < N; ++i) EXPECT_EQ(r.material[size_t(i * kMaterialValues)], 1.0);
         EXPECT_TRUE(differs(r.rgb));
     }
@@ -425,7 +425,7 @@ TEST(Model, EveryComponentSwitchChangesTheGraphAsDocumented) {
         ModelConfig c = base;
         c.terms.learned_scattering = false;
         auto r = run(c);
-        EXPECT_EQ(r.model->material()->config().widths.back(), 8);
+        EXPECT_EQ(r.model->material()->config().widths.back(), 11);
         for (int64_t i = 0; i < N; ++i)
             for (int k = 1; k < 4; ++k) EXPECT_EQ(r.material[size_t(i * kMaterialValues + k)], 0.0);
         EXPECT_TRUE(differs(r.rgb));
@@ -441,23 +441,31 @@ TEST(Model, EveryComponentSwitchChangesTheGraphAsDocumented) {
         ModelConfig c = base;
         c.terms.learned_gain = false;
         auto r = run(c);
-        EXPECT_EQ(r.model->material()->config().widths.back(), 8);
+        EXPECT_EQ(r.model->material()->config().widths.back(), 11);
         for (int64_t i = 0; i < N; ++i)
             for (int k = 5; k < 8; ++k) EXPECT_EQ(r.material[size_t(i * kMaterialValues + k)], 1.0);
         EXPECT_TRUE(differs(r.rgb));
     }
-    {  // No transmission: tau = 0, 8 material outputs.
+    {  // No transmission: tau = 0, 11 material outputs.
         ModelConfig c = base;
         c.terms.transmission = false;
         auto r = run(c);
-        EXPECT_EQ(r.model->material()->config().widths.back(), 8);
+        EXPECT_EQ(r.model->material()->config().widths.back(), 11);
         for (int64_t i = 0; i < N; ++i)
             for (int k = 8; k < 11; ++k) EXPECT_EQ(r.material[size_t(i * kMaterialValues + k)], 0.0);
+    }
+    {  // No diffusion: beta = 0, 11 material outputs.
+        ModelConfig c = base;
+        c.terms.diffusion = false;
+        auto r = run(c);
+        EXPECT_EQ(r.model->material()->config().widths.back(), 11);
+        for (int64_t i = 0; i < N; ++i)
+            for (int k = 11; k < 14; ++k) EXPECT_EQ(r.material[size_t(i * kMaterialValues + k)], 0.0);
     }
     {  // No material outputs at all: no material net.
         ModelConfig c = base;
         c.terms.learned_specular = c.terms.learned_scattering = c.terms.roughness_correction =
-            c.terms.learned_gain = c.terms.transmission = false;
+            c.terms.learned_gain = c.terms.transmission = c.terms.diffusion = false;
         auto r = run(c);
         EXPECT_FALSE(has_net(*r.model, "material"));
         EXPECT_TRUE(differs(r.rgb));
@@ -543,19 +551,29 @@ TEST(ModelConfig, JsonRoundTrip) {
 }
 
 TEST(ModelConfig, OlderVersionsReadAsTheModelsTheyWere) {
-    // Version 3 files have no transmission term; version 2 files also mean the code field.
+    // Version 4 files have no diffusion term; version 3 files no transmission either; version 2
+    // files also mean the code field.
     EXPECT_TRUE(ModelConfig().terms.transmission);
+    EXPECT_TRUE(ModelConfig().terms.diffusion);
+    const ModelConfig v4 = ModelConfig::from_json({{"version", 4}});
+    EXPECT_FALSE(v4.terms.diffusion);
+    EXPECT_TRUE(v4.terms.transmission);
+    EXPECT_TRUE(v4.features.texture_filtering);
+    EXPECT_EQ(v4.material_outputs(), ModelConfig().material_outputs() - 3);
     const ModelConfig v3 = ModelConfig::from_json({{"version", 3}});
     EXPECT_FALSE(v3.terms.transmission);
+    EXPECT_FALSE(v3.terms.diffusion);
     EXPECT_FALSE(v3.features.texture_filtering) << "version 3 read textures with one tap";
     EXPECT_TRUE(ModelConfig().features.texture_filtering);
     EXPECT_TRUE(v3.terms.transfer_field);
-    EXPECT_EQ(v3.material_outputs(), ModelConfig().material_outputs() - 3);
+    EXPECT_EQ(v3.material_outputs(), ModelConfig().material_outputs() - 6);
     const ModelConfig v2 = ModelConfig::from_json({{"version", 2}});
     EXPECT_FALSE(v2.terms.transmission);
     EXPECT_FALSE(v2.terms.transfer_field);
     EXPECT_TRUE(ModelConfig::from_json({{"version", 3}, {"terms", {{"transmission", true}}}})
                     .terms.transmission);
+    EXPECT_TRUE(
+        ModelConfig::from_json({{"version", 4}, {"terms", {{"diffusion", true}}}}).terms.diffusion);
 }
 
 TEST(ModelConfig, RejectsBadFieldsNamingThem) {

@@ -26,6 +26,7 @@ struct OpFixture {
     Tensor features, visibility, material, field;
     std::vector<int32_t> row_lighting;
     std::vector<Vec3f> row_back;  // B of the transmission term: every third row is "thin"
+    std::vector<Vec3f> row_diffusion;  // Delta of the diffusion term, of either sign
 
     OpFixture() {
         lightings.push_back(std::make_shared<PreparedLighting>(
@@ -58,6 +59,9 @@ struct OpFixture {
             m[4] = rng.uniform(0.7, 1.3);
             for (int c = 5; c < 8; ++c) m[c] = rng.uniform(0.7, 1.3);
             for (int c = 8; c < 11; ++c) m[c] = rng.uniform(0.2, 0.8);
+            for (int c = 11; c < 14; ++c) m[c] = rng.uniform(0.2, 0.8);
+            row_diffusion.push_back(Vec3f(float(rng.uniform(-0.3, 0.6)), float(rng.uniform(-0.2, 0.3)),
+                                          0.05f));
             row_back.push_back(r % 3 == 0 ? Vec3f(float(rng.uniform(0.5, 2.0)), 0.6f, 0.2f)
                                           : Vec3f::Zero());
             for (int i = 0; i < S * kFieldShCount; ++i)
@@ -74,6 +78,7 @@ struct OpFixture {
         for (const auto& P : lightings) c.lightings.push_back(P.get());
         c.row_lighting = row_lighting;
         c.row_back = row_back;
+        c.row_diffusion = row_diffusion;
         return c;
     }
 };
@@ -95,10 +100,11 @@ TEST(ShadingOp, GradcheckFloat64) {
 
 TEST(ShadingOp, GradcheckPerTerm) {
     OpFixture f;
-    for (int term = 0; term < 5; ++term) {
+    for (int term = 0; term < 6; ++term) {
         ShadingOpConfig cfg = f.op_config();
         cfg.terms = ShadeTerms{term == 0, term == 1, term == 2, term == 3};
         cfg.terms.transmission = term == 4;
+        cfg.terms.diffusion = term == 5;
         auto fn = [&](std::span<const Tensor> in) {
             return shade(cfg, in[0], in[1], f.features, f.visibility);
         };
@@ -138,6 +144,8 @@ TEST(ShadingOp, ForwardIsTheCoreEquation) {
         in.diffuse_gain = Vec3d(m[5], m[6], m[7]);
         in.transmittance = Vec3d(m[8], m[9], m[10]);
         in.back = f.row_back[size_t(r)].cast<double>();
+        in.diffusion_weight = Vec3d(m[11], m[12], m[13]);
+        in.diffusion = f.row_diffusion[size_t(r)].cast<double>();
         in.field_sh = field.data();
         in.field_samples = f.S;
         in.visibility = f.visibility.data<float>() + r * K;
@@ -174,7 +182,7 @@ TEST(ShadingOp, FieldIsScaledByTheLightingEnergy) {
     OpFixture f;
     ShadingOpConfig cfg = f.op_config();
     cfg.terms = ShadeTerms{false, false, false, true};
-    cfg.terms.transmission = false;  // the field alone
+    cfg.terms.transmission = cfg.terms.diffusion = false;  // the field alone
     const Tensor y1 = shade(cfg, f.material, f.field, f.features, f.visibility);
     // The same env at 4 x the scale: E is 4 x, so the same raw field gives 4 x the light.
     f.lightings[0] = std::make_shared<PreparedLighting>(
@@ -205,6 +213,9 @@ TEST(ShadingOp, RejectsBadShapes) {
     ShadingOpConfig short_back = cfg;
     short_back.row_back.pop_back();
     EXPECT_THROW(shade(short_back, f.material, f.field, f.features, f.visibility), ad::Error);
+    ShadingOpConfig short_delta = cfg;
+    short_delta.row_diffusion.pop_back();
+    EXPECT_THROW(shade(short_delta, f.material, f.field, f.features, f.visibility), ad::Error);
 }
 
 }  // namespace

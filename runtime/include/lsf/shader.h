@@ -128,6 +128,10 @@ struct RenderStats {
 
     double primary_ms = 0.0;   // wall: primary rays (G-buffer)
     double light_bits_ms = 0.0;  // wall: the visible vertices' cache bits in the lights' order
+    // wall: the per-vertex lighting of the transmission and diffusion terms (B, Delta) for this
+    // environment; ~0 when an earlier frame of the same asset and environment left them cached.
+    double vertex_lighting_ms = 0.0;
+    bool vertex_lighting_cached = false;
     double tiles_ms = 0.0;     // wall: the parallel tile loop (features, networks, shading)
     double total_ms = 0.0;     // wall: the whole render call
     double features_cpu_ms = 0.0;

@@ -1,0 +1,171 @@
+#include "core/diffusion.h"
+
+#include "core/error.h"
+#include "core/parallel.h"
+#include "core/skydome.h"
+#include "core/visibility.h"
+
+#include <cmath>
+#include <unordered_map>
+
+namespace lsf {
+
+Vec3f diffusion_widths_m(const Material& material) {
+    if (!material.has_subsurface()) return Vec3f::Zero();
+    Vec3f s;
+    for (int c = 0; c < 3; ++c)
+        s[c] = std::min(std::max(material.mfp_mm[c], 0.0f), kDiffusionMaxWidthMm) * 1e-3f;
+    return s;
+}
+
+DiffusionKernel build_diffusion_kernel(const Mesh& mesh, const Vec3f& widths_m) {
+    for (int c = 0; c < 3; ++c)
+        if (!std::isfinite(widths_m[c]) || widths_m[c] < 0.0f)
+            fail("diffusion kernel", "width {} is {}; expected a finite width >= 0", c,
+                 widths_m[c]);
+    if (mesh.triangles.empty()) fail("diffusion kernel", "the mesh has no triangles");
+    DiffusionKernel k;
+    const float smax = widths_m.maxCoeff();
+    if (!(smax > 0.0f)) return k;
+    const int64_t nv = int64_t(mesh.positions.size());
+
+    // Vertex areas: a third of each adjacent triangle's.
+    std::vector<float> area(static_cast<size_t>(nv), 0.0f);
+    for (const Vec3i& t : mesh.triangles) {
+        const Vec3f& a = mesh.positions[size_t(t[0])];
+        const float A = 0.5f * (mesh.positions[size_t(t[1])] - a)
+                                   .cross(mesh.positions[size_t(t[2])] - a)
+                                   .norm() /
+                        3.0f;
+        for (int c = 0; c < 3; ++c) area[size_t(t[c])] += A;
+    }
+
+    // Uniform grid of cell 3 smax: a vertex's support lies in its cell's 27 neighbours.
+    const float cell = 3.0f * smax;
+    auto index = [&](const Vec3f& p) {
+        return Vec3i(int(std::floor(p[0] / cell)), int(std::floor(p[1] / cell)),
+                     int(std::floor(p[2] / cell)));
+    };
+    auto key = [](const Vec3i& i) {
+        return ((int64_t(i[0]) & 0x1fffff) << 42) | ((int64_t(i[1]) & 0x1fffff) << 21) |
+               (int64_t(i[2]) & 0x1fffff);
+    };
+    std::unordered_map<int64_t, std::vector<int32_t>> grid;
+    for (int64_t v = 0; v < nv; ++v) grid[key(index(mesh.positions[size_t(v)]))].push_back(int32_t(v));
+
+    std::vector<std::vector<int32_t>> rows(static_cast<size_t>(nv));
+    std::vector<std::vector<Vec3f>> wrows(static_cast<size_t>(nv));
+    Vec3f inv2s2;
+    for (int c = 0; c < 3; ++c)
+        inv2s2[c] = widths_m[c] > 0.0f ? 1.0f / (2.0f * widths_m[c] * widths_m[c]) : 0.0f;
+    const float r2max = cell * cell;
+    parallel_chunks(nv, 256, [&](int64_t, int64_t b, int64_t e) {
+        for (int64_t v = b; v < e; ++v) {
+            const Vec3f p = mesh.positions[size_t(v)];
+            auto& nb = rows[size_t(v)];
+            auto& wr = wrows[size_t(v)];
+            const Vec3i home = index(p);
+            Vec3f sum = Vec3f::Zero();
+            for (int dx = -1; dx <= 1; ++dx)
+                for (int dy = -1; dy <= 1; ++dy)
+                    for (int dz = -1; dz <= 1; ++dz) {
+                        const auto it = grid.find(key(home + Vec3i(dx, dy, dz)));
+                        if (it == grid.end()) continue;
+                        for (int32_t u : it->second) {
+                            const float d2 = (mesh.positions[size_t(u)] - p).squaredNorm();
+                            if (d2 > r2max) continue;
+                            Vec3f w;
+                            for (int c = 0; c < 3; ++c)
+                                // A zero width is a delta: the vertex keeps its own value.
+                                w[c] = widths_m[c] > 0.0f
+                                           ? (d2 <= 9.0f * widths_m[c] * widths_m[c]
+                                                  ? area[size_t(u)] * std::exp(-d2 * inv2s2[c])
+                                                  : 0.0f)
+                                           : (u == v ? 1.0f : 0.0f);
+                            if (w.maxCoeff() <= 0.0f) continue;
+                            nb.push_back(u);
+                            wr.push_back(w);
+                            sum += w;
+                        }
+                    }
+            for (int c = 0; c < 3; ++c) {
+                // An isolated vertex of zero area keeps its own value.
+                if (!(sum[c] > 0.0f)) {
+                    for (size_t i = 0; i < nb.size(); ++i) wr[i][c] = nb[i] == v ? 1.0f : 0.0f;
+                    continue;
+                }
+                for (auto& w : wr) w[c] /= sum[c];
+            }
+        }
+    });
+    k.offsets.resize(size_t(nv) + 1, 0);
+    for (int64_t v = 0; v < nv; ++v) k.offsets[size_t(v) + 1] = k.offsets[size_t(v)] + int64_t(rows[size_t(v)].size());
+    k.neighbours.reserve(size_t(k.offsets.back()));
+    k.weights.reserve(size_t(k.offsets.back()));
+    for (int64_t v = 0; v < nv; ++v) {
+        k.neighbours.insert(k.neighbours.end(), rows[size_t(v)].begin(), rows[size_t(v)].end());
+        k.weights.insert(k.weights.end(), wrows[size_t(v)].begin(), wrows[size_t(v)].end());
+    }
+    return k;
+}
+
+namespace {
+
+void check_lights(const VisibilityCache& cache, const LightSet& lights) {
+    if (lights.candidate_index.size() != lights.size() || lights.L_Omega.size() != lights.size())
+        fail("cache irradiance", "light set has {} directions, {} candidate indices, {} L_Omega",
+             lights.size(), lights.candidate_index.size(), lights.L_Omega.size());
+    for (int c : lights.candidate_index)
+        if (c < 0 || c >= cache.candidates())
+            fail("cache irradiance", "light candidate {} is outside the cache's {} candidates", c,
+                 cache.candidates());
+}
+
+Vec3f irradiance_at(const VisibilityCache& cache, const LightSet& lights, int v) {
+    const auto w = cache.vertex_words(v);
+    bool any = false;
+    for (uint64_t x : w) any = any || x != 0;
+    if (!any) return Vec3f::Zero();
+    const Vec3f n = cache.normals()[size_t(v)];
+    Vec3f acc = Vec3f::Zero();
+    for (size_t k = 0; k < lights.size(); ++k) {
+        const int c = lights.candidate_index[k];
+        if (!((w[size_t(c >> 6)] >> (c & 63)) & 1u)) continue;
+        const float cosn = n.dot(lights.directions[k]);
+        if (cosn > 0.0f) acc += cosn * lights.L_Omega[k];
+    }
+    return acc;
+}
+
+Vec3f delta_at(const DiffusionKernel& kernel, const std::vector<Vec3f>& D, int64_t v) {
+    Vec3f acc = Vec3f::Zero();
+    for (int64_t i = kernel.offsets[size_t(v)]; i < kernel.offsets[size_t(v) + 1]; ++i)
+        acc += kernel.weights[size_t(i)].cwiseProduct(D[size_t(kernel.neighbours[size_t(i)])]);
+    return acc - D[size_t(v)];
+}
+
+}  // namespace
+
+std::vector<Vec3f> cache_irradiance(const VisibilityCache& cache, const LightSet& lights) {
+    check_lights(cache, lights);
+    const int nv = cache.vertex_count();
+    std::vector<Vec3f> D(size_t(nv), Vec3f::Zero());
+    parallel_chunks(nv, 256, [&](int64_t, int64_t b, int64_t e) {
+        for (int64_t v = b; v < e; ++v) D[size_t(v)] = irradiance_at(cache, lights, int(v));
+    });
+    return D;
+}
+
+std::vector<Vec3f> diffusion_delta(const DiffusionKernel& kernel, const std::vector<Vec3f>& D) {
+    std::vector<Vec3f> delta(D.size(), Vec3f::Zero());
+    if (kernel.empty()) return delta;
+    if (size_t(kernel.vertex_count()) != D.size())
+        fail("diffusion delta", "kernel has {} vertices, irradiance {}", kernel.vertex_count(),
+             D.size());
+    parallel_chunks(int64_t(D.size()), 512, [&](int64_t, int64_t b, int64_t e) {
+        for (int64_t v = b; v < e; ++v) delta[size_t(v)] = delta_at(kernel, D, v);
+    });
+    return delta;
+}
+
+}  // namespace lsf

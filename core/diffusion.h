@@ -1,0 +1,61 @@
+// Subsurface light carried sideways: the diffusion term of the shading model
+// (core/shading_model.h, Delta).
+//
+// The equation's subsurface bracket is local: a sample in shadow gets no direct light, although
+// in the path tracer red light enters a lit neighbour a few millimetres away, wanders under the
+// skin and leaves here (the red rim of a shadow, the glow around a lit eye socket). A per-vertex
+// blur of the direct irradiance over the mean free path restores that, the idea of texture-space
+// diffusion in real-time skin shaders, here on the mesh:
+//
+//   D_v       = sum_k V_k(v) (L_k Omega_k) max0(n_v . w_k)          (the visibility cache's bits)
+//   Delta_v,c = sum_u W_c(v, u) D_u,c - D_v,c,
+//   W_c(v, u) = a_u exp(-|p_u - p_v|^2 / (2 s_c^2)) / sum_u' (same),  |p_u - p_v| <= 3 s_c
+//
+// with a_u the vertex's area (a third of its triangles') so that the blur does not depend on
+// the tessellation, and s_c the kernel width per channel (diffusion_widths_m: the material's
+// mean free path, capped). Delta is linear in the lighting, zero under uniform irradiance and
+// sums to zero over a closed surface's area weights only approximately (the kernel is
+// normalised per receiving vertex). The equation scales it by a learned per-channel weight beta
+// in (0, 1): 0 keeps the local irradiance, 1 replaces it by the blurred one. A sample
+// interpolates Delta barycentrically, like the visibility.
+#pragma once
+
+#include "core/asset.h"
+#include "core/math.h"
+
+#include <cstdint>
+#include <vector>
+
+namespace lsf {
+
+class VisibilityCache;
+struct LightSet;
+
+// Kernel widths are capped so that a very translucent material (jade's mean free path is
+// centimetres) keeps a bounded neighbourhood: 3 x 4 mm covers ~100 vertices at 2 mm spacing.
+inline constexpr float kDiffusionMaxWidthMm = 4.0f;
+
+// s_c = min(mfp_c, kDiffusionMaxWidthMm) in metres; (0, 0, 0) for materials without subsurface.
+Vec3f diffusion_widths_m(const Material& material);
+
+// W as a sparse row per vertex (CSR), the vertex itself included. Empty (no rows) when every
+// width is 0.
+struct DiffusionKernel {
+    std::vector<int64_t> offsets;    // vertex_count + 1 entries, or empty
+    std::vector<int32_t> neighbours;
+    std::vector<Vec3f> weights;      // per channel; each row's weights sum to 1 per channel
+    bool empty() const { return offsets.empty(); }
+    int vertex_count() const { return offsets.empty() ? 0 : int(offsets.size()) - 1; }
+};
+
+// Throws lsf::Error for negative or non-finite widths or a mesh without triangles.
+DiffusionKernel build_diffusion_kernel(const Mesh& mesh, const Vec3f& widths_m);
+
+// D_v of the header for every vertex of `cache` (its normals, its bits), accumulated in light
+// order. Throws lsf::Error for a light set inconsistent with the cache.
+std::vector<Vec3f> cache_irradiance(const VisibilityCache& cache, const LightSet& lights);
+
+// Delta of the header; all zero for an empty kernel. Throws lsf::Error if the sizes disagree.
+std::vector<Vec3f> diffusion_delta(const DiffusionKernel& kernel, const std::vector<Vec3f>& D);
+
+}  // namespace lsf
