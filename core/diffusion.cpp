@@ -27,18 +27,73 @@ DiffusionKernel build_diffusion_kernel(const Mesh& mesh, const Vec3f& widths_m) 
     DiffusionKernel k;
     const float smax = widths_m.maxCoeff();
     if (!(smax > 0.0f)) return k;
-    const int64_t nv = int64_t(mesh.positions.size());
+    const int64_t nvert = int64_t(mesh.positions.size());
+    k.vertices = int(nvert);
 
     // Vertex areas: a third of each adjacent triangle's.
-    std::vector<float> area(static_cast<size_t>(nv), 0.0f);
+    std::vector<float> varea(static_cast<size_t>(nvert), 0.0f);
+    double total_area = 0.0;
     for (const Vec3i& t : mesh.triangles) {
         const Vec3f& a = mesh.positions[size_t(t[0])];
         const float A = 0.5f * (mesh.positions[size_t(t[1])] - a)
                                    .cross(mesh.positions[size_t(t[2])] - a)
                                    .norm() /
                         3.0f;
-        for (int c = 0; c < 3; ++c) area[size_t(t[c])] += A;
+        for (int c = 0; c < 3; ++c) varea[size_t(t[c])] += A;
+        total_area += 3.0 * double(A);
     }
+
+    // The nodes the blur runs on: the vertices, or on a mesh so dense that each vertex would
+    // have more than kDiffusionMaxEntries / n neighbours, area-weighted clusters of a voxel
+    // grid of cell h chosen so that clusters x neighbours stays within the budget:
+    // (A / h^2) (pi (3 s)^2 / h^2) = budget.
+    std::vector<Vec3f> pos;
+    std::vector<float> area;
+    const double support = kPi * 9.0 * double(smax) * double(smax);
+    const double expected = double(nvert) * double(nvert) * support / std::max(total_area, 1e-30);
+    if (expected <= double(kDiffusionMaxEntries)) {
+        pos = mesh.positions;
+        area = varea;
+    } else {
+        const double h = std::pow(total_area * support / double(kDiffusionMaxEntries), 0.25);
+        std::unordered_map<int64_t, int32_t> cluster;
+        k.node_of.resize(size_t(nvert));
+        std::vector<Vec3d> acc;
+        std::vector<int64_t> first;
+        for (int64_t v = 0; v < nvert; ++v) {
+            const Vec3f& p = mesh.positions[size_t(v)];
+            const Vec3i i(int(std::floor(p[0] / h)), int(std::floor(p[1] / h)),
+                          int(std::floor(p[2] / h)));
+            const int64_t key = ((int64_t(i[0]) & 0x1fffff) << 42) |
+                                ((int64_t(i[1]) & 0x1fffff) << 21) | (int64_t(i[2]) & 0x1fffff);
+            auto [it, added] = cluster.emplace(key, int32_t(area.size()));
+            if (added) {
+                area.push_back(0.0f);
+                acc.push_back(Vec3d::Zero());
+                first.push_back(v);
+            }
+            const int32_t c = it->second;
+            k.node_of[size_t(v)] = c;
+            area[size_t(c)] += varea[size_t(v)];
+            acc[size_t(c)] += double(varea[size_t(v)]) * p.cast<double>();
+        }
+        pos.resize(area.size());
+        for (size_t c = 0; c < area.size(); ++c)
+            pos[c] = area[c] > 0.0f ? Vec3f((acc[c] / double(area[c])).cast<float>())
+                                    : mesh.positions[size_t(first[c])];
+        k.vertex_share.resize(size_t(nvert));
+        for (int64_t v = 0; v < nvert; ++v) {
+            const float A = area[size_t(k.node_of[size_t(v)])];
+            k.vertex_share[size_t(v)] = A > 0.0f ? varea[size_t(v)] / A : 0.0f;
+        }
+        // A cluster of zero area (isolated vertices) averages its vertices evenly.
+        std::vector<int> members(area.size(), 0);
+        for (int32_t c : k.node_of) ++members[size_t(c)];
+        for (int64_t v = 0; v < nvert; ++v)
+            if (!(area[size_t(k.node_of[size_t(v)])] > 0.0f))
+                k.vertex_share[size_t(v)] = 1.0f / float(members[size_t(k.node_of[size_t(v)])]);
+    }
+    const int64_t nv = int64_t(pos.size());
 
     // Uniform grid of cell 3 smax: a vertex's support lies in its cell's 27 neighbours.
     const float cell = 3.0f * smax;
@@ -51,7 +106,7 @@ DiffusionKernel build_diffusion_kernel(const Mesh& mesh, const Vec3f& widths_m) 
                (int64_t(i[2]) & 0x1fffff);
     };
     std::unordered_map<int64_t, std::vector<int32_t>> grid;
-    for (int64_t v = 0; v < nv; ++v) grid[key(index(mesh.positions[size_t(v)]))].push_back(int32_t(v));
+    for (int64_t v = 0; v < nv; ++v) grid[key(index(pos[size_t(v)]))].push_back(int32_t(v));
 
     std::vector<std::vector<int32_t>> rows(static_cast<size_t>(nv));
     std::vector<std::vector<Vec3f>> wrows(static_cast<size_t>(nv));
@@ -61,7 +116,7 @@ DiffusionKernel build_diffusion_kernel(const Mesh& mesh, const Vec3f& widths_m) 
     const float r2max = cell * cell;
     parallel_chunks(nv, 256, [&](int64_t, int64_t b, int64_t e) {
         for (int64_t v = b; v < e; ++v) {
-            const Vec3f p = mesh.positions[size_t(v)];
+            const Vec3f p = pos[size_t(v)];
             auto& nb = rows[size_t(v)];
             auto& wr = wrows[size_t(v)];
             const Vec3i home = index(p);
@@ -72,7 +127,7 @@ DiffusionKernel build_diffusion_kernel(const Mesh& mesh, const Vec3f& widths_m) 
                         const auto it = grid.find(key(home + Vec3i(dx, dy, dz)));
                         if (it == grid.end()) continue;
                         for (int32_t u : it->second) {
-                            const float d2 = (mesh.positions[size_t(u)] - p).squaredNorm();
+                            const float d2 = (pos[size_t(u)] - p).squaredNorm();
                             if (d2 > r2max) continue;
                             Vec3f w;
                             for (int c = 0; c < 3; ++c)
@@ -98,7 +153,7 @@ DiffusionKernel build_diffusion_kernel(const Mesh& mesh, const Vec3f& widths_m) 
             }
         }
     });
-    k.offsets.resize(size_t(nv) + 1, 0);
+    k.offsets.assign(size_t(nv) + 1, 0);
     for (int64_t v = 0; v < nv; ++v) k.offsets[size_t(v) + 1] = k.offsets[size_t(v)] + int64_t(rows[size_t(v)].size());
     k.neighbours.reserve(size_t(k.offsets.back()));
     k.weights.reserve(size_t(k.offsets.back()));
@@ -137,11 +192,12 @@ Vec3f irradiance_at(const VisibilityCache& cache, const LightSet& lights, int v)
     return acc;
 }
 
-Vec3f delta_at(const DiffusionKernel& kernel, const std::vector<Vec3f>& D, int64_t v) {
+// sum_u W(node, u) D_u over the node's row.
+Vec3f blur_at(const DiffusionKernel& kernel, const std::vector<Vec3f>& D, int64_t node) {
     Vec3f acc = Vec3f::Zero();
-    for (int64_t i = kernel.offsets[size_t(v)]; i < kernel.offsets[size_t(v) + 1]; ++i)
+    for (int64_t i = kernel.offsets[size_t(node)]; i < kernel.offsets[size_t(node) + 1]; ++i)
         acc += kernel.weights[size_t(i)].cwiseProduct(D[size_t(kernel.neighbours[size_t(i)])]);
-    return acc - D[size_t(v)];
+    return acc;
 }
 
 }  // namespace
@@ -162,9 +218,21 @@ std::vector<Vec3f> diffusion_delta(const DiffusionKernel& kernel, const std::vec
     if (size_t(kernel.vertex_count()) != D.size())
         fail("diffusion delta", "kernel has {} vertices, irradiance {}", kernel.vertex_count(),
              D.size());
-    parallel_chunks(int64_t(D.size()), 512, [&](int64_t, int64_t b, int64_t e) {
-        for (int64_t v = b; v < e; ++v) delta[size_t(v)] = delta_at(kernel, D, v);
+    if (kernel.node_of.empty()) {  // the nodes are the vertices
+        parallel_chunks(int64_t(D.size()), 512, [&](int64_t, int64_t b, int64_t e) {
+            for (int64_t v = b; v < e; ++v) delta[size_t(v)] = blur_at(kernel, D, v) - D[size_t(v)];
+        });
+        return delta;
+    }
+    // Clusters: their area-weighted mean irradiance, blurred, minus each vertex's own.
+    const int64_t nodes = int64_t(kernel.offsets.size()) - 1;
+    std::vector<Vec3f> Dn(static_cast<size_t>(nodes), Vec3f::Zero());
+    for (size_t v = 0; v < D.size(); ++v) Dn[size_t(kernel.node_of[v])] += kernel.vertex_share[v] * D[v];
+    std::vector<Vec3f> blurred(static_cast<size_t>(nodes));
+    parallel_chunks(nodes, 512, [&](int64_t, int64_t b, int64_t e) {
+        for (int64_t n = b; n < e; ++n) blurred[size_t(n)] = blur_at(kernel, Dn, n);
     });
+    for (size_t v = 0; v < D.size(); ++v) delta[v] = blurred[size_t(kernel.node_of[v])] - D[v];
     return delta;
 }
 

@@ -38,14 +38,24 @@ inline constexpr float kDiffusionMaxWidthMm = 4.0f;
 // s_c = min(mfp_c, kDiffusionMaxWidthMm) in metres; (0, 0, 0) for materials without subsurface.
 Vec3f diffusion_widths_m(const Material& material);
 
-// W as a sparse row per vertex (CSR), the vertex itself included. Empty (no rows) when every
-// width is 0.
+// W as a sparse row per node (CSR), the node itself included. The nodes are the vertices, unless
+// the mesh is so dense (a fine scan) that the rows would exceed kDiffusionMaxEntries: then they
+// are area-weighted clusters of a voxel grid sized to fit, D_node is the area-weighted mean of
+// its vertices' and a vertex's Delta is its cluster's blurred irradiance minus its own D_v (the
+// blur is then piecewise constant per cluster, and a channel of zero width blurs over one
+// cluster). Empty (no rows) when every width is 0.
+inline constexpr int64_t kDiffusionMaxEntries = int64_t(4) << 20;  // 64 MB of rows
+
 struct DiffusionKernel {
-    std::vector<int64_t> offsets;    // vertex_count + 1 entries, or empty
-    std::vector<int32_t> neighbours;
+    std::vector<int64_t> offsets;    // nodes + 1 entries, or empty
+    std::vector<int32_t> neighbours;  // node indices
     std::vector<Vec3f> weights;      // per channel; each row's weights sum to 1 per channel
+    std::vector<int32_t> node_of;     // per vertex its cluster; empty: the nodes are the vertices
+    std::vector<float> vertex_share;  // per vertex its share of its cluster's mean (clusters only)
+    int vertices = 0;
     bool empty() const { return offsets.empty(); }
-    int vertex_count() const { return offsets.empty() ? 0 : int(offsets.size()) - 1; }
+    int vertex_count() const { return offsets.empty() ? 0 : vertices; }
+    bool clustered() const { return !node_of.empty(); }
 };
 
 // Throws lsf::Error for negative or non-finite widths or a mesh without triangles.

@@ -119,6 +119,36 @@ TEST(Diffusion, TheBlurDoesNotDependOnTheTessellation) {
     EXPECT_NEAR(delta_at(fine, -3e-3f), delta_at(coarse, -3e-3f), 0.02f);
 }
 
+TEST(Diffusion, ADenseMeshBlursOverClustersWithinTheBudget) {
+    // 0.2 mm spacing: every vertex would have ~2800 neighbours (115M rows), so the blur runs on
+    // voxel clusters; the step still blurs like the analytic case, up to the clusters' size.
+    const Mesh m = finalize(make_plane(0.04f, 0.04f, 200));
+    const Vec3f s(2e-3f, 1e-3f, 0.5e-3f);
+    const DiffusionKernel k = build_diffusion_kernel(m, s);
+    ASSERT_TRUE(k.clustered());
+    EXPECT_EQ(k.vertex_count(), int(m.positions.size()));
+    EXPECT_LE(int64_t(k.neighbours.size()), kDiffusionMaxEntries * 5 / 4);
+    EXPECT_LT(k.offsets.size() - 1, m.positions.size() / 4) << "clusters of several vertices";
+    const std::vector<Vec3f> uniform(m.positions.size(), Vec3f(2.0f, 1.0f, 0.5f));
+    for (const Vec3f& d : diffusion_delta(k, uniform)) EXPECT_LT(d.cwiseAbs().maxCoeff(), 1e-5f);
+    const std::vector<Vec3f> D = step_irradiance(m);
+    const std::vector<Vec3f> delta = diffusion_delta(k, D);
+    int checked = 0;
+    for (size_t v = 0; v < D.size(); ++v) {
+        const Vec3f p = m.positions[v];
+        if (std::abs(p.z()) > 0.008f || std::abs(p.x()) > 0.008f) continue;
+        // Red and green only: blue's 0.5 mm is the clusters' size.
+        for (int c = 0; c < 2; ++c) {
+            const float blurred = 0.5f * std::erfc(p.x() / (std::sqrt(2.0f) * s[c]));
+            // Piecewise constant per ~0.46 mm cluster: green's blurred edge has a slope of
+            // 1 / (sqrt(2 pi) 1 mm) = 0.4 / mm, so up to ~0.09 off next to the edge.
+            EXPECT_NEAR(delta[v][c], blurred - D[v][c], 0.1f) << "x " << p.x() << " ch " << c;
+        }
+        ++checked;
+    }
+    EXPECT_GT(checked, 5000);
+}
+
 TEST(Diffusion, CacheIrradianceIsTheVisibleCosineWeightedLight) {
     const Mesh m = finalize(make_plane(0.1f, 0.1f, 4));
     const RayScene scene(m);
