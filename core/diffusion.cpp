@@ -10,6 +10,20 @@
 
 namespace lsf {
 
+namespace {
+
+// Voxel cell of p (cell size h) and a hash key for it; far cells may share a key (21 bits per
+// axis), which only adds candidates that the distance test drops.
+Vec3i voxel(const Vec3f& p, double h) {
+    return Vec3i(int(std::floor(p[0] / h)), int(std::floor(p[1] / h)), int(std::floor(p[2] / h)));
+}
+int64_t voxel_key(const Vec3i& i) {
+    return ((int64_t(i[0]) & 0x1fffff) << 42) | ((int64_t(i[1]) & 0x1fffff) << 21) |
+           (int64_t(i[2]) & 0x1fffff);
+}
+
+}  // namespace
+
 Vec3f diffusion_widths_m(const Material& material) {
     if (!material.has_subsurface()) return Vec3f::Zero();
     Vec3f s;
@@ -51,7 +65,7 @@ DiffusionKernel build_diffusion_kernel(const Mesh& mesh, const Vec3f& widths_m) 
     std::vector<float> area;
     const double support = kPi * 9.0 * double(smax) * double(smax);
     const double expected = double(nvert) * double(nvert) * support / std::max(total_area, 1e-30);
-    if (expected <= double(kDiffusionMaxEntries)) {
+    if (expected <= double(kDiffusionMaxEntries) || !(total_area > 0.0)) {
         pos = mesh.positions;
         area = varea;
     } else {
@@ -62,11 +76,7 @@ DiffusionKernel build_diffusion_kernel(const Mesh& mesh, const Vec3f& widths_m) 
         std::vector<int64_t> first;
         for (int64_t v = 0; v < nvert; ++v) {
             const Vec3f& p = mesh.positions[size_t(v)];
-            const Vec3i i(int(std::floor(p[0] / h)), int(std::floor(p[1] / h)),
-                          int(std::floor(p[2] / h)));
-            const int64_t key = ((int64_t(i[0]) & 0x1fffff) << 42) |
-                                ((int64_t(i[1]) & 0x1fffff) << 21) | (int64_t(i[2]) & 0x1fffff);
-            auto [it, added] = cluster.emplace(key, int32_t(area.size()));
+            auto [it, added] = cluster.emplace(voxel_key(voxel(p, h)), int32_t(area.size()));
             if (added) {
                 area.push_back(0.0f);
                 acc.push_back(Vec3d::Zero());
@@ -97,16 +107,8 @@ DiffusionKernel build_diffusion_kernel(const Mesh& mesh, const Vec3f& widths_m) 
 
     // Uniform grid of cell 3 smax: a vertex's support lies in its cell's 27 neighbours.
     const float cell = 3.0f * smax;
-    auto index = [&](const Vec3f& p) {
-        return Vec3i(int(std::floor(p[0] / cell)), int(std::floor(p[1] / cell)),
-                     int(std::floor(p[2] / cell)));
-    };
-    auto key = [](const Vec3i& i) {
-        return ((int64_t(i[0]) & 0x1fffff) << 42) | ((int64_t(i[1]) & 0x1fffff) << 21) |
-               (int64_t(i[2]) & 0x1fffff);
-    };
     std::unordered_map<int64_t, std::vector<int32_t>> grid;
-    for (int64_t v = 0; v < nv; ++v) grid[key(index(pos[size_t(v)]))].push_back(int32_t(v));
+    for (int64_t v = 0; v < nv; ++v) grid[voxel_key(voxel(pos[size_t(v)], cell))].push_back(int32_t(v));
 
     std::vector<std::vector<int32_t>> rows(static_cast<size_t>(nv));
     std::vector<std::vector<Vec3f>> wrows(static_cast<size_t>(nv));
@@ -119,12 +121,12 @@ DiffusionKernel build_diffusion_kernel(const Mesh& mesh, const Vec3f& widths_m) 
             const Vec3f p = pos[size_t(v)];
             auto& nb = rows[size_t(v)];
             auto& wr = wrows[size_t(v)];
-            const Vec3i home = index(p);
+            const Vec3i home = voxel(p, cell);
             Vec3f sum = Vec3f::Zero();
             for (int dx = -1; dx <= 1; ++dx)
                 for (int dy = -1; dy <= 1; ++dy)
                     for (int dz = -1; dz <= 1; ++dz) {
-                        const auto it = grid.find(key(home + Vec3i(dx, dy, dz)));
+                        const auto it = grid.find(voxel_key(home + Vec3i(dx, dy, dz)));
                         if (it == grid.end()) continue;
                         for (int32_t u : it->second) {
                             const float d2 = (pos[size_t(u)] - p).squaredNorm();
@@ -137,7 +139,9 @@ DiffusionKernel build_diffusion_kernel(const Mesh& mesh, const Vec3f& widths_m) 
                                                   ? area[size_t(u)] * std::exp(-d2 * inv2s2[c])
                                                   : 0.0f)
                                            : (u == v ? 1.0f : 0.0f);
-                            if (w.maxCoeff() <= 0.0f) continue;
+                            // The node itself stays in its row even at zero weight (the
+                            // fallback below needs it).
+                            if (w.maxCoeff() <= 0.0f && u != int32_t(v)) continue;
                             nb.push_back(u);
                             wr.push_back(w);
                             sum += w;

@@ -180,6 +180,22 @@ TEST(Diffusion, CacheIrradianceIsTheVisibleCosineWeightedLight) {
     EXPECT_THROW((void)cache_irradiance(cache, bad), Error);
 }
 
+TEST(Diffusion, VerticesOutsideEveryTriangleWeighNothing) {
+    // Zero area, so zero weight as a source. A lone one far away keeps its own irradiance (its row
+    // holds itself); one lying on the plane receives the plane's blur; neither pulls the plane.
+    Mesh m = finalize(make_plane(0.04f, 0.04f, 40));
+    m.positions.push_back(Vec3f(0.5f, 0.5f, 0.5f));  // alone
+    m.positions.push_back(Vec3f(0.0f, 0.0f, 0.0f));  // on the plane's centre vertex
+    const DiffusionKernel k = build_diffusion_kernel(m, Vec3f(2e-3f, 1e-3f, 0.5e-3f));
+    std::vector<Vec3f> D(m.positions.size(), Vec3f(1, 1, 1));
+    const size_t lone = D.size() - 2, on_plane = D.size() - 1;
+    D[lone] = D[on_plane] = Vec3f(50, 50, 50);
+    const std::vector<Vec3f> delta = diffusion_delta(k, D);
+    EXPECT_EQ(delta[lone], Vec3f::Zero());
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(delta[on_plane][c], 1.0f - 50.0f, 1e-4f);
+    for (size_t v = 0; v < lone; ++v) EXPECT_LT(delta[v].cwiseAbs().maxCoeff(), 1e-5f);
+}
+
 TEST(Diffusion, RejectsBadInput) {
     const Mesh m = finalize(make_plane(0.1f, 0.1f, 4));
     EXPECT_THROW((void)build_diffusion_kernel(m, Vec3f(-1e-3f, 0, 0)), Error);
