@@ -69,7 +69,9 @@ DiffusionKernel build_diffusion_kernel(const Mesh& mesh, const Vec3f& widths_m) 
         pos = mesh.positions;
         area = varea;
     } else {
-        const double h = std::pow(total_area * support / double(kDiffusionMaxEntries), 0.25);
+        // Half the budget for a flat tiling: a curved surface cuts more, smaller pieces out of
+        // the voxels (measured 1.7x the flat count on a 473K-vertex head).
+        const double h = std::pow(total_area * support / (0.5 * double(kDiffusionMaxEntries)), 0.25);
         std::unordered_map<int64_t, int32_t> cluster;
         k.node_of.resize(size_t(nvert));
         std::vector<Vec3d> acc;

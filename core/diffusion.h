@@ -44,7 +44,7 @@ Vec3f diffusion_widths_m(const Material& material);
 // its vertices' and a vertex's Delta is its cluster's blurred irradiance minus its own D_v (the
 // blur is then piecewise constant per cluster, and a channel of zero width blurs over one
 // cluster). Empty (no rows) when every width is 0.
-inline constexpr int64_t kDiffusionMaxEntries = int64_t(4) << 20;  // 64 MB of rows
+inline constexpr int64_t kDiffusionMaxEntries = int64_t(4) << 20;  // 4M rows = 64 MB
 
 struct DiffusionKernel {
     std::vector<int64_t> offsets;    // nodes + 1 entries, or empty
