@@ -55,7 +55,9 @@ void check_parity(const ModelConfig& cfg, const EnvMap& env, const std::string& 
     for (const Vec3f& d : delta) max_delta = std::max(max_delta, double(d.cwiseAbs().maxCoeff()));
     // The slab's faces are millimetres apart, so its lit back bleeds into the front; the sphere's
     // vertices are farther apart than the kernel reaches.
-    if (thin && cfg.terms.diffusion) EXPECT_GT(max_delta, 0.0) << "the slab should diffuse light";
+    if (thin && cfg.terms.diffusion) {
+        EXPECT_GT(max_delta, 0.0) << "the slab should diffuse light";
+    }
     std::vector<train::SampleRow> rows;
     const int F = scene->features.layout.count;
     for (size_t i = 0; i < scene->pixels.size(); ++i)
