@@ -24,11 +24,11 @@ int64_t voxel_key(const Vec3i& i) {
 
 }  // namespace
 
-Vec3f diffusion_widths_m(const Material& material) {
+Vec3f diffusion_widths_m(const Material& material, float scale) {
     if (!material.has_subsurface()) return Vec3f::Zero();
     Vec3f s;
     for (int c = 0; c < 3; ++c)
-        s[c] = std::min(std::max(material.mfp_mm[c], 0.0f), kDiffusionMaxWidthMm) * 1e-3f;
+        s[c] = scale * std::min(std::max(material.mfp_mm[c], 0.0f), kDiffusionMaxWidthMm) * 1e-3f;
     return s;
 }
 

@@ -13,9 +13,9 @@
 //
 // with a_u the vertex's area (a third of its triangles') so that the blur does not depend on
 // the tessellation, and s_c the kernel width per channel (diffusion_widths_m: the material's
-// mean free path, capped). Delta is linear in the lighting, zero under uniform irradiance and
-// sums to zero over a closed surface's area weights only approximately (the kernel is
-// normalised per receiving vertex). The equation scales it by a learned per-channel weight beta
+// mean free path, capped, times the model's width scale). Delta is linear in the lighting, zero
+// under uniform irradiance and sums to zero over a closed surface's area weights only
+// approximately (the kernel is normalised per receiving vertex). The equation scales it by a learned per-channel weight beta
 // in (0, 1): 0 keeps the local irradiance, 1 replaces it by the blurred one. A sample
 // interpolates Delta barycentrically, like the visibility.
 #pragma once
@@ -35,8 +35,9 @@ struct LightSet;
 // centimetres) keeps a bounded neighbourhood: 3 x 4 mm covers ~100 vertices at 2 mm spacing.
 inline constexpr float kDiffusionMaxWidthMm = 4.0f;
 
-// s_c = min(mfp_c, kDiffusionMaxWidthMm) in metres; (0, 0, 0) for materials without subsurface.
-Vec3f diffusion_widths_m(const Material& material);
+// s_c = scale x min(mfp_c, kDiffusionMaxWidthMm) in metres (ModelConfig::diffusion's
+// width_scale); (0, 0, 0) for materials without subsurface.
+Vec3f diffusion_widths_m(const Material& material, float scale = 1.0f);
 
 // W as a sparse row per node (CSR), the node itself included. The nodes are the vertices, unless
 // the mesh is so dense (a fine scan) that the rows would exceed kDiffusionMaxEntries: then they

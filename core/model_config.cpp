@@ -171,7 +171,8 @@ json ModelConfig::to_json() const {
             {"heads",
              {{"specular_max", heads.specular_max},
               {"roughness_log_range", heads.roughness_log_range},
-              {"gain_log_range", heads.gain_log_range}}}};
+              {"gain_log_range", heads.gain_log_range}}},
+            {"diffusion", {{"width_scale", diffusion.width_scale}}}};
 }
 
 ModelConfig ModelConfig::from_json(const json& j, const std::string& where) {
@@ -247,6 +248,11 @@ ModelConfig ModelConfig::from_json(const json& j, const std::string& where) {
         h.number("gain_log_range", c.heads.gain_log_range);
         h.finish();
     }
+    if (const json* v = r.get("diffusion")) {
+        ObjectReader d(*v, r.field("diffusion"));
+        d.number("width_scale", c.diffusion.width_scale);
+        d.finish();
+    }
     r.finish();
     c.validate(where);
     return c;
@@ -274,6 +280,8 @@ void ModelConfig::validate(const std::string& where) const {
         fail(where, "heads.roughness_log_range is {}; expected >= 0", heads.roughness_log_range);
     if (!(heads.gain_log_range >= 0.0f) || !std::isfinite(heads.gain_log_range))
         fail(where, "heads.gain_log_range is {}; expected >= 0", heads.gain_log_range);
+    if (!(diffusion.width_scale > 0.0f) || !(diffusion.width_scale <= 10.0f))
+        fail(where, "diffusion.width_scale is {}; expected (0, 10]", diffusion.width_scale);
     if (!terms.surface && !terms.subsurface && !terms.residual && !terms.field)
         fail(where, "terms: every term of the shading equation is off; the image would be black");
 }
@@ -314,7 +322,8 @@ bool ModelConfig::operator==(const ModelConfig& o) const {
     return seed == o.seed && features == o.features && lighting == o.lighting &&
            skydome.to_json() == o.skydome.to_json() && terms == o.terms && encoder == o.encoder &&
            code_width == o.code_width && material == o.material && field == o.field &&
-           position_encoding == o.position_encoding && shell == o.shell && heads == o.heads;
+           position_encoding == o.position_encoding && shell == o.shell && heads == o.heads &&
+           diffusion == o.diffusion;
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -170,6 +170,14 @@ struct ShellConfig {
     bool operator==(const ShellConfig&) const = default;
 };
 
+// The diffusion term's kernel (core/diffusion.h): widths width_scale x min(mfp, 4 mm) per
+// channel. Measured on 12 held-out demo images: 1 -> 32.69 dB, 1.5 -> 33.13, 2 -> 33.28 (the
+// random walk carries light further than one mean free path).
+struct DiffusionConfig {
+    float width_scale = 2.0f;
+    bool operator==(const DiffusionConfig&) const = default;
+};
+
 struct HeadConfig {
     float specular_max = 2.0f;         // s = specular_max sigmoid(x)
     float roughness_log_range = 0.5f;  // rf = exp(range tanh(x))
@@ -195,6 +203,7 @@ struct ModelConfig {
     PositionEncodingConfig position_encoding;
     ShellConfig shell;
     HeadConfig heads;
+    DiffusionConfig diffusion;
 
     // Throws lsf::Error(where, "<field>: ...") for out-of-range values or an inconsistent set.
     void validate(const std::string& where = "ModelConfig") const;

@@ -272,7 +272,8 @@ PreparedAsset Shader::prepare(std::shared_ptr<const Asset> asset) const {
     if (impl_->config.terms.diffusion) {
         t = Clock::now();
         s->diffusion =
-            build_diffusion_kernel(s->asset->mesh, diffusion_widths_m(s->asset->material));
+            build_diffusion_kernel(s->asset->mesh, diffusion_widths_m(s->asset->material,
+                                                                      impl_->config.diffusion.width_scale));
         s->diffusion_ms = ms_since(t);
     }
     PreparedAsset out;

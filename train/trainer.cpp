@@ -270,7 +270,8 @@ struct Trainer::Impl {
                                                   config.model.skydome.candidates);
         if (config.model.terms.diffusion)
             a->diffusion =
-                build_diffusion_kernel(a->asset.mesh, diffusion_widths_m(a->asset.material));
+                build_diffusion_kernel(a->asset.mesh, diffusion_widths_m(a->asset.material,
+                                                                   config.model.diffusion.width_scale));
         a->features = prepare_asset_features(a->asset, *a->scene, a->cache, config.model.features);
         assets.push_back(std::move(a));
         return asset_index[id] = int(assets.size() - 1);

@@ -45,6 +45,7 @@ TEST(Diffusion, WidthsFollowTheMeanFreePathCappedAndOnlyForSubsurface) {
     const Vec3f s = diffusion_widths_m(skin);
     EXPECT_FLOAT_EQ(s[0], 3.67e-3f);
     EXPECT_FLOAT_EQ(s[2], 0.68e-3f);
+    EXPECT_FLOAT_EQ(diffusion_widths_m(skin, 1.5f)[0], 1.5f * 3.67e-3f);
     Material jade = skin;
     jade.type = "jade";
     jade.mfp_mm = Vec3f(20.0f, 12.0f, 9.0f);

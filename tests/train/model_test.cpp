@@ -547,6 +547,7 @@ TEST(ModelConfig, JsonRoundTrip) {
     EXPECT_TRUE(ModelConfig::from_json(nlohmann::json::object()) == ModelConfig());
     ModelConfig off = c;
     off.terms.transmission = false;
+    off.diffusion.width_scale = 2.0f;
     EXPECT_TRUE(ModelConfig::from_json(off.to_json()) == off);
 }
 
@@ -592,6 +593,9 @@ TEST(ModelConfig, RejectsBadFieldsNamingThem) {
     EXPECT_NE(message({{"terms", {{"field", "yes"}}}}).find("terms.field"), std::string::npos);
     EXPECT_NE(message({{"version", 99}}).find("version"), std::string::npos);
     EXPECT_NE(message({{"shell", {{"samples", 0}}}}).find("shell.samples"), std::string::npos);
+    EXPECT_NE(message({{"diffusion", {{"width_scale", 0}}}}).find("diffusion.width_scale"),
+              std::string::npos);
+    EXPECT_NE(message({{"diffusion", {{"width", 1}}}}).find("width"), std::string::npos);
     EXPECT_NE(
         message(
             {{"terms",
