@@ -54,6 +54,13 @@ struct Mesh {
     size_t triangle_count() const { return triangles.size(); }
 };
 
+// A per-vertex value at a point of triangle `tri`: the barycentric mean of its three vertices'.
+inline Vec3f interpolate_vertex(const std::vector<Vec3f>& values, const Vec3i& tri,
+                                const Vec3f& bary) {
+    return bary[0] * values[size_t(tri[0])] + bary[1] * values[size_t(tri[1])] +
+           bary[2] * values[size_t(tri[2])];
+}
+
 struct AssetReport {
     int64_t dropped_degenerate_triangles = 0;
     int64_t dropped_nonfinite_triangles = 0;  // used a vertex with a NaN / Inf position

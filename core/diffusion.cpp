@@ -242,4 +242,14 @@ std::vector<Vec3f> diffusion_delta(const DiffusionKernel& kernel, const std::vec
     return delta;
 }
 
+VertexLighting vertex_lighting(const VisibilityCache& cache, const VisibilityCache* back,
+                               const DiffusionKernel* kernel, const LightSet& lights) {
+    VertexLighting out;
+    // back_irradiance is the cache irradiance of the back cache (normals -n_v).
+    if (back) out.back = cache_irradiance(*back, lights);
+    if (kernel && !kernel->empty())
+        out.delta = diffusion_delta(*kernel, cache_irradiance(cache, lights));
+    return out;
+}
+
 }  // namespace lsf

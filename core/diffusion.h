@@ -69,4 +69,15 @@ std::vector<Vec3f> cache_irradiance(const VisibilityCache& cache, const LightSet
 // Delta of the header; all zero for an empty kernel. Throws lsf::Error if the sizes disagree.
 std::vector<Vec3f> diffusion_delta(const DiffusionKernel& kernel, const std::vector<Vec3f>& D);
 
+// The equation's per-vertex inputs that depend on the lighting but not on the camera, for one
+// light set: B of the transmission term (core/transmission.h back_irradiance, from the back
+// cache) and Delta (from the kernel and the front cache). Each is empty when its source is null
+// or an empty kernel. The trainer keeps one per (asset, HDRI), the runtime per (asset,
+// environment): the one definition of both.
+struct VertexLighting {
+    std::vector<Vec3f> back, delta;
+};
+VertexLighting vertex_lighting(const VisibilityCache& cache, const VisibilityCache* back,
+                               const DiffusionKernel* kernel, const LightSet& lights);
+
 }  // namespace lsf

@@ -318,10 +318,6 @@ void sample_features(const AssetFeatures& af, const Asset& asset, int tri, const
     const FeatureLayout& L = af.layout;
     LSF_CHECK(tri >= 0 && size_t(tri) < mesh.triangles.size());
     const Vec3i& t = mesh.triangles[size_t(tri)];
-    auto interp3 = [&](const std::vector<Vec3f>& a) {
-        return Vec3f(bary[0] * a[size_t(t[0])] + bary[1] * a[size_t(t[1])] +
-                     bary[2] * a[size_t(t[2])]);
-    };
     auto interp1 = [&](const std::vector<float>& a) {
         return bary[0] * a[size_t(t[0])] + bary[1] * a[size_t(t[1])] + bary[2] * a[size_t(t[2])];
     };
@@ -333,7 +329,7 @@ void sample_features(const AssetFeatures& af, const Asset& asset, int tri, const
     // Geometric normal, oriented like the vertex normals (they define the outside).
     Vec3f ng = (p1 - p0).cross(p2 - p0);
     ng = ng.squaredNorm() > 0.0f ? Vec3f(ng.normalized()) : Vec3f(0.0f, 1.0f, 0.0f);
-    Vec3f n = mesh.normals.empty() ? ng : interp3(mesh.normals);
+    Vec3f n = mesh.normals.empty() ? ng : interpolate_vertex(mesh.normals, t, bary);
     n = n.squaredNorm() > 0.0f ? Vec3f(n.normalized()) : ng;
     if (ng.dot(n) < 0.0f) ng = -ng;
 

@@ -31,10 +31,10 @@
 // does not face the viewer), as in shade_surface_direct.
 //
 // Learned inputs (the VJP's outputs): s (specular strength), sigma (3 widths >= 0), rf (roughness
-// factor > 0), gamma (3 diffuse gains > 0), tau (3 transmittances) from the material network's
-// heads, beta (3 diffusion weights), and the field SH (S x 12, already multiplied by the lighting's energy normaliser E). n,
-// wo, albedo, roughness, eta, visibility, lights, the residual, B and Delta are constants of the
-// op.
+// factor > 0), gamma (3 diffuse gains > 0), tau (3 transmittances) and beta (3 diffusion shares)
+// from the material network's heads, and the field SH (S x 12, already multiplied by the
+// lighting's energy normaliser E). n, wo, albedo, roughness, eta, visibility, lights, the
+// residual, B and Delta are constants of the op.
 //
 // Field SH layout: field_sh[j * 12 + k * 3 + c], sample j < S, SH coefficient k < 4 (order of
 // core/sh.h: Y00, Y1-1 (y), Y10 (z), Y11 (x)), channel c < 3. They are SH coefficients of the
@@ -241,7 +241,7 @@ inline LightSums<T> shade_light_sums(const ShadeInputs<T>& in, const detail::Sha
 
 // T_o albedo (tau B + beta Delta) of one channel (the terms present).
 template <typename T>
-inline T transmission_term(const ShadeInputs<T>& in, const detail::ShadeCommon<T>& c, int ch) {
+inline T transmission_and_diffusion(const ShadeInputs<T>& in, const detail::ShadeCommon<T>& c, int ch) {
     T x = T(0);
     if (in.terms.transmission) x += in.transmittance[ch] * in.back[ch];
     if (in.terms.diffusion) x += in.diffusion_weight[ch] * in.diffusion[ch];
@@ -260,7 +260,7 @@ inline Vec3<T> shade_compose(const ShadeInputs<T>& in, const detail::ShadeCommon
         Lo[ch] = shading::max0(sums.surface[ch] +
                                c.transmit * in.albedo[ch] * in.diffuse_gain[ch] *
                                    (sums.subsurface[ch] + E[ch]) +
-                               transmission_term(in, c, ch));
+                               transmission_and_diffusion(in, c, ch));
     return Lo;
 }
 
@@ -273,9 +273,9 @@ inline Vec3<T> shade_sample(const ShadeInputs<T>& in, const LightsView& lights, 
 }
 
 // Vector-Jacobian product of shade_sample: given dLoss/dLo (RGB), ADDS dLoss/d{s, sigma, rf,
-// gamma, tau, beta, field_sh} into `grads`. Derivatives at the kinks are one-sided like the kernels' (a
-// clamped alpha, a clamped irradiance, a zero scattering cosine or a channel clamped at Lo = 0
-// pass no gradient). One pass over the lights: the per-channel parts are accumulated, then the
+// gamma, tau, beta, field_sh} into `grads`. Derivatives at the kinks are one-sided like the
+// kernels' (a clamped alpha, a clamped irradiance, a zero scattering cosine or a channel clamped
+// at Lo = 0 pass no gradient). One pass over the lights: the per-channel parts are accumulated, then the
 // outer clamp's mask is applied.
 template <typename T>
 inline void shade_sample_vjp(const ShadeInputs<T>& in, const LightsView& lights, const Vec3<T>& dLo,
@@ -345,7 +345,8 @@ inline void shade_sample_vjp(const ShadeInputs<T>& in, const LightsView& lights,
     for (int ch = 0; ch < 3; ++ch) {
         const T bracket = sums.subsurface[ch] + E[ch];
         const T k = c.transmit * in.albedo[ch];
-        if (!(sums.surface[ch] + k * in.diffuse_gain[ch] * bracket + transmission_term(in, c, ch) >
+        if (!(sums.surface[ch] + k * in.diffuse_gain[ch] * bracket +
+                  transmission_and_diffusion(in, c, ch) >
               T(0)))
             continue;
         m[ch] = dLo[ch];

@@ -38,9 +38,6 @@ VisibilityCache build_back_visibility_cache(const RayScene& scene, const Mesh& m
 // B_v for every vertex (0 where no back bit is set), accumulated in light order.
 std::vector<Vec3f> back_irradiance(const VisibilityCache& back, const LightSet& lights);
 
-// B at a sample: bary-weighted mean of the triangle's vertex values.
-inline Vec3f interpolate_back(const std::vector<Vec3f>& B, const Vec3i& tri, const Vec3f& bary) {
-    return bary[0] * B[size_t(tri[0])] + bary[1] * B[size_t(tri[1])] + bary[2] * B[size_t(tri[2])];
-}
+// B at a sample: interpolate_vertex (core/asset.h), like every per-vertex input.
 
 }  // namespace lsf

@@ -66,7 +66,7 @@ struct PreparedAsset::State {
     struct Lit {
         std::weak_ptr<const PreparedEnvironment::State> environment;
         bool transmission = false, diffusion = false;
-        std::vector<Vec3f> back, delta;
+        VertexLighting terms;
     };
     static constexpr size_t kLitCached = 4;
     mutable std::mutex lit_mutex;
@@ -549,9 +549,8 @@ std::shared_ptr<const PreparedAsset::State::Lit> lit_vertex_terms(
     l->environment = E;
     l->transmission = transmission;
     l->diffusion = diffusion;
-    if (transmission) l->back = back_irradiance(A.back, E->lighting.lights);
-    if (diffusion)
-        l->delta = diffusion_delta(A.diffusion, cache_irradiance(A.cache, E->lighting.lights));
+    l->terms = vertex_lighting(A.cache, transmission ? &A.back : nullptr,
+                               diffusion ? &A.diffusion : nullptr, E->lighting.lights);
     std::lock_guard<std::mutex> lock(A.lit_mutex);
     std::erase_if(A.lit, [](const auto& x) { return x->environment.expired(); });
     if (A.lit.size() >= PreparedAsset::State::kLitCached) A.lit.erase(A.lit.begin());
@@ -652,8 +651,8 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
                                                      &st.vertex_lighting_cached)
                                   : nullptr;
     st.vertex_lighting_ms = ms_since(t);
-    const std::vector<Vec3f>& back = lit ? lit->back : kNoVertexTerms;
-    const std::vector<Vec3f>& delta = lit ? lit->delta : kNoVertexTerms;
+    const std::vector<Vec3f>& back = lit ? lit->terms.back : kNoVertexTerms;
+    const std::vector<Vec3f>& delta = lit ? lit->terms.delta : kNoVertexTerms;
     const bool has_field = !I.field.empty();
     const int S = has_field ? (opaque_skip ? 1 : cfg.shell.samples) : 0;
     const int mo = cfg.material_outputs();
@@ -766,8 +765,8 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
             set_material(si, mv);
             if (opaque_skip) si.sigma = Vec3f::Zero();
             const Vec3i tri = mesh.triangles[size_t(g.tri)];
-            if (transmission) si.back = interpolate_back(back, tri, g.bary);
-            if (diffusion) si.diffusion = interpolate_back(delta, tri, g.bary);
+            if (transmission) si.back = interpolate_vertex(back, tri, g.bary);
+            if (diffusion) si.diffusion = interpolate_vertex(delta, tri, g.bary);
             si.field_sh = has_field ? field_sh.data() + size_t(i) * S * kFieldShCount : nullptr;
             si.field_samples = std::max(S, 1);
             si.residual = &lights.residual;

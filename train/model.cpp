@@ -69,7 +69,7 @@ Batch make_batch(const ModelConfig& config, std::span<const SampleRow> rows,
                     if (s.tri[c] < 0 || size_t(s.tri[c]) >= per_vertex->size())
                         fail("make_batch", "row {}: vertex {} is outside the {}'s {}", r, s.tri[c],
                              what, per_vertex->size());
-                out[size_t(r)] = interpolate_back(*per_vertex, s.tri, s.bary);
+                out[size_t(r)] = interpolate_vertex(*per_vertex, s.tri, s.bary);
             };
             interpolate(s.back, b.back, "back irradiance");
             interpolate(s.diffusion, b.diffusion, "diffusion delta");

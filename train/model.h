@@ -94,8 +94,8 @@ void fill_shell_jitter(Batch& batch, const ModelConfig& config, ad::Rng& rng);
 // Everything forward computes, for tests, AOVs and debugging (tape tensors of the step).
 struct ModelOutputs {
     ad::Tensor rgb;            // [N, 3]
-    ad::Tensor material;       // [N, 14] s, sigma RGB, rf, gamma RGB, tau RGB, beta RGB (constants where
-                               // disabled)
+    ad::Tensor material;       // [N, 14] s, sigma RGB, rf, gamma RGB, tau RGB, beta RGB
+                               // (constants where disabled)
     ad::Tensor field;          // [N, S * 12] raw field SH (before the E scale); zeros if off
     ad::Tensor transfer;       // [N, S * 36] a transfer field's outputs t; undefined otherwise
     ad::Tensor lighting_code;  // [L, code_width] or undefined without the field

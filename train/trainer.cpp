@@ -237,8 +237,7 @@ struct Trainer::Impl {
     std::vector<int64_t> train_prefix;  // cumulative masked pixels of train images
     std::map<std::string, int> asset_index, hdri_index;
     std::map<std::pair<int, std::string>, int> view_index;
-    std::map<std::pair<int, int>, std::vector<Vec3f>> backs;  // (asset, lighting) -> per-vertex B
-    std::map<std::pair<int, int>, std::vector<Vec3f>> diffusions;  // (asset, lighting) -> Delta
+    std::map<std::pair<int, int>, VertexLighting> lit;  // (asset, lighting) -> B, Delta
 
     Impl(const data::Dataset& d, const TrainConfig& c)
         : dataset(d), config(c), model(c.model), rng(c.seed) {
@@ -320,28 +319,20 @@ struct Trainer::Impl {
         const int asset = get_asset(im.asset);
         d.lighting = get_lighting(im.hdri);
         d.view = get_view(asset, im.view);
-        if (config.model.terms.transmission) {
-            auto key = std::make_pair(asset, d.lighting);
-            auto it = backs.find(key);
-            if (it == backs.end())
-                it = backs.emplace(key, back_irradiance(assets[size_t(asset)]->back,
-                                                        lightings[size_t(d.lighting)]->lights))
-                         .first;
-            d.back = &it->second;
-        }
-        if (config.model.terms.diffusion && !assets[size_t(asset)]->diffusion.empty()) {
-            auto key = std::make_pair(asset, d.lighting);
-            auto it = diffusions.find(key);
-            if (it == diffusions.end()) {
+        const ModelTerms& terms = config.model.terms;
+        if (terms.transmission || terms.diffusion) {
+            const auto key = std::make_pair(asset, d.lighting);
+            auto it = lit.find(key);
+            if (it == lit.end()) {
                 const AssetData& a = *assets[size_t(asset)];
-                it = diffusions
-                         .emplace(key, diffusion_delta(a.diffusion,
-                                                       cache_irradiance(
-                                                           a.cache,
-                                                           lightings[size_t(d.lighting)]->lights)))
+                it = lit.emplace(key, vertex_lighting(a.cache,
+                                                      terms.transmission ? &a.back : nullptr,
+                                                      terms.diffusion ? &a.diffusion : nullptr,
+                                                      lightings[size_t(d.lighting)]->lights))
                          .first;
             }
-            d.diffusion = &it->second;
+            if (!it->second.back.empty()) d.back = &it->second.back;
+            if (!it->second.delta.empty()) d.diffusion = &it->second.delta;
         }
         d.reference = load_image(dataset.resolve(im.path));
         const ViewData& v = views[size_t(d.view)];

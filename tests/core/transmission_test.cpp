@@ -112,7 +112,7 @@ TEST(Transmission, ThickBodiesAndShadowedBacksPassNothing) {
 
 TEST(Transmission, InterpolationAndBadInput) {
     const std::vector<Vec3f> B = {Vec3f(1, 0, 0), Vec3f(0, 2, 0), Vec3f(0, 0, 4)};
-    const Vec3f b = interpolate_back(B, Vec3i(0, 1, 2), Vec3f(0.5f, 0.25f, 0.25f));
+    const Vec3f b = interpolate_vertex(B, Vec3i(0, 1, 2), Vec3f(0.5f, 0.25f, 0.25f));
     EXPECT_FLOAT_EQ(b[0], 0.5f);
     EXPECT_FLOAT_EQ(b[1], 0.5f);
     EXPECT_FLOAT_EQ(b[2], 1.0f);

@@ -446,21 +446,17 @@ TEST(Model, EveryComponentSwitchChangesTheGraphAsDocumented) {
             for (int k = 5; k < 8; ++k) EXPECT_EQ(r.material[size_t(i * kMaterialValues + k)], 1.0);
         EXPECT_TRUE(differs(r.rgb));
     }
-    {  // No transmission: tau = 0, 11 material outputs.
+    // No transmission (tau = 0, columns 8-10) or no diffusion (beta = 0, columns 11-13): 11
+    // material outputs, the term's columns 0.
+    for (const auto& [term, first] : {std::pair{&ModelTerms::transmission, 8},
+                                      std::pair{&ModelTerms::diffusion, 11}}) {
         ModelConfig c = base;
-        c.terms.transmission = false;
+        c.terms.*term = false;
         auto r = run(c);
-        EXPECT_EQ(r.model->material()->config().widths.back(), 11);
+        EXPECT_EQ(r.model->material()->config().widths.back(), 11) << "column " << first;
         for (int64_t i = 0; i < N; ++i)
-            for (int k = 8; k < 11; ++k) EXPECT_EQ(r.material[size_t(i * kMaterialValues + k)], 0.0);
-    }
-    {  // No diffusion: beta = 0, 11 material outputs.
-        ModelConfig c = base;
-        c.terms.diffusion = false;
-        auto r = run(c);
-        EXPECT_EQ(r.model->material()->config().widths.back(), 11);
-        for (int64_t i = 0; i < N; ++i)
-            for (int k = 11; k < 14; ++k) EXPECT_EQ(r.material[size_t(i * kMaterialValues + k)], 0.0);
+            for (int k = first; k < first + 3; ++k)
+                EXPECT_EQ(r.material[size_t(i * kMaterialValues + k)], 0.0) << "column " << k;
     }
     {  // No material outputs at all: no material net.
         ModelConfig c = base;
