@@ -688,9 +688,10 @@ TimeVsErrorResult run_time_vs_error(const TimeVsErrorOptions& o) {
 // ---- ablations -----------------------------------------------------------------------------------
 
 std::vector<std::string> ablation_ids() {
-    return {"thresholds",  "paper_clip",  "k_max_64",      "k_max_128", "k_max_256",
-            "exact_visibility", "antialias_1", "antialias_2", "antialias_all", "no_field",
-            "field_kind",  "no_subsurface", "transmission", "diffusion", "shell"};
+    return {"thresholds",    "paper_clip",       "k_max_64",         "k_max_128",
+            "k_max_256",     "exact_visibility", "antialias_1",      "antialias_2",
+            "antialias_all", "no_field",         "field_kind",       "no_subsurface",
+            "transmission",  "diffusion",        "effective_albedo", "shell"};
 }
 
 json AblationResult::to_json() const {
@@ -804,6 +805,11 @@ AblationResult run_ablations(const AblationOptions& o) {
                 mc.terms.diffusion ? "no diffusion term (trained)"
                                    : "with the diffusion term (trained)",
                 [](ModelConfig& c) { c.terms.diffusion = !c.terms.diffusion; });
+    if (want("effective_albedo"))
+        trained(mc.terms.effective_albedo ? "map_albedo" : "effective_albedo",
+                mc.terms.effective_albedo ? "the map's albedo, not the effective one (trained)"
+                                          : "the effective albedo (trained)",
+                [](ModelConfig& c) { c.terms.effective_albedo = !c.terms.effective_albedo; });
     if (want("shell")) {
         const int S = mc.shell.samples > 1 ? 1 : 3;
         trained(S == 1 ? "shell_1" : "shell_3",

@@ -41,6 +41,7 @@
 
 #include "core/asset.h"
 #include "core/math.h"
+#include "core/shading/effective_albedo.h"
 #include "core/visibility.h"
 
 #include <nlohmann/json_fwd.hpp>
@@ -158,18 +159,26 @@ void sample_light_visibility(const VisibilityCache& cache, const Vec3i& tri, con
                              std::span<const int> candidate_index, float* out);
 
 // The shading geometry the equation needs, read back from a feature row (by the layout); T is
-// the row's scalar (float rows from sample_features, double rows in float64 batches).
+// the row's scalar (float rows from sample_features, double rows in float64 batches). The
+// trainer and the runtime both read it here, so they shade the same albedo.
+// With `effective_albedo` (ModelTerms::effective_albedo), a subsurface material's albedo is the
+// one its boundary lets out, a(A) of core/shading/effective_albedo.h; opaque materials keep the
+// map's (a Lambert surface reflects exactly A).
 template <typename T>
 struct ShadeGeometry {
     Vec3<T> n, wo, albedo;
     T roughness, ior;
 };
 template <typename T>
-inline ShadeGeometry<T> shade_geometry_from_row(const FeatureLayout& L, const T* row) {
-    return {Vec3<T>(row[L.n_shading], row[L.n_shading + 1], row[L.n_shading + 2]),
-            Vec3<T>(row[L.wo], row[L.wo + 1], row[L.wo + 2]),
-            Vec3<T>(row[L.albedo], row[L.albedo + 1], row[L.albedo + 2]), row[L.roughness],
-            row[L.ior]};
+inline ShadeGeometry<T> shade_geometry_from_row(const FeatureLayout& L, const T* row,
+                                                bool effective_albedo = false) {
+    ShadeGeometry<T> g{Vec3<T>(row[L.n_shading], row[L.n_shading + 1], row[L.n_shading + 2]),
+                       Vec3<T>(row[L.wo], row[L.wo + 1], row[L.wo + 2]),
+                       Vec3<T>(row[L.albedo], row[L.albedo + 1], row[L.albedo + 2]),
+                       row[L.roughness], row[L.ior]};
+    if (effective_albedo && row[L.subsurface] > T(0.5))
+        g.albedo = shading::effective_albedo(g.albedo, g.ior);
+    return g;
 }
 
 // Bilinear lookup of an image at glTF UV (v = 0 at the top row), wrapping in both axes

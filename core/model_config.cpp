@@ -158,7 +158,8 @@ json ModelConfig::to_json() const {
               {"transfer_field", terms.transfer_field},
               {"transfer_residual", terms.transfer_residual},
               {"transmission", terms.transmission},
-              {"diffusion", terms.diffusion}}},
+              {"diffusion", terms.diffusion},
+              {"effective_albedo", terms.effective_albedo}}},
             {"encoder", enc},
             {"material", net_to_json(material)},
             {"field", net_to_json(field)},
@@ -188,6 +189,8 @@ ModelConfig ModelConfig::from_json(const json& j, const std::string& where) {
         if (v->get<int64_t>() < 4) c.terms.transmission = false;
         // Version 4 had no diffusion term.
         if (v->get<int64_t>() < 5) c.terms.diffusion = false;
+        // Version 5 shaded the map's albedo.
+        if (v->get<int64_t>() < 6) c.terms.effective_albedo = false;
     }
     if (const json* v = r.get("seed")) {
         if (!v->is_number_unsigned() && !(v->is_number_integer() && v->get<int64_t>() >= 0))
@@ -220,6 +223,7 @@ ModelConfig ModelConfig::from_json(const json& j, const std::string& where) {
         t.boolean("transfer_residual", c.terms.transfer_residual);
         t.boolean("transmission", c.terms.transmission);
         t.boolean("diffusion", c.terms.diffusion);
+        t.boolean("effective_albedo", c.terms.effective_albedo);
         t.finish();
     }
     if (const json* v = r.get("encoder"))

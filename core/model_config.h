@@ -148,6 +148,9 @@ struct ModelTerms {
     // Light carried sideways under the skin (core/diffusion.h): T_o albedo beta Delta with a
     // learned per-channel share beta (material net head); needs the diffusion kernel.
     bool diffusion = true;
+    // A subsurface material's diffuse albedo is the one its boundary lets out, a(A) of
+    // core/shading/effective_albedo.h, instead of the map's A (applied in shade_geometry_from_row).
+    bool effective_albedo = true;
     bool operator==(const ModelTerms&) const = default;
 
     ShadeTerms shade_terms() const {
@@ -189,8 +192,9 @@ struct ModelConfig {
     // 2: diffuse gain head, signed field, outer clamp; 3: the transfer field of the residual SH
     // is the default (a version-2 file reads as the code field it was); 4: the transmission
     // term (a version-3 file reads without it); 5: the diffusion term (a version-4 file reads
-    // without it).
-    static constexpr int kVersion = 5;
+    // without it); 6: the effective albedo of subsurface materials (a version-5 file shades the
+    // map's albedo).
+    static constexpr int kVersion = 6;
     uint64_t seed = 1;                  // weight initialisation
     FeatureSettings features;
     LightingSettings lighting;

@@ -753,7 +753,8 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
         for (int i = 0; i < n; ++i) {
             const GBufferSample& g = px[size_t(b + i)];
             const float* row = feat.data() + size_t(i) * L.count;
-            const ShadeGeometry<float> geo = shade_geometry_from_row(L, row);
+            const ShadeGeometry<float> geo =
+                shade_geometry_from_row(L, row, terms.effective_albedo);
             ShadeInputs<float> si;
             si.n = geo.n;
             si.wo = geo.wo;

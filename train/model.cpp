@@ -321,6 +321,7 @@ ModelOutputs Model::forward_all(const Batch& batch, ad::Tape& tape) const {
     ShadingOpConfig op;
     op.layout = L;
     op.terms = terms.shade_terms();
+    op.effective_albedo = terms.effective_albedo;
     op.field_samples = field_samples;
     for (const auto& P : batch.lightings) {
         op.lightings.push_back(P.get());

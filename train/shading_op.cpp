@@ -29,7 +29,8 @@ void load_row(const ShadingOpConfig& cfg, int64_t r, const T* material, const T*
     const int S = cfg.field_samples;
     const PreparedLighting& P = *cfg.lightings[size_t(cfg.row_lighting[size_t(r)])];
     const FeatureLayout& L = cfg.layout;
-    const ShadeGeometry<T> g = shade_geometry_from_row(L, features + r * L.count);
+    const ShadeGeometry<T> g =
+        shade_geometry_from_row(L, features + r * L.count, cfg.effective_albedo);
     v.in.n = g.n;
     v.in.wo = g.wo;
     v.in.albedo = g.albedo;

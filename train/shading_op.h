@@ -35,6 +35,7 @@ inline constexpr int kMaterialValues = 14;  // s, sigma RGB, rf, gamma RGB, tau 
 struct ShadingOpConfig {
     FeatureLayout layout;
     ShadeTerms terms;
+    bool effective_albedo = false;  // ModelTerms::effective_albedo (shade_geometry_from_row)
     int field_samples = 1;
     // Lightings of the batch (not owned: keep them alive for the step) and each row's index.
     std::vector<const PreparedLighting*> lightings;

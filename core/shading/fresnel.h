@@ -84,4 +84,20 @@ inline bool refract(const Vec3<T>& wi, const Vec3<T>& m, const T& eta, Vec3<T>* 
     return true;
 }
 
+// Hemispherical reflectance of a smooth dielectric for diffuse (cosine-distributed) light arriving
+// from inside, eta = n_inside / n_outside >= 1: F_dr = integral of F(cos, 1 / eta) 2 cos dcos.
+// Egan and Hilgeman's fit [3], as Jensen et al. use it for the diffusion dipole's boundary [4]:
+//   F_dr(eta) = -1.440 / eta^2 + 0.710 / eta + 0.668 + 0.0636 eta, clamped to [0, 1].
+// Within 0.002 of the quadrature of fresnel_dielectric for eta in [1, 2] (0.016 at eta = 3;
+// tested); 0.0016 at eta = 1 where the exact value is 0. Known value: F_dr(1.4) = 0.5295 (total
+// internal reflection beyond 45.6 degrees returns about half the light).
+//  [3] W. G. Egan, T. W. Hilgeman, "Optical Properties of Inhomogeneous Materials", 1979.
+//  [4] H. W. Jensen, S. R. Marschner, M. Levoy, P. Hanrahan, "A Practical Model for Subsurface
+//      Light Transport", SIGGRAPH 2001, section 2.
+template <typename T>
+inline T internal_diffuse_reflectance(const T& eta) {
+    const T e = eta < T(1) ? T(1) : eta;
+    return clamp_to(T(-1.440) / (e * e) + T(0.710) / e + T(0.668) + T(0.0636) * e, T(0), T(1));
+}
+
 }  // namespace lsf::shading

@@ -1,6 +1,7 @@
 // Shading kernels: derivatives (ceres::Jet vs central differences), known values at special
 // points, energy (white furnace, albedo <= 1), and sampling against its pdf (chi-square).
 #include "core/shading/shading.h"
+#include "core/shading/effective_albedo.h"
 
 #include <ceres/jet.h>
 #include <gtest/gtest.h>
@@ -462,6 +463,48 @@ TEST(Fresnel, DerivativesMatchJet) {
                                                    spherical(tm, decltype(t)(0.3)));
                                 },
                                 {0.6, 0.2, 0.4});
+}
+
+TEST(Fresnel, InternalDiffuseReflectanceMatchesQuadrature) {
+    // F_dr = int_0^1 F(-mu, eta) 2 mu dmu (light from inside), midpoint rule on 20000 cells.
+    for (double eta : {1.0, 1.1, 1.2, 1.3, 1.4, 1.5, 1.7, 2.0, 2.5, 3.0}) {
+        constexpr int kCells = 20000;
+        double q = 0.0;
+        for (int i = 0; i < kCells; ++i) {
+            const double mu = (i + 0.5) / kCells;
+            q += fresnel_dielectric(-mu, eta) * 2.0 * mu / kCells;
+        }
+        // Egan and Hilgeman's fit: 0.002 up to eta = 2, 0.016 at 3 (a fit of smaller IORs).
+        EXPECT_NEAR(internal_diffuse_reflectance(eta), q, eta <= 2.0 ? 0.002 : 0.02)
+            << "eta " << eta;
+    }
+    EXPECT_NEAR(internal_diffuse_reflectance(1.4), 0.5295, 1e-4);
+    EXPECT_EQ(internal_diffuse_reflectance(0.5), internal_diffuse_reflectance(1.0));  // clamped
+}
+
+TEST(EffectiveAlbedo, KnownValuesAndShape) {
+    for (double F : {0.0, 0.3, 0.5295, 0.9}) {
+        EXPECT_DOUBLE_EQ(effective_albedo(0.0, F), 0.0);
+        EXPECT_DOUBLE_EQ(effective_albedo(1.0, F), 1.0);  // white furnace: nothing absorbed
+    }
+    for (double A : {0.1, 0.55, 0.9}) EXPECT_DOUBLE_EQ(effective_albedo(A, 0.0), A);  // matched
+    // Convex and monotone in A, below A: a dark albedo loses relatively more.
+    const double F = internal_diffuse_reflectance(1.4);
+    double prev = 0.0;
+    for (int i = 1; i <= 20; ++i) {
+        const double A = i / 20.0, a = effective_albedo(A, F);
+        EXPECT_GT(a, prev);
+        EXPECT_LE(a, A + 1e-15);
+        if (i > 1 && i < 20)
+            EXPECT_LT(a, 0.5 * (effective_albedo(A - 0.05, F) + effective_albedo(A + 0.05, F)));
+        prev = a;
+    }
+    // Skin's green 0.55 vs 0.65: 28% apart shaded, 18% apart on the map.
+    EXPECT_NEAR(effective_albedo(0.65, F) / effective_albedo(0.55, F), 1.277, 0.002);
+    // The per-channel form uses the IOR's F.
+    const Vec3d a = effective_albedo(Vec3d(0.8, 0.55, 0.5), 1.4);
+    EXPECT_DOUBLE_EQ(a[1], effective_albedo(0.55, F));
+    EXPECT_NEAR(a[1], 0.55 * (1 - 0.5295) / (1 - 0.5295 * 0.55), 1e-4);
 }
 
 // ---- Lambert -----------------------------------------------------------------------------

@@ -7,6 +7,7 @@
 #include "core/error.h"
 #include "core/parallel.h"
 #include "core/procedural_mesh.h"
+#include "core/shading/effective_albedo.h"
 #include "datasets-synthetic/bsdfs.h"
 #include "datasets-synthetic/dielectric_albedo.h"
 #include "datasets-synthetic/medium.h"
@@ -587,6 +588,39 @@ TEST(Subsurface, SlabReflectanceRisesWithSingleScatteringAlbedo) {
                                   << ")";
         EXPECT_LT(R, 1.0);
         prev = R;
+    }
+}
+
+TEST(Subsurface, SlabAlbedoFollowsTheBoundaryBounceLaw) {
+    // core/shading/effective_albedo.h: behind a dielectric boundary the medium's diffuse
+    // reflectance is a(A) = A (1 - F) / (1 - F A), not A. The slab's share of the light that gets
+    // past the surface, a_pt = (R(A) - R(0)) / (1 - R(0)) (R(0): what the surface alone
+    // reflects), must follow that curve, and must not follow the map albedo.
+    Asset slab = slab_asset(Vec3f(0.2f, 0.1f, 0.2f));
+    slab.material.type = "skin";
+    slab.material.roughness = 0.4f;
+    slab.material.mfp_mm = Vec3f::Constant(1.0f);
+    for (float ior : {1.3f, 1.4f, 1.5f}) {
+        slab.material.ior = ior;
+        const double F = shading::internal_diffuse_reflectance(double(ior));
+        slab.material.albedo = Vec3f::Zero();
+        const double R0 = slab_total_reflectance(slab, 40000, 5).mean();
+        double lo = 1e9, hi = 0.0, lo_map = 1e9, hi_map = 0.0;
+        for (float A : {0.2f, 0.5f, 0.8f}) {
+            slab.material.albedo = Vec3f::Constant(A);
+            const double a_pt = (slab_total_reflectance(slab, 40000, 5).mean() - R0) / (1 - R0);
+            const double a = shading::effective_albedo(double(A), F);
+            // Measured 0.013 .. 0.022 below the law (the light that enters is refracted toward
+            // the normal and goes deeper than diffuse light); noise ~0.003.
+            EXPECT_NEAR(a_pt, a, 0.03) << "ior " << ior << " A " << A;
+            lo = std::min(lo, a_pt / a), hi = std::max(hi, a_pt / a);
+            lo_map = std::min(lo_map, a_pt / A), hi_map = std::max(hi_map, a_pt / A);
+        }
+        // Over A = 0.2 .. 0.8 the law is off by one gain to within 15% (measured 11%), which
+        // the learned diffuse gain can carry; the map albedo needs a gain 1.7x larger at 0.8 than
+        // at 0.2.
+        EXPECT_LT(hi / lo, 1.15) << "ior " << ior;
+        EXPECT_GT(hi_map / lo_map, 1.4) << "ior " << ior;
     }
 }
 

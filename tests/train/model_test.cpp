@@ -307,7 +307,7 @@ void check_core_only_reference(bool transfer) {
             }
             for (float v : raw_field) field.push_back(v * P.field_scale());
         }
-        const ShadeGeometry<float> g = shade_geometry_from_row(L, row);
+        const ShadeGeometry<float> g = shade_geometry_from_row(L, row, cfg.terms.effective_albedo);
         ShadeInputs<float> si;
         si.n = g.n;
         si.wo = g.wo;
@@ -543,17 +543,26 @@ TEST(ModelConfig, JsonRoundTrip) {
     EXPECT_TRUE(ModelConfig::from_json(nlohmann::json::object()) == ModelConfig());
     ModelConfig off = c;
     off.terms.transmission = false;
+    off.terms.effective_albedo = false;
     off.diffusion.width_scale = 2.0f;
     EXPECT_TRUE(ModelConfig::from_json(off.to_json()) == off);
 }
 
 TEST(ModelConfig, OlderVersionsReadAsTheModelsTheyWere) {
-    // Version 4 files have no diffusion term; version 3 files no transmission either; version 2
-    // files also mean the code field.
+    // Version 5 files shade the map's albedo; version 4 files have no diffusion term either;
+    // version 3 files no transmission; version 2 files also mean the code field.
     EXPECT_TRUE(ModelConfig().terms.transmission);
     EXPECT_TRUE(ModelConfig().terms.diffusion);
+    EXPECT_TRUE(ModelConfig().terms.effective_albedo);
+    const ModelConfig v5 = ModelConfig::from_json({{"version", 5}});
+    EXPECT_FALSE(v5.terms.effective_albedo);
+    EXPECT_TRUE(v5.terms.diffusion);
+    EXPECT_EQ(v5.material_outputs(), ModelConfig().material_outputs());
+    EXPECT_TRUE(ModelConfig::from_json({{"version", 5}, {"terms", {{"effective_albedo", true}}}})
+                    .terms.effective_albedo);
     const ModelConfig v4 = ModelConfig::from_json({{"version", 4}});
     EXPECT_FALSE(v4.terms.diffusion);
+    EXPECT_FALSE(v4.terms.effective_albedo);
     EXPECT_TRUE(v4.terms.transmission);
     EXPECT_TRUE(v4.features.texture_filtering);
     EXPECT_EQ(v4.material_outputs(), ModelConfig().material_outputs() - 3);

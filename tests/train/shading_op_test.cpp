@@ -117,46 +117,58 @@ TEST(ShadingOp, GradcheckPerTerm) {
 
 TEST(ShadingOp, ForwardIsTheCoreEquation) {
     OpFixture f;
-    const ShadingOpConfig cfg = f.op_config();
-    const Tensor rgb = shade(cfg, f.material, f.field, f.features, f.visibility);
-    ASSERT_EQ(rgb.shape(), (Shape{f.N, 3}));
-    const FeatureLayout& L = cfg.layout;
-    const int64_t K = f.visibility.dim(1);
-    double max_value = 0.0;
-    for (int64_t r = 0; r < f.N; ++r) {
-        const PreparedLighting& P = *f.lightings[size_t(f.row_lighting[size_t(r)])];
-        const ShadeGeometry<double> g =
-            shade_geometry_from_row(L, f.features.data<double>() + r * L.count);
-        const double* m = f.material.data<double>() + r * kMaterialValues;
-        std::vector<double> field(static_cast<size_t>(f.S * kFieldShCount));
-        for (size_t i = 0; i < field.size(); ++i)
-            field[i] = f.field.data<double>()[r * f.S * kFieldShCount + int64_t(i)] *
-                       double(P.field_scale());
-        ShadeInputs<double> in;
-        in.n = g.n;
-        in.wo = g.wo;
-        in.albedo = g.albedo;
-        in.roughness = g.roughness;
-        in.eta = g.ior;
-        in.specular = m[0];
-        in.sigma = Vec3d(m[1], m[2], m[3]);
-        in.roughness_factor = m[4];
-        in.diffuse_gain = Vec3d(m[5], m[6], m[7]);
-        in.transmittance = Vec3d(m[8], m[9], m[10]);
-        in.back = f.row_back[size_t(r)].cast<double>();
-        in.diffusion_weight = Vec3d(m[11], m[12], m[13]);
-        in.diffusion = f.row_diffusion[size_t(r)].cast<double>();
-        in.field_sh = field.data();
-        in.field_samples = f.S;
-        in.visibility = f.visibility.data<float>() + r * K;
-        in.residual = &P.lights.residual;
-        const Vec3d ref = shade_sample(in, lights_view(P.lights));
-        for (int c = 0; c < 3; ++c) {
-            EXPECT_EQ(rgb.at(r * 3 + c), ref[c]) << "row " << r;
-            max_value = std::max(max_value, ref[c]);
+    for (bool effective : {false, true}) {
+        ShadingOpConfig cfg = f.op_config();
+        cfg.effective_albedo = effective;
+        const Tensor rgb = shade(cfg, f.material, f.field, f.features, f.visibility);
+        ASSERT_EQ(rgb.shape(), (Shape{f.N, 3}));
+        const FeatureLayout& L = cfg.layout;
+        const int64_t K = f.visibility.dim(1);
+        double max_value = 0.0;
+        int64_t remapped = 0;
+        for (int64_t r = 0; r < f.N; ++r) {
+            const PreparedLighting& P = *f.lightings[size_t(f.row_lighting[size_t(r)])];
+            const double* row = f.features.data<double>() + r * L.count;
+            ShadeGeometry<double> g = shade_geometry_from_row(L, row);
+            // The fixture is skin: with the effective albedo every row shades a(A), not A.
+            ASSERT_EQ(row[L.subsurface], 1.0);
+            if (effective) {
+                const Vec3d A = g.albedo;
+                g.albedo = shading::effective_albedo(A, g.ior);
+                remapped += (g.albedo - A).norm() > 1e-3;
+            }
+            const double* m = f.material.data<double>() + r * kMaterialValues;
+            std::vector<double> field(static_cast<size_t>(f.S * kFieldShCount));
+            for (size_t i = 0; i < field.size(); ++i)
+                field[i] = f.field.data<double>()[r * f.S * kFieldShCount + int64_t(i)] *
+                           double(P.field_scale());
+            ShadeInputs<double> in;
+            in.n = g.n;
+            in.wo = g.wo;
+            in.albedo = g.albedo;
+            in.roughness = g.roughness;
+            in.eta = g.ior;
+            in.specular = m[0];
+            in.sigma = Vec3d(m[1], m[2], m[3]);
+            in.roughness_factor = m[4];
+            in.diffuse_gain = Vec3d(m[5], m[6], m[7]);
+            in.transmittance = Vec3d(m[8], m[9], m[10]);
+            in.back = f.row_back[size_t(r)].cast<double>();
+            in.diffusion_weight = Vec3d(m[11], m[12], m[13]);
+            in.diffusion = f.row_diffusion[size_t(r)].cast<double>();
+            in.field_sh = field.data();
+            in.field_samples = f.S;
+            in.visibility = f.visibility.data<float>() + r * K;
+            in.residual = &P.lights.residual;
+            const Vec3d ref = shade_sample(in, lights_view(P.lights));
+            for (int c = 0; c < 3; ++c) {
+                EXPECT_EQ(rgb.at(r * 3 + c), ref[c]) << "row " << r << " effective " << effective;
+                max_value = std::max(max_value, ref[c]);
+            }
         }
+        EXPECT_GT(max_value, 0.0);
+        EXPECT_EQ(remapped, effective ? f.N : 0);
     }
-    EXPECT_GT(max_value, 0.0);
 }
 
 TEST(ShadingOp, BitIdenticalForAnyThreadCount) {
