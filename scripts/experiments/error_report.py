@@ -5,7 +5,8 @@
 
 Prints the masked, tone-mapped PSNR as `lsf compare` computes it (exposure 0.18 / masked median
 luminance of the reference, clamp, sRGB), per channel, and after a (2r+1)^2 box blur of the
-error for r = 1, 2, 4 (pixel noise averages out, structured error stays). Needs the Debian
+error for r = 1, 2, 4 (pixel noise averages out, structured error stays), and the mean prediction
+over the mean reference per channel in linear light (a colour cast). Needs the Debian
 packages python3-numpy and python3-openimageio (run it with /usr/bin/python3).
 """
 import sys
@@ -44,6 +45,9 @@ err = (tonemap(pred) - tonemap(ref)) * mask[..., None]
 psnr = lambda mse: 10 * np.log10(1.0 / mse)
 print("PSNR %.2f dB" % psnr((err[mask] ** 2).mean()))
 print("per channel (R, G, B): " + ", ".join("%.2f" % psnr((err[mask][:, c] ** 2).mean()) for c in range(3)))
+# A colour cast: the masked mean of the prediction over the reference's, linear light.
+print("mean prediction / reference (R, G, B): " +
+      ", ".join("%.3f" % (pred[mask][:, c].mean() / ref[mask][:, c].mean()) for c in range(3)))
 for r in (1, 2, 4):
     pad = lambda x: np.pad(x, ((r, r), (r, r)) + ((0, 0),) * (x.ndim - 2))
     box = lambda x: sliding_window_view(pad(x), (2 * r + 1, 2 * r + 1), (0, 1)).sum((-1, -2))
