@@ -40,6 +40,7 @@ struct Opts {
     bool no_compensation = false;
     bool channel_split = false;
     bool glossy_exit = false;
+    bool no_interreflection = false;
 };
 
 // Beauty R, G, B followed by the AOV channels.
@@ -68,6 +69,7 @@ int run(Opts o) {
     o.settings.energy_compensation = !o.no_compensation;
     o.settings.channel_split = o.channel_split;
     o.settings.diffuse_exit = !o.glossy_exit;
+    o.settings.interreflection = !o.no_interreflection;
     const lsf::data::RenderResult r = lsf::data::render_reference(scene, o.settings);
 
     if (!out.parent_path().empty()) fs::create_directories(out.parent_path());
@@ -144,6 +146,9 @@ lsf::cli::Registrar reg(
                      "Subsurface: walks leave through the rough dielectric instead of a diffuse exit");
         app.add_flag("--channel-split", o->channel_split,
                      "Subsurface: one path per channel per sample instead of one spectral-MIS path");
+        app.add_flag("--no-interreflection", o->no_interreflection,
+                     "End paths whose ray leaving the surface hits the asset again (no light "
+                     "bounced between surfaces; a diagnostic)");
         app.add_flag("--json", o->json, "Print one JSON object on stdout");
         return [o]() { return run(*o); };
     });

@@ -283,6 +283,8 @@ Vec3f trace_path(const SceneData& sc, Ray ray, Pcg32& rng, PathStats& counters,
                 prev_mis ? power_heuristic(prev_pdf, sc.env_sampler.pdf(ray.d)) : 1.0f;
             L += mis * beta.cwiseProduct(Le);
             break;
+        } else if (depth >= 1 && !settings.interreflection) {
+            break;  // outside, hitting the asset again after a surface vertex: a bounce
         }
 
         // ---- Surface vertex ----

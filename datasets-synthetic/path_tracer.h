@@ -99,6 +99,11 @@ struct RenderSettings {
     // Subsurface: the boundary seen from inside is a diffuse exit (bsdfs.h DiffuseExitBsdf)
     // rather than the rough dielectric; see "Random walk" above.
     bool diffuse_exit = true;
+    // false: a path ends when a ray leaving a surface vertex (a reflection, or light leaving the
+    // medium) hits the asset again, so the image holds no light bounced between surfaces: what
+    // interreflection adds is the default image minus this one (a diagnostic; the light inside
+    // the medium, its internal reflections included, is unchanged).
+    bool interreflection = true;
     bool aovs = false;                // also produce RenderResult::aovs
     bool progress = true;             // progress bar on stderr (lsf::Progress rules)
 };

@@ -653,6 +653,52 @@ TEST(Subsurface, ThinEarTransmitsMoreBackLightThanThickCheek) {
     EXPECT_GT(ear[0], ear[2]);  // red glows through, blue is absorbed
 }
 
+TEST(PathTracer, WithoutInterreflectionConvexIsUnchangedAndACornerIsDarker) {
+    const EnvMap env = EnvMap::constant(Vec3f::Ones());
+    RenderSettings s = quiet_settings(16, 3);
+    s.aovs = true;
+    RenderSettings off = s;
+    off.interreflection = false;
+    // A convex body cannot see itself: the same image, sample for sample, for every material.
+    for (const char* type : {"lambert", "skin"}) {
+        const Asset sphere = sphere_asset(type, Vec3f(0.8f, 0.6f, 0.5f));
+        const RenderResult a = render_reference(sphere, env, front_camera(12), s);
+        const RenderResult b = render_reference(sphere, env, front_camera(12), off);
+        EXPECT_EQ(0, std::memcmp(a.beauty.pixels.data(), b.beauty.pixels.data(),
+                                 a.beauty.pixels.size() * sizeof(float)))
+            << type;
+    }
+    // A white Lambert floor with a wall along one edge (an L in cross-section): in a uniform
+    // environment with albedo 0.8, the floor next to the wall sees the wall where it would see
+    // the sky, and the bounce makes up most of that light; without it the floor by the wall
+    // gets only the sky's share, half of it at the wall's foot. Measured: 0.737 with the bounce,
+    // 0.564 without (x 1.31) over the visible pixels.
+    Asset corner = slab_asset(Vec3f(0.2f, 0.02f, 0.2f));
+    Mesh wall = make_slab(Vec3f(0.02f, 0.2f, 0.2f));
+    const int base = int(corner.mesh.positions.size());
+    for (size_t i = 0; i < wall.positions.size(); ++i) {
+        corner.mesh.positions.push_back(wall.positions[i] + Vec3f(-0.09f, 0.11f, 0.0f));
+        corner.mesh.normals.push_back(wall.normals[i]);
+        corner.mesh.uvs.push_back(wall.uvs[i]);
+    }
+    for (const Vec3i& t : wall.triangles)
+        corner.mesh.triangles.push_back(t + Vec3i::Constant(base));
+    corner.mesh.tangents.clear();
+    finalize_mesh(corner.mesh, corner.report, "corner");
+    corner.material.type = "lambert";
+    corner.material.albedo = Vec3f::Constant(0.8f);
+    Camera cam;
+    cam.position = Vec3f(0.15f, 0.25f, 0.0f);
+    cam.look_at = Vec3f(-0.05f, 0.01f, 0.0f);
+    cam.width = cam.height = 16;
+    s.spp = off.spp = 64;
+    const Vec3d with = masked_mean(render_reference(corner, env, cam, s));
+    const Vec3d without = masked_mean(render_reference(corner, env, cam, off));
+    EXPECT_GT(with.mean(), 1.1 * without.mean())
+        << with.transpose() << " / " << without.transpose();
+    EXPECT_LT(with.mean(), 1.0) << "a white furnace bound: albedo 0.8 reflects less than L";
+}
+
 // ---- AOVs, inputs, open meshes ------------------------------------------------------------
 
 TEST(PathTracer, AovsDescribeTheVisibleSurface) {
