@@ -5,6 +5,7 @@
 #include "core/skydome.h"
 #include "core/visibility.h"
 
+#include <algorithm>
 #include <cmath>
 #include <unordered_map>
 
@@ -24,11 +25,38 @@ int64_t voxel_key(const Vec3i& i) {
 
 }  // namespace
 
-Vec3f diffusion_widths_m(const Material& material, float scale) {
+float burley_width_factor(float albedo) {
+    const auto s = [](float A) { return 1.85f - A + 7.0f * std::pow(std::abs(A - 0.8f), 3.0f); };
+    return s(0.8f) / s(std::clamp(albedo, 0.0f, 1.0f));
+}
+
+Vec3f asset_mean_albedo(const Asset& asset) {
+    Vec3d mean = Vec3d::Ones();
+    if (asset.albedo_map && asset.albedo_map->width > 0 && asset.albedo_map->height > 0) {
+        const Image& m = *asset.albedo_map;
+        Vec3d sum = Vec3d::Zero();
+        for (int y = 0; y < m.height; ++y)
+            for (int x = 0; x < m.width; ++x) sum += m.rgb_at(x, y).cast<double>();
+        mean = sum / double(int64_t(m.width) * m.height);
+    }
+    Vec3f A;
+    for (int c = 0; c < 3; ++c)
+        A[c] = std::clamp(float(mean[c]) * asset.material.albedo[c], 0.0f, 1.0f);
+    return A;
+}
+
+Vec3f asset_diffusion_widths_m(const Asset& asset, float scale, bool albedo_width) {
+    const Vec3f A = albedo_width ? asset_mean_albedo(asset) : Vec3f::Ones();
+    return diffusion_widths_m(asset.material, scale, albedo_width ? &A : nullptr);
+}
+
+Vec3f diffusion_widths_m(const Material& material, float scale, const Vec3f* mean_albedo) {
     if (!material.has_subsurface()) return Vec3f::Zero();
     Vec3f s;
-    for (int c = 0; c < 3; ++c)
+    for (int c = 0; c < 3; ++c) {
         s[c] = scale * std::min(std::max(material.mfp_mm[c], 0.0f), kDiffusionMaxWidthMm) * 1e-3f;
+        if (mean_albedo) s[c] *= burley_width_factor((*mean_albedo)[c]);
+    }
     return s;
 }
 

@@ -36,8 +36,26 @@ struct LightSet;
 inline constexpr float kDiffusionMaxWidthMm = 4.0f;
 
 // s_c = scale x min(mfp_c, kDiffusionMaxWidthMm) in metres (ModelConfig::diffusion's
-// width_scale); (0, 0, 0) for materials without subsurface.
-Vec3f diffusion_widths_m(const Material& material, float scale = 1.0f);
+// width_scale); (0, 0, 0) for materials without subsurface. With `mean_albedo` (the asset's
+// mean albedo per channel, ModelConfig::diffusion's albedo_width) s_c is also multiplied by
+// burley_width_factor(A_c): the more the medium absorbs, the less far light travels.
+Vec3f diffusion_widths_m(const Material& material, float scale = 1.0f,
+                         const Vec3f* mean_albedo = nullptr);
+
+// Christensen and Burley's normalized diffusion [1]: the profile's width is d = mfp / s(A), with
+// their searchlight fit s(A) = 1.85 - A + 7 |A - 0.8|^3 of the random walk. The factor is
+// s(0.8) / s(A), 1 at a light skin's red: 0.77 at 0.57 (a green), 0.33 at 0.2.
+//  [1] P. H. Christensen, B. Burley, "Approximate Reflectance Profiles for Efficient Subsurface
+//      Scattering", Pixar technical memo 15-04, 2015.
+float burley_width_factor(float albedo);
+
+// The widths of an asset's kernel, the trainer's and the runtime's: diffusion_widths_m of its
+// material, with its mean albedo when `albedo_width`.
+Vec3f asset_diffusion_widths_m(const Asset& asset, float scale, bool albedo_width);
+
+// The mean albedo per channel of an asset: material.albedo x the mean of its albedo map's texels
+// (the material's alone without a map), clamped to [0, 1].
+Vec3f asset_mean_albedo(const Asset& asset);
 
 // W as a sparse row per node (CSR), the node itself included. The nodes are the vertices, unless
 // the mesh is so dense (a fine scan) that the rows would exceed kDiffusionMaxEntries: then they

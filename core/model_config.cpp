@@ -173,7 +173,8 @@ json ModelConfig::to_json() const {
              {{"specular_max", heads.specular_max},
               {"roughness_log_range", heads.roughness_log_range},
               {"gain_log_range", heads.gain_log_range}}},
-            {"diffusion", {{"width_scale", diffusion.width_scale}}}};
+            {"diffusion",
+             {{"width_scale", diffusion.width_scale}, {"albedo_width", diffusion.albedo_width}}}};
 }
 
 ModelConfig ModelConfig::from_json(const json& j, const std::string& where) {
@@ -255,6 +256,7 @@ ModelConfig ModelConfig::from_json(const json& j, const std::string& where) {
     if (const json* v = r.get("diffusion")) {
         ObjectReader d(*v, r.field("diffusion"));
         d.number("width_scale", c.diffusion.width_scale);
+        d.boolean("albedo_width", c.diffusion.albedo_width);
         d.finish();
     }
     r.finish();

@@ -178,6 +178,10 @@ struct ShellConfig {
 // random walk carries light further than one mean free path).
 struct DiffusionConfig {
     float width_scale = 2.0f;
+    // The widths also follow the asset's mean albedo (burley_width_factor, core/diffusion.h).
+    // Off by default: -0.07 dB on the demo's 12 held-out images, whose skin tones the model
+    // trained on, but +0.45 dB on darker ones (bench/RESULTS.md, "The effective albedo").
+    bool albedo_width = false;
     bool operator==(const DiffusionConfig&) const = default;
 };
 

@@ -271,9 +271,9 @@ PreparedAsset Shader::prepare(std::shared_ptr<const Asset> asset) const {
     }
     if (impl_->config.terms.diffusion) {
         t = Clock::now();
-        s->diffusion =
-            build_diffusion_kernel(s->asset->mesh, diffusion_widths_m(s->asset->material,
-                                                                      impl_->config.diffusion.width_scale));
+        const DiffusionConfig& dc = impl_->config.diffusion;
+        s->diffusion = build_diffusion_kernel(
+            s->asset->mesh, asset_diffusion_widths_m(*s->asset, dc.width_scale, dc.albedo_width));
         s->diffusion_ms = ms_since(t);
     }
     PreparedAsset out;

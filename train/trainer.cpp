@@ -268,9 +268,10 @@ struct Trainer::Impl {
             a->back = build_back_visibility_cache(*a->scene, a->asset.mesh,
                                                   config.model.skydome.candidates);
         if (config.model.terms.diffusion)
-            a->diffusion =
-                build_diffusion_kernel(a->asset.mesh, diffusion_widths_m(a->asset.material,
-                                                                   config.model.diffusion.width_scale));
+            a->diffusion = build_diffusion_kernel(
+                a->asset.mesh,
+                asset_diffusion_widths_m(a->asset, config.model.diffusion.width_scale,
+                                         config.model.diffusion.albedo_width));
         a->features = prepare_asset_features(a->asset, *a->scene, a->cache, config.model.features);
         assets.push_back(std::move(a));
         return asset_index[id] = int(assets.size() - 1);

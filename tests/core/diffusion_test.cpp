@@ -55,6 +55,36 @@ TEST(Diffusion, WidthsFollowTheMeanFreePathCappedAndOnlyForSubsurface) {
     EXPECT_EQ(diffusion_widths_m(lambert), Vec3f::Zero());
 }
 
+TEST(Diffusion, WidthsCanFollowTheAlbedoAsBurleysProfile) {
+    // s(A) = 1.85 - A + 7 |A - 0.8|^3; the factor s(0.8) / s(A).
+    EXPECT_FLOAT_EQ(burley_width_factor(0.8f), 1.0f);
+    EXPECT_NEAR(burley_width_factor(0.57f), 1.05f / (1.85f - 0.57f + 7 * 0.23f * 0.23f * 0.23f),
+                1e-6f);
+    EXPECT_NEAR(burley_width_factor(0.2f), 0.332f, 0.001f);
+    for (float A = 0.05f; A <= 0.8f; A += 0.05f)  // darker skin: light stays closer
+        EXPECT_LT(burley_width_factor(A - 0.05f), burley_width_factor(A)) << A;
+    EXPECT_EQ(burley_width_factor(-1.0f), burley_width_factor(0.0f));  // clamped
+
+    Asset a;
+    a.material.type = "skin";
+    a.material.mfp_mm = Vec3f(3.67f, 1.37f, 0.68f);
+    a.material.albedo = Vec3f(1.0f, 0.5f, 1.0f);
+    Image map = Image::rgb(2, 1);
+    map.set_rgb(0, 0, Vec3f(0.6f, 0.4f, 0.2f));
+    map.set_rgb(1, 0, Vec3f(1.0f, 0.8f, 0.4f));
+    a.albedo_map = map;
+    const Vec3f A = asset_mean_albedo(a);  // material x the map's mean
+    EXPECT_NEAR(A[0], 0.8f, 1e-6f);
+    EXPECT_NEAR(A[1], 0.3f, 1e-6f);
+    EXPECT_NEAR(A[2], 0.3f, 1e-6f);
+    EXPECT_EQ(asset_diffusion_widths_m(a, 2.0f, false), diffusion_widths_m(a.material, 2.0f));
+    const Vec3f w = asset_diffusion_widths_m(a, 2.0f, true);
+    for (int c = 0; c < 3; ++c)
+        EXPECT_FLOAT_EQ(w[c], diffusion_widths_m(a.material, 2.0f)[c] * burley_width_factor(A[c]));
+    a.albedo_map.reset();
+    EXPECT_EQ(asset_mean_albedo(a), a.material.albedo);
+}
+
 TEST(Diffusion, RowsAreNormalisedAndAUniformIrradianceHasNoDelta) {
     const Mesh m = fine_plane();
     const DiffusionKernel k = build_diffusion_kernel(m, Vec3f(2e-3f, 1e-3f, 0.5e-3f));

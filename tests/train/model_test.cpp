@@ -535,6 +535,7 @@ TEST(ModelConfig, JsonRoundTrip) {
     c.encoder.hidden = {8, 4};
     c.position_encoding.frequencies = 3;
     c.shell = {4, 1.5f};
+    c.diffusion.albedo_width = !c.diffusion.albedo_width;
     c.heads.specular_max = 3.0f;
     const std::string text = c.to_json().dump();
     const ModelConfig back = ModelConfig::from_json(nlohmann::json::parse(text));
@@ -554,6 +555,10 @@ TEST(ModelConfig, OlderVersionsReadAsTheModelsTheyWere) {
     EXPECT_TRUE(ModelConfig().terms.transmission);
     EXPECT_TRUE(ModelConfig().terms.diffusion);
     EXPECT_TRUE(ModelConfig().terms.effective_albedo);
+    // diffusion.albedo_width is an option of version 6, off unless a file says so.
+    EXPECT_FALSE(ModelConfig::from_json({{"version", 6}}).diffusion.albedo_width);
+    EXPECT_TRUE(ModelConfig::from_json({{"version", 6}, {"diffusion", {{"albedo_width", true}}}})
+                    .diffusion.albedo_width);
     const ModelConfig v5 = ModelConfig::from_json({{"version", 5}});
     EXPECT_FALSE(v5.terms.effective_albedo);
     EXPECT_TRUE(v5.terms.diffusion);
