@@ -151,7 +151,10 @@ void print_human(const json& j) {
             std::cout << "  " << n["name"].get<std::string>() << ": " << n["widths"].dump()
                       << " " << n["activation"].get<std::string>() << " -> "
                       << n["output_activation"].get<std::string>() << "\n";
-        std::cout << "  terms " << j["model"]["terms"].dump() << "\n";
+        std::cout << "  model config version " << j["model"].value("version", 0) << ", terms "
+                  << j["model"]["terms"].dump() << "\n";
+        if (j["model"].contains("diffusion"))
+            std::cout << "  diffusion " << j["model"]["diffusion"].dump() << "\n";
         if (j.contains("producer") && j["producer"].is_object()) {
             const json& pr = j["producer"];
             std::cout << "  producer " << pr.value("producer", std::string("?")) << ", run "

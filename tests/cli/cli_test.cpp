@@ -142,6 +142,10 @@ TEST(Cli, InfoDescribesAWeightsFileAndRejectsACorruptOne) {
     const auto human = test::run_lsf("info " + (dir / "m.lsfw").string());
     EXPECT_EQ(human.exit_code, 0) << human.output;
     EXPECT_NE(human.output.find("parameters"), std::string::npos) << human.output;
+    EXPECT_NE(human.output.find("model config version " + std::to_string(ModelConfig::kVersion)),
+              std::string::npos)
+        << human.output;
+    EXPECT_NE(human.output.find("\"width_scale\""), std::string::npos) << human.output;
     // One flipped byte in the tensor data: the checksum names the damage.
     std::string bytes = read_file_text(dir / "m.lsfw");
     bytes[bytes.size() / 2] ^= 0x5a;
