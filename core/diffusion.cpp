@@ -46,8 +46,9 @@ Vec3f asset_mean_albedo(const Asset& asset) {
 }
 
 Vec3f asset_diffusion_widths_m(const Asset& asset, float scale, bool albedo_width) {
-    const Vec3f A = albedo_width ? asset_mean_albedo(asset) : Vec3f::Ones();
-    return diffusion_widths_m(asset.material, scale, albedo_width ? &A : nullptr);
+    if (!albedo_width) return diffusion_widths_m(asset.material, scale);
+    const Vec3f A = asset_mean_albedo(asset);
+    return diffusion_widths_m(asset.material, scale, &A);
 }
 
 Vec3f diffusion_widths_m(const Material& material, float scale, const Vec3f* mean_albedo) {

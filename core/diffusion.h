@@ -15,9 +15,9 @@
 // the tessellation, and s_c the kernel width per channel (diffusion_widths_m: the material's
 // mean free path, capped, times the model's width scale). Delta is linear in the lighting, zero
 // under uniform irradiance and sums to zero over a closed surface's area weights only
-// approximately (the kernel is normalised per receiving vertex). The equation scales it by a learned per-channel weight beta
-// in (0, 1): 0 keeps the local irradiance, 1 replaces it by the blurred one. A sample
-// interpolates Delta barycentrically, like the visibility.
+// approximately (the kernel is normalised per receiving vertex). The equation scales it by a
+// learned per-channel weight beta in (0, 1): 0 keeps the local irradiance, 1 replaces it by the
+// blurred one. A sample interpolates Delta barycentrically, like the visibility.
 #pragma once
 
 #include "core/asset.h"
