@@ -6,9 +6,9 @@
 For every PRED_DIR/<image>.exr with a reference REF_DIR/<image>.exr (<image> a dataset image id,
 <asset>_<hdri>_<view>), takes the interior pixels of the view's mask (DATA/gbuffer/<asset>_<view>.exr)
 and bins them by that pixel's albedo (the G-buffer's albedo AOV) per channel, in steps of 0.05.
-Prints, per channel and asset, sum(prediction) / sum(reference) in linear light for each bin
-with more than 30 pixels: 1 everywhere means the shading follows the albedo as the path tracer
-does. PRED from `lsf render --model M --scene DATA/scenes/<image>.json --out PRED_DIR/<image>.exr`.
+Prints each asset's mean albedo over those pixels, then, per channel and asset,
+sum(prediction) / sum(reference) in linear light for each bin with more than 30 pixels: 1
+everywhere means the shading follows the albedo as the path tracer does. PRED from `lsf render --model M --scene DATA/scenes/<image>.json --out PRED_DIR/<image>.exr`.
 Needs python3-numpy and python3-openimageio (run it with /usr/bin/python3).
 """
 import glob
@@ -16,22 +16,15 @@ import os
 import sys
 
 import numpy as np
-import OpenImageIO as oiio
+from exr import load
 
-
-def load(path):
-    buf = oiio.ImageBuf(path)
-    spec = buf.spec()
-    if buf.has_error or spec.width == 0:
-        sys.exit(f"{path}: cannot read ({buf.geterror()})")
-    return buf.get_pixels(oiio.FLOAT).reshape(spec.height, spec.width, spec.nchannels), list(
-        spec.channelnames)
 
 
 if len(sys.argv) != 4:
     sys.exit(__doc__)
 pred_dir, ref_dir, data = sys.argv[1:]
 bins = {}  # (asset, channel, bin) -> [sum pred, sum ref, pixels]
+means = {}  # asset -> [albedo sum, pixels]
 for path in sorted(glob.glob(f"{pred_dir}/*.exr")):
     image = os.path.basename(path)[:-4]
     ref_path = f"{ref_dir}/{image}.exr"
@@ -46,6 +39,9 @@ for path in sorted(glob.glob(f"{pred_dir}/*.exr")):
     for dy, dx in ((0, 1), (0, -1), (1, 0), (-1, 0)):
         interior &= np.roll(np.roll(mask, dy, 0), dx, 1)
     albedo = gbuf[..., [names.index("albedo." + c) for c in "RGB"]][interior]
+    acc = means.setdefault(asset, [np.zeros(3), 0])
+    acc[0] += albedo.sum(0)
+    acc[1] += len(albedo)
     p, r = pred[..., :3][interior], ref[..., :3][interior]
     for c in range(3):
         b = np.floor(albedo[:, c] / 0.05).astype(int)
@@ -55,6 +51,8 @@ for path in sorted(glob.glob(f"{pred_dir}/*.exr")):
             acc[0] += p[sel, c].sum()
             acc[1] += r[sel, c].sum()
             acc[2] += int(sel.sum())
+for asset, (total, n) in sorted(means.items()):
+    print("%s mean albedo (R, G, B): %s" % (asset, ", ".join("%.2f" % x for x in total / n)))
 for c in range(3):
     print("channel", "RGB"[c])
     for asset in sorted({a for a, _, _ in bins}):

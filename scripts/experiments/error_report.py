@@ -6,25 +6,20 @@
 Prints the masked, tone-mapped PSNR as `lsf compare` computes it (exposure 0.18 / masked median
 luminance of the reference, clamp, sRGB), per channel, and after a (2r+1)^2 box blur of the
 error for r = 1, 2, 4 (pixel noise averages out, structured error stays), and the mean prediction
-over the mean reference per channel in linear light (a colour cast). Needs the Debian
+over the mean reference per channel in linear light (a colour cast), and the PSNR once that
+cast is divided out. Needs the Debian
 packages python3-numpy and python3-openimageio (run it with /usr/bin/python3).
 """
 import sys
 
 import numpy as np
-import OpenImageIO as oiio
+from exr import load
 from numpy.lib.stride_tricks import sliding_window_view
 
 
-def load(path):
-    buf = oiio.ImageBuf(path)
-    spec = buf.spec()
-    if buf.has_error or spec.width == 0:
-        sys.exit(f"{path}: cannot read ({buf.geterror()})")
-    return buf.get_pixels(oiio.FLOAT).reshape(spec.height, spec.width, spec.nchannels), list(
-        spec.channelnames)
 
-
+if len(sys.argv) != 4:
+    sys.exit(__doc__)
 pred, _ = load(sys.argv[1])
 ref, _ = load(sys.argv[2])
 gbuf, names = load(sys.argv[3])
@@ -48,6 +43,10 @@ print("per channel (R, G, B): " + ", ".join("%.2f" % psnr((err[mask][:, c] ** 2)
 # A colour cast: the masked mean of the prediction over the reference's, linear light.
 print("mean prediction / reference (R, G, B): " +
       ", ".join("%.3f" % (pred[mask][:, c].mean() / ref[mask][:, c].mean()) for c in range(3)))
+# What a per-channel gain (the masked mean ratio) alone would give: a cast's share of the error.
+gain = ref[mask].mean(0) / np.maximum(pred[mask].mean(0), 1e-30)
+gained = (tonemap(pred * gain) - tonemap(ref)) * mask[..., None]
+print("PSNR after a per-channel gain: %.2f dB" % psnr((gained[mask] ** 2).mean()))
 for r in (1, 2, 4):
     pad = lambda x: np.pad(x, ((r, r), (r, r)) + ((0, 0),) * (x.ndim - 2))
     box = lambda x: sliding_window_view(pad(x), (2 * r + 1, 2 * r + 1), (0, 1)).sum((-1, -2))

@@ -30,8 +30,7 @@ def run(*args):
 
 for name in scenes:
     scene = json.load(open(f"{data}/scenes/{name}.json"))
-    for key in ("asset",):
-        scene[key] = os.path.abspath(f"{data}/scenes/{scene[key]}")
+    scene["asset"] = os.path.abspath(f"{data}/scenes/{scene['asset']}")
     scene["hdri"]["path"] = os.path.abspath(f"{data}/scenes/{scene['hdri']['path']}")
     asset, view = name.split("_")[0], name.split("_")[-1]
     mask = f"{data}/gbuffer/{asset}_{view}.exr"
