@@ -17,7 +17,7 @@
 //
 // Measured on the reference path tracer (tests/datasets/path_tracer_test.cpp,
 // Subsurface.SlabAlbedoFollowsTheBoundaryBounceLaw): the slab's diffuse reflectance over a(A)
-// stays within 15% across A = 0.2 .. 0.8 (the map albedo alone: a factor 1.7 apart); the learned
+// stays within 15% across A = 0.2 .. 0.8 (the map albedo alone: 1.5-1.9x apart); the learned
 // diffuse gain carries the rest.
 //
 // Templated on T (float, double, ceres::Jet) like the kernels; no gradient flows through it (the

@@ -16,6 +16,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <limits>
 #include <numeric>
@@ -610,15 +611,20 @@ TEST(Subsurface, SlabAlbedoFollowsTheBoundaryBounceLaw) {
             slab.material.albedo = Vec3f::Constant(A);
             const double a_pt = (slab_total_reflectance(slab, 40000, 5).mean() - R0) / (1 - R0);
             const double a = shading::effective_albedo(double(A), F);
-            // Measured 0.013 .. 0.022 below the law (the light that enters is refracted toward
+            // Measured 0.012 .. 0.022 below the law (the light that enters is refracted toward
             // the normal and goes deeper than diffuse light); noise ~0.003.
             EXPECT_NEAR(a_pt, a, 0.03) << "ior " << ior << " A " << A;
+            // The figures bench/RESULTS.md quotes ("The effective albedo").
+            std::printf("ior %.1f A %.1f: a_pt %.3f, a(A) %.3f, a_pt / a %.3f, a_pt / A %.3f\n",
+                        ior, A, a_pt, a, a_pt / a, a_pt / A);
             lo = std::min(lo, a_pt / a), hi = std::max(hi, a_pt / a);
             lo_map = std::min(lo_map, a_pt / A), hi_map = std::max(hi_map, a_pt / A);
         }
-        // Over A = 0.2 .. 0.8 the law is off by one gain to within 15% (measured 11%), which
-        // the learned diffuse gain can carry; the map albedo needs a gain 1.7x larger at 0.8 than
-        // at 0.2.
+        // Over A = 0.2 .. 0.8 the law is off by one gain to within 15% (measured 9-11%), which
+        // the learned diffuse gain can carry; the map albedo needs a gain 1.5-1.9x larger at 0.8
+        // than at 0.2.
+        std::printf("ior %.1f: spread of a_pt / a %.3f, of a_pt / A %.3f\n", ior, hi / lo,
+                    hi_map / lo_map);
         EXPECT_LT(hi / lo, 1.15) << "ior " << ior;
         EXPECT_GT(hi_map / lo_map, 1.4) << "ior " << ior;
     }
@@ -694,6 +700,7 @@ TEST(PathTracer, WithoutInterreflectionConvexIsUnchangedAndACornerIsDarker) {
     s.spp = off.spp = 64;
     const Vec3d with = masked_mean(render_reference(corner, env, cam, s));
     const Vec3d without = masked_mean(render_reference(corner, env, cam, off));
+    std::printf("corner: %.3f with the bounce, %.3f without\n", with.mean(), without.mean());
     EXPECT_GT(with.mean(), 1.1 * without.mean())
         << with.transpose() << " / " << without.transpose();
     EXPECT_LT(with.mean(), 1.0) << "a white furnace bound: albedo 0.8 reflects less than L";
