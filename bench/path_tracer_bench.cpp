@@ -125,8 +125,8 @@ PathTracerBenchResult run_path_tracer_bench(const PathTracerBenchOptions& o) {
     s.seed = o.seed;
     s.channel_split = o.channel_split;
     r.channel_split = o.channel_split;
-    s.diffuse_exit = o.diffuse_exit;
-    r.diffuse_exit = o.diffuse_exit;
+    s.diffuse_boundary = o.diffuse_boundary;
+    r.diffuse_boundary = o.diffuse_boundary;
     s.progress = false;
     {
         const data::PathTracer tracer(asset, env, s);
@@ -180,7 +180,7 @@ nlohmann::json to_json(const PathTracerBenchResult& r) {
                         {"threads", r.threads},
                         {"spp", r.spp},
                         {"channel_split", r.channel_split},
-                        {"diffuse_exit", r.diffuse_exit},
+                        {"diffuse_boundary", r.diffuse_boundary},
                         {"seconds", r.seconds},
                         {"paths_per_second", r.paths_per_second},
                         {"rays_per_second", r.rays_per_second},

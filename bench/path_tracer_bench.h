@@ -34,7 +34,7 @@ struct PathTracerBenchOptions {
     int reference_spp = 4096;
     uint64_t seed = 1;
     bool channel_split = false;  // RenderSettings::channel_split (subsurface)
-    bool diffuse_exit = true;    // RenderSettings::diffuse_exit (subsurface)
+    bool diffuse_boundary = true;  // RenderSettings::diffuse_boundary (subsurface)
 };
 
 struct ConvergenceStep {
@@ -52,7 +52,7 @@ struct PathTracerBenchResult {
     int threads = 0;
     int spp = 0;
     bool channel_split = false;
-    bool diffuse_exit = true;
+    bool diffuse_boundary = true;
     double seconds = 0.0;
     double paths_per_second = 0.0;  // all cores
     double rays_per_second = 0.0;

@@ -289,13 +289,14 @@ void material_cases(Runner& R, const StressBenchOptions& o, const Shader& shader
                             : e == stress::FurnaceExpectation::Zero ? "= 0"
                                                                     : "<= 1";
         R.run("material", mc.name, "path_tracer",
-              fmt::format("{} albedo {} roughness {} ior {}: furnace probe (uniform white, mean "
-                          "free paths 20 mm), {} normals, expect {}; sphere {}^2 under the sun map",
+              fmt::format("{} albedo {} roughness {} ior {}: furnace probe (uniform white, the "
+                          "material's own mean free paths), {} normals, expect {}; sphere {}^2 "
+                          "under the sun map",
                           m.type, m.albedo.x(), m.roughness, m.ior, o.probe_samples, check,
                           o.image_size),
               false, [&](json& f) {
                   const stress::ProbeResult p = stress::surface_probe(
-                      stress::furnace_material(m), white,
+                      m, white,
                       e == stress::FurnaceExpectation::Zero ? Vec3d::Zero() : Vec3d::Ones(),
                       o.probe_samples);
                   const stress::RenderCheck c = stress::path_tracer_check(

@@ -578,12 +578,6 @@ FurnaceExpectation furnace_expectation(const Material& m) {
     return FurnaceExpectation::AtMostOne;
 }
 
-Material furnace_material(const Material& m) {
-    Material f = m;
-    if (f.has_subsurface()) f.mfp_mm = Vec3f::Constant(20.0f);
-    return f;
-}
-
 bool furnace_ok(const ProbeResult& p, FurnaceExpectation e) {
     if (e != FurnaceExpectation::AtMostOne) return p.ok();
     if (p.nonfinite > 0) return false;

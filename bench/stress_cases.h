@@ -180,13 +180,10 @@ std::vector<MaterialCase> material_cases();
 
 // The white furnace (a uniform unit environment) of a material case, by surface_probe: a
 // non-absorbing surface or medium (albedo-1 lambert, skin, jade) returns exactly 1, an albedo-0
-// lambert exactly 0, any other at most 1.
+// lambert exactly 0, any other at most 1. The probe uses the case's own mean free paths: a
+// non-absorbing walk at skin's 0.68 mm in the 0.1 m probe sphere runs until it leaves.
 enum class FurnaceExpectation { One, Zero, AtMostOne };
 FurnaceExpectation furnace_expectation(const Material& m);
-// The material the furnace probes: subsurface mean free paths set to 20 mm, so a non-absorbing
-// walk in the 0.1 m probe sphere ends well inside the path tracer's max_walk_steps (skin's
-// 0.68 mm blue mean free path truncates ~3% of the blue energy there: measured 0.972).
-Material furnace_material(const Material& m);
 // Whether `p` meets `e` (the bound uses the same sigmas and floor as the exact values).
 bool furnace_ok(const ProbeResult& p, FurnaceExpectation e);
 

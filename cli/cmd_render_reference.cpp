@@ -39,7 +39,7 @@ struct Opts {
     bool json = false;
     bool no_compensation = false;
     bool channel_split = false;
-    bool glossy_exit = false;
+    bool glossy_boundary = false;
     bool no_interreflection = false;
 };
 
@@ -68,7 +68,7 @@ int run(Opts o) {
     o.settings.aovs = true;  // the mask sets the preview exposure; written only with --aov
     o.settings.energy_compensation = !o.no_compensation;
     o.settings.channel_split = o.channel_split;
-    o.settings.diffuse_exit = !o.glossy_exit;
+    o.settings.diffuse_boundary = !o.glossy_boundary;
     o.settings.interreflection = !o.no_interreflection;
     const lsf::data::RenderResult r = lsf::data::render_reference(scene, o.settings);
 
@@ -142,8 +142,10 @@ lsf::cli::Registrar reg(
                      "to the EXR");
         app.add_flag("--no-energy-compensation", o->no_compensation,
                      "Leave the rough dielectric's single-scattering energy loss uncompensated");
-        app.add_flag("--glossy-exit", o->glossy_exit,
-                     "Subsurface: walks leave through the rough dielectric instead of a diffuse exit");
+        app.add_flag("--glossy-boundary,--glossy-exit", o->glossy_boundary,
+                     "Subsurface: walks enter and leave through the rough dielectric instead of "
+                     "the diffuse boundary (a diagnostic: the albedo inversion assumes the "
+                     "diffuse one)");
         app.add_flag("--channel-split", o->channel_split,
                      "Subsurface: one path per channel per sample instead of one spectral-MIS path");
         app.add_flag("--no-interreflection", o->no_interreflection,

@@ -262,18 +262,9 @@ struct RoughDielectricBsdf {
 
 // ---- Diffuse exit (the boundary seen from inside a random walk) ------------------------------
 
-// Internal diffuse Fresnel reflectance of a boundary with relative index eta = n_inside /
-// n_outside: the fraction of isotropic radiance inside that the boundary reflects back (total
-// internal reflection included). Rational fit of Egan and Hilgeman, as used by Jensen et al.
-// 2001 ("A Practical Model for Subsurface Light Transport", eq. for F_dr): 0.0016 at eta = 1,
-// 0.53 at 1.4.
-inline float internal_diffuse_reflectance(float eta) {
-    const float r = -1.440f / (eta * eta) + 0.710f / eta + 0.668f + 0.0636f * eta;
-    return std::clamp(r, 0.0f, 1.0f);
-}
-
 // The boundary of a random walk seen from inside: reflect back into the medium with
-// probability R (cosine about n), else leave (cosine about -n). f = R / pi on wo's side and
+// probability R (cosine about n), else leave (cosine about -n). The path tracer sets R to
+// walk_exit_reflectance(ior) of slab_albedo.h: F_dr(ior), core/shading/fresnel.h. f = R / pi on wo's side and
 // (1 - R) / pi through, so every sample has weight 1 and the boundary conserves energy.
 //
 // Why not the rough dielectric from inside too: the walk arrives from a near-isotropic

@@ -11,13 +11,13 @@
 
 namespace lsf::data {
 
-double dielectric_directional_albedo(float cos_o, float alpha, float eta, int n) {
+DielectricLobes dielectric_directional_lobes(float cos_o, float alpha, float eta, int n) {
     using namespace shading;
+    DielectricLobes lobes;
     const float co = std::clamp(cos_o, 1e-4f, 1.0f);
     const Vec3f wo(std::sqrt(std::max(0.0f, 1.0f - co * co)), 0.0f, co);
     const float G1o = ggx_G1(co, alpha);
-    if (!(G1o > 0.0f)) return 0.0;
-    double sum = 0.0;
+    if (!(G1o > 0.0f)) return lobes;
     for (int i = 0; i < n; ++i)
         for (int j = 0; j < n; ++j) {
             const float u1 = (i + 0.5f) / n, u2 = (j + 0.5f) / n;
@@ -27,12 +27,18 @@ double dielectric_directional_albedo(float cos_o, float alpha, float eta, int n)
             const float F = fresnel_dielectric(om, eta);
             // Both lobes in expectation instead of choosing one with probability F.
             const Vec3f wr = reflect<float>(wo, m);
-            if (wr[2] > 0.0f) sum += F * ggx_G2(wr[2], co, alpha) / G1o;
+            if (wr[2] > 0.0f) lobes.reflection += F * ggx_G2(wr[2], co, alpha) / G1o;
             Vec3f wt;
             if (F < 1.0f && refract<float>(wo, m, eta, &wt) && wt[2] < 0.0f && wt.dot(m) < 0.0f)
-                sum += (1.0f - F) * ggx_G2(-wt[2], co, alpha) / G1o;
+                lobes.transmission += (1.0f - F) * ggx_G2(-wt[2], co, alpha) / G1o;
         }
-    return sum / (double(n) * n);
+    lobes.reflection /= double(n) * n;
+    lobes.transmission /= double(n) * n;
+    return lobes;
+}
+
+double dielectric_directional_albedo(float cos_o, float alpha, float eta, int n) {
+    return dielectric_directional_lobes(cos_o, alpha, eta, n).total();
 }
 
 namespace {

@@ -36,6 +36,18 @@ namespace lsf::data {
 // expected sample weight of RoughDielectricBsdf::sample. mu_o in (0, 1].
 double dielectric_directional_albedo(float cos_o, float alpha, float eta, int n);
 
+// The same quadrature split into its reflected (R) and transmitted (T) parts, R + T = E. With
+// the energy compensation the boundary reflects R / E of the light and lets T / E through:
+// E_spec(wo) = R / (R + T) is the specular layer's directional albedo in the slab law of
+// slab_albedo.h (0.027 at normal incidence for ior 1.4, roughness 0.4).
+struct DielectricLobes {
+    double reflection = 0.0;
+    double transmission = 0.0;
+    double total() const { return reflection + transmission; }
+    double reflected_share() const { return total() > 0.0 ? reflection / total() : 1.0; }
+};
+DielectricLobes dielectric_directional_lobes(float cos_o, float alpha, float eta, int n);
+
 class DielectricAlbedoTable {
 public:
     // Tables for eta = ior (arriving from outside) and 1 / ior (from inside). ior >= 1.

@@ -1,63 +1,27 @@
 // The homogeneous scattering medium inside skin / jade assets (DESIGN.md section 6), from the
-// two artist-facing parameters: the albedo map (what the surface looks like) and the mean free
-// path per channel (how far light travels).
+// artist-facing parameters: the albedo map (the colour the surface shows), the mean free path
+// per channel (how far light travels) and the boundary's IOR.
 //
 //   sigma_t = 1 / mfp                      per channel, 1/m (mfp is given in millimetres)
-//   alpha   = single-scattering albedo from the multiple-scattering albedo A (the albedo map)
+//   alpha   = single_scattering_albedo(A, ior) of slab_albedo.h, per channel
 //   sigma_s = alpha sigma_t,  sigma_a = (1 - alpha) sigma_t,  isotropic phase function
 //
-// Albedo inversion [1, 2]: van de Hulst's approximation of the total diffuse reflectance of a
-// semi-infinite, isotropically scattering medium [3],
+// The inversion is the walk's own (slab_albedo.h): a thick slab under a uniform white
+// environment returns E_spec(wo) + (1 - E_spec(wo)) A for every view direction, the dielectric
+// boundary's internal reflections included (skin's boundary sends about half of the light that
+// reaches it back in). Known values at ior 1.4: A = 0.5 -> alpha ~ 0.972; A = 0.8 -> alpha ~
+// 0.997 (several hundred scattering events per walk); A = 1 -> alpha = 1 exactly.
 //
-//   A(alpha) = (1 - s)(1 - 0.139 s) / (1 + 1.17 s),   s = sqrt(1 - alpha),
-//
-// is a quadratic in s; its root in [0, 1] gives
-//
-//   s = 4.09712 + 4.20863 A - sqrt(9.59217 + 41.6808 A + 17.7126 A^2),   alpha = 1 - s^2,
-//
-// which is the inversion Chiang, Kutz and Burley use for random-walk SSS [1] and the one
-// Blender Cycles' random walk shipped in `subsurface_random_walk_remap` (its later versions
-// replaced the closed form by a polynomial fit of the same curve over the anisotropy g [2];
-// we use g = 0, isotropic). Known values: A = 0 -> alpha = 0; A = 1 -> alpha = 1;
-// A = 0.8 -> alpha ~ 0.9906 (so a light skin albedo means ~100 scattering events per walk).
-//
-// References
-//  [1] M. J.-Y. Chiang, P. Kutz, B. Burley, "Practical and Controllable Subsurface Scattering
-//      for Production Path Tracing", SIGGRAPH 2016 Talks.
-//  [2] Blender Cycles, intern/cycles/kernel/integrator/subsurface_random_walk.h (earlier:
-//      kernel/kernel_subsurface.h), function subsurface_random_walk_remap.
-//  [3] H. C. van de Hulst, "Multiple Light Scattering: Tables, Formulas and Applications",
-//      Academic Press, 1980.
+// Other renderers' parameters: mfp_mm is the mean free path 1 / sigma_t. Blender's Subsurface
+// Radius (times Subsurface Scale) and Arnold's subsurface_radius (times subsurface_scale) are
+// that same distance per channel in scene units ("the average distance light travels below the
+// surface before scattering"), so mfp_mm = radius x scale x 1000 for a scene in metres.
 #pragma once
 
 #include "core/math.h"
-
-#include <algorithm>
-#include <cmath>
+#include "datasets-synthetic/slab_albedo.h"
 
 namespace lsf::data {
-
-// Forward van de Hulst relation: multiple-scattering albedo A of a semi-infinite medium with
-// single-scattering albedo alpha in [0, 1].
-inline double multiple_scattering_albedo(double alpha) {
-    const double s = std::sqrt(std::max(0.0, 1.0 - std::clamp(alpha, 0.0, 1.0)));
-    return (1.0 - s) * (1.0 - 0.139 * s) / (1.0 + 1.17 * s);
-}
-
-// Inverse: single-scattering albedo alpha in [0, 1] from the multiple-scattering albedo A,
-// A clamped to [0, 1]. Exactly 1 at A = 1 (a non-absorbing medium stays non-absorbing, which the
-// white furnace test needs; the closed form leaves a ~1e-6 rounding residue there).
-inline double single_scattering_albedo(double A) {
-    A = std::clamp(A, 0.0, 1.0);
-    if (A >= 1.0) return 1.0;
-    const double s = 4.09712 + 4.20863 * A - std::sqrt(9.59217 + 41.6808 * A + 17.7126 * A * A);
-    return std::clamp(1.0 - s * s, 0.0, 1.0);
-}
-
-inline Vec3f single_scattering_albedo(const Vec3f& A) {
-    return Vec3f(float(single_scattering_albedo(A[0])), float(single_scattering_albedo(A[1])),
-                 float(single_scattering_albedo(A[2])));
-}
 
 // Extinction coefficient (1/m) from a mean free path in millimetres (must be > 0).
 inline Vec3f sigma_t_from_mfp_mm(const Vec3f& mfp_mm) {
@@ -70,10 +34,13 @@ struct Medium {
     Vec3f alpha = Vec3f::Ones();    // single-scattering albedo sigma_s / sigma_t, [0, 1]
 };
 
-// The medium of DESIGN.md section 6 from the albedo (the multiple-scattering albedo, usually
-// from the albedo map at the entry point) and the mean free path in millimetres.
-inline Medium medium_from_albedo(const Vec3f& albedo, const Vec3f& mfp_mm) {
-    return {sigma_t_from_mfp_mm(mfp_mm), single_scattering_albedo(albedo)};
+// The medium of DESIGN.md section 6 from the albedo the surface shows (usually the albedo map
+// at the entry point), the mean free path in millimetres and the boundary's IOR.
+inline Medium medium_from_albedo(const Vec3f& albedo, const Vec3f& mfp_mm, float ior) {
+    Medium m;
+    m.sigma_t = sigma_t_from_mfp_mm(mfp_mm);
+    for (int c = 0; c < 3; ++c) m.alpha[c] = float(single_scattering_albedo(albedo[c], ior));
+    return m;
 }
 
 }  // namespace lsf::data

@@ -18,6 +18,7 @@
 #include "datasets-synthetic/dielectric_albedo.h"
 #include "datasets-synthetic/medium.h"
 #include "datasets-synthetic/sampler.h"
+#include "datasets-synthetic/slab_albedo.h"
 
 #include <spdlog/spdlog.h>
 
@@ -87,7 +88,8 @@ struct SceneData {
     RenderSettings settings;
     // Directional albedo of the rough dielectric for energy compensation (null: none).
     std::shared_ptr<const DielectricAlbedoTable> dielectric_albedo;
-    // The diffuse exit's internal reflectance F_dr(ior), a per-material constant.
+    // The diffuse exit's internal reflectance F_dr(ior), a per-material constant (the one the
+    // albedo inversion of slab_albedo.h assumes).
     float exit_reflectance = 0.0f;
 
     SceneData(const Asset& a, const EnvMap& e, const RenderSettings& s)
@@ -99,7 +101,7 @@ struct SceneData {
           env_black(!(e.energy().maxCoeff() > 0.0)),
           kind(material_kind(a.material, a.source.string())),
           settings(s),
-          exit_reflectance(internal_diffuse_reflectance(a.material.ior)) {
+          exit_reflectance(walk_exit_reflectance(a.material.ior)) {
         const bool index_matched =
             std::abs(a.material.ior - 1.0f) < RoughDielectricBsdf::kIndexMatchedEps;
         if (kind == MaterialKind::Subsurface && s.energy_compensation && !index_matched)
@@ -260,6 +262,7 @@ Vec3f trace_path(const SceneData& sc, Ray ray, Pcg32& rng, PathStats& counters,
                 const float pdf = w.dot(sigma_t_Tr);
                 if (!(pdf > 0.0f)) break;
                 beta = beta.cwiseProduct(medium.alpha).cwiseProduct(sigma_t_Tr) / pdf;
+                // A runaway guard, not a cap a physical scene meets (see max_walk_steps).
                 if (++walk_steps > settings.max_walk_steps) {
                     ++counters.truncated_walks;
                     break;
@@ -297,10 +300,12 @@ Vec3f trace_path(const SceneData& sc, Ray ray, Pcg32& rng, PathStats& counters,
 
         VertexBsdf bsdf{sc.kind, LambertBsdf{sp.albedo},
                         PlasticBsdf{sp.albedo, sp.alpha, material.ior},
-                        RoughDielectricBsdf{sp.alpha, inside ? 1.0f / material.ior : material.ior}};
+                        RoughDielectricBsdf{sp.alpha, inside ? 1.0f / material.ior : material.ior},
+                        DiffuseExitBsdf{}};
         const bool subsurface = sc.kind == MaterialKind::Subsurface;
         const bool delta = subsurface && bsdf.dielectric.index_matched();
-        if (subsurface && inside && !delta && settings.diffuse_exit) {
+        const bool diffuse_boundary = subsurface && !delta && settings.diffuse_boundary;
+        if (diffuse_boundary && inside) {
             bsdf.diffuse_exit = true;
             bsdf.exit.reflectance = sc.exit_reflectance;
         } else if (subsurface && sc.dielectric_albedo) {  // energy compensation, 1 / E(wo)
@@ -331,7 +336,13 @@ Vec3f trace_path(const SceneData& sc, Ray ray, Pcg32& rng, PathStats& counters,
         // BSDF sampling continues the path.
         const Vec2f u = rng.uniform2();
         const float u_lobe = rng.uniform();
-        const BsdfSample bs = bsdf.sample(wo, ns, u, u_lobe);
+        BsdfSample bs = bsdf.sample(wo, ns, u, u_lobe);
+        // Entering through the diffuse boundary: the light the dielectric lets in starts the
+        // walk cosine-distributed about the inward normal, whatever wo was, so the medium's
+        // share of it is the same for every view (slab_albedo.h; as Chiang et al. and Cycles).
+        if (diffuse_boundary && !inside && bs.valid() && bs.transmission)
+            bs.wi = shading::frame_from_normal<float>(Vec3f(-ns)).to_world(
+                sample_cosine_hemisphere(rng.uniform2()));
         if (!bs.valid() || !consistent_side(bs.wi, ng, ns, bs.transmission)) break;
         beta = beta.cwiseProduct(bs.weight);
         prev_pdf = bs.pdf;
@@ -339,7 +350,7 @@ Vec3f trace_path(const SceneData& sc, Ray ray, Pcg32& rng, PathStats& counters,
         Vec3f origin;
         if (bs.transmission) {
             // Entering: the medium takes the albedo of the entry point (as Cycles does).
-            if (!inside) medium = medium_from_albedo(sp.albedo, material.mfp_mm);
+            if (!inside) medium = medium_from_albedo(sp.albedo, material.mfp_mm, material.ior);
             inside = !inside;
             origin = offset_ray_origin(sp.p, Vec3f(-ng));
         } else {
@@ -531,8 +542,11 @@ RenderResult PathTracer::render(const Camera& camera) const {
     if (result.nonfinite_samples > 0)
         spdlog::warn("{}: dropped {} non-finite samples", where, result.nonfinite_samples);
     if (result.truncated_walks > 0)
-        spdlog::debug("{}: {} paths reached max_walk_steps = {}", where, result.truncated_walks,
-                      settings.max_walk_steps);
+        spdlog::warn(
+            "{}: {} random walks ran past the runaway guard of {} scattering events and lost "
+            "their light: the medium is far more mean free paths across than a head (check the "
+            "asset's units and material.mfp_mm)",
+            where, result.truncated_walks, settings.max_walk_steps);
     return result;
 }
 

@@ -17,10 +17,15 @@
 //     never roulette-killed;
 //   - the environment is also seen directly by camera rays that miss the asset (background).
 //
-// Random walk (skin / jade). Refraction into the mesh starts a walk in the medium of medium.h:
-// sigma_t = 1 / mfp per channel, single-scattering albedo from the albedo by the van de Hulst
-// inversion, isotropic phase. The albedo (map x material albedo) is looked up at the entry point
-// and kept for the whole walk, as Cycles does. Free-flight distances are sampled from one
+// Random walk (skin / jade). Light that the rough dielectric lets in starts a walk in the
+// medium of medium.h with a cosine-distributed direction about the inward normal (a diffuse
+// entry, as Chiang et al. 2016 and Cycles' random walk; the view direction and the roughness
+// then change only how much light gets in, never what the medium does with it): sigma_t =
+// 1 / mfp per channel, single-scattering albedo from the albedo by the walk's own inversion
+// (slab_albedo.h), isotropic phase. The albedo (map x material albedo) is looked up at the
+// entry point and kept for the whole walk, as Cycles does. So a thick slab under a uniform
+// white environment shows E_spec(wo) + (1 - E_spec(wo)) A for every view: the albedo map is
+// the colour the surface shows (OpenPBR, Blender 4). Free-flight distances are sampled from one
 // channel chosen with probability proportional to the path throughput, and weighted by the
 // one-sample (balance-heuristic) MIS density over the three channels ("spectral MIS",
 // Chiang et al. 2016; Wilkie et al. 2014's hero-wavelength idea for RGB). A flight that
@@ -29,11 +34,14 @@
 // internal reflection included), else it leaves with a cosine-distributed direction. The rough
 // dielectric is kept at the entry (where the camera-side direction is fixed and the specular
 // reflection lives); seen from inside, the walk's direction is near-isotropic and a glossy
-// exit lobe turns a small bright light into rare huge samples (RenderSettings::diffuse_exit =
-// false restores it, for comparison). Exit points do next-event estimation of the environment
-// through the boundary (MIS with the exit sampling), which is what makes back-lit ears
-// converge. A walk that escapes
-// through a hole of an open mesh leaks to the environment (counted).
+// exit lobe turns a small bright light into rare huge samples (RenderSettings::diffuse_boundary
+// = false restores the refracted entry and the glossy exit, for comparison; the albedo
+// inversion assumes the diffuse boundary). Exit points do next-event estimation of the
+// environment through the boundary (MIS with the exit sampling), which is what makes back-lit
+// ears converge. A walk ends by absorption (Russian roulette on its throughput after 16
+// scattering events, unbiased), or at the boundary; a non-absorbing walk runs until it leaves,
+// so the white furnace is exact at any mean free path. A walk that escapes through a hole of
+// an open mesh leaks to the environment (counted).
 //
 // Vertices. Shading normals come from the vertex normals and the normal map (OpenGL
 // convention, green flipped for DirectX maps); a sampled direction must lie on the correct side
@@ -91,14 +99,20 @@ struct RenderSettings {
     double time_limit_s = 0;          // > 0: stop after the last whole pass that fits (>= 1 pass)
     int max_depth = 64;               // surface vertices per path (medium scattering not counted)
     int rr_start_depth = 4;           // Russian roulette from this surface vertex on
-    int max_walk_steps = 4096;        // medium scattering events per path (then the path ends)
+    // Runaway guard: medium scattering events per path before it is dropped (counted in
+    // truncated_walks, warned). No physical scene reaches it: a non-absorbing walk in a 0.1 m
+    // sphere of skin's 0.68 mm blue mean free path needs ~(100 / 0.68)^2 ~ 2e4 events to cross.
+    // An asset in the wrong units (a head 250 m tall) would otherwise never finish.
+    int max_walk_steps = 1 << 24;
     bool energy_compensation = true;  // rough dielectric scaled by 1 / E(wo) (dielectric_albedo.h)
     // Subsurface materials: trace each camera sample as three single-channel paths (see
     // "Noise" above) instead of one spectral-MIS path. Same expectation, less colour noise.
     bool channel_split = false;
-    // Subsurface: the boundary seen from inside is a diffuse exit (bsdfs.h DiffuseExitBsdf)
-    // rather than the rough dielectric; see "Random walk" above.
-    bool diffuse_exit = true;
+    // Subsurface: the walk enters with a cosine-distributed direction and the boundary seen from
+    // inside is a diffuse exit (bsdfs.h DiffuseExitBsdf); false: the rough dielectric refracts
+    // both ways (a diagnostic: the albedo inversion assumes the diffuse boundary). See "Random
+    // walk" above.
+    bool diffuse_boundary = true;
     // false: a path ends when a ray leaving a surface vertex (a reflection, or light leaving the
     // medium) hits the asset again, so the image holds no light bounced between surfaces: what
     // interreflection adds is the default image minus this one (a diagnostic; the light inside
@@ -119,7 +133,7 @@ struct RenderResult {
     int64_t paths = 0;              // camera paths traced (= pixels x spp_done)
     int64_t rays = 0;               // Embree queries (closest hit + occlusion)
     int64_t nonfinite_samples = 0;  // dropped samples
-    int64_t truncated_walks = 0;    // paths ended by max_walk_steps
+    int64_t truncated_walks = 0;    // paths dropped by the max_walk_steps runaway guard
     int64_t leaked_walks = 0;       // random walks that escaped through a hole
     double paths_per_second() const { return seconds > 0 ? double(paths) / seconds : 0.0; }
     double rays_per_second() const { return seconds > 0 ? double(rays) / seconds : 0.0; }

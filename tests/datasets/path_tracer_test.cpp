@@ -7,7 +7,7 @@
 #include "core/error.h"
 #include "core/parallel.h"
 #include "core/procedural_mesh.h"
-#include "core/shading/effective_albedo.h"
+#include "core/shading/ggx.h"
 #include "datasets-synthetic/bsdfs.h"
 #include "datasets-synthetic/dielectric_albedo.h"
 #include "datasets-synthetic/medium.h"
@@ -82,25 +82,6 @@ Vec3d masked_mean(const RenderResult& r) {
 }
 
 // ---- medium ---------------------------------------------------------------------------------
-
-// The closed-form constants are van de Hulst's rounded to 6 digits; round trips hold to ~1e-5.
-constexpr double kInversionRoundTripTol = 5e-5;
-
-TEST(Medium, VanDeHulstInversionRoundTrips) {
-    EXPECT_NEAR(single_scattering_albedo(0.0), 0.0, 1e-4);
-    EXPECT_EQ(single_scattering_albedo(1.0), 1.0);  // a white medium must not absorb at all
-    EXPECT_NEAR(single_scattering_albedo(0.8), 0.9906, 1e-4);
-    double prev = -1.0;
-    for (int i = 0; i <= 100; ++i) {
-        const double A = i / 100.0;
-        const double alpha = single_scattering_albedo(A);
-        EXPECT_NEAR(multiple_scattering_albedo(alpha), A, kInversionRoundTripTol) << "A = " << A;
-        EXPECT_GT(alpha, prev) << "not increasing at A = " << A;
-        prev = alpha;
-    }
-    const Vec3f sigma_t = sigma_t_from_mfp_mm(Vec3f(3.67f, 1.37f, 0.68f));
-    EXPECT_NEAR(sigma_t[0], 1000.0f / 3.67f, 1e-2f);  // 1/m from mm
-}
 
 // ---- rough dielectric boundary --------------------------------------------------------------
 
@@ -260,7 +241,7 @@ TEST(PathTracer, WhiteFurnaceLambertSphere) {
 // Mean over the mask of a sphere of a non-absorbing medium (albedo 1: single-scattering
 // albedo exactly 1) inside a rough dielectric, in a uniform environment.
 Vec3d medium_furnace(float roughness, const Vec3f& mfp_mm, bool compensation, int spp,
-                     bool diffuse_exit = true, bool channel_split = false) {
+                     bool diffuse_boundary = true, bool channel_split = false) {
     Asset sphere = sphere_asset("skin", Vec3f::Ones());
     sphere.material.roughness = roughness;
     sphere.material.ior = 1.4f;
@@ -269,7 +250,7 @@ Vec3d medium_furnace(float roughness, const Vec3f& mfp_mm, bool compensation, in
     s.aovs = true;
     s.max_depth = 1000;  // internal reflections must not be cut off
     s.energy_compensation = compensation;
-    s.diffuse_exit = diffuse_exit;
+    s.diffuse_boundary = diffuse_boundary;
     s.channel_split = channel_split;
     const RenderResult r =
         render_reference(sphere, EnvMap::constant(Vec3f::Ones()), front_camera(24), s);
@@ -326,9 +307,9 @@ TEST(DiffuseExit, EnergyConservingAndConsistentWithItsSampling) {
     // Weight 1 per sample, eval's pdf equal to sample's, and the density over the whole
     // sphere integrates to 1 (R reflected + 1 - R transmitted): the boundary neither creates
     // nor loses energy, which the furnaces above rely on.
-    const float R = internal_diffuse_reflectance(1.4f);
+    const float R = walk_exit_reflectance(1.4f);
     EXPECT_NEAR(R, 0.53, 0.01);  // Jensen et al. 2001 quote F_dr ~ 0.44 at 1.3, 0.53 at 1.4
-    EXPECT_NEAR(internal_diffuse_reflectance(1.0f), 0.0, 0.005);
+    EXPECT_EQ(walk_exit_reflectance(1.0f), 0.0f);  // index-matched: no boundary
     const DiffuseExitBsdf exit{R};
     const Vec3f n = Vec3f(0.2f, 0.9f, -0.3f).normalized();
     const Vec3f wo = Vec3f(0.5f, 0.6f, 0.2f).normalized();
@@ -557,9 +538,11 @@ Vec3d slab_total_reflectance(const Asset& slab, int paths, uint64_t seed) {
 }
 
 TEST(Subsurface, IndexMatchedSlabReflectsTheTargetAlbedo) {
-    // With an index-matched boundary (ior 1) a thick slab is van de Hulst's semi-infinite
-    // medium, so the inversion must give back the albedo asked for. Slab 0.4 x 0.2 x 0.4 m with
-    // a 1 mm mean free path: hundreds of diffusion lengths from the sides and bottom.
+    // With an index-matched boundary (ior 1) the walk is crossed straight in and out (no diffuse
+    // entry, no internal reflection), so the slab under cosine-distributed views is the table's
+    // half-space under a cosine entry (reciprocity), and the inversion must give back the albedo
+    // asked for. Slab 0.4 x 0.2 x 0.4 m with a 1 mm mean free path: hundreds of diffusion
+    // lengths from the sides and bottom.
     Asset slab = slab_asset(Vec3f(0.4f, 0.2f, 0.4f));
     slab.material.type = "skin";
     slab.material.ior = 1.0f;
@@ -568,8 +551,7 @@ TEST(Subsurface, IndexMatchedSlabReflectsTheTargetAlbedo) {
         slab.material.albedo = Vec3f::Constant(A);
         const Vec3d R = slab_total_reflectance(slab, 20000, 11);
         // Each path returns ~1 (escaped) or ~0 (absorbed): standard error <= 0.5 / sqrt(20000)
-        // = 0.0035; 3 of them plus the van de Hulst fit's own error (measured 0.3% with
-        // 60000 paths at A = 0.1 ... 0.95).
+        // = 0.0035; 3 of them plus the table's interpolation and noise (< 0.001).
         EXPECT_NEAR(R.mean(), A, 0.0135) << "A = " << A;
     }
 }
@@ -585,48 +567,190 @@ TEST(Subsurface, SlabReflectanceRisesWithSingleScatteringAlbedo) {
         slab.material.albedo = Vec3f::Constant(A);
         const double R = slab_total_reflectance(slab, 4000, 3).mean();
         // Adjacent steps differ by > 0.05 in reflectance; the noise is ~0.01.
-        EXPECT_GT(R, prev + 0.02) << "A = " << A << " (alpha = " << single_scattering_albedo(A)
+        EXPECT_GT(R, prev + 0.02) << "A = " << A
+                                  << " (alpha = " << single_scattering_albedo(A, 1.4f)
                                   << ")";
         EXPECT_LT(R, 1.0);
         prev = R;
     }
 }
 
-TEST(Subsurface, SlabAlbedoFollowsTheBoundaryBounceLaw) {
-    // core/shading/effective_albedo.h: behind a dielectric boundary the medium's diffuse
-    // reflectance is a(A) = A (1 - F) / (1 - F A), not A. The slab's share of the light that gets
-    // past the surface, a_pt = (R(A) - R(0)) / (1 - R(0)) (R(0): what the surface alone
-    // reflects), must follow that curve, and must not follow the map albedo.
-    Asset slab = slab_asset(Vec3f(0.2f, 0.1f, 0.2f));
-    slab.material.type = "skin";
-    slab.material.roughness = 0.4f;
-    slab.material.mfp_mm = Vec3f::Constant(1.0f);
-    for (float ior : {1.3f, 1.4f, 1.5f}) {
-        slab.material.ior = ior;
-        const double F = shading::internal_diffuse_reflectance(double(ior));
-        slab.material.albedo = Vec3f::Zero();
-        const double R0 = slab_total_reflectance(slab, 40000, 5).mean();
-        double lo = 1e9, hi = 0.0, lo_map = 1e9, hi_map = 0.0;
-        for (float A : {0.2f, 0.5f, 0.8f}) {
-            slab.material.albedo = Vec3f::Constant(A);
-            const double a_pt = (slab_total_reflectance(slab, 40000, 5).mean() - R0) / (1 - R0);
-            const double a = shading::effective_albedo(double(A), F);
-            // Measured 0.012 .. 0.022 below the law (the light that enters is refracted toward
-            // the normal and goes deeper than diffuse light); noise ~0.003.
-            EXPECT_NEAR(a_pt, a, 0.03) << "ior " << ior << " A " << A;
-            // The figures bench/RESULTS.md quotes ("The effective albedo").
-            std::printf("ior %.1f A %.1f: a_pt %.3f, a(A) %.3f, a_pt / a %.3f, a_pt / A %.3f\n",
-                        ior, A, a_pt, a, a_pt / a, a_pt / A);
-            lo = std::min(lo, a_pt / a), hi = std::max(hi, a_pt / a);
-            lo_map = std::min(lo_map, a_pt / A), hi_map = std::max(hi_map, a_pt / A);
+// ---- the albedo convention (slab_albedo.h) ------------------------------------------------
+
+// E_spec(wo): the share of the light the energy-compensated rough dielectric reflects, by a fine
+// quadrature independent of the path tracer's compensation table.
+double specular_albedo(float cos_o, float roughness, float ior) {
+    return dielectric_directional_lobes(cos_o, shading::roughness_to_alpha(roughness), ior, 128)
+        .reflected_share();
+}
+
+// What a thick slab shows under a uniform white environment: E_spec + (1 - E_spec) A.
+double slab_law(double A, float cos_o, float roughness, float ior) {
+    const double e = specular_albedo(cos_o, roughness, ior);
+    return e + (1.0 - e) * A;
+}
+
+struct Estimate {
+    Vec3d mean = Vec3d::Zero();
+    Vec3d standard_error = Vec3d::Zero();
+    PathStats stats;
+};
+
+// Mean radiance of `paths` samples along rays parallel to -wo that pass within `jitter` metres
+// (a square across wo) of `target`, in parallel with a fixed chunking (deterministic). The
+// jitter keeps every sample off one mesh vertex or edge, where a faceted sphere is a cone.
+Estimate radiance_toward(const PathTracer& tracer, const Vec3f& target, const Vec3f& wo,
+                         float jitter, int64_t paths, uint64_t seed) {
+    const auto frame = shading::frame_from_normal<float>(wo);
+    constexpr int64_t kChunk = 1024;
+    const int64_t chunks = (paths + kChunk - 1) / kChunk;
+    std::vector<Vec3d> sum(size_t(chunks), Vec3d::Zero()), sum2(size_t(chunks), Vec3d::Zero());
+    std::vector<PathStats> stats(static_cast<size_t>(chunks), PathStats{});
+    parallel_chunks(paths, kChunk, [&](int64_t c, int64_t p0, int64_t p1) {
+        for (int64_t p = p0; p < p1; ++p) {
+            const uint64_t path_seed = mix64(seed ^ mix64(uint64_t(p)));
+            Pcg32 rng(~path_seed);
+            const Vec2f j = rng.uniform2();
+            const Vec3f o = target + 0.5f * wo +
+                            jitter * (j[0] - 0.5f) * frame.to_world(Vec3f(1, 0, 0)) +
+                            jitter * (j[1] - 0.5f) * frame.to_world(Vec3f(0, 1, 0));
+            const Ray ray{o, -wo, 0.0f, std::numeric_limits<float>::infinity()};
+            const Vec3d L = tracer.radiance(ray, path_seed, &stats[size_t(c)]).cast<double>();
+            sum[size_t(c)] += L;
+            sum2[size_t(c)] += L.cwiseProduct(L);
         }
-        // Over A = 0.2 .. 0.8 the law is off by one gain to within 15% (measured 9-11%), which
-        // the learned diffuse gain can carry; the map albedo needs a gain 1.5-1.9x larger at 0.8
-        // than at 0.2.
-        std::printf("ior %.1f: spread of a_pt / a %.3f, of a_pt / A %.3f\n", ior, hi / lo,
-                    hi_map / lo_map);
-        EXPECT_LT(hi / lo, 1.15) << "ior " << ior;
-        EXPECT_GT(hi_map / lo_map, 1.4) << "ior " << ior;
+    });
+    Estimate e;
+    Vec3d s2 = Vec3d::Zero();
+    for (int64_t c = 0; c < chunks; ++c) {
+        e.mean += sum[size_t(c)];
+        s2 += sum2[size_t(c)];
+        e.stats.rays += stats[size_t(c)].rays;
+        e.stats.truncated_walks += stats[size_t(c)].truncated_walks;
+        e.stats.leaked_walks += stats[size_t(c)].leaked_walks;
+    }
+    const double n = double(paths);
+    e.mean /= n;
+    for (int k = 0; k < 3; ++k)
+        e.standard_error[k] = std::sqrt(std::max(0.0, s2[k] / n - e.mean[k] * e.mean[k]) / n);
+    return e;
+}
+
+// The issue's bound on the slab law: 2% relative, and 0.005 absolute where 2% is smaller.
+double slab_law_tolerance(double expected) { return std::max(0.02 * expected, 0.005); }
+
+// Samples that put `tol` at 4.2 standard errors, from a pilot run's per-path variance (the
+// next-event estimates at the exit make it larger than a 0 / 1 estimate's).
+int64_t paths_for(const Estimate& pilot, int64_t pilot_paths, double tol) {
+    const double var = pilot.standard_error[1] * pilot.standard_error[1] * double(pilot_paths);
+    return std::max<int64_t>(pilot_paths, int64_t(std::ceil(17.64 * var / (tol * tol))));
+}
+
+TEST(SubsurfaceSlow, SlabShowsItsAlbedoUnderTheSpecularLayer) {
+    // A slab lit by a uniform white environment returns E_spec(wo) + (1 - E_spec(wo)) A
+    // whatever the view, the IOR and the roughness. 1000 mean free paths thick and 2000 wide:
+    // semi-infinite for every albedo here (the diffusion length at A = 0.98 is ~150). Its top
+    // face is the plane y = 0, where offset_ray_origin steps 2^-16 m: 0.0015 mean free paths of
+    // 10 mm, so the walk starts at the surface (a face 1 m from the origin would step 256 float
+    // ULPs = 0.003 mean free paths, measured -0.004 in L at A = 0.3 .. 0.5).
+    Asset slab = slab_asset(Vec3f(20.0f, 10.0f, 20.0f));
+    for (Vec3f& p : slab.mesh.positions) p.y() -= 5.0f;
+    slab.material.type = "skin";
+    slab.material.mfp_mm = Vec3f::Constant(10.0f);
+    const EnvMap env = EnvMap::constant(Vec3f::Ones());
+    const Vec3f top = Vec3f::Zero();
+    double worst = 0.0;
+    std::vector<double> albedos = {0.02, 0.1, 0.3, 0.5, 0.7, 0.9, 0.98};
+    std::vector<double> rel_sum(albedos.size(), 0.0);
+    uint64_t seed = 100;
+    for (float ior : {1.33f, 1.4f, 1.55f})
+        for (float roughness : {0.2f, 0.5f, 0.8f})
+            for (size_t a = 0; a < albedos.size(); ++a) {
+                const double A = albedos[a];
+                slab.material.ior = ior;
+                slab.material.roughness = roughness;
+                slab.material.albedo = Vec3f::Constant(float(A));
+                const PathTracer tracer(slab, env, quiet_settings(1));
+                for (float theta_deg : {0.0f, 45.0f, 70.0f}) {
+                    const float theta = theta_deg * float(kPi / 180.0);
+                    const Vec3f wo(std::sin(theta), std::cos(theta), 0.0f);
+                    const double expected = slab_law(A, wo[1], roughness, ior);
+                    const double tol = slab_law_tolerance(expected);
+                    constexpr int64_t kPilot = 2000;
+                    const Estimate pilot = radiance_toward(tracer, top, wo, 0.02f, kPilot, ++seed);
+                    const Estimate e = radiance_toward(tracer, top, wo, 0.02f,
+                                                       paths_for(pilot, kPilot, tol), ++seed);
+                    const double L = e.mean[1];  // a grey medium: the channels are equal
+                    ASSERT_LT(3.5 * e.standard_error[1], tol);  // the test resolves the law
+                    EXPECT_NEAR(L, expected, tol)
+                        << "ior " << ior << " roughness " << roughness << " A " << A
+                        << " view " << theta_deg << " deg";
+                    worst = std::max(worst, std::abs(L - expected) / tol);
+                    rel_sum[a] += (L - expected) / expected / 27.0;
+                }
+            }
+    // The figures bench/RESULTS.md quotes: the worst case, and the mean relative deviation per
+    // albedo over the 27 (IOR, roughness, view) cases.
+    std::printf("slab law: worst deviation %.2f of the tolerance; mean relative deviation by A:",
+                worst);
+    for (size_t a = 0; a < albedos.size(); ++a) std::printf(" %.2f: %+.4f", albedos[a], rel_sum[a]);
+    std::printf("\n");
+}
+
+TEST(SubsurfaceSlow, SphereCentreApproachesTheSlabAsItGrows) {
+    // A sphere's surface curves away from the walk, which meets the boundary sooner than in a
+    // slab and loses less light: the centre of a sphere of radius R shows the slab's figure
+    // plus a curvature term of first order in mfp / R (measured +3.5% at R = 50 mean free
+    // paths, and the same in an independent analytic-sphere walk). So R = 50 is above the slab
+    // and within 5%, and the first-order extrapolation 2 L(100) - L(50) is the slab's figure.
+    const double A = 0.5;
+    const float ior = 1.4f, roughness = 0.4f;
+    auto centre = [&](float mfp_mm, uint64_t seed) {
+        Asset sphere = sphere_asset("skin", Vec3f::Constant(float(A)));
+        sphere.material.ior = ior;
+        sphere.material.roughness = roughness;
+        sphere.material.mfp_mm = Vec3f::Constant(mfp_mm);
+        const EnvMap env = EnvMap::constant(Vec3f::Ones());
+        const PathTracer tracer(sphere, env, quiet_settings(1));
+        // Over a 1 cm square at the centre (views within 3 degrees of the normal).
+        return radiance_toward(tracer, Vec3f(0.0f, 0.0f, 0.1f), Vec3f(0.0f, 0.0f, 1.0f), 0.01f,
+                               600000, seed)
+            .mean[1];
+    };
+    const double slab = slab_law(A, 1.0f, roughness, ior);
+    const double r50 = centre(2.0f, 1), r100 = centre(1.0f, 2);
+    // The figures bench/RESULTS.md quotes; standard errors ~0.0006.
+    std::printf("slab %.4f, sphere of 50 mfp %.4f, of 100 mfp %.4f\n", slab, r50, r100);
+    EXPECT_GT(r50, slab);
+    EXPECT_LT(r50, 1.05 * slab);
+    EXPECT_GT(r50 - slab, 1.4 * (r100 - slab)) << "not first order in mfp / R";
+    // Noise of the extrapolation ~0.0014 (4 standard errors 0.0058) and its second-order
+    // residue ~0.002 (measured with the analytic sphere): 1.5%.
+    EXPECT_NEAR(2.0 * r100 - r50, slab, 0.015 * slab);
+}
+
+TEST(PathTracerSlow, WhiteFurnaceAtSkinMeanFreePathsIsExact) {
+    // A non-absorbing sphere with skin's own mean free paths (0.68 mm in blue: a walk needs
+    // ~(100 / 0.68)^2 scattering events to cross it) returns the environment exactly, in the
+    // default spectral-MIS walk: walks end by leaving, never at a cap. Channel-split samples
+    // (grey walks) have the smaller variance: ~0.47 per path, from the next-event estimate at
+    // the exit, so 1e5 of them put the tolerance at 3.5 standard errors.
+    Asset sphere = sphere_asset("skin", Vec3f::Ones());
+    sphere.material.ior = 1.4f;
+    sphere.material.roughness = 0.4f;
+    sphere.material.mfp_mm = Vec3f(3.67f, 1.37f, 0.68f);
+    const EnvMap env = EnvMap::constant(Vec3f::Ones());
+    RenderSettings settings = quiet_settings(1);
+    settings.channel_split = true;
+    const PathTracer tracer(sphere, env, settings);
+    const Estimate e =
+        radiance_toward(tracer, Vec3f(0.0f, 0.0f, 0.1f), Vec3f(0.0f, 0.0f, 1.0f), 0.02f, 100000, 5);
+    EXPECT_EQ(e.stats.truncated_walks, 0);
+    EXPECT_EQ(e.stats.leaked_walks, 0);
+    constexpr double kTol = 0.005;  // the issue's bound
+    for (int k = 0; k < 3; ++k) {
+        ASSERT_LT(3.0 * e.standard_error[k], kTol) << "channel " << k;
+        EXPECT_NEAR(e.mean[k], 1.0, kTol) << "channel " << k;
     }
 }
 

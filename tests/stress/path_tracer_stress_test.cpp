@@ -65,7 +65,7 @@ TEST(PathTracerStress, MaterialFurnaces) {
         const FurnaceExpectation e = furnace_expectation(mc.material);
         exact += e != FurnaceExpectation::AtMostOne;
         const ProbeResult p =
-            surface_probe(furnace_material(mc.material), white,
+            surface_probe(mc.material, white,
                           e == FurnaceExpectation::Zero ? Vec3d::Zero() : Vec3d::Ones(),
                           kProbeSamples);
         EXPECT_TRUE(furnace_ok(p, e)) << "mean (" << p.mean.transpose() << ") standard error ("
