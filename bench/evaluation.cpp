@@ -808,7 +808,7 @@ AblationResult run_ablations(const AblationOptions& o) {
     if (want("effective_albedo"))
         trained(mc.terms.effective_albedo ? "map_albedo" : "effective_albedo",
                 mc.terms.effective_albedo ? "the map's albedo, not the effective one (trained)"
-                                          : "the effective albedo (trained)",
+                                          : "version 6's effective albedo (trained)",
                 [](ModelConfig& c) { c.terms.effective_albedo = !c.terms.effective_albedo; });
     if (want("shell")) {
         const int S = mc.shell.samples > 1 ? 1 : 3;

@@ -161,9 +161,9 @@ void sample_light_visibility(const VisibilityCache& cache, const Vec3i& tri, con
 // The shading geometry the equation needs, read back from a feature row (by the layout); T is
 // the row's scalar (float rows from sample_features, double rows in float64 batches). The
 // trainer and the runtime both read it here, so they shade the same albedo.
-// With `effective_albedo` (ModelTerms::effective_albedo), a subsurface material's albedo is the
-// one its boundary lets out, a(A) of core/shading/effective_albedo.h; opaque materials keep the
-// map's (a Lambert surface reflects exactly A).
+// With `effective_albedo` (ModelTerms::effective_albedo, version-6 models only), a subsurface
+// material's albedo is a(A) of core/shading/effective_albedo.h; otherwise, and for opaque
+// materials always, the map's A, which is what the ground truth shows.
 template <typename T>
 struct ShadeGeometry {
     Vec3<T> n, wo, albedo;

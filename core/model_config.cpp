@@ -190,8 +190,8 @@ ModelConfig ModelConfig::from_json(const json& j, const std::string& where) {
         if (v->get<int64_t>() < 4) c.terms.transmission = false;
         // Version 4 had no diffusion term.
         if (v->get<int64_t>() < 5) c.terms.diffusion = false;
-        // Version 5 shaded the map's albedo.
-        if (v->get<int64_t>() < 6) c.terms.effective_albedo = false;
+        // Version 6 shaded the effective albedo (5 and 7 the map's).
+        if (v->get<int64_t>() == 6) c.terms.effective_albedo = true;
     }
     if (const json* v = r.get("seed")) {
         if (!v->is_number_unsigned() && !(v->is_number_integer() && v->get<int64_t>() >= 0))

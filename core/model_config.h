@@ -148,9 +148,11 @@ struct ModelTerms {
     // Light carried sideways under the skin (core/diffusion.h): T_o albedo beta Delta with a
     // learned per-channel share beta (material net head); needs the diffusion kernel.
     bool diffusion = true;
-    // A subsurface material's diffuse albedo is the one its boundary lets out, a(A) of
-    // core/shading/effective_albedo.h, instead of the map's A (applied in shade_geometry_from_row).
-    bool effective_albedo = true;
+    // Version 6 only: a subsurface material shaded a(A) of core/shading/effective_albedo.h, the
+    // albedo its boundary let out of a medium inverted for an index-matched one, instead of the
+    // map's A. Since version 7 the ground truth shows the map's albedo (slab_albedo.h), so the
+    // term is off; version-6 files keep it and render as they did.
+    bool effective_albedo = false;
     bool operator==(const ModelTerms&) const = default;
 
     ShadeTerms shade_terms() const {
@@ -197,8 +199,9 @@ struct ModelConfig {
     // is the default (a version-2 file reads as the code field it was); 4: the transmission
     // term (a version-3 file reads without it); 5: the diffusion term (a version-4 file reads
     // without it); 6: the effective albedo of subsurface materials (a version-5 file shades the
-    // map's albedo).
-    static constexpr int kVersion = 6;
+    // map's albedo); 7: the map's albedo again, which the ground truth now shows (a version-6
+    // file keeps its effective albedo).
+    static constexpr int kVersion = 7;
     uint64_t seed = 1;                  // weight initialisation
     FeatureSettings features;
     LightingSettings lighting;

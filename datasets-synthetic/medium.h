@@ -12,10 +12,11 @@
 // reaches it back in). Known values at ior 1.4: A = 0.5 -> alpha ~ 0.972; A = 0.8 -> alpha ~
 // 0.997 (several hundred scattering events per walk); A = 1 -> alpha = 1 exactly.
 //
-// Other renderers' parameters: mfp_mm is the mean free path 1 / sigma_t. Blender's Subsurface
-// Radius (times Subsurface Scale) and Arnold's subsurface_radius (times subsurface_scale) are
-// that same distance per channel in scene units ("the average distance light travels below the
-// surface before scattering"), so mfp_mm = radius x scale x 1000 for a scene in metres.
+// Other renderers' parameters: mfp_mm is the mean free path 1 / sigma_t. Cycles' random walk
+// (Blender 3.0 and later, anisotropy 0) sets sigma_t = 1 / (Subsurface Radius x Subsurface
+// Scale), so mfp_mm = radius x scale x 1000 for a scene in metres; Arnold documents its
+// subsurface_radius x subsurface_scale as the distance light travels below the surface, the
+// same conversion. README.md "Materials" says it for users.
 #pragma once
 
 #include "core/math.h"

@@ -233,6 +233,12 @@ Vec3f trace_path(const SceneData& sc, Ray ray, Pcg32& rng, PathStats& counters,
     bool prev_mis = false;
     int depth = 0;
     int walk_steps = 0;
+    // How far the ray's origin lies along it from the surface point a walk left: the
+    // self-intersection offset (256 float ULPs: 0.03 mm at 1 m from the origin, 0.045 of skin's
+    // blue mean free path for a head at standing height). Free flights are measured from the
+    // surface point itself, so the walk does not start that deep (which darkened the medium by
+    // ~1% of L per 0.03 mean free paths).
+    float walk_offset = 0.0f;
 
     while (true) {
         const Hit hit = sc.rays.intersect(ray);
@@ -254,7 +260,7 @@ Vec3f trace_path(const SceneData& sc, Ray ray, Pcg32& rng, PathStats& counters,
             const Vec3f w = channel_probabilities(beta, medium.alpha);
             const int channel = pick_channel(w, rng.uniform());
             const float t = -std::log1p(-rng.uniform()) / medium.sigma_t[channel];
-            const float t_surface = hit.t;
+            const float t_surface = hit.t + walk_offset;
             if (t < t_surface) {
                 // Scattering: beta *= sigma_s T(t) / sum_c w_c sigma_t,c T_c(t).
                 const Vec3f Tr = (-medium.sigma_t * t).array().exp().matrix();
@@ -272,7 +278,11 @@ Vec3f trace_path(const SceneData& sc, Ray ray, Pcg32& rng, PathStats& counters,
                     if (!(q > 0.0f) || rng.uniform() >= q) break;
                     beta /= q;
                 }
-                ray = Ray{ray.at(t), sample_uniform_sphere(rng.uniform2()), 0.0f, kInf};
+                // A scatter closer to the surface than the offset happens at the offset
+                // origin: a point within a few ULPs of the surface may round to outside it.
+                ray = Ray{ray.at(std::max(0.0f, t - walk_offset)),
+                          sample_uniform_sphere(rng.uniform2()), 0.0f, kInf};
+                walk_offset = 0.0f;
                 continue;
             }
             // Reaching the boundary: beta *= T(t_s) / sum_c w_c T_c(t_s).
@@ -357,6 +367,7 @@ Vec3f trace_path(const SceneData& sc, Ray ray, Pcg32& rng, PathStats& counters,
             origin = offset_ray_origin(sp.p, ng);
         }
         ray = Ray{origin, bs.wi, 0.0f, kInf};
+        walk_offset = std::max(0.0f, (origin - sp.p).dot(bs.wi));
 
         if (depth >= settings.rr_start_depth) {
             const float q = std::min(1.0f, beta.maxCoeff());

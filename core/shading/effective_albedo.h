@@ -1,24 +1,19 @@
-// The diffuse albedo a subsurface body shows through its dielectric boundary.
+// The diffuse albedo a subsurface body showed through its dielectric boundary when the ground
+// truth inverted the albedo map for an index-matched boundary (model config version 6 only).
 //
-// The albedo map of a skin / jade asset is the multiple-scattering albedo A of the medium
-// (DESIGN.md section 6: the path tracer inverts it with van de Hulst's relation), which is what
-// the body reflects when its boundary is index-matched. A real boundary (IOR 1.4) reflects the
-// light leaving the medium back in: a share F = internal_diffuse_reflectance(eta) of it (about
-// half for skin, mostly total internal reflection), which the medium returns with albedo A
-// again, and so on. Summing the bounces,
+// Until the path tracer took the walk's own boundary into its albedo inversion
+// (datasets-synthetic/slab_albedo.h), the map was the multiple-scattering albedo A of the
+// medium behind an index-matched boundary, and the real boundary (IOR 1.4) reflected a share
+// F = internal_diffuse_reflectance(eta) of the light leaving the medium back in, which the
+// medium returned with albedo A again, and so on. Summing the bounces,
 //
 //   a(A) = A (1 - F) sum_k (F A)^k = A (1 - F) / (1 - F A),
 //
 // normalised so that a(1) = 1 (no absorption: everything that entered leaves, the white
-// furnace) and a(0) = 0; a = A at F = 0. The curve is convex: a dark albedo loses more light
-// to the extra trips through the medium than a light one, so reflectance is not proportional to
-// the map. A gain per channel cannot make that up for skin tones outside the training data (a
-// model trained with A ~ 0.55 rendered a 0.65 green 6% too dark); this curve does.
-//
-// Measured on the reference path tracer (tests/datasets/path_tracer_test.cpp,
-// Subsurface.SlabAlbedoFollowsTheBoundaryBounceLaw): the slab's diffuse reflectance over a(A)
-// stays within 15% across A = 0.2 .. 0.8 (the map albedo alone: 1.5-1.9x apart); the learned
-// diffuse gain carries the rest.
+// furnace) and a(0) = 0; a = A at F = 0; convex in between. Model version 6 shaded a(A) instead
+// of A. Since version 7 the ground truth shows A itself (E_spec + (1 - E_spec) A on a thick
+// slab), so the term is off by default and only version-6 weights files turn it on, to render
+// as they were trained.
 //
 // Templated on T (float, double, ceres::Jet) like the kernels; no gradient flows through it (the
 // albedo is a constant input of the shading op).

@@ -544,17 +544,23 @@ TEST(ModelConfig, JsonRoundTrip) {
     EXPECT_TRUE(ModelConfig::from_json(nlohmann::json::object()) == ModelConfig());
     ModelConfig off = c;
     off.terms.transmission = false;
-    off.terms.effective_albedo = false;
+    off.terms.effective_albedo = true;  // a version-6 model, saved again
     off.diffusion.width_scale = 2.0f;
     EXPECT_TRUE(ModelConfig::from_json(off.to_json()) == off);
 }
 
 TEST(ModelConfig, OlderVersionsReadAsTheModelsTheyWere) {
-    // Version 5 files shade the map's albedo; version 4 files have no diffusion term either;
-    // version 3 files no transmission; version 2 files also mean the code field.
+    // Version 7 shades the map's albedo (the ground truth shows it); version 6 files shade the
+    // effective albedo; version 5 files the map's albedo; version 4 files have no diffusion term
+    // either; version 3 files no transmission; version 2 files also mean the code field.
+    EXPECT_EQ(ModelConfig::kVersion, 7);
     EXPECT_TRUE(ModelConfig().terms.transmission);
     EXPECT_TRUE(ModelConfig().terms.diffusion);
-    EXPECT_TRUE(ModelConfig().terms.effective_albedo);
+    EXPECT_FALSE(ModelConfig().terms.effective_albedo);
+    EXPECT_FALSE(ModelConfig::from_json({{"version", 7}}).terms.effective_albedo);
+    EXPECT_TRUE(ModelConfig::from_json({{"version", 6}}).terms.effective_albedo);
+    EXPECT_FALSE(ModelConfig::from_json({{"version", 6}, {"terms", {{"effective_albedo", false}}}})
+                     .terms.effective_albedo);
     // diffusion.albedo_width is an option of version 6, off unless a file says so.
     EXPECT_FALSE(ModelConfig::from_json({{"version", 6}}).diffusion.albedo_width);
     EXPECT_TRUE(ModelConfig::from_json({{"version", 6}, {"diffusion", {{"albedo_width", true}}}})
