@@ -8,8 +8,8 @@
 #   5. evaluates it with the runtime on the held-out HDRIs, views and asset (eval.json),
 #   6. renders every held-out-HDRI image with the runtime (renders/*.exr + .png) and writes a
 #      contact sheet, prediction | reference | error (contact_sheet.png).
-# Everything goes under out/ (override with OUT=...). About 6 minutes on 2 cores once lsf is
-# built (measured 2026-12-17; README.md has the figures).
+# Everything goes under out/ (override with OUT=...). About 7 minutes on 2 cores once lsf is
+# built (measured 2026-12-18; README.md has the figures).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${OUT:-out}
