@@ -48,6 +48,7 @@ find_library(TINYOBJLOADER_LIB tinyobjloader REQUIRED)
 include(cmake/lsf_helpers.cmake)
 
 add_subdirectory(core)
+add_subdirectory(model)
 add_subdirectory(autodiff)
 add_subdirectory(datasets-synthetic)
 add_subdirectory(train)

@@ -155,7 +155,7 @@ struct SampleShading {
     float cos_o = 0;
 };
 
-// The runtime's shading inputs of a sample (core/features.h), plus the raw curvature.
+// The runtime's shading inputs of a sample (model/features.h), plus the raw curvature.
 SampleShading sample_shading(const BaselineAsset& A, const GBufferSample& g,
                              std::vector<float>& row) {
     const AssetFeatures& F = *A.features;

@@ -4,7 +4,7 @@
 //
 // Both render like the runtime (runtime/shader.cpp), so their PSNRs against the same references
 // are comparable: one centre ray per pixel (core/gbuffer.h cast_primary), the shading normal,
-// albedo and roughness of core/features.h sample_features (normal map applied, bent towards wo),
+// albedo and roughness of model/features.h sample_features (normal map applied, bent towards wo),
 // the SkyDome LightSet of the same settings and the per-vertex visibility cache interpolated
 // barycentrically. Images are linear RGBA float, A = 1 on pixels whose primary ray hits (the
 // mask), every other pixel (0, 0, 0, 0). BaselineRender::ms is the wall time of the frame
@@ -19,10 +19,10 @@
 //      + T_o albedo gain_c [ sum_k Vd_k (L_k Omega_k)_c D(n . w_k, d_c H) + E_res(n)_c ]
 //   T_o = (1 - F(n . wo)) / pi, alpha = (roughness x roughness_scale)^2 (core/shading/ggx.h),
 //   d_c = scatter_c x mfp_c (the asset's mean free path, mm), H the interpolated per-vertex
-//   mean curvature (core/features.h; 1 / radius on a sphere), clamped >= 0 (flat or concave:
+//   mean curvature (model/features.h; 1 / radius on a sphere), clamped >= 0 (flat or concave:
 //   no pre-integration), and the sum clamped at 0 per channel.
 // Diffusion visibility Vd: the cache bit, except that a light below a vertex's horizon counts
-// as visible. The cache zeroes those bits (core/visibility.h), but light arriving behind the
+// as visible. The cache zeroes those bits (model/visibility.h), but light arriving behind the
 // terminator is exactly what pre-integration models: it lands on the neighbours, which D
 // integrates over; self-occlusion by the tangent plane is inside D, not in V.
 //
@@ -54,11 +54,11 @@
 #include "core/asset.h"
 #include "core/camera.h"
 #include "core/envmap.h"
-#include "core/features.h"
+#include "model/features.h"
 #include "core/image.h"
 #include "core/sh.h"
 #include "core/skydome.h"
-#include "core/visibility.h"
+#include "model/visibility.h"
 #include "datasets-synthetic/dataset.h"
 
 #include <ceres/cubic_interpolation.h>

@@ -8,7 +8,7 @@
 #include "core/log.h"
 #include "core/metrics.h"
 #include "core/plot.h"
-#include "core/weights_file.h"
+#include "model/weights_file.h"
 #include "datasets-synthetic/dataset.h"
 #include "datasets-synthetic/path_tracer.h"
 #include "datasets-synthetic/sampler.h"

@@ -31,7 +31,7 @@
 //   exact_visibility   per-sample shadow rays instead of the per-vertex visibility cache
 //   no_field       trained without the light sampling field (and its direct code)
 //   field_kind     trained with the other kind of field: code_field (lighting codes in, SH
-//                  out) for a transfer-field model, transfer_field (core/model_config.h) for a
+//                  out) for a transfer-field model, transfer_field (model/model_config.h) for a
 //                  code-field one
 //   no_subsurface  trained without the subsurface branch: learned scattering off (sigma = 0,
 //                  the Lambert cosine); the diffuse gain (a colour correction) and the

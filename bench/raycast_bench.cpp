@@ -4,7 +4,7 @@
 #include "core/parallel.h"
 #include "core/procedural_mesh.h"
 #include "core/raycast.h"
-#include "core/visibility.h"
+#include "model/visibility.h"
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>

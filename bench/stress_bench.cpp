@@ -2,7 +2,7 @@
 
 #include "bench/stress_cases.h"
 #include "core/error.h"
-#include "core/lighting.h"
+#include "model/lighting.h"
 #include "datasets-synthetic/dataset.h"
 #include "lsf/shader.h"
 #include "train/model.h"

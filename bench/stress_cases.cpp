@@ -3,7 +3,7 @@
 #include "core/error.h"
 #include "core/procedural_mesh.h"
 #include "autodiff/serialize.h"
-#include "core/weights_file.h"
+#include "model/weights_file.h"
 #include "datasets-synthetic/bsdfs.h"
 #include "datasets-synthetic/dataset.h"
 #include "datasets-synthetic/path_tracer.h"

@@ -3,5 +3,5 @@
 # registrars are never dropped by the linker.
 lsf_glob_sources(LSF_CLI_SOURCES ${CMAKE_CURRENT_SOURCE_DIR})
 add_executable(lsf ${LSF_CLI_SOURCES})
-target_link_libraries(lsf PRIVATE lsf_core lsf_autodiff lsf_datasets lsf_train lsf_runtime
+target_link_libraries(lsf PRIVATE lsf_core lsf_model lsf_autodiff lsf_datasets lsf_train lsf_runtime
   lsf_bench_lib CLI11::CLI11 Ceres::ceres)

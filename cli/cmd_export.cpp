@@ -1,5 +1,5 @@
 // `lsf export --run RUN --out model.lsfw`: the run's latest checkpoint as a weights file
-// (core/weights_file.h), which the runtime loads.
+// (model/weights_file.h), which the runtime loads.
 #include "cli/command.h"
 #include "train/export.h"
 

@@ -1,7 +1,7 @@
 // `lsf info FILE [--json]`: describes an HDRI (size, energy, SkyDome) or an asset (geometry,
 // validation counts, textures, material).
 #include "cli/command.h"
-#include "core/weights_file.h"
+#include "model/weights_file.h"
 #include "core/asset.h"
 #include "core/envmap.h"
 #include "core/error.h"

@@ -1,6 +1,7 @@
 # Install + package config of the lean runtime: `find_package(lsf)` then link `lsf::runtime`
-# (examples/ builds that way). Installs lsf_core and lsf_runtime (static), the core headers
-# (<prefix>/include/core/*.h, included as "core/xxx.h") and the runtime's public headers
+# (examples/ builds that way). Installs lsf_core, lsf_model and lsf_runtime (static), the core
+# and model headers (<prefix>/include/core/*.h, model/*.h, included as "core/xxx.h",
+# "model/xxx.h") and the runtime's public headers
 # (<prefix>/include/lsf/*.h). Nothing of autodiff / train / datasets / Ceres is installed or
 # exported; install(EXPORT) would fail if lsf_runtime ever linked one of them.
 include(GNUInstallDirs)
@@ -8,12 +9,16 @@ include(CMakePackageConfigHelpers)
 
 target_include_directories(lsf_core INTERFACE $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 set_target_properties(lsf_core PROPERTIES EXPORT_NAME core)
+target_include_directories(lsf_model INTERFACE $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+set_target_properties(lsf_model PROPERTIES EXPORT_NAME model)
 
-install(TARGETS lsf_core lsf_runtime EXPORT lsfTargets
+install(TARGETS lsf_core lsf_model lsf_runtime EXPORT lsfTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/core/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/core
+  FILES_MATCHING PATTERN "*.h")
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/model/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/model
   FILES_MATCHING PATTERN "*.h")
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/runtime/include/lsf DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 

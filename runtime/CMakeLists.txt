@@ -1,11 +1,12 @@
-# lsf_runtime: weights loader, frozen networks, renderer. Depends on lsf_core ONLY.
+# lsf_runtime: weights loader, frozen networks, renderer. Depends on lsf_core and lsf_model ONLY.
 # Public headers: runtime/include/lsf/*.h (installed as <prefix>/include/lsf/), which include
-# core headers as "core/xxx.h" (installed as <prefix>/include/core/).
+# core and model headers as "core/xxx.h" and "model/xxx.h" (installed as <prefix>/include/core/
+# and <prefix>/include/model/).
 lsf_add_library(lsf_runtime
   INCLUDE_DIRS $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
                $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
                $<INSTALL_INTERFACE:include>
-  PUBLIC_DEPS lsf_core)
+  PUBLIC_DEPS lsf_core lsf_model)
 set_target_properties(lsf_runtime PROPERTIES EXPORT_NAME runtime)
 add_library(lsf::runtime ALIAS lsf_runtime)
 
@@ -40,7 +41,7 @@ lsf_runtime_link_closure(lsf_runtime _lsf_runtime_closure)
 foreach(_forbidden lsf_autodiff lsf_train lsf_datasets lsf_bench_lib Ceres::ceres ceres)
   if(_forbidden IN_LIST _lsf_runtime_closure)
     message(FATAL_ERROR "lsf_runtime links ${_forbidden} (closure: ${_lsf_runtime_closure}); "
-                        "the runtime must depend on lsf_core only")
+                        "the runtime must depend on lsf_core and lsf_model only")
   endif()
 endforeach()
 message(VERBOSE "lsf_runtime link closure: ${_lsf_runtime_closure}")

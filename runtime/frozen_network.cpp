@@ -1,7 +1,7 @@
 #include "lsf/frozen_network.h"
 
 #include "core/error.h"
-#include "core/shading_light_sums.h"
+#include "model/shading_light_sums.h"
 #include "runtime/frozen_network_kernel.h"
 
 #include <algorithm>

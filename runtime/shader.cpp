@@ -1,15 +1,15 @@
 #include "lsf/shader.h"
 
-#include "core/diffusion.h"
+#include "model/diffusion.h"
 #include "core/error.h"
-#include "core/features.h"
+#include "model/features.h"
 #include "core/gbuffer.h"
 #include "core/parallel.h"
 #include "core/raycast.h"
-#include "core/shading_light_sums.h"
-#include "core/shading_model.h"
-#include "core/transmission.h"
-#include "core/visibility.h"
+#include "model/shading_light_sums.h"
+#include "model/shading_model.h"
+#include "model/transmission.h"
+#include "model/visibility.h"
 #include "lsf/frozen_network.h"
 
 #include <spdlog/spdlog.h>
@@ -283,7 +283,7 @@ PreparedAsset Shader::prepare(std::shared_ptr<const Asset> asset) const {
 
 namespace {
 
-// z = sum_t w_t encoder(token_t) (core/model_config.h), tokens embedded in parallel tiles.
+// z = sum_t w_t encoder(token_t) (model/model_config.h), tokens embedded in parallel tiles.
 std::vector<float> encode_tokens(const FrozenMlp& encoder, const std::vector<float>& tokens,
                                  const std::vector<float>& weights, int D) {
     const int T = int(weights.size());
@@ -641,9 +641,9 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
 
     const bool opaque_skip = A.opaque && options.opaque_skips_subsurface;
     // The transmission term's per-vertex back irradiance for this environment (thin vertices
-    // only; core/transmission.h). Opaque materials transmit nothing.
+    // only; model/transmission.h). Opaque materials transmit nothing.
     const bool transmission = cfg.terms.transmission && !opaque_skip;
-    // The diffusion term's per-vertex Delta (core/diffusion.h); opaque materials have no kernel.
+    // The diffusion term's per-vertex Delta (model/diffusion.h); opaque materials have no kernel.
     const bool diffusion = cfg.terms.diffusion && !opaque_skip && !A.diffusion.empty();
     t = Clock::now();
     const std::shared_ptr<const PreparedAsset::State::Lit> lit =
@@ -743,7 +743,7 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
         }
         ns_field += ns_since(tp);
 
-        // 4. Shading: the SIMD light sums (core/shading_light_sums.h), which cull whole blocks
+        // 4. Shading: the SIMD light sums (model/shading_light_sums.h), which cull whole blocks
         // of lights below the horizon or occluded, then the light-independent terms.
         tp = Clock::now();
         std::vector<float> all_V(static_cast<size_t>(K));

@@ -2,8 +2,8 @@
 // place that builds a valid file, so every corruption test damages the same kind of bytes.
 #pragma once
 
-#include "core/model_config.h"
-#include "core/weights_file.h"
+#include "model/model_config.h"
+#include "model/weights_file.h"
 
 #include <cstdint>
 #include <string>

@@ -1,11 +1,11 @@
-// Export of a trained model to the .lsfw weights file (core/weights_file.h) and the way back,
+// Export of a trained model to the .lsfw weights file (model/weights_file.h) and the way back,
 // which the tests use to prove that export + load reproduces the trainer's forward bit-exactly.
 //
 // The weights are always stored as f32 (the runtime's dtype); a model trained in f64 is rounded
 // once on export.
 #pragma once
 
-#include "core/weights_file.h"
+#include "model/weights_file.h"
 #include "train/model.h"
 
 #include <filesystem>

@@ -2,7 +2,7 @@
 
 #include "autodiff/ops.h"
 #include "core/error.h"
-#include "core/transmission.h"
+#include "model/transmission.h"
 #include "train/shading_op.h"
 
 #include <algorithm>
@@ -258,7 +258,7 @@ ModelOutputs Model::forward_all(const Batch& batch, ad::Tape& tape) const {
                                                dtype_)),
                 0, index);
         }
-        // apply_field_transfer (core/model_config.h) on tape tensors: [N, 36] -> [N, 12].
+        // apply_field_transfer (model/model_config.h) on tape tensors: [N, 36] -> [N, 12].
         auto apply_transfer = [&](const ad::Tensor& t) {
             std::vector<ad::Tensor> cols;
             for (int kk = 0; kk < kFieldShCoeffs; ++kk)

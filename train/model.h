@@ -1,6 +1,6 @@
 // The lsf model for training: lighting encoder, material network and light sampling field as
 // lsf::ad MLPs, their heads, and the fused shading op (train/shading_op.h), built from a
-// ModelConfig (core/model_config.h, which documents the function precisely; the runtime rebuilds
+// ModelConfig (model/model_config.h, which documents the function precisely; the runtime rebuilds
 // it from the same config + state_dict without any train/ code).
 //
 // Data flow of forward(batch):
@@ -28,7 +28,7 @@
 // so one batch can mix HDRIs; each lighting present is encoded once per forward.
 //
 // Shell samples: positions are NOT jittered by the trainer's sampler in world space; the model
-// places the S field samples itself at the depths of core/model_config.h (shell_depth_m) along
+// places the S field samples itself at the depths of model/model_config.h (shell_depth_m) along
 // -n_geometric below each row's surface point. The only randomness is the per-stratum jitter
 // u in [0, 1), which the trainer supplies in Batch::shell_jitter (fill_shell_jitter, from its
 // own checkpointed RNG, so resumed runs are bit-exact); without it (evaluation, runtime) u = 0.5.
@@ -41,10 +41,10 @@
 #include "autodiff/rng.h"
 #include "autodiff/tape.h"
 #include "autodiff/tensor.h"
-#include "core/features.h"
-#include "core/lighting.h"
-#include "core/model_config.h"
-#include "core/visibility.h"
+#include "model/features.h"
+#include "model/lighting.h"
+#include "model/model_config.h"
+#include "model/visibility.h"
 
 #include <map>
 #include <memory>
@@ -62,8 +62,8 @@ struct Batch {
     std::vector<int32_t> lighting;  // [N] index into `lightings`
     std::vector<std::shared_ptr<const PreparedLighting>> lightings;
     ad::Tensor shell_jitter;  // [N, S - 1] heap f64 in [0, 1), or undefined (u = 0.5)
-    std::vector<Vec3f> back;  // [N] back-side irradiance B (core/transmission.h), or empty (0)
-    std::vector<Vec3f> diffusion;  // [N] Delta (core/diffusion.h), or empty (0)
+    std::vector<Vec3f> back;  // [N] back-side irradiance B (model/transmission.h), or empty (0)
+    std::vector<Vec3f> diffusion;  // [N] Delta (model/diffusion.h), or empty (0)
 
     int64_t rows() const { return features.defined() ? features.dim(0) : 0; }
 };
@@ -75,10 +75,10 @@ struct SampleRow {
     Vec3i tri = Vec3i::Zero();                    // the triangle's vertex indices
     Vec3f bary = Vec3f(1.0f, 0.0f, 0.0f);
     int lighting = 0;  // index into the lightings passed to make_batch
-    // The asset's per-vertex back-side irradiance for this row's lighting (core/transmission.h
+    // The asset's per-vertex back-side irradiance for this row's lighting (model/transmission.h
     // back_irradiance), or null: B = 0.
     const std::vector<Vec3f>* back = nullptr;
-    // The asset's per-vertex Delta for this row's lighting (core/diffusion.h), or null: 0.
+    // The asset's per-vertex Delta for this row's lighting (model/diffusion.h), or null: 0.
     const std::vector<Vec3f>* diffusion = nullptr;
 };
 

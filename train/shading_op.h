@@ -1,14 +1,14 @@
-// The differentiable shading op: the section 5 equation (core/shading_model.h shade_sample) over
+// The differentiable shading op: the section 5 equation (model/shading_model.h shade_sample) over
 // a batch of rows as one fused autodiff op (autodiff/custom_op.h). Its forward calls the same
 // core code the runtime calls; its VJP calls shade_sample_vjp. Rows run in parallel over fixed
 // chunks (lsf::ad::parallel_chunks), so results are bit-identical for any thread count.
 //
 // Inputs (N rows; F = layout.count; S = field_samples; K >= the largest light count):
 //   0 material    [N, 14]     s, sigma RGB, rf, gamma RGB, tau RGB, beta RGB (after the heads,
-//                             core/model_config.h); tracked or constant, f32 or f64
-//   1 field       [N, S * 12] raw field SH (layout of core/shading_model.h), NOT yet scaled:
+//                             model/model_config.h); tracked or constant, f32 or f64
+//   1 field       [N, S * 12] raw field SH (layout of model/shading_model.h), NOT yet scaled:
 //                             the op multiplies row r by E of its lighting; same dtype as 0
-//   2 features    [N, F]      feature rows (core/features.h); n, wo, albedo, roughness, ior are
+//   2 features    [N, F]      feature rows (model/features.h); n, wo, albedo, roughness, ior are
 //                             read by the layout; constant (no gradient); same dtype as 0
 //   3 visibility  [N, K]      f32, per-light visibility of row r for its lighting's lights
 //                             (columns >= that lighting's K are ignored); constant
@@ -20,9 +20,9 @@
 
 #include "autodiff/custom_op.h"
 #include "autodiff/tensor.h"
-#include "core/features.h"
-#include "core/lighting.h"
-#include "core/shading_model.h"
+#include "model/features.h"
+#include "model/lighting.h"
+#include "model/shading_model.h"
 
 #include <cstdint>
 #include <memory>
@@ -40,10 +40,10 @@ struct ShadingOpConfig {
     // Lightings of the batch (not owned: keep them alive for the step) and each row's index.
     std::vector<const PreparedLighting*> lightings;
     std::vector<int32_t> row_lighting;
-    // Per row, the back-side irradiance B of the transmission term (core/transmission.h); empty:
+    // Per row, the back-side irradiance B of the transmission term (model/transmission.h); empty:
     // 0 for every row.
     std::vector<Vec3f> row_back;
-    // Per row, Delta of the diffusion term (core/diffusion.h); empty: 0 for every row.
+    // Per row, Delta of the diffusion term (model/diffusion.h); empty: 0 for every row.
     std::vector<Vec3f> row_diffusion;
 };
 

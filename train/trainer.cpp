@@ -3,7 +3,7 @@
 #include "autodiff/ops.h"
 #include "autodiff/serialize.h"
 #include "core/asset.h"
-#include "core/diffusion.h"
+#include "model/diffusion.h"
 #include "core/envmap.h"
 #include "core/error.h"
 #include "core/fs.h"
@@ -11,8 +11,8 @@
 #include "core/log.h"
 #include "core/metrics.h"
 #include "core/raycast.h"
-#include "core/transmission.h"
-#include "core/visibility.h"
+#include "model/transmission.h"
+#include "model/visibility.h"
 #include "datasets-synthetic/dataset.h"
 #include "train/checkpoint.h"
 
@@ -156,8 +156,8 @@ struct AssetData {
     Asset asset;
     std::unique_ptr<RayScene> scene;
     VisibilityCache cache;
-    VisibilityCache back;  // back-visibility cache (core/transmission.h), with the term only
-    DiffusionKernel diffusion;  // core/diffusion.h, with the term and a subsurface material only
+    VisibilityCache back;  // back-visibility cache (model/transmission.h), with the term only
+    DiffusionKernel diffusion;  // model/diffusion.h, with the term and a subsurface material only
     AssetFeatures features;
 };
 

@@ -28,7 +28,7 @@
 #include "autodiff/optimizer.h"
 #include "autodiff/schedule.h"
 #include "core/image.h"
-#include "core/model_config.h"
+#include "model/model_config.h"
 #include "train/model.h"
 
 #include <nlohmann/json.hpp>

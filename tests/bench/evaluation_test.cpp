@@ -1,7 +1,7 @@
 #include "bench/evaluation.h"
 #include "core/error.h"
 #include "core/image.h"
-#include "core/weights_file.h"
+#include "model/weights_file.h"
 #include "test_util.h"
 #include "train/dataset_fixtures.h"
 #include "train/export.h"

@@ -2,7 +2,7 @@
 #include "core/fs.h"
 #include "core/image.h"
 #include "core/metrics.h"
-#include "core/weights_file.h"
+#include "model/weights_file.h"
 #include "test_util.h"
 #include "weights_fixtures.h"
 

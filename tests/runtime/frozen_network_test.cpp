@@ -2,7 +2,7 @@
 // MLP: shapes that are not multiples of the GEMM kernel's blocks (rows % 4, outputs % 8 and
 // % 16), every activation, strided inputs, and the folded-bias path of split_trailing_inputs.
 // Whatever GEMM this machine runs (AVX2 + FMA or Eigen) is the one under test.
-#include "core/shading_light_sums.h"
+#include "model/shading_light_sums.h"
 #include "lsf/frozen_network.h"
 
 #include <gtest/gtest.h>

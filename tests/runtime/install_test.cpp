@@ -46,7 +46,7 @@ TEST(RuntimeInstallSlow, ExampleBuildsAgainstTheInstalledPackageAndRenders) {
               0)
         << slurp(log);
     EXPECT_TRUE(fs::exists(prefix / "include/lsf/shader.h"));
-    EXPECT_TRUE(fs::exists(prefix / "include/core/shading_model.h"));
+    EXPECT_TRUE(fs::exists(prefix / "include/model/shading_model.h"));
     EXPECT_TRUE(fs::exists(prefix / "lib/cmake/lsf/lsfConfig.cmake"));
     // The lean package carries nothing of the trainer.
     EXPECT_FALSE(fs::exists(prefix / "include/autodiff"));

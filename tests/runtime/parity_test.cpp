@@ -2,9 +2,9 @@
 // (same features, visibility and lighting) within 1e-4 relative, for the switches that change
 // the function (shell samples, position encoding, direct code, terms, activations).
 #include "autodiff/tape.h"
-#include "core/diffusion.h"
+#include "model/diffusion.h"
 #include "core/error.h"
-#include "core/transmission.h"
+#include "model/transmission.h"
 #include "runtime_fixtures.h"
 
 #include <gtest/gtest.h>

@@ -5,7 +5,7 @@
 #include "core/distribution.h"
 #include "core/error.h"
 #include "core/fibonacci.h"
-#include "core/lighting.h"
+#include "model/lighting.h"
 #include "test_util.h"
 
 #include <gtest/gtest.h>

@@ -4,13 +4,13 @@
 #pragma once
 
 #include "core/envmap.h"
-#include "core/features.h"
+#include "model/features.h"
 #include "core/gbuffer.h"
-#include "core/lighting.h"
-#include "core/model_config.h"
+#include "model/lighting.h"
+#include "model/model_config.h"
 #include "core/procedural_mesh.h"
 #include "core/raycast.h"
-#include "core/visibility.h"
+#include "model/visibility.h"
 
 #include <memory>
 #include <vector>

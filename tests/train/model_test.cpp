@@ -168,7 +168,7 @@ std::array<std::vector<double>, 3> field_only_outputs(bool transfer) {
 }
 
 // Light transport is linear in the environment; a transfer field keeps that by construction
-// (core/model_config.h), a field of lighting codes does not: out(A + B) = out(A) + out(B) for
+// (model/model_config.h), a field of lighting codes does not: out(A + B) = out(A) + out(B) for
 // the transfer field only, on every channel the outer clamp leaves alone.
 TEST(Model, TransferFieldIsLinearInTheEnvironment) {
     for (bool transfer : {true, false}) {

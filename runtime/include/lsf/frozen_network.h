@@ -1,11 +1,11 @@
-// Frozen MLP inference for the runtime: the networks of a .lsfw file (core/weights_file.h,
-// core/model_config.h) evaluated on row-major tiles of samples.
+// Frozen MLP inference for the runtime: the networks of a .lsfw file (model/weights_file.h,
+// model/model_config.h) evaluated on row-major tiles of samples.
 //
 // A layer is y = act(x W^T + b) with W [out, in] row-major as stored in the file. forward runs,
 // per layer, one GEMM of the whole tile (rows x in) x (in x out) into a row-major buffer, then
 // one fused pass adding the bias and applying the activation (the activation switch is hoisted
 // out of the loop so the pass vectorises). The GEMM is Eigen's, except where the CPU has AVX2 +
-// FMA (lsf::best_simd_isa, core/shading_light_sums.h): then a register-blocked AVX2 kernel over
+// FMA (lsf::best_simd_isa, model/shading_light_sums.h): then a register-blocked AVX2 kernel over
 // W^T packed at load time, with the bias and a ReLU fused into its stores
 // (runtime/frozen_network_avx2.cpp). The two round differently (FMA), so results are
 // reproducible per instruction set. Everything runs on the calling thread: the
@@ -21,8 +21,8 @@
 // (the scratch buffers are the caller's).
 #pragma once
 
-#include "core/model_config.h"
-#include "core/weights_file.h"
+#include "model/model_config.h"
+#include "model/weights_file.h"
 
 #include <Eigen/Core>
 

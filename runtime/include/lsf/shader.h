@@ -8,7 +8,7 @@
 //   lsf::write_exr("out.exr", r.image);                         // linear RGBA, alpha = coverage
 //
 // What render computes is exactly the trainer's forward (train/model.h, the function defined by
-// core/model_config.h and core/shading_model.h) on every masked pixel, with u = 0.5 shell
+// model/model_config.h and model/shading_model.h) on every masked pixel, with u = 0.5 shell
 // placement; the runtime tests hold it to 1e-4 relative of Model::forward. With
 // RenderOptions::antialias > 1 (the default) the edge pixels average that function over
 // sub-pixel points instead.
@@ -25,10 +25,10 @@
 //   - only pixels a primary ray hits are shaded; the rest stay (0, 0, 0, 0), or show
 //     RenderOptions::background (alpha 0);
 //   - per sample, lights below the horizon (surface and subsurface terms both 0) or with zero
-//     visibility are culled: the SIMD light-sum kernel (core/shading_light_sums.h) skips every
+//     visibility are culled: the SIMD light-sum kernel (model/shading_light_sums.h) skips every
 //     block of eight lights that has no survivor, bit-identical to summing every light
 //     (`cull_lights = false` is the reference);
-//   - a model exported without a term (core/model_config.h ModelTerms) never evaluates it: no
+//   - a model exported without a term (model/model_config.h ModelTerms) never evaluates it: no
 //     encoder / field without the field, no material net without learned outputs;
 //   - opaque materials (Material::has_subsurface() false: lambert, ggx) take sigma = 0 (the
 //     Lambert cosine; exact when the model's scattering is 0 or off) and skip the shell field
@@ -44,9 +44,9 @@
 #include "core/camera.h"
 #include "core/envmap.h"
 #include "core/image.h"
-#include "core/lighting.h"
-#include "core/model_config.h"
-#include "core/weights_file.h"
+#include "model/lighting.h"
+#include "model/model_config.h"
+#include "model/weights_file.h"
 
 #include <nlohmann/json.hpp>
 
@@ -206,7 +206,7 @@ private:
 
 class Shader {
 public:
-    // Reads and validates a .lsfw file (core/weights_file.h); throws lsf::Error naming the file
+    // Reads and validates a .lsfw file (model/weights_file.h); throws lsf::Error naming the file
     // and what is wrong (magic, version, truncation, shapes, checksum).
     static Shader load(const std::filesystem::path& path);
     static Shader from_bytes(std::span<const uint8_t> bytes, const std::string& source = "weights");

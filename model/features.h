@@ -42,7 +42,7 @@
 #include "core/asset.h"
 #include "core/math.h"
 #include "core/shading/effective_albedo.h"
-#include "core/visibility.h"
+#include "model/visibility.h"
 
 #include <nlohmann/json_fwd.hpp>
 

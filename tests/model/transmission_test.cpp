@@ -1,6 +1,6 @@
-// The transmission term's back-side irradiance (core/transmission.h): a thin slab lit from behind
+// The transmission term's back-side irradiance (model/transmission.h): a thin slab lit from behind
 // passes the light, a thick body and a shadowed slab do not, light from the front is not "back".
-#include "core/transmission.h"
+#include "model/transmission.h"
 
 #include "core/error.h"
 #include "core/fibonacci.h"

@@ -1,4 +1,4 @@
-// The light sums of the lsf shading model (core/shading_model.h, shade_light_sums) in float,
+// The light sums of the lsf shading model (model/shading_model.h, shade_light_sums) in float,
 // eight lights at a time: the hot loop of the runtime (~145 lights per sample).
 //
 //   surface    S_c = sum_k V_k (L_k Omega_k)_c s f_GGX(w_k, wo; alpha) (n . w_k)+
@@ -6,9 +6,9 @@
 //
 // Same equation as the templated scalar shade_light_sums (the slow, obviously correct
 // reference; tested against each other on random and edge-case inputs to 1e-5 relative, see
-// tests/core/shading_light_sums_test.cpp), with the per-sample constants (So of Smith G2, the
+// tests/model/shading_light_sums_test.cpp), with the per-sample constants (So of Smith G2, the
 // scattering cosines' normalisers, 1 / eta^2) hoisted and the per-light GGX D x Smith x Fresnel
-// regrouped into one divide and three square roots (core/shading/light_sums_kernel.inc).
+// regrouped into one divide and three square roots (model/light_sums_kernel.inc).
 //
 // Summation order: light k goes to lane k mod 8, lanes are added in one fixed order, so a
 // culled light (V = 0 or below the horizon) adds an exact +0 and skipping a block of eight
@@ -23,8 +23,8 @@
 // The two ISAs round differently (FMA), so images are reproducible per ISA, not across them.
 #pragma once
 
-#include "core/shading/light_sums_kernel.h"
-#include "core/shading_model.h"
+#include "model/light_sums_kernel.h"
+#include "model/shading_model.h"
 
 #include <cstdint>
 #include <vector>
@@ -110,7 +110,7 @@ LightSums<float> shade_light_sums_simd(const ShadeInputs<float>& in,
                                        bool cull = true, LightSumCounts* counts = nullptr,
                                        SimdIsa isa = SimdIsa::Best);
 
-// shade_sample (core/shading_model.h) with the SIMD light sums: Lo of one sample.
+// shade_sample (model/shading_model.h) with the SIMD light sums: Lo of one sample.
 Vec3f shade_sample_simd(const ShadeInputs<float>& in, const LightsSoA& lights, bool cull = true,
                         SimdIsa isa = SimdIsa::Best);
 

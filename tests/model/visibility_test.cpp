@@ -1,4 +1,4 @@
-#include "core/visibility.h"
+#include "model/visibility.h"
 
 #include "core/error.h"
 #include "core/fibonacci.h"

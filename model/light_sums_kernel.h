@@ -1,12 +1,12 @@
 // The plain-data interface of the eight-lane float kernels behind shade_light_sums_simd
-// (core/shading_light_sums.h). Nothing here but floats, ints and pointers: the kernels are
+// (model/shading_light_sums.h). Nothing here but floats, ints and pointers: the kernels are
 // compiled once per instruction set in their own translation units (one of them with
 // -mavx2 -mfma), and a TU built for another ISA must not instantiate any inline function or
 // template that a baseline TU also instantiates (the linker would keep one copy of it for both).
 // So this header includes no Eigen and no standard-library templates.
 //
-// Contract of every kernel (the math and its reference are in core/shading_model.h and
-// core/shading_light_sums.h):
+// Contract of every kernel (the math and its reference are in model/shading_model.h and
+// model/shading_light_sums.h):
 //   out.surface[c]    = sum_k V_k (L_k Omega_k)_c s f_GGX(w_k, wo; alpha) (n . w_k)+
 //   out.subsurface[c] = sum_k V_k (L_k Omega_k)_c g_sigma_c(n . w_k)
 // over the K lights in blocks of kLightLanes; light k is accumulated in lane k mod kLightLanes,

@@ -1,4 +1,4 @@
-#include "core/lighting.h"
+#include "model/lighting.h"
 
 #include "core/sh.h"
 

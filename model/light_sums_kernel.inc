@@ -7,9 +7,9 @@
 //   vvisibility_bits(rows, candidates, bary), vvisibility_bytes(bits, bary) (the interpolated
 //   visibility-cache bits, from the cache rows or from eight lights' bits per vertex)
 //   vcandidate_bits(row, candidates) (eight lights' cache bits of one row, as a byte)
-// Nothing else may be called from here (see core/shading/light_sums_kernel.h on why).
+// Nothing else may be called from here (see model/light_sums_kernel.h on why).
 //
-// The math is shade_light_sums of core/shading_model.h with the GGX / Smith / Fresnel pieces
+// The math is shade_light_sums of model/shading_model.h with the GGX / Smith / Fresnel pieces
 // regrouped so a light costs one divide and three square roots. With h = wi + wo unnormalised,
 // |h|^2 = len2 and n . h = ci + co = q, the scalar kernels' 1 - (n . h / |h|)^2 is
 // (len2 - q^2) / len2 = (|h x n|^2 + len2 (1 - |n|^2)) / len2 = tang2 / len2, free of the

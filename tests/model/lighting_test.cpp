@@ -1,6 +1,6 @@
-// Prepared lighting (core/lighting.h): the energy normaliser, the token arrays and their
+// Prepared lighting (model/lighting.h): the energy normaliser, the token arrays and their
 // invariance to the HDRI's scale.
-#include "core/lighting.h"
+#include "model/lighting.h"
 
 #include "core/error.h"
 

@@ -1,4 +1,4 @@
-#include "core/model_config.h"
+#include "model/model_config.h"
 
 #include "core/error.h"
 

@@ -1,5 +1,5 @@
 // Subsurface light carried sideways: the diffusion term of the shading model
-// (core/shading_model.h, Delta).
+// (model/shading_model.h, Delta).
 //
 // The equation's subsurface bracket is local: a sample in shadow gets no direct light, although
 // in the path tracer red light enters a lit neighbour a few millimetres away, wanders under the
@@ -88,7 +88,7 @@ std::vector<Vec3f> cache_irradiance(const VisibilityCache& cache, const LightSet
 std::vector<Vec3f> diffusion_delta(const DiffusionKernel& kernel, const std::vector<Vec3f>& D);
 
 // The equation's per-vertex inputs that depend on the lighting but not on the camera, for one
-// light set: B of the transmission term (core/transmission.h back_irradiance, from the back
+// light set: B of the transmission term (model/transmission.h back_irradiance, from the back
 // cache) and Delta (from the kernel and the front cache). Each is empty when its source is null
 // or an empty kernel. The trainer keeps one per (asset, HDRI), the runtime per (asset,
 // environment): the one definition of both.

@@ -1,9 +1,9 @@
-// The SIMD light sums (core/shading_light_sums.h) against the templated scalar shade_light_sums
-// of core/shading_model.h (the reference), for every instruction set the machine runs, on random
+// The SIMD light sums (model/shading_light_sums.h) against the templated scalar shade_light_sums
+// of model/shading_model.h (the reference), for every instruction set the machine runs, on random
 // inputs and on the edge cases: n . wo <= 0, grazing lights, roughness 0 (the alpha clamp), a
 // lobe peak, sigma 0 / large, visibility 0 / partial / null, TIR (eta < 1), terms off, K = 0 and
 // K not a multiple of the lane count. Also: culling and the visibility-cache bits change no bit.
-#include "core/shading_light_sums.h"
+#include "model/shading_light_sums.h"
 
 #include <gtest/gtest.h>
 

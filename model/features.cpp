@@ -1,4 +1,4 @@
-#include "core/features.h"
+#include "model/features.h"
 
 #include "core/error.h"
 #include "core/fibonacci.h"

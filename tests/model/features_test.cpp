@@ -1,5 +1,5 @@
-// Per-asset features (core/features.h) and primary visibility (core/gbuffer.h).
-#include "core/features.h"
+// Per-asset features (model/features.h) and primary visibility (core/gbuffer.h).
+#include "model/features.h"
 
 #include "core/camera.h"
 #include "core/error.h"

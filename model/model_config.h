@@ -7,12 +7,12 @@
 //   "<net>.<i>.weight" [out, in] row-major, "<net>.<i>.bias" [out], i = 0 .. layers - 1,
 // hidden layers using `activation`, the last `output_activation`, from the fixed set
 // none | relu | leaky_relu (slope 0.01) | softplus | sigmoid | tanh:
-//   "encoder"   token (kTokenWidth = 7, core/lighting.h) -> code_width. Lighting code
+//   "encoder"   token (kTokenWidth = 7, model/lighting.h) -> code_width. Lighting code
 //               z = sum_t w_t encoder(token_t) with w_t = Omega_t / 4 pi over the environment
 //               tokens; direct code z_d = the same sum over the light tokens (0 if no lights).
 //   "material"  material input -> [s_raw if learned_specular][sigma_raw x 3 if learned_scattering]
 //               [rf_raw if roughness_correction][gamma_raw x 3 if learned_gain] (in that order).
-//   "field"     field input -> 12 raw SH numbers (core/shading_model.h layout) per field sample,
+//   "field"     field input -> 12 raw SH numbers (model/shading_model.h layout) per field sample,
 //               or with terms.transfer_field 36 numbers t per sample, a transfer (below).
 // A net that no enabled term needs is absent (no encoder / field without terms.field, no
 // material net when none of its three outputs is enabled).
@@ -23,7 +23,7 @@
 //                    | depth_j / depth_max       if shell.samples > 1
 //                    | z (code_width) | z_d (code_width) if terms.direct_code
 //                    (no codes with terms.transfer_field)
-// with features the row of core/features.h and PE the Fourier encoding below.
+// with features the row of model/features.h and PE the Fourier encoding below.
 //
 // Transfer field (terms.transfer_field): the field sees no lighting code and predicts, per
 // sample, a 4 x 9 matrix t[kk * 9 + i] that maps the environment's order-2 SH (normalised by E,
@@ -38,7 +38,7 @@
 // light the explicit SkyDome lights do not carry, which the equation applies unshadowed)
 // instead of the whole map's.
 //
-// Heads (raw network output x -> value the equation uses, core/shading_model.h):
+// Heads (raw network output x -> value the equation uses, model/shading_model.h):
 //   s     = specular_max * sigmoid(x)          in (0, specular_max); s(0) = 1 with the default 2
 //   sigma = softplus(x) = log(1 + e^x)         width >= 0 of the scattering cosine
 //   rf    = exp(roughness_log_range * tanh(x)) roughness factor in e^[-r, r]; rf(0) = 1
@@ -62,10 +62,10 @@
 // sin(2^k pi p_d), cos(2^k pi p_d) adjacent (the layout of lsf::ad::fourier_features).
 #pragma once
 
-#include "core/features.h"
-#include "core/lighting.h"
+#include "model/features.h"
+#include "model/lighting.h"
 #include "core/math.h"
-#include "core/shading_model.h"
+#include "model/shading_model.h"
 #include "core/skydome.h"
 
 #include <nlohmann/json_fwd.hpp>
@@ -137,15 +137,15 @@ struct ModelTerms {
     bool learned_scattering = true;    // material net predicts sigma (else sigma = 0)
     bool roughness_correction = true;  // material net predicts rf (else rf = 1)
     bool learned_gain = true;          // material net predicts the diffuse gain (else 1)
-    bool signed_field = true;          // E_field may be negative (core/shading_model.h)
+    bool signed_field = true;          // E_field may be negative (model/shading_model.h)
     // The kind of field (ignored without `field`): a linear transfer of the HDRI's SH (above),
     // of the residual SH only (ignored without transfer_field); false: the code field.
     bool transfer_field = true;
     bool transfer_residual = true;
-    // Light through thin parts (core/transmission.h): T_o albedo tau B with a learned
+    // Light through thin parts (model/transmission.h): T_o albedo tau B with a learned
     // per-channel transmittance tau (material net head); needs the back-visibility cache.
     bool transmission = true;
-    // Light carried sideways under the skin (core/diffusion.h): T_o albedo beta Delta with a
+    // Light carried sideways under the skin (model/diffusion.h): T_o albedo beta Delta with a
     // learned per-channel share beta (material net head); needs the diffusion kernel.
     bool diffusion = true;
     // Version 6 only: a subsurface material shaded a(A) of core/shading/effective_albedo.h, the
@@ -175,12 +175,12 @@ struct ShellConfig {
     bool operator==(const ShellConfig&) const = default;
 };
 
-// The diffusion term's kernel (core/diffusion.h): widths width_scale x min(mfp, 4 mm) per
+// The diffusion term's kernel (model/diffusion.h): widths width_scale x min(mfp, 4 mm) per
 // channel. Measured on 12 held-out demo images: 1 -> 32.69 dB, 1.5 -> 33.13, 2 -> 33.28 (the
 // random walk carries light further than one mean free path).
 struct DiffusionConfig {
     float width_scale = 2.0f;
-    // The widths also follow the asset's mean albedo (burley_width_factor, core/diffusion.h).
+    // The widths also follow the asset's mean albedo (burley_width_factor, model/diffusion.h).
     // Off by default: -0.07 dB on the demo's 12 held-out images, whose skin tones the model
     // trained on, but +0.45 dB on darker ones (bench/RESULTS.md, "The effective albedo").
     bool albedo_width = false;
@@ -300,7 +300,7 @@ inline MaterialValues<T> material_heads(const ModelConfig& cfg, const T* raw) {
     return m;
 }
 
-// The heads' values into the equation's inputs (every learned input of core/shading_model.h), so
+// The heads' values into the equation's inputs (every learned input of model/shading_model.h), so
 // a new head cannot be forgotten by one caller.
 template <typename T>
 inline void set_material(ShadeInputs<T>& in, const MaterialValues<T>& m) {

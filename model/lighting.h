@@ -1,6 +1,6 @@
 // Prepared lighting of one HDRI (DESIGN.md section 4): the SkyDome LightSet, the energy
 // normaliser E and the token arrays the lighting encoder embeds (the encoder network and its
-// pooling are in core/model_config.h and the model; this file only builds the inputs).
+// pooling are in model/model_config.h and the model; this file only builds the inputs).
 //
 // Energy normaliser: E = luminance(env.energy()) = integral of lum(L) over the sphere (> 0), or
 // 0 for a black map. Token colours are divided by E and the field's output is multiplied by it,

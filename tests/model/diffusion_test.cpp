@@ -1,14 +1,14 @@
-// The diffusion term's blur (core/diffusion.h): rows are normalised, a uniform irradiance has no
+// The diffusion term's blur (model/diffusion.h): rows are normalised, a uniform irradiance has no
 // Delta, a lit / shadowed edge on a plane gives the Gaussian-blurred step of the analytic case,
 // the widest channel carries light furthest, and the per-vertex irradiance is the cache's.
-#include "core/diffusion.h"
+#include "model/diffusion.h"
 
 #include "core/error.h"
 #include "core/fibonacci.h"
 #include "core/procedural_mesh.h"
 #include "core/raycast.h"
 #include "core/skydome.h"
-#include "core/visibility.h"
+#include "model/visibility.h"
 
 #include <gtest/gtest.h>
 

@@ -1,8 +1,8 @@
 // The light-sum kernel for AVX2 + FMA: one __m256 per eight lights. This translation unit is
 // compiled with -mavx2 -mfma (core/CMakeLists.txt) and is only called after a CPU check, so it
 // includes nothing but the plain-data kernel interface and the intrinsics (see
-// core/shading/light_sums_kernel.h on why).
-#include "core/shading/light_sums_kernel.h"
+// model/light_sums_kernel.h on why).
+#include "model/light_sums_kernel.h"
 
 #if defined(__AVX2__) && defined(__FMA__)
 
@@ -94,7 +94,7 @@ inline unsigned vcandidate_bits(const uint64_t* row, const int32_t* candidates) 
     return unsigned(_mm256_movemask_ps(_mm256_castsi256_ps(bit)));
 }
 
-#include "core/shading/light_sums_kernel.inc"
+#include "model/light_sums_kernel.inc"
 
 }  // namespace
 

@@ -1,9 +1,9 @@
-#include "core/diffusion.h"
+#include "model/diffusion.h"
 
 #include "core/error.h"
 #include "core/parallel.h"
 #include "core/skydome.h"
-#include "core/visibility.h"
+#include "model/visibility.h"
 
 #include <algorithm>
 #include <cmath>

@@ -11,7 +11,7 @@
 //   f_GGX       GGX + height-correlated Smith G2 + exact dielectric Fresnel (core/shading/ggx.h),
 //   g_sigma     the per-channel scattering cosine of width sigma_c (core/shading/scatter_cosine.h),
 //   E_residual  max(0, order-2 irradiance of the LightSet's residual SH)      (core/sh.h),
-//   E_field     the mean over the S field samples (surface + shell, see core/model_config.h) of
+//   E_field     the mean over the S field samples (surface + shell, see model/model_config.h) of
 //               the degree-1 irradiance of the field's 12 SH numbers, per channel: signed by
 //               default (terms.signed_field), so the field corrects the physical terms both ways
 //               (subsurface light bleeds into shadows and leaves the lit side); each sample's
@@ -19,10 +19,10 @@
 //   gamma       the learned diffuse gain (RGB, > 0): the effective albedo of a translucent,
 //               finite body is not the albedo map's (light leaves through the boundary, thin
 //               parts transmit), and differs per channel.
-//   tau B       light through thin parts: B the back-side irradiance (core/transmission.h, a
+//   tau B       light through thin parts: B the back-side irradiance (model/transmission.h, a
 //               constant input), tau in [0, 1] the learned per-channel transmittance.
 //   beta Delta  light carried sideways under the skin: Delta the blurred minus the local direct
-//               irradiance (core/diffusion.h, a constant input), beta in [0, 1] the learned
+//               irradiance (model/diffusion.h, a constant input), beta in [0, 1] the learned
 //               per-channel share of the blur.
 // The outer max(0, .) only acts when a signed field pulls a channel below zero; it passes no
 // gradient there.
@@ -96,15 +96,15 @@ struct ShadeInputs {
     Vec3<T> albedo = Vec3<T>(T(1), T(1), T(1));  // linear RGB in [0, 1]
     T roughness = T(0.4);  // the asset's perceptual roughness, before the correction
     T eta = T(1.4);        // IOR n_inside / n_outside
-    // Material network heads (core/model_config.h); the physical defaults.
+    // Material network heads (model/model_config.h); the physical defaults.
     T specular = T(1);                          // s >= 0
     Vec3<T> sigma = Vec3<T>(T(0), T(0), T(0));  // scattering-cosine widths >= 0 (0: Lambert cosine)
     T roughness_factor = T(1);                  // rf > 0: roughness' = roughness * rf
     Vec3<T> diffuse_gain = Vec3<T>(T(1), T(1), T(1));  // gamma > 0, multiplies the bracket
     Vec3<T> transmittance = Vec3<T>(T(0), T(0), T(0));  // tau in [0, 1]
-    Vec3<T> back = Vec3<T>(T(0), T(0), T(0));  // B, the back-side irradiance (core/transmission.h)
+    Vec3<T> back = Vec3<T>(T(0), T(0), T(0));  // B, the back-side irradiance (model/transmission.h)
     Vec3<T> diffusion_weight = Vec3<T>(T(0), T(0), T(0));  // beta in [0, 1]
-    Vec3<T> diffusion = Vec3<T>(T(0), T(0), T(0));  // Delta (core/diffusion.h)
+    Vec3<T> diffusion = Vec3<T>(T(0), T(0), T(0));  // Delta (model/diffusion.h)
     // Field SH, field_samples x 12 (layout in the header comment), already times E. May be null
     // when terms.field is false.
     const T* field_sh = nullptr;

@@ -1,6 +1,6 @@
-#include "core/transmission.h"
+#include "model/transmission.h"
 
-#include "core/diffusion.h"
+#include "model/diffusion.h"
 #include "core/error.h"
 #include "core/parallel.h"
 #include "core/raycast.h"

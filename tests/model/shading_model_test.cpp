@@ -1,7 +1,7 @@
-// The section 5 shading equation of one sample (core/shading_model.h): its VJP against
+// The section 5 shading equation of one sample (model/shading_model.h): its VJP against
 // ceres::Jet and central differences, culling, term flags, a white-furnace value, scale
 // equivariance and the clamped field irradiance.
-#include "core/shading_model.h"
+#include "model/shading_model.h"
 
 #include "core/envmap.h"
 #include "core/fibonacci.h"

@@ -1,5 +1,5 @@
 // Light through thin parts (ears, nostril wings, fingers): the transmission term of the shading
-// model (core/shading_model.h, B).
+// model (model/shading_model.h, B).
 //
 // The visibility cache zeroes every light below a vertex's horizon, so an ear lit from behind
 // stays dark although the path tracer's random walks carry that light through a few millimetres
@@ -18,7 +18,7 @@
 
 #include "core/asset.h"
 #include "core/math.h"
-#include "core/visibility.h"
+#include "model/visibility.h"
 
 #include <vector>
 

@@ -1,4 +1,4 @@
-#include "core/weights_file.h"
+#include "model/weights_file.h"
 
 #include "core/error.h"
 #include "core/fs.h"

@@ -1,7 +1,7 @@
 // The .lsfw reader: round trip, and every truncation / single-byte corruption of a small file
 // rejected with lsf::Error (never a crash, never an out-of-bounds read: ASan checks that in CI).
 #include "core/error.h"
-#include "core/weights_file.h"
+#include "model/weights_file.h"
 #include "weights_fixtures.h"
 
 #include <gtest/gtest.h>

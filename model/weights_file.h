@@ -17,7 +17,7 @@
 //   {"format": "lsfw", "version": 1,
 //    "model":  ModelConfig::to_json() (networks, terms, features, lighting and SkyDome settings),
 //    "normalisation": {...}  how the inputs were normalised (descriptive: energy normaliser,
-//                            feature encodings; the formulas live in core/model_config.h),
+//                            feature encodings; the formulas live in model/model_config.h),
 //    "data_bytes": u64,
 //    "tensors": [{"name": "field.0.weight", "dtype": "f32", "shape": [64, 27],
 //                 "offset": 0, "bytes": 6912}, ...],
@@ -32,7 +32,7 @@
 // and what is wrong; the reader never reads out of bounds, whatever the bytes.
 #pragma once
 
-#include "core/model_config.h"
+#include "model/model_config.h"
 
 #include <nlohmann/json.hpp>
 

@@ -1,4 +1,4 @@
-#include "core/shading_light_sums.h"
+#include "model/shading_light_sums.h"
 
 #include <algorithm>
 #include <cmath>
@@ -154,7 +154,7 @@ inline unsigned vcandidate_bits(const uint64_t* row, const int32_t* candidates) 
     return b;
 }
 
-#include "core/shading/light_sums_kernel.inc"
+#include "model/light_sums_kernel.inc"
 
 }  // namespace
 
