@@ -39,8 +39,13 @@ nlohmann::json FeatureSettings::to_json() const {
 }
 
 FeatureSettings FeatureSettings::from_json(const nlohmann::json& j, const std::string& where) {
+    return from_json(j, where, FeatureSettings());
+}
+
+FeatureSettings FeatureSettings::from_json(const nlohmann::json& j, const std::string& where,
+                                           const FeatureSettings& defaults) {
     if (!j.is_object()) fail(where, "expected a JSON object of feature settings, got {}", j.dump());
-    FeatureSettings s;
+    FeatureSettings s = defaults;
     for (const auto& [key, value] : j.items()) {
         const std::string field = where + "." + key;
         auto number = [&]() {

@@ -71,7 +71,10 @@ struct FeatureSettings {
 
     void validate(const std::string& where = "FeatureSettings") const;
     nlohmann::json to_json() const;
-    // Missing fields keep defaults; unknown fields / wrong types throw naming `where` + field.
+    // Missing fields keep `defaults` (a model config version's); unknown fields / wrong types
+    // throw naming `where` + field.
+    static FeatureSettings from_json(const nlohmann::json& j, const std::string& where,
+                                     const FeatureSettings& defaults);
     static FeatureSettings from_json(const nlohmann::json& j,
                                      const std::string& where = "FeatureSettings");
     bool operator==(const FeatureSettings&) const = default;

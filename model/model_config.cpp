@@ -192,6 +192,9 @@ ModelConfig ModelConfig::from_json(const json& j, const std::string& where) {
         if (v->get<int64_t>() < 5) c.terms.diffusion = false;
         // Version 6 shaded the effective albedo (5 and 7 the map's).
         if (v->get<int64_t>() == 6) c.terms.effective_albedo = true;
+        // Versions before 4 read their textures with one bilinear tap (a default: a file that
+        // says otherwise in its features block keeps what it says).
+        if (v->get<int64_t>() < 4) c.features.texture_filtering = false;
     }
     if (const json* v = r.get("seed")) {
         if (!v->is_number_unsigned() && !(v->is_number_integer() && v->get<int64_t>() >= 0))
@@ -199,10 +202,7 @@ ModelConfig ModelConfig::from_json(const json& j, const std::string& where) {
         c.seed = v->get<uint64_t>();
     }
     if (const json* v = r.get("features"))
-        c.features = FeatureSettings::from_json(*v, r.field("features"));
-    // Versions before 4 read their textures with one bilinear tap.
-    if (const json* v = j.is_object() ? r.get("version") : nullptr; v && v->get<int64_t>() < 4)
-        c.features.texture_filtering = false;
+        c.features = FeatureSettings::from_json(*v, r.field("features"), c.features);
     if (const json* v = r.get("lighting"))
         c.lighting = LightingSettings::from_json(*v, r.field("lighting"));
     if (const json* v = r.get("skydome")) {

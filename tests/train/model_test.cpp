@@ -581,6 +581,15 @@ TEST(ModelConfig, OlderVersionsReadAsTheModelsTheyWere) {
     EXPECT_FALSE(v3.terms.transmission);
     EXPECT_FALSE(v3.terms.diffusion);
     EXPECT_FALSE(v3.features.texture_filtering) << "version 3 read textures with one tap";
+    // A version's default is only a default: what the file's features block says wins, in
+    // either order of the keys (it was overwritten by the version default once).
+    EXPECT_TRUE(ModelConfig::from_json({{"version", 3}, {"features", {{"texture_filtering", true}}}})
+                    .features.texture_filtering);
+    EXPECT_TRUE(ModelConfig::from_json(nlohmann::json::parse(
+                                           R"({"features": {"texture_filtering": true}, "version": 3})"))
+                    .features.texture_filtering);
+    EXPECT_FALSE(ModelConfig::from_json({{"version", 3}, {"features", {{"curvature", true}}}})
+                     .features.texture_filtering);
     EXPECT_TRUE(ModelConfig().features.texture_filtering);
     EXPECT_TRUE(v3.terms.transfer_field);
     EXPECT_EQ(v3.material_outputs(), ModelConfig().material_outputs() - 6);
