@@ -8,14 +8,10 @@ using detail::fail;
 
 const char* init_name(Init i) {
     switch (i) {
-        case Init::Auto:
-            return "auto";
-        case Init::HeUniform:
-            return "he_uniform";
-        case Init::XavierUniform:
-            return "xavier_uniform";
-        case Init::Zeros:
-            return "zeros";
+        case Init::Auto: return "auto";
+        case Init::HeUniform: return "he_uniform";
+        case Init::XavierUniform: return "xavier_uniform";
+        case Init::Zeros: return "zeros";
     }
     return "?";
 }

@@ -63,18 +63,12 @@ enum class Activation : uint8_t { None, ReLU, LeakyReLU, Sigmoid, Tanh, Softplus
 // "none", "relu", "leaky_relu", "sigmoid", "tanh", "softplus"
 constexpr const char* activation_name(Activation a) {
     switch (a) {
-        case Activation::None:
-            return "none";
-        case Activation::ReLU:
-            return "relu";
-        case Activation::LeakyReLU:
-            return "leaky_relu";
-        case Activation::Sigmoid:
-            return "sigmoid";
-        case Activation::Tanh:
-            return "tanh";
-        case Activation::Softplus:
-            return "softplus";
+        case Activation::None: return "none";
+        case Activation::ReLU: return "relu";
+        case Activation::LeakyReLU: return "leaky_relu";
+        case Activation::Sigmoid: return "sigmoid";
+        case Activation::Tanh: return "tanh";
+        case Activation::Softplus: return "softplus";
     }
     return "?";
 }

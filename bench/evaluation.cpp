@@ -51,8 +51,9 @@ struct SceneCache {
     const std::shared_ptr<const Asset>& asset(const std::string& id) {
         auto it = assets.find(id);
         if (it == assets.end())
-            it = assets.emplace(id, std::make_shared<const Asset>(
-                                        load_asset(d.resolve(d.asset(id).path))))
+            it = assets
+                     .emplace(
+                         id, std::make_shared<const Asset>(load_asset(d.resolve(d.asset(id).path))))
                      .first;
         return it->second;
     }
@@ -108,15 +109,16 @@ double median(std::vector<double> v) {
     return v.empty() ? 0.0 : v[v.size() / 2];
 }
 
-// ---- neural runtime rows -------------------------------------------------------------------------
+// ---- neural runtime rows
+// -------------------------------------------------------------------------
 
 struct NeuralSetup {
     std::optional<SkyDomeSettings> skydome;  // override of the model's
     RenderOptions render;
 };
 
-MethodRow eval_neural(const Shader& shader, SceneCache& scenes, const std::vector<EvalImage>& images,
-                      const NeuralSetup& setup, int repeats) {
+MethodRow eval_neural(const Shader& shader, SceneCache& scenes,
+                      const std::vector<EvalImage>& images, const NeuralSetup& setup, int repeats) {
     std::map<std::string, PreparedAsset> assets;
     std::map<std::string, PreparedEnvironment> envs;
     std::vector<ImageScore> scores;
@@ -130,7 +132,8 @@ MethodRow eval_neural(const Shader& shader, SceneCache& scenes, const std::vecto
             envs[im.hdri] = setup.skydome ? shader.prepare(*scenes.env(im.hdri), *setup.skydome)
                                           : shader.prepare(*scenes.env(im.hdri));
         prepare_ms +=
-            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
+                .count();
         const Camera& cam = scenes.d.view(im.view).camera;
         RenderOptions ro = setup.render;
         ro.background = scenes.env(im.hdri).get();  // the references show the HDRI
@@ -217,7 +220,8 @@ fs::path trained_variant(const fs::path& data_dir, const fs::path& model_path, c
     return weights;
 }
 
-// ---- path tracer ---------------------------------------------------------------------------------
+// ---- path tracer
+// ---------------------------------------------------------------------------------
 
 std::vector<MethodRow> eval_path_tracer(SceneCache& scenes, const std::vector<EvalImage>& images,
                                         const std::vector<int>& spps, uint64_t seed,
@@ -257,7 +261,8 @@ std::vector<MethodRow> eval_path_tracer(SceneCache& scenes, const std::vector<Ev
     return rows;
 }
 
-// ---- baselines -----------------------------------------------------------------------------------
+// ---- baselines
+// -----------------------------------------------------------------------------------
 
 // Prepared baseline state of the selected images, shared by both baselines.
 struct BaselineCache {
@@ -280,8 +285,8 @@ struct BaselineCache {
     }
 };
 
-using BaselineFn = std::function<BaselineRender(const BaselineAsset&, const BaselineEnvironment&,
-                                                const Camera&)>;
+using BaselineFn =
+    std::function<BaselineRender(const BaselineAsset&, const BaselineEnvironment&, const Camera&)>;
 
 MethodRow eval_baseline(BaselineCache& cache, const std::vector<EvalImage>& images,
                         const BaselineFn& render, std::string id, std::string method) {
@@ -308,8 +313,8 @@ MethodRow eval_lambert_sh(BaselineCache& cache, const std::vector<EvalImage>& im
                          "Lambert + order-2 SH irradiance");
 }
 
-MethodRow eval_analytic(BaselineCache& cache, const std::vector<EvalImage>& images,
-                        int fit_pixels, bool progress) {
+MethodRow eval_analytic(BaselineCache& cache, const std::vector<EvalImage>& images, int fit_pixels,
+                        bool progress) {
     const data::Dataset& d = cache.scenes.d;
     const auto train_images = d.images_in("train");
     if (train_images.empty())
@@ -328,30 +333,22 @@ MethodRow eval_analytic(BaselineCache& cache, const std::vector<EvalImage>& imag
             return render_analytic(a, e, c, fit.params);
         },
         "analytic", "analytic GGX + Burley (Ceres fit)");
-    row.info = {{"params", fit.params.to_json()},
-                {"fit_pixels", fit.pixels},
-                {"fit_initial_cost", fit.initial_cost},
-                {"fit_final_cost", fit.final_cost},
-                {"fit_iterations", fit.iterations},
-                {"fit_seconds", fit.seconds}};
+    row.info = {{"params", fit.params.to_json()},       {"fit_pixels", fit.pixels},
+                {"fit_initial_cost", fit.initial_cost}, {"fit_final_cost", fit.final_cost},
+                {"fit_iterations", fit.iterations},     {"fit_seconds", fit.seconds}};
     return row;
 }
 
-// ---- outputs -------------------------------------------------------------------------------------
+// ---- outputs
+// -------------------------------------------------------------------------------------
 
 json row_json(const MethodRow& r) {
     json splits = json::object();
     for (const auto& [k, s] : r.splits)
         splits[k] = {{"images", s.images}, {"psnr", s.psnr}, {"ssim", s.ssim}, {"ms", s.ms}};
-    return {{"id", r.id},
-            {"method", r.method},
-            {"kind", r.kind},
-            {"spp", r.spp},
-            {"ms_per_frame", r.all.ms},
-            {"psnr", r.all.psnr},
-            {"ssim", r.all.ssim},
-            {"splits", splits},
-            {"images", r.images},
+    return {{"id", r.id},         {"method", r.method},       {"kind", r.kind},
+            {"spp", r.spp},       {"ms_per_frame", r.all.ms}, {"psnr", r.all.psnr},
+            {"ssim", r.all.ssim}, {"splits", splits},         {"images", r.images},
             {"info", r.info}};
 }
 
@@ -428,7 +425,8 @@ std::vector<EvalImage> images_for(SceneCache& scenes, int per_split, ReferenceOp
 
 }  // namespace
 
-// ---- references ----------------------------------------------------------------------------------
+// ---- references
+// ----------------------------------------------------------------------------------
 
 std::vector<EvalImage> select_and_reference(const data::Dataset& d, int images_per_split,
                                             const ReferenceOptions& o) {
@@ -448,8 +446,8 @@ std::vector<EvalImage> references_in(SceneCache& scenes, int images_per_split,
     for (const std::string& split : kTestSplits) {
         const auto all = d.images_in(split);
         if (all.empty()) {
-            spdlog::warn("{}: no image in split {}; it is left out of the scores",
-                         d.root.string(), split);
+            spdlog::warn("{}: no image in split {}; it is left out of the scores", d.root.string(),
+                         split);
             continue;
         }
         for (const data::DatasetImage* im : pick_diverse(all, images_per_split)) {
@@ -460,8 +458,9 @@ std::vector<EvalImage> references_in(SceneCache& scenes, int images_per_split,
         }
     }
     if (sel.empty())
-        fail(d.root.string(), "no image in the held-out splits (test_hdri, test_view, "
-                              "test_asset): nothing to score");
+        fail(d.root.string(),
+             "no image in the held-out splits (test_hdri, test_view, "
+             "test_asset): nothing to score");
     fs::create_directories(o.dir);
     int64_t total = 0;
     for (EvalImage& e : sel) {
@@ -506,8 +505,8 @@ std::vector<EvalImage> references_in(SceneCache& scenes, int images_per_split,
             e.reference_seconds = r.seconds;
             progress.add(int64_t(cam.width) * cam.height * o.spp);
         }
-        e.mask = data::load_gbuffer_mask(d, im.asset, im.view, e.reference.width,
-                                         e.reference.height);
+        e.mask =
+            data::load_gbuffer_mask(d, im.asset, im.view, e.reference.width, e.reference.height);
         if (e.mask.empty())
             fail(d.root.string(), "no G-buffer for asset {} view {}: the metrics need its mask",
                  im.asset, im.view);
@@ -551,8 +550,9 @@ EqualPsnrTime path_tracer_time_at(std::vector<std::pair<double, double>> pts, do
 }
 
 std::string rows_markdown(const std::vector<MethodRow>& rows) {
-    std::string s = "| method | ms / frame | PSNR (dB) | SSIM | held-out HDRIs | held-out views | "
-                    "held-out asset |\n|---|---|---|---|---|---|---|\n";
+    std::string s =
+        "| method | ms / frame | PSNR (dB) | SSIM | held-out HDRIs | held-out views | "
+        "held-out asset |\n|---|---|---|---|---|---|---|\n";
     for (const MethodRow& r : rows) {
         s += fmt::format("| {} | {} | {:.2f} | {:.4f}", r.method, ms_text(r.all.ms), r.all.psnr,
                          r.all.ssim);
@@ -566,7 +566,8 @@ std::string rows_markdown(const std::vector<MethodRow>& rows) {
     return s;
 }
 
-// ---- time vs error -------------------------------------------------------------------------------
+// ---- time vs error
+// -------------------------------------------------------------------------------
 
 json TimeVsErrorResult::to_json() const {
     json rj = json::array();
@@ -602,10 +603,8 @@ TimeVsErrorResult run_time_vs_error(const TimeVsErrorOptions& o) {
     if (o.baselines) {
         fs::path direct = o.direct_only_model;
         if (direct.empty()) {
-            direct = trained_variant(
-                o.data, o.model, o.out, "no_field",
-                drop_field,
-                o.train_steps, o.progress);
+            direct = trained_variant(o.data, o.model, o.out, "no_field", drop_field, o.train_steps,
+                                     o.progress);
         }
         spdlog::info("time vs error: direct-only model {}", direct.string());
         const Shader direct_shader = Shader::load(direct);
@@ -664,15 +663,19 @@ TimeVsErrorResult run_time_vs_error(const TimeVsErrorOptions& o) {
     int c = 0;
     for (const MethodRow& r : res.rows)
         if (r.kind != "path_tracer")
-            plot.series.push_back({r.method, {r.all.ms}, {r.all.psnr}, {r.id}, plot_colour(c++), false,
-                                   true});
+            plot.series.push_back(
+                {r.method, {r.all.ms}, {r.all.psnr}, {r.id}, plot_colour(c++), false, true});
     std::string md = rows_markdown(res.rows);
     std::vector<std::string> per_split;
-    for (const auto& [sp, x] : res.split_speedup) per_split.push_back(fmt::format("{} {:.0f}x", sp, x));
+    for (const auto& [sp, x] : res.split_speedup)
+        per_split.push_back(fmt::format("{} {:.0f}x", sp, x));
     md += fmt::format(
         "\nSpeed-up of the neural runtime over the path tracer at equal PSNR ({:.2f} dB): "
         "{}{:.0f}x (path tracer {} interpolated on its curve, runtime {}); per split: {}.\n",
-        neural.all.psnr, res.equal_psnr.above_range ? ">= " : res.equal_psnr.below_range ? "<= " : "",
+        neural.all.psnr,
+        res.equal_psnr.above_range   ? ">= "
+        : res.equal_psnr.below_range ? "<= "
+                                     : "",
         res.speedup, ms_text(res.equal_psnr.ms), ms_text(neural.all.ms),
         fmt::join(per_split, ", "));
     json j = res.to_json();
@@ -680,12 +683,14 @@ TimeVsErrorResult run_time_vs_error(const TimeVsErrorOptions& o) {
     j["model"] = o.model.string();
     j["reference_spp"] = o.reference.spp;
     j["images"] = json::array();
-    for (const EvalImage& e : images) j["images"].push_back({{"image", e.name}, {"split", e.image->split}});
+    for (const EvalImage& e : images)
+        j["images"].push_back({{"image", e.name}, {"split", e.image->split}});
     write_outputs(o.out, "time_vs_error", res.rows, md, j, plot_chart(plot));
     return res;
 }
 
-// ---- ablations -----------------------------------------------------------------------------------
+// ---- ablations
+// -----------------------------------------------------------------------------------
 
 std::vector<std::string> ablation_ids() {
     return {"thresholds",    "paper_clip",       "k_max_64",         "k_max_128",
@@ -782,9 +787,7 @@ AblationResult run_ablations(const AblationOptions& o) {
         row.info["model"] = w.string();
         push(std::move(row), id, method);
     };
-    if (want("no_field"))
-        trained("no_field", "no light sampling field (trained)",
-                drop_field);
+    if (want("no_field")) trained("no_field", "no light sampling field (trained)", drop_field);
     if (want("field_kind") && mc.terms.field) {
         const bool to_transfer = !mc.terms.transfer_field;
         trained(to_transfer ? "transfer_field" : "code_field",
@@ -818,15 +821,19 @@ AblationResult run_ablations(const AblationOptions& o) {
     }
 
     PlotSpec plot;
-    plot.title = fmt::format("Ablations: PSNR against time per frame ({} test images)",
-                             images.size());
+    plot.title =
+        fmt::format("Ablations: PSNR against time per frame ({} test images)", images.size());
     plot.x_label = "time per frame (log)";
     plot.y_label = "PSNR (dB)";
     plot.log_x = true;
     for (size_t i = 0; i < res.rows.size(); ++i)
-        plot.series.push_back({res.rows[i].method, {res.rows[i].all.ms}, {res.rows[i].all.psnr},
-                               {res.rows[i].id}, i == 0 ? plot_black() : plot_colour(int(i) - 1),
-                               false, true});
+        plot.series.push_back({res.rows[i].method,
+                               {res.rows[i].all.ms},
+                               {res.rows[i].all.psnr},
+                               {res.rows[i].id},
+                               i == 0 ? plot_black() : plot_colour(int(i) - 1),
+                               false,
+                               true});
     std::string md = rows_markdown(res.rows);
     json j = res.to_json();
     j["data"] = o.data.string();

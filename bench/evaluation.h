@@ -97,7 +97,7 @@ struct MethodRow {
     std::string id;      // short key (CSV, JSON): pt_16, neural, direct_only, ...
     int spp = 0;         // path tracer rows
     SplitScore all;
-    std::map<std::string, SplitScore> splits;  // test_hdri, test_view, test_asset
+    std::map<std::string, SplitScore> splits;         // test_hdri, test_view, test_asset
     nlohmann::json images = nlohmann::json::array();  // per image: name, split, psnr, ssim, ms
     nlohmann::json info = nlohmann::json::object();   // method-specific (fit, lights, steps...)
 };

@@ -33,7 +33,7 @@ struct PathTracerBenchOptions {
     bool convergence = false;
     int reference_spp = 4096;
     uint64_t seed = 1;
-    bool channel_split = false;  // RenderSettings::channel_split (subsurface)
+    bool channel_split = false;    // RenderSettings::channel_split (subsurface)
     bool diffuse_boundary = true;  // RenderSettings::diffuse_boundary (subsurface)
 };
 

@@ -167,8 +167,8 @@ RuntimeBenchResult run_runtime_bench(const RuntimeBenchOptions& o) {
     r.network_gflops = double(last.stats.network_flops) / (net_cpu * 1e-3) * 1e-9;
     r.gemm_gflops = double(gemm_flops) / (gemm_cpu * 1e-3) * 1e-9;
     r.ratio = r.gemm_gflops > 0 ? r.network_gflops / r.gemm_gflops : 0.0;
-    const double tile_cpu = last.stats.features_cpu_ms + last.stats.network_cpu_ms() +
-                            last.stats.shading_cpu_ms;
+    const double tile_cpu =
+        last.stats.features_cpu_ms + last.stats.network_cpu_ms() + last.stats.shading_cpu_ms;
     r.network_share = tile_cpu > 0 ? last.stats.network_cpu_ms() / tile_cpu : 0.0;
 
     // The per-vertex field cache: its prepare, its frame time, its error vs per-sample.
@@ -227,37 +227,39 @@ nlohmann::json to_json(const RuntimeBenchResult& r) {
 
 std::string to_text(const RuntimeBenchResult& r) {
     std::string s;
-    s += fmt::format("runtime: {} x {} frame of the procedural head ({} triangles), {} HDRI, {} "
-                     "threads\n",
-                     r.options.width, r.options.height, r.triangles, r.options.hdri, r.threads);
+    s += fmt::format(
+        "runtime: {} x {} frame of the procedural head ({} triangles), {} HDRI, {} "
+        "threads\n",
+        r.options.width, r.options.height, r.triangles, r.options.hdri, r.threads);
     s += fmt::format("  prepare asset            {:9.1f} ms (visibility cache + features)\n",
                      r.prepare_asset_ms);
     s += fmt::format("  prepare environment      {:9.1f} ms (SkyDome + lighting codes)\n",
                      r.prepare_environment_ms);
-    s += fmt::format("  frame (median)           {:9.1f} ms  (min {:.1f}; target <= 100), {:.1f} ms CPU\n",
-                     r.frame_ms, r.frame_min_ms, r.frame_cpu_ms);
-    s += fmt::format("  samples / lights         {} shaded, {:.1f} lights per sample of {} ({:.1f} "
-                     "SIMD lanes, {})\n",
-                     r.stats["samples_shaded"].get<int64_t>(),
-                     r.stats["mean_lights_per_sample"].get<double>(), r.stats["lights"].get<int>(),
-                     r.stats["mean_lanes_per_sample"].get<double>(),
-                     r.stats["simd"].get<std::string>());
-    s += fmt::format("  network                  {:9.2f} GFLOP/s per core, raw GEMM {:.2f}: "
-                     "{:.0f}% (target >= 50%)\n",
-                     r.network_gflops, r.gemm_gflops, 100.0 * r.ratio);
+    s += fmt::format(
+        "  frame (median)           {:9.1f} ms  (min {:.1f}; target <= 100), {:.1f} ms CPU\n",
+        r.frame_ms, r.frame_min_ms, r.frame_cpu_ms);
+    s += fmt::format(
+        "  samples / lights         {} shaded, {:.1f} lights per sample of {} ({:.1f} "
+        "SIMD lanes, {})\n",
+        r.stats["samples_shaded"].get<int64_t>(), r.stats["mean_lights_per_sample"].get<double>(),
+        r.stats["lights"].get<int>(), r.stats["mean_lanes_per_sample"].get<double>(),
+        r.stats["simd"].get<std::string>());
+    s += fmt::format(
+        "  network                  {:9.2f} GFLOP/s per core, raw GEMM {:.2f}: "
+        "{:.0f}% (target >= 50%)\n",
+        r.network_gflops, r.gemm_gflops, 100.0 * r.ratio);
     s += fmt::format("  network share of tiles   {:9.0f}% of CPU time\n", 100.0 * r.network_share);
-    s += fmt::format("  phases (CPU ms, 2 cores) features {:.0f}, material {:.0f}, field {:.0f}, "
-                     "shading {:.0f}; primary rays {:.0f} ms wall\n",
-                     r.stats["ms"]["features_cpu"].get<double>(),
-                     r.stats["ms"]["material_cpu"].get<double>(),
-                     r.stats["ms"]["field_cpu"].get<double>(),
-                     r.stats["ms"]["shading_cpu"].get<double>(),
-                     r.stats["ms"]["primary"].get<double>());
-    s += fmt::format("  vertex cache             {:9.1f} ms/frame (prepare {:.1f} ms), {:.1f} "
-                     "lights per sample, PSNR {:.1f} dB vs per-sample\n",
-                     r.vertex_cache_frame_ms, r.prepare_vertex_terms_ms,
-                     r.vertex_cache_stats["mean_lights_per_sample"].get<double>(),
-                     r.vertex_cache_psnr);
+    s += fmt::format(
+        "  phases (CPU ms, 2 cores) features {:.0f}, material {:.0f}, field {:.0f}, "
+        "shading {:.0f}; primary rays {:.0f} ms wall\n",
+        r.stats["ms"]["features_cpu"].get<double>(), r.stats["ms"]["material_cpu"].get<double>(),
+        r.stats["ms"]["field_cpu"].get<double>(), r.stats["ms"]["shading_cpu"].get<double>(),
+        r.stats["ms"]["primary"].get<double>());
+    s += fmt::format(
+        "  vertex cache             {:9.1f} ms/frame (prepare {:.1f} ms), {:.1f} "
+        "lights per sample, PSNR {:.1f} dB vs per-sample\n",
+        r.vertex_cache_frame_ms, r.prepare_vertex_terms_ms,
+        r.vertex_cache_stats["mean_lights_per_sample"].get<double>(), r.vertex_cache_psnr);
     return s;
 }
 

@@ -65,12 +65,9 @@ struct Runner {
 };
 
 json render_figures(const stress::RenderCheck& c) {
-    json j = {{"finite", c.finite},
-              {"nonfinite_samples", c.nonfinite_samples},
-              {"shaded_pixels", c.shaded},
-              {"mean", vec(c.mean)},
-              {"max", c.max_value},
-              {"seconds", c.seconds}};
+    json j = {{"finite", c.finite},        {"nonfinite_samples", c.nonfinite_samples},
+              {"shaded_pixels", c.shaded}, {"mean", vec(c.mean)},
+              {"max", c.max_value},        {"seconds", c.seconds}};
     if (c.scale_k != 0.0f) {
         j["scale_k"] = c.scale_k;
         j["scale_error_ratio"] = c.scale_error_ratio;
@@ -100,10 +97,11 @@ json probe_figures(const stress::ProbeResult& p) {
 std::string probe_problem(const stress::ProbeResult& p, const char* what) {
     if (p.nonfinite > 0) return fmt::format("{}: {} non-finite samples", what, p.nonfinite);
     if (p.worst_ratio > 1.0)
-        return fmt::format("{}: mean ({:.6g}, {:.6g}, {:.6g}) vs expected ({:.6g}, {:.6g}, "
-                           "{:.6g}): {:.3g} x the tolerance",
-                           what, p.mean.x(), p.mean.y(), p.mean.z(), p.expected.x(),
-                           p.expected.y(), p.expected.z(), p.worst_ratio);
+        return fmt::format(
+            "{}: mean ({:.6g}, {:.6g}, {:.6g}) vs expected ({:.6g}, {:.6g}, "
+            "{:.6g}): {:.3g} x the tolerance",
+            what, p.mean.x(), p.mean.y(), p.mean.z(), p.expected.x(), p.expected.y(),
+            p.expected.z(), p.worst_ratio);
     return {};
 }
 
@@ -119,8 +117,8 @@ void hdri_cases(Runner& R, const StressBenchOptions& o, const Shader& shader,
         EnvMap env;
         bool loaded = false;
         R.run("hdri", hc.name, "load",
-              fmt::format("{} ({}, {}) written and read back by EnvMap::load", hc.description,
-                          size, stress::storage_name(hc.storage)),
+              fmt::format("{} ({}, {}) written and read back by EnvMap::load", hc.description, size,
+                          stress::storage_name(hc.storage)),
               hc.unusable, [&](json& f) {
                   ImageLoadReport report;
                   env = stress::load_hdri_case(hc, dir, &report);
@@ -218,11 +216,11 @@ void mesh_cases(Runner& R, const StressBenchOptions& o, const Shader& shader, co
             return std::string();
         });
         if (!finalized) continue;
-        const std::string tried = fmt::format("{}: skin, sun 1e6 map, {}^2", mc.description,
-                                              o.image_size);
+        const std::string tried =
+            fmt::format("{}: skin, sun 1e6 map, {}^2", mc.description, o.image_size);
         R.run("mesh", mc.name, "path_tracer", tried, mc.unusable, [&](json& f) {
-            const stress::RenderCheck c = stress::path_tracer_check(
-                asset, env, stress::front_camera(o.image_size), o.spp);
+            const stress::RenderCheck c =
+                stress::path_tracer_check(asset, env, stress::front_camera(o.image_size), o.spp);
             f = render_figures(c);
             return render_problem(c);
         });
@@ -235,8 +233,7 @@ void mesh_cases(Runner& R, const StressBenchOptions& o, const Shader& shader, co
     }
 }
 
-void camera_cases(Runner& R, const StressBenchOptions& o, const Shader& shader,
-                  const EnvMap& env) {
+void camera_cases(Runner& R, const StressBenchOptions& o, const Shader& shader, const EnvMap& env) {
     const Asset plane = stress::stress_plane();
     const Asset sphere = stress::sphere_asset();
     struct Cam {
@@ -247,8 +244,8 @@ void camera_cases(Runner& R, const StressBenchOptions& o, const Shader& shader,
     };
     const int n = o.image_size;
     const std::vector<Cam> cams = {
-        {"grazing_plane", "1 mm above a 4 m plane, rays 0 .. 0.1 degrees below the horizon",
-         &plane, stress::grazing_plane_camera(n)},
+        {"grazing_plane", "1 mm above a 4 m plane, rays 0 .. 0.1 degrees below the horizon", &plane,
+         stress::grazing_plane_camera(n)},
         {"silhouette", "a 0.5 degree strip across the sphere's silhouette", &sphere,
          stress::silhouette_camera(n)},
         {"inside", "inside the sphere: every ray hits its back side", &sphere,
@@ -313,8 +310,8 @@ void material_cases(Runner& R, const StressBenchOptions& o, const Shader& shader
                                      p.mean.x(), p.mean.y(), p.mean.z());
               });
         R.run("material", mc.name, "runtime",
-              fmt::format("{} albedo {} roughness {} ior {}: sphere {}^2 under the sun map",
-                          m.type, m.albedo.x(), m.roughness, m.ior, o.image_size),
+              fmt::format("{} albedo {} roughness {} ior {}: sphere {}^2 under the sun map", m.type,
+                          m.albedo.x(), m.roughness, m.ior, o.image_size),
               false, [&](json& f) {
                   const stress::RenderCheck c = stress::runtime_check(
                       shader, stress::mesh_asset(stress::stress_sphere(), "stress sphere", m), sun,
@@ -466,9 +463,8 @@ std::string figure_summary(const StressCaseResult& c) {
                    : std::string("-");
     };
     auto probe = [&](const json& p, const char* what) {
-        return fmt::format("{} {} vs expected {} ({:.2f} x tolerance)", what,
-                           triple(at(p, "mean")), triple(at(p, "expected")),
-                           num(p, "error_ratio"));
+        return fmt::format("{} {} vs expected {} ({:.2f} x tolerance)", what, triple(at(p, "mean")),
+                           triple(at(p, "expected")), num(p, "error_ratio"));
     };
     auto image = [&](const json& i) {
         return fmt::format("image finite {}, {} dropped samples, mean {}", flag(i, "finite"),
@@ -481,10 +477,11 @@ std::string figure_summary(const StressCaseResult& c) {
                            triple(at(f, "energy")));
     if (c.renderer == "skydome") {
         const json &ek = at(f, "energy_keeping"), &pc = at(f, "paper_clip");
-        return fmt::format("lights {} / {}; energy error {:.2g} (keeping), {:.2g} (clip, {:.3f} "
-                           "clipped)",
-                           num(ek, "lights"), num(pc, "lights"), num(ek, "energy_rel_error"),
-                           num(pc, "energy_rel_error"), num(pc, "clipped_fraction"));
+        return fmt::format(
+            "lights {} / {}; energy error {:.2g} (keeping), {:.2g} (clip, {:.3f} "
+            "clipped)",
+            num(ek, "lights"), num(pc, "lights"), num(ek, "energy_rel_error"),
+            num(pc, "energy_rel_error"), num(pc, "clipped_fraction"));
     }
     if (f.contains("lambert_probe"))
         return image(at(f, "image")) + "; " + probe(at(f, "lambert_probe"), "Lambert probe") +
@@ -498,18 +495,18 @@ std::string figure_summary(const StressCaseResult& c) {
                       : probe(p, "furnace"));
     }
     if (c.renderer == "finalize")
-        return fmt::format("triangles {} -> {} (degenerate {}, NaN/Inf {}), open edges {}, "
-                           "non-manifold {}",
-                           num(f, "triangles_in"), num(f, "triangles"),
-                           num(f, "dropped_degenerate"), num(f, "dropped_nonfinite"),
-                           num(f, "open_edges"), num(f, "non_manifold_edges"));
+        return fmt::format(
+            "triangles {} -> {} (degenerate {}, NaN/Inf {}), open edges {}, "
+            "non-manifold {}",
+            num(f, "triangles_in"), num(f, "triangles"), num(f, "dropped_degenerate"),
+            num(f, "dropped_nonfinite"), num(f, "open_edges"), num(f, "non_manifold_edges"));
     if (c.renderer == "trainer")
-        return fmt::format("lr {:g}, {} steps, {} skipped, max |w| {:.3g}, loss {:.4g}; finite: "
-                           "weights {}, checkpoint {}, export {}",
-                           num(f, "lr"), num(f, "steps"), num(f, "skipped_steps"),
-                           num(f, "max_abs_weight"), num(f, "last_loss"),
-                           flag(f, "weights_finite"), flag(f, "checkpoint_finite"),
-                           flag(f, "export_finite"));
+        return fmt::format(
+            "lr {:g}, {} steps, {} skipped, max |w| {:.3g}, loss {:.4g}; finite: "
+            "weights {}, checkpoint {}, export {}",
+            num(f, "lr"), num(f, "steps"), num(f, "skipped_steps"), num(f, "max_abs_weight"),
+            num(f, "last_loss"), flag(f, "weights_finite"), flag(f, "checkpoint_finite"),
+            flag(f, "export_finite"));
     std::string s = image(f);
     if (f.contains("scale_error_ratio"))
         s += fmt::format("; k = {:g}: scale error {:.2f} x tolerance", num(f, "scale_k"),
@@ -520,13 +517,13 @@ std::string figure_summary(const StressCaseResult& c) {
 }  // namespace
 
 std::string to_text(const StressBenchResult& r) {
-    std::string s = fmt::format("lsf bench stress: {} cases, {} finite, {} clear errors, {} FAIL "
-                                "({:.1f} s, {} threads)\n",
-                                r.cases.size(), r.finite, r.clear_errors, r.failures, r.seconds,
-                                r.threads);
+    std::string s = fmt::format(
+        "lsf bench stress: {} cases, {} finite, {} clear errors, {} FAIL "
+        "({:.1f} s, {} threads)\n",
+        r.cases.size(), r.finite, r.clear_errors, r.failures, r.seconds, r.threads);
     for (const StressCaseResult& c : r.cases) {
-        s += fmt::format("{:<8} {:<26} {:<11} {:<11} {:.2f} s  {}\n", c.group, c.name,
-                         c.renderer, outcome_name(c.outcome), c.seconds, c.tried);
+        s += fmt::format("{:<8} {:<26} {:<11} {:<11} {:.2f} s  {}\n", c.group, c.name, c.renderer,
+                         outcome_name(c.outcome), c.seconds, c.tried);
         const std::string figures = figure_summary(c);
         if (!figures.empty()) s += fmt::format("{:>10}{}\n", "", figures);
         if (!c.message.empty()) s += fmt::format("{:>10}{}\n", "", c.message);

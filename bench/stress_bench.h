@@ -30,7 +30,7 @@
 namespace lsf::bench {
 
 struct StressBenchOptions {
-    int hdri_width = 256, hdri_height = 128;     // the stressed maps
+    int hdri_width = 256, hdri_height = 128;      // the stressed maps
     int large_width = 8192, large_height = 4096;  // the large map (0: skipped)
     int image_size = 48;                          // path tracer / runtime images
     int spp = 4;                                  // path tracer images
@@ -44,7 +44,7 @@ const char* outcome_name(StressOutcome o);
 
 struct StressCaseResult {
     std::string group, name, renderer;
-    std::string tried;    // what was done
+    std::string tried;  // what was done
     StressOutcome outcome = StressOutcome::Finite;
     std::string message;  // the error message, or why it failed
     nlohmann::json figures = nlohmann::json::object();

@@ -82,8 +82,8 @@ std::vector<HdriCase> hdri_cases(int W, int H) {
     std::vector<HdriCase> cases;
     auto add = [&](std::string name, std::string description, Image image,
                    Storage storage = Storage::ExrFloat, bool unusable = false) {
-        cases.push_back({std::move(name), std::move(description), std::move(image), storage,
-                         unusable});
+        cases.push_back(
+            {std::move(name), std::move(description), std::move(image), storage, unusable});
     };
     // Every channel spans 1e-8 .. 1e8 across the map, in different directions.
     const Image range = image_from(W, H, [](int, int, float u, float v) {
@@ -99,23 +99,27 @@ std::vector<HdriCase> hdri_cases(int W, int H) {
     add("sun_1e6_hdr", "the 1e6 sun as Radiance RGBE (.hdr)", sun_sky_image(W, H, 1e6f),
         Storage::Hdr);
     add("black", "all pixels 0", constant_image(W, H, Vec3f::Zero()));
-    Image bad = image_from(W, H, [](int, int, float u, float v) {
-        return sky(equirect_to_direction(u, v));
-    });
+    Image bad = image_from(
+        W, H, [](int, int, float u, float v) { return sky(equirect_to_direction(u, v)); });
     for (int64_t p = 0; p < bad.pixel_count(); ++p) {
         float* px = bad.pixels.data() + p * 3;
-        if (p % 37 == 5) px[p % 3] = kNaN;
-        else if (p % 41 == 7) px[p % 3] = kInf;
-        else if (p % 43 == 11) px[p % 3] = -kInf;
-        else if (p % 47 == 13) px[p % 3] = -0.5f;
-        else if (p % 53 == 17) px[0] = px[1] = px[2] = -1.0f;
+        if (p % 37 == 5)
+            px[p % 3] = kNaN;
+        else if (p % 41 == 7)
+            px[p % 3] = kInf;
+        else if (p % 43 == 11)
+            px[p % 3] = -kInf;
+        else if (p % 47 == 13)
+            px[p % 3] = -0.5f;
+        else if (p % 53 == 17)
+            px[0] = px[1] = px[2] = -1.0f;
     }
     add("bad_pixels", "sky with NaN, +Inf, -Inf and negative pixels (float EXR)", std::move(bad));
-    Image huge = image_from(W, H, [](int, int, float u, float v) {
-        return sky(equirect_to_direction(u, v));
-    });
+    Image huge = image_from(
+        W, H, [](int, int, float u, float v) { return sky(equirect_to_direction(u, v)); });
     for (int64_t p = 0; p < huge.pixel_count(); p += 10)
-        for (int k = 0; k < 3; ++k) huge.pixels[size_t(p * 3 + k)] = std::numeric_limits<float>::max();
+        for (int k = 0; k < 3; ++k)
+            huge.pixels[size_t(p * 3 + k)] = std::numeric_limits<float>::max();
     add("float_max", "sky with every 10th pixel at the largest float, 3.4e38", std::move(huge));
     Image one = constant_image(W, H, Vec3f::Zero());
     one.set_rgb(W / 3, H / 3, Vec3f::Constant(1e8f));
@@ -123,9 +127,8 @@ std::vector<HdriCase> hdri_cases(int W, int H) {
     add("dim_1e-8", "constant 1e-8", constant_image(W, H, Vec3f::Constant(1e-8f)));
     add("bright_1e8", "constant 1e8", constant_image(W, H, Vec3f::Constant(1e8f)));
     add("one_pixel", "a 1 x 1 map", constant_image(1, 1, Vec3f(1.0f, 0.5f, 0.25f)));
-    add("column_1x16", "a 1 x 16 map (one pixel per row)", image_from(1, 16, [](int, int, float, float v) {
-            return Vec3f(1.0f - v, v, 0.5f);
-        }));
+    add("column_1x16", "a 1 x 16 map (one pixel per row)",
+        image_from(1, 16, [](int, int, float, float v) { return Vec3f(1.0f - v, v, 0.5f); }));
     add("all_nan", "every pixel NaN: nothing usable", constant_image(W, H, Vec3f::Constant(kNaN)),
         Storage::ExrFloat, true);
     add("all_inf", "every pixel +Inf in a float EXR: nothing usable",
@@ -167,12 +170,12 @@ LightSetCheck check_light_set(const EnvMap& env, const LightSet& lights) {
     for (size_t k = 0; k < lights.size(); ++k) {
         const Vec3f& d = lights.directions[k];
         if (!d.allFinite() || std::abs(d.norm() - 1.0f) > kUnitTol)
-            bad(fmt::format("light {} direction ({}, {}, {}) is not a unit vector", k, d.x(),
-                            d.y(), d.z()));
+            bad(fmt::format("light {} direction ({}, {}, {}) is not a unit vector", k, d.x(), d.y(),
+                            d.z()));
         const Vec3f& e = lights.L_Omega[k];
         if (!e.allFinite() || e.minCoeff() < 0.0f)
-            bad(fmt::format("light {} L_Omega ({}, {}, {}) is not finite and >= 0", k, e.x(),
-                            e.y(), e.z()));
+            bad(fmt::format("light {} L_Omega ({}, {}, {}) is not finite and >= 0", k, e.x(), e.y(),
+                            e.z()));
         if (!(lights.solid_angle[k] > 0.0f) || !std::isfinite(lights.solid_angle[k]))
             bad(fmt::format("light {} solid angle {}", k, lights.solid_angle[k]));
     }
@@ -280,8 +283,8 @@ void measure(const Image& image, RenderCheck& c) {
 
 }  // namespace
 
-RenderCheck path_tracer_check(const Asset& asset, const EnvMap& env, const Camera& camera,
-                              int spp, uint64_t seed) {
+RenderCheck path_tracer_check(const Asset& asset, const EnvMap& env, const Camera& camera, int spp,
+                              uint64_t seed) {
     data::RenderSettings settings;
     settings.spp = spp;
     settings.seed = seed;
@@ -330,8 +333,8 @@ RenderCheck runtime_check(const Shader& shader, const PreparedAsset& pa, const E
         const double x = a.image.pixels[i], y = double(b.image.pixels[i]) / k;
         const double allowed = kScaleRelTol * (std::abs(x) + kScaleFloor * amax);
         const double dev = std::abs(y - x);
-        c.scale_error_ratio = std::max(c.scale_error_ratio,
-                                       allowed > 0.0 ? dev / allowed : (dev > 0.0 ? 1e30 : 0.0));
+        c.scale_error_ratio =
+            std::max(c.scale_error_ratio, allowed > 0.0 ? dev / allowed : (dev > 0.0 ? 1e30 : 0.0));
     }
     if (!std::isfinite(c.scale_error_ratio)) c.scale_error_ratio = 1e30;
     return c;
@@ -402,15 +405,18 @@ std::vector<MeshCase> mesh_cases() {
         m.normals[0] = Vec3f(kInf, 0.0f, 0.0f);
         m.uvs[1] = Vec2f(kNaN, 0.5f);
         m.tangents[2] = Vec4f(kNaN, kNaN, 0.0f, 1.0f);
-        cases.push_back({"nonfinite_attributes", "sphere with an Inf normal, NaN UV, NaN tangent", m});
+        cases.push_back(
+            {"nonfinite_attributes", "sphere with an Inf normal, NaN UV, NaN tangent", m});
     }
     {
         Mesh m = stress_sphere();
         std::erase_if(m.triangles, [&](const Vec3i& t) {
             return m.positions[size_t(t[0])].y() + m.positions[size_t(t[1])].y() +
-                       m.positions[size_t(t[2])].y() < 0.0f;
+                       m.positions[size_t(t[2])].y() <
+                   0.0f;
         });
-        cases.push_back({"open_hemisphere", "the upper half of the sphere: open (a hole below)", m});
+        cases.push_back(
+            {"open_hemisphere", "the upper half of the sphere: open (a hole below)", m});
     }
     {
         Mesh m = stress_sphere();
@@ -429,13 +435,15 @@ std::vector<MeshCase> mesh_cases() {
         Mesh m;
         m.positions = {{-0.1f, -0.1f, 0.0f}, {0.1f, -0.1f, 0.0f}, {0.0f, 0.1f, 0.0f}};
         m.triangles = {{0, 1, 2}};
-        cases.push_back({"single_triangle", "one triangle facing +Z (no normals, UVs, tangents)", m});
+        cases.push_back(
+            {"single_triangle", "one triangle facing +Z (no normals, UVs, tangents)", m});
     }
     {
         Mesh m;
         m.positions = {{0, 0, 0}, {0.1f, 0, 0}, {0.2f, 0, 0}, {0.2f, 0, 0}};
         m.triangles = {{0, 1, 2}, {1, 2, 3}, {0, 0, 1}};
-        cases.push_back({"all_degenerate", "every triangle has zero area: nothing usable", m, true});
+        cases.push_back(
+            {"all_degenerate", "every triangle has zero area: nothing usable", m, true});
     }
     return cases;
 }
@@ -550,7 +558,8 @@ TrainingCheck huge_lr_training(const data::Dataset& dataset, int steps,
         c.last_loss = trainer.metrics().back().loss;
     }
     ad::TensorTable weights;
-    for (const ad::Parameter& p : trainer.model().parameters()) weights.emplace_back(p.name, p.value);
+    for (const ad::Parameter& p : trainer.model().parameters())
+        weights.emplace_back(p.name, p.value);
     c.weights_finite = tensors_finite(weights, "model", c, &c.max_abs_weight);
 
     const train::TrainCheckpoint ckpt = train::load_latest_checkpoint(run_dir);

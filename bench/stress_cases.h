@@ -77,8 +77,8 @@ EnvMap load_hdri_case(const HdriCase& c, const std::filesystem::path& dir,
                       ImageLoadReport* report = nullptr);
 
 struct LightSetCheck {
-    bool finite = true;        // directions unit, L Omega finite >= 0, solid angles > 0, SH finite
-    std::string problem;       // the first violation, for messages
+    bool finite = true;   // directions unit, L Omega finite >= 0, solid angles > 0, SH finite
+    std::string problem;  // the first violation, for messages
     Vec3d map_energy = Vec3d::Zero();  // EnvMap::energy()
     Vec3d light_energy = Vec3d::Zero();
     Vec3d residual_energy = Vec3d::Zero();
@@ -135,8 +135,8 @@ struct RenderCheck {
     float scale_k = 0.0f;
     bool ok() const { return finite && nonfinite_samples == 0 && scale_error_ratio <= 1.0; }
 };
-RenderCheck path_tracer_check(const Asset& asset, const EnvMap& env, const Camera& camera,
-                              int spp, uint64_t seed = 1);
+RenderCheck path_tracer_check(const Asset& asset, const EnvMap& env, const Camera& camera, int spp,
+                              uint64_t seed = 1);
 // With `scale_check`, also renders env x k (k = 1e4, or 1e-4 when that would exceed
 // kMaxImageValue) and measures the equivariance.
 RenderCheck runtime_check(const Shader& shader, const PreparedAsset& asset, const EnvMap& env,
@@ -195,7 +195,7 @@ bool furnace_ok(const ProbeResult& p, FurnaceExpectation e);
 // exported .lsfw must be finite. Files go to run_dir (checkpoint) and run_dir/model.lsfw.
 struct TrainingCheck {
     bool weights_finite = true, checkpoint_finite = true, export_finite = true;
-    std::string problem;  // the first non-finite tensor
+    std::string problem;                   // the first non-finite tensor
     int64_t steps = 0, skipped_steps = 0;  // skipped by the optimizer's non-finite guard
     double lr = 0.0;
     double max_abs_weight = 0.0;

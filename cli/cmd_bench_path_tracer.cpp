@@ -43,11 +43,13 @@ lsf::cli::Registrar reg(
                        "Samples per pixel of the convergence reference (default 4096)")
             ->check(CLI::Range(4, 1 << 20));
         app.add_option("--seed", opts->bench.seed, "Seed");
-        app.add_flag("--glossy-boundary,--glossy-exit",
-                     [opts](int64_t) { opts->bench.diffuse_boundary = false; },
-                     "Subsurface: walks enter and leave through the rough dielectric");
-        app.add_flag("--channel-split", opts->bench.channel_split,
-                     "Subsurface: one path per channel per sample instead of one spectral-MIS path");
+        app.add_flag(
+            "--glossy-boundary,--glossy-exit",
+            [opts](int64_t) { opts->bench.diffuse_boundary = false; },
+            "Subsurface: walks enter and leave through the rough dielectric");
+        app.add_flag(
+            "--channel-split", opts->bench.channel_split,
+            "Subsurface: one path per channel per sample instead of one spectral-MIS path");
         app.add_flag("--json", opts->json, "Print one JSON object on stdout");
         return [opts]() { return run(*opts); };
     });

@@ -36,33 +36,35 @@ int run(const Options& o) {
     const Image test = load_image(o.test);
     const Image reference = load_image(o.reference);
     if (test.width != reference.width || test.height != reference.height)
-        fail(o.test, "size {} x {}: expected the reference's {} x {} ({})", test.width,
-             test.height, reference.width, reference.height, o.reference);
+        fail(o.test, "size {} x {}: expected the reference's {} x {} ({})", test.width, test.height,
+             reference.width, reference.height, o.reference);
     Image mask;
     if (!o.mask.empty()) {
         mask = load_mask(o.mask);
         if (mask.width != reference.width || mask.height != reference.height)
-            fail(o.mask, "size {} x {}: expected the reference's {} x {}", mask.width,
-                 mask.height, reference.width, reference.height);
+            fail(o.mask, "size {} x {}: expected the reference's {} x {}", mask.width, mask.height,
+                 reference.width, reference.height);
     }
     const ImageMetrics m = compare_images(test, reference, mask.empty() ? nullptr : &mask);
     if (o.json) {
-        nlohmann::json j = {{"test", o.test},           {"reference", o.reference},
-                            {"mask", o.mask},           {"psnr", m.psnr},
-                            {"ssim", m.ssim},           {"rel_mse", m.rel_mse},
-                            {"pixels", m.pixels},       {"nonfinite_pixels", m.nonfinite_pixels},
+        nlohmann::json j = {{"test", o.test},        {"reference", o.reference},
+                            {"mask", o.mask},        {"psnr", m.psnr},
+                            {"ssim", m.ssim},        {"rel_mse", m.rel_mse},
+                            {"pixels", m.pixels},    {"nonfinite_pixels", m.nonfinite_pixels},
                             {"exposure", m.exposure}};
         std::cout << j.dump() << "\n";
     } else {
         std::cout << fmt::format("PSNR {:.2f} dB  SSIM {:.4f}  relMSE {:.4g}  ({} pixels{})\n",
                                  m.psnr, m.ssim, m.rel_mse, m.pixels,
-                                 m.nonfinite_pixels ? fmt::format(", {} non-finite", m.nonfinite_pixels)
-                                                    : std::string());
+                                 m.nonfinite_pixels
+                                     ? fmt::format(", {} non-finite", m.nonfinite_pixels)
+                                     : std::string());
     }
     return 0;
 }
 
-Registrar reg("compare", "Image metrics (masked, tone-mapped PSNR / SSIM, relative MSE) of two images",
+Registrar reg("compare",
+              "Image metrics (masked, tone-mapped PSNR / SSIM, relative MSE) of two images",
               [](CLI::App& app) {
                   auto o = std::make_shared<Options>();
                   app.add_option("--test", o->test, "Image under test (EXR, HDR, PNG, ...)")

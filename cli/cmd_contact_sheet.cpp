@@ -53,8 +53,7 @@ int run(const Options& o) {
     for (size_t r = 0; r < rows.size(); ++r) {
         const data::DatasetImage& im = *rows[r];
         const Image ref = load_image(d.resolve(im.path));
-        const Image pred =
-            load_image(fs::path(o.renders) / (im.path.stem().string() + ".exr"));
+        const Image pred = load_image(fs::path(o.renders) / (im.path.stem().string() + ".exr"));
         if (ref.width != W || ref.height != H || pred.width != W || pred.height != H)
             fail(o.renders, "{}: size {} x {} (reference {} x {}): expected {} x {} for every row",
                  im.path.stem().string(), pred.width, pred.height, ref.width, ref.height, W, H);
@@ -79,13 +78,15 @@ int run(const Options& o) {
                 if (!mask[size_t(y) * W + x]) continue;
                 // |error| of the tone-mapped pixel, 0 .. 0.25 mapped blue -> green -> red.
                 const float e = std::min(1.0f, (p - t).cwiseAbs().maxCoeff() / 0.25f);
-                const Vec3f c = e < 0.5f ? Vec3f(0, 2 * e, 1 - 2 * e) : Vec3f(2 * e - 1, 2 - 2 * e, 0);
+                const Vec3f c =
+                    e < 0.5f ? Vec3f(0, 2 * e, 1 - 2 * e) : Vec3f(2 * e - 1, 2 - 2 * e, 0);
                 sheet.set_rgb(2 * W + x, y0 + y, lin(c));
             }
         spdlog::info("{}: PSNR {:.2f} dB, SSIM {:.4f}", im.path.stem().string(), m.psnr, m.ssim);
     }
     write_png(o.out, sheet);
-    spdlog::info("contact sheet ({} rows: prediction | reference | error) -> {}", rows.size(), o.out);
+    spdlog::info("contact sheet ({} rows: prediction | reference | error) -> {}", rows.size(),
+                 o.out);
     return 0;
 }
 
@@ -93,12 +94,15 @@ Registrar reg("contact-sheet",
               "Prediction | reference | error rows for a dataset split, as one PNG",
               [](CLI::App& app) {
                   auto o = std::make_shared<Options>();
-                  app.add_option("--data", o->data, "Dataset folder")->required()->check(CLI::ExistingDirectory);
+                  app.add_option("--data", o->data, "Dataset folder")
+                      ->required()
+                      ->check(CLI::ExistingDirectory);
                   app.add_option("--renders", o->renders,
                                  "Folder of predictions named <asset>_<hdri>_<view>.exr")
                       ->required()
                       ->check(CLI::ExistingDirectory);
-                  app.add_option("--split", o->split, "Split or prefix (test_hdri, test, val, ...)");
+                  app.add_option("--split", o->split,
+                                 "Split or prefix (test_hdri, test, val, ...)");
                   app.add_option("--max-rows", o->max_rows, "At most this many rows")
                       ->check(CLI::PositiveNumber);
                   app.add_option("--out", o->out, "Output PNG")->required();

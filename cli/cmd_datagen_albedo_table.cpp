@@ -37,12 +37,15 @@ int run(const Opts& o) {
     double max_change = 0.0;
     for (size_t i = 0; i < G.size(); ++i)
         max_change = std::max(max_change, std::abs(G[i] - built[i]));
-    spdlog::info("{}: {} values in {:.1f} s; largest change from the built-in table {:.2e}",
-                 o.out, G.size(), seconds, max_change);
+    spdlog::info("{}: {} values in {:.1f} s; largest change from the built-in table {:.2e}", o.out,
+                 G.size(), seconds, max_change);
     if (o.json) {
-        nlohmann::json j = {{"out", o.out},           {"walks", o.walks},
-                            {"seed", o.seed},         {"seconds", seconds},
-                            {"alpha", alpha},         {"excursion_albedo", G},
+        nlohmann::json j = {{"out", o.out},
+                            {"walks", o.walks},
+                            {"seed", o.seed},
+                            {"seconds", seconds},
+                            {"alpha", alpha},
+                            {"excursion_albedo", G},
                             {"max_change_from_built_in", max_change}};
         fmt::print("{}\n", j.dump());
     }

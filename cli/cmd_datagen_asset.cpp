@@ -38,7 +38,8 @@ int run(const Opts& o) {
     namespace fs = std::filesystem;
     const fs::path out(o.out);
     std::string ext = out.extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+    std::transform(ext.begin(), ext.end(), ext.begin(),
+                   [](unsigned char c) { return char(std::tolower(c)); });
     if (ext != ".glb" && ext != ".gltf")
         lsf::fail(o.out, "--out: expected a .glb or .gltf file name");
     const auto t0 = std::chrono::steady_clock::now();
@@ -73,10 +74,11 @@ int run(const Opts& o) {
     lsf::write_gltf(out, asset);
 
     const Eigen::AlignedBox3f box = asset.bounds();
-    spdlog::info("{}: {} seed {}: {} vertices, {} triangles, {} UV charts, {}^2 maps, "
-                 "{:.3f} m tall, generated in {:.2f}s",
-                 o.out, o.kind, o.seed, asset.mesh.vertex_count(), asset.mesh.triangle_count(),
-                 stats.charts, o.texture_size, box.sizes().y(), seconds);
+    spdlog::info(
+        "{}: {} seed {}: {} vertices, {} triangles, {} UV charts, {}^2 maps, "
+        "{:.3f} m tall, generated in {:.2f}s",
+        o.out, o.kind, o.seed, asset.mesh.vertex_count(), asset.mesh.triangle_count(), stats.charts,
+        o.texture_size, box.sizes().y(), seconds);
     if (o.json) {
         const lsf::Material& m = asset.material;
         nlohmann::json j = {{"out", o.out},
@@ -90,8 +92,11 @@ int run(const Opts& o) {
                             {"texture_size", o.texture_size},
                             {"bounds_min", vec(box.min())},
                             {"bounds_max", vec(box.max())},
-                            {"material", {{"type", m.type}, {"roughness", m.roughness},
-                                          {"ior", m.ior}, {"mfp_mm", vec(m.mfp_mm)}}},
+                            {"material",
+                             {{"type", m.type},
+                              {"roughness", m.roughness},
+                              {"ior", m.ior},
+                              {"mfp_mm", vec(m.mfp_mm)}}},
                             {"seconds", seconds},
                             {"seconds_mesh", stats.seconds_mesh},
                             {"seconds_atlas", stats.seconds_atlas},

@@ -42,10 +42,12 @@ Registrar reg("datagen dataset", "Generate a synthetic dataset (assets, HDRIs, p
                   app.add_option("--seed", o->seed, "Dataset seed");
                   app.add_option("--train-spp", o->train_spp, "Override the preset's training spp");
                   app.add_option("--test-spp", o->test_spp, "Override the preset's test spp");
-                  app.add_option("--train-hdris", o->train_hdris,
-                                 "Override the preset's training HDRIs (cycled sky / studio / random)")
+                  app.add_option(
+                         "--train-hdris", o->train_hdris,
+                         "Override the preset's training HDRIs (cycled sky / studio / random)")
                       ->check(CLI::PositiveNumber);
-                  app.add_option("--test-hdris", o->test_hdris, "Override the preset's held-out HDRIs")
+                  app.add_option("--test-hdris", o->test_hdris,
+                                 "Override the preset's held-out HDRIs")
                       ->check(CLI::PositiveNumber);
                   app.add_option("--size", o->size, "Override the image size (square, pixels)")
                       ->check(CLI::Range(8, 4096));

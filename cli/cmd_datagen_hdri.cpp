@@ -30,7 +30,8 @@ int run(const Opts& o) {
     namespace fs = std::filesystem;
     const fs::path out(o.out);
     std::string ext = out.extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+    std::transform(ext.begin(), ext.end(), ext.begin(),
+                   [](unsigned char c) { return char(std::tolower(c)); });
     if (ext != ".exr") lsf::fail(o.out, "--out: expected an .exr file name (float EXR)");
     lsf::data::HdriOptions h;
     h.kind = lsf::data::parse_hdri_kind(o.kind);

@@ -40,8 +40,11 @@ struct Acc {
     }
     nlohmann::json mean() const {
         const double n = std::max(count, 1);
-        return {{"images", count}, {"psnr", psnr / n}, {"ssim", ssim / n},
-                {"rel_mse", rel_mse / n}, {"ms_per_frame", ms / n}};
+        return {{"images", count},
+                {"psnr", psnr / n},
+                {"ssim", ssim / n},
+                {"rel_mse", rel_mse / n},
+                {"ms_per_frame", ms / n}};
     }
 };
 
@@ -51,8 +54,10 @@ int run(const Opts& o) {
     const lsf::data::Dataset d = lsf::data::load_dataset(o.data);
     const auto images = d.images_in(o.split);
     if (images.empty())
-        lsf::fail(o.data, "no images in split \"{}\" (splits: train, val, test_hdri, test_view, "
-                          "test_asset; a prefix such as \"test\" takes several)", o.split);
+        lsf::fail(o.data,
+                  "no images in split \"{}\" (splits: train, val, test_hdri, test_view, "
+                  "test_asset; a prefix such as \"test\" takes several)",
+                  o.split);
 
     std::map<std::string, lsf::PreparedAsset> assets;
     std::map<std::string, lsf::PreparedEnvironment> envs;
@@ -102,8 +107,7 @@ int run(const Opts& o) {
         frame_ms.push_back(r.stats.total_ms);
         if (!o.json)
             fmt::print("{:<12} {:<10} {:<10} {:<8}  PSNR {:6.2f} dB  SSIM {:.4f}  {:7.1f} ms\n",
-                       im->split, im->asset, im->hdri, im->view, m.psnr, m.ssim,
-                       r.stats.total_ms);
+                       im->split, im->asset, im->hdri, im->view, m.psnr, m.ssim, r.stats.total_ms);
     }
     std::sort(frame_ms.begin(), frame_ms.end());
     nlohmann::json splits = nlohmann::json::object();
@@ -126,10 +130,11 @@ int run(const Opts& o) {
                        acc.count, j["psnr"].get<double>(), j["ssim"].get<double>(),
                        j["ms_per_frame"].get<double>());
         }
-        fmt::print("mean         {} images  PSNR {:6.2f} dB  SSIM {:.4f}  {:7.1f} ms/frame "
-                   "(prepare {:.0f} ms total)\n",
-                   all.count, mean["psnr"].get<double>(), mean["ssim"].get<double>(),
-                   mean["ms_per_frame"].get<double>(), prepare_ms);
+        fmt::print(
+            "mean         {} images  PSNR {:6.2f} dB  SSIM {:.4f}  {:7.1f} ms/frame "
+            "(prepare {:.0f} ms total)\n",
+            all.count, mean["psnr"].get<double>(), mean["ssim"].get<double>(),
+            mean["ms_per_frame"].get<double>(), prepare_ms);
     }
     return 0;
 }

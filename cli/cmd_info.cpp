@@ -122,8 +122,8 @@ void print_human(const json& j) {
         return;
     }
     if (j["kind"] == "hdri") {
-        std::cout << j["path"].get<std::string>() << ": HDRI " << j["width"] << " x "
-                  << j["height"] << " (" << j["format"].get<std::string>() << ", "
+        std::cout << j["path"].get<std::string>() << ": HDRI " << j["width"] << " x " << j["height"]
+                  << " (" << j["format"].get<std::string>() << ", "
                   << j["pixel_type"].get<std::string>() << ")\n";
         if (!j["aspect_ok"].get<bool>())
             std::cout << "  warning: not 2:1 (equirectangular maps are 2:1)\n";
@@ -135,10 +135,10 @@ void print_human(const json& j) {
         const json& s = j["skydome"];
         std::cout << "  SkyDome: " << s["candidates"] << " candidates, " << s["kept_lights"]
                   << " kept lights\n";
-        std::cout << fmt::format("    energy in lights {:.4f}, clipped {:.4f}, residual SH {:.4f}\n",
-                                 s["kept_energy_fraction"].get<double>(),
-                                 s["clipped_energy_fraction"].get<double>(),
-                                 s["residual_energy_fraction"].get<double>());
+        std::cout << fmt::format(
+            "    energy in lights {:.4f}, clipped {:.4f}, residual SH {:.4f}\n",
+            s["kept_energy_fraction"].get<double>(), s["clipped_energy_fraction"].get<double>(),
+            s["residual_energy_fraction"].get<double>());
         return;
     }
     if (j["kind"] == "weights") {
@@ -148,8 +148,8 @@ void print_human(const json& j) {
         std::cout << "  " << j["parameters"] << " parameters in " << j["tensors"].size()
                   << " tensors\n";
         for (const json& n : j["networks"])
-            std::cout << "  " << n["name"].get<std::string>() << ": " << n["widths"].dump()
-                      << " " << n["activation"].get<std::string>() << " -> "
+            std::cout << "  " << n["name"].get<std::string>() << ": " << n["widths"].dump() << " "
+                      << n["activation"].get<std::string>() << " -> "
                       << n["output_activation"].get<std::string>() << "\n";
         std::cout << "  model config version " << j["model"].value("version", 0) << ", terms "
                   << j["model"]["terms"].dump() << "\n";
@@ -180,32 +180,42 @@ int run(const InfoOptions& o) {
     if (!fs::exists(p)) fail(o.path, "file not found");
     const std::string ext = lower_ext(p);
     json j;
-    if (fs::is_directory(p)) j = data::describe_dataset(data::load_dataset(p));
-    else if (is_image_ext(ext)) j = describe_hdri(o);
-    else if (is_asset_ext(ext)) j = describe_asset(o);
+    if (fs::is_directory(p))
+        j = data::describe_dataset(data::load_dataset(p));
+    else if (is_image_ext(ext))
+        j = describe_hdri(o);
+    else if (is_asset_ext(ext))
+        j = describe_asset(o);
     else if (ext == ".lsfw") {
         j = describe_weights_file(read_weights_file(p));
         j["path"] = o.path;
     } else
-        fail(o.path, "unknown file type '{}' (expected an HDRI .exr/.hdr/.png/.jpg, an asset "
-                     ".gltf/.glb/.obj/.off or a weights file .lsfw)", ext);
-    if (o.json) std::cout << j.dump(2) << "\n";
-    else print_human(j);
+        fail(o.path,
+             "unknown file type '{}' (expected an HDRI .exr/.hdr/.png/.jpg, an asset "
+             ".gltf/.glb/.obj/.off or a weights file .lsfw)",
+             ext);
+    if (o.json)
+        std::cout << j.dump(2) << "\n";
+    else
+        print_human(j);
     return 0;
 }
 
-Registrar reg("info", "Describe an HDRI, an asset, a weights file or a dataset folder", [](CLI::App& app) {
-    auto o = std::make_shared<InfoOptions>();
-    app.add_option("path", o->path,
-                   "HDRI (.exr, .hdr, ...), asset (.gltf, .glb, .obj, .off), weights file (.lsfw) or "
-                   "dataset folder")
-        ->required();
-    app.add_flag("--json", o->json, "Print one JSON object on stdout");
-    app.add_flag("--strict", o->strict, "Reject HDRIs with NaN, Inf, negative or overflowing pixels");
-    app.add_option("--candidates", o->candidates, "SkyDome candidate directions")
-        ->check(CLI::Range(1, 100000));
-    return [o]() { return run(*o); };
-});
+Registrar reg(
+    "info", "Describe an HDRI, an asset, a weights file or a dataset folder", [](CLI::App& app) {
+        auto o = std::make_shared<InfoOptions>();
+        app.add_option(
+               "path", o->path,
+               "HDRI (.exr, .hdr, ...), asset (.gltf, .glb, .obj, .off), weights file (.lsfw) or "
+               "dataset folder")
+            ->required();
+        app.add_flag("--json", o->json, "Print one JSON object on stdout");
+        app.add_flag("--strict", o->strict,
+                     "Reject HDRIs with NaN, Inf, negative or overflowing pixels");
+        app.add_option("--candidates", o->candidates, "SkyDome candidate directions")
+            ->check(CLI::Range(1, 100000));
+        return [o]() { return run(*o); };
+    });
 
 }  // namespace
 }  // namespace lsf::cli

@@ -53,8 +53,8 @@ int run(const Opts& o) {
         lsf::fail("--out", "expected a path ending in .exr or .png, got '{}'", o.out);
     const bool have_scene = !o.scene.empty();
     const bool have_parts = !o.asset.empty() || !o.hdri.empty() || !o.camera.empty();
-    if (have_scene == have_parts || (have_parts && (o.asset.empty() || o.hdri.empty() ||
-                                                    o.camera.empty())))
+    if (have_scene == have_parts ||
+        (have_parts && (o.asset.empty() || o.hdri.empty() || o.camera.empty())))
         lsf::fail("lsf render", "give either --scene, or all of --asset, --hdri and --camera");
 
     auto t0 = std::chrono::steady_clock::now();
@@ -79,7 +79,8 @@ int run(const Opts& o) {
     }
 
     t0 = std::chrono::steady_clock::now();
-    const lsf::PreparedAsset pa = shader.prepare(std::make_shared<const lsf::Asset>(std::move(asset)));
+    const lsf::PreparedAsset pa =
+        shader.prepare(std::make_shared<const lsf::Asset>(std::move(asset)));
     const double prep_asset_ms = ms_since(t0);
     t0 = std::chrono::steady_clock::now();
     const lsf::PreparedEnvironment pe = shader.prepare(env);
@@ -116,7 +117,8 @@ int run(const Opts& o) {
         }
         lsf::Image rgb = lsf::Image::rgb(r.image.width, r.image.height);
         for (int64_t p = 0; p < r.image.pixel_count(); ++p)
-            for (int c = 0; c < 3; ++c) rgb.pixels[size_t(p * 3 + c)] = r.image.pixels[size_t(p * 4 + c)];
+            for (int c = 0; c < 3; ++c)
+                rgb.pixels[size_t(p * 3 + c)] = r.image.pixels[size_t(p * 4 + c)];
         lsf::write_png(out, rgb, float(exposure_stops));
     }
 
@@ -155,15 +157,17 @@ lsf::cli::Registrar reg(
             ->check(CLI::ExistingFile);
         app.add_option("--scene", o->scene, "Scene file (JSON, DESIGN.md section 3)")
             ->check(CLI::ExistingFile);
-        app.add_option("--asset", o->asset, "Asset (.glb/.gltf/.obj/.off), with --hdri and --camera")
+        app.add_option("--asset", o->asset,
+                       "Asset (.glb/.gltf/.obj/.off), with --hdri and --camera")
             ->check(CLI::ExistingFile);
         app.add_option("--hdri", o->hdri, "Equirectangular HDRI (.exr/.hdr)")
             ->check(CLI::ExistingFile);
         app.add_option("--hdri-rotation", o->hdri_rotation, "HDRI rotation about +Y, degrees");
         app.add_option("--hdri-scale", o->hdri_scale, "HDRI radiance scale")
             ->check(CLI::NonNegativeNumber);
-        app.add_option("--camera", o->camera, "Camera JSON (position, look_at, up, fov_y_deg, "
-                                              "width, height)")
+        app.add_option("--camera", o->camera,
+                       "Camera JSON (position, look_at, up, fov_y_deg, "
+                       "width, height)")
             ->check(CLI::ExistingFile);
         app.add_option("--out", o->out, "Output .exr (linear RGBA) or .png (exposed, sRGB)")
             ->required();

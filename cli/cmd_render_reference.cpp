@@ -146,8 +146,9 @@ lsf::cli::Registrar reg(
                      "Subsurface: walks enter and leave through the rough dielectric instead of "
                      "the diffuse boundary (a diagnostic: the albedo inversion assumes the "
                      "diffuse one)");
-        app.add_flag("--channel-split", o->channel_split,
-                     "Subsurface: one path per channel per sample instead of one spectral-MIS path");
+        app.add_flag(
+            "--channel-split", o->channel_split,
+            "Subsurface: one path per channel per sample instead of one spectral-MIS path");
         app.add_flag("--no-interreflection", o->no_interreflection,
                      "End paths whose ray leaving the surface hits the asset again (no light "
                      "bounced between surfaces; a diagnostic)");

@@ -36,7 +36,8 @@ Registrar reg("train", "Train the neural shader on a dataset", [](CLI::App& app)
     app.add_option("--data", o->data, "Dataset folder (lsf datagen dataset)")->required();
     app.add_option("--out", o->out, "Run folder (checkpoints, metrics, previews)")->required();
     app.add_option("--config", o->config, "TrainConfig JSON (missing fields keep defaults)");
-    app.add_option("--steps", o->steps, "Total steps (overrides the config; extends a resumed run)");
+    app.add_option("--steps", o->steps,
+                   "Total steps (overrides the config; extends a resumed run)");
     app.add_flag("--resume", o->resume, "Continue from the run's checkpoint");
     return [o]() { return run(*o); };
 });

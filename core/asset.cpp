@@ -251,8 +251,10 @@ void finalize_mesh(Mesh& mesh, AssetReport& report, const std::string& where) {
                 if (!mesh.normals.empty()) {
                     const Vec3f ng = (mesh.positions[t[1]] - mesh.positions[t[0]])
                                          .cross(mesh.positions[t[2]] - mesh.positions[t[0]]);
-                    along += ng.dot(mesh.normals[t[0]] + mesh.normals[t[1]] + mesh.normals[t[2]]) > 0
-                                 ? 1 : -1;
+                    along +=
+                        ng.dot(mesh.normals[t[0]] + mesh.normals[t[1]] + mesh.normals[t[2]]) > 0
+                            ? 1
+                            : -1;
                 }
                 std::swap(t[1], t[2]);
             }

@@ -130,14 +130,10 @@ bool keep_image_bytes(tinygltf::Image* image, const int, std::string*, std::stri
 
 json to_json(const tinygltf::Value& v) {
     switch (v.Type()) {
-        case tinygltf::BOOL_TYPE:
-            return v.Get<bool>();
-        case tinygltf::INT_TYPE:
-            return v.Get<int>();
-        case tinygltf::REAL_TYPE:
-            return v.Get<double>();
-        case tinygltf::STRING_TYPE:
-            return v.Get<std::string>();
+        case tinygltf::BOOL_TYPE: return v.Get<bool>();
+        case tinygltf::INT_TYPE: return v.Get<int>();
+        case tinygltf::REAL_TYPE: return v.Get<double>();
+        case tinygltf::STRING_TYPE: return v.Get<std::string>();
         case tinygltf::ARRAY_TYPE: {
             json a = json::array();
             for (size_t i = 0; i < v.ArrayLen(); ++i) a.push_back(to_json(v.Get(int(i))));
@@ -148,8 +144,7 @@ json to_json(const tinygltf::Value& v) {
             for (const std::string& k : v.Keys()) o[k] = to_json(v.Get(k));
             return o;
         }
-        default:
-            return nullptr;
+        default: return nullptr;
     }
 }
 
@@ -221,22 +216,19 @@ float read_component(const uint8_t* p, int type, bool normalized) {
             std::memcpy(&f, p, 4);
             return f;
         }
-        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
-            return *p / 255.0f;
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return *p / 255.0f;
         case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: {
             uint16_t s;
             std::memcpy(&s, p, 2);
             return s / 65535.0f;
         }
-        case TINYGLTF_COMPONENT_TYPE_BYTE:
-            return std::max(int8_t(*p) / 127.0f, -1.0f);
+        case TINYGLTF_COMPONENT_TYPE_BYTE: return std::max(int8_t(*p) / 127.0f, -1.0f);
         case TINYGLTF_COMPONENT_TYPE_SHORT: {
             int16_t s;
             std::memcpy(&s, p, 2);
             return std::max(s / 32767.0f, -1.0f);
         }
-        default:
-            return 0.0f;
+        default: return 0.0f;
     }
 }
 
@@ -270,20 +262,15 @@ std::vector<uint32_t> read_indices(const tinygltf::Model& model, int index,
     for (size_t i = 0; i < v.count; ++i) {
         const uint8_t* p = v.data + i * v.stride;
         switch (v.component_type) {
-            case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
-                out[i] = *p;
-                break;
+            case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: out[i] = *p; break;
             case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: {
                 uint16_t s;
                 std::memcpy(&s, p, 2);
                 out[i] = s;
                 break;
             }
-            case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT:
-                std::memcpy(&out[i], p, 4);
-                break;
-            default:
-                fail(where, "indices must be unsigned byte, short or int");
+            case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: std::memcpy(&out[i], p, 4); break;
+            default: fail(where, "indices must be unsigned byte, short or int");
         }
     }
     return out;

@@ -86,7 +86,7 @@ public:
     EnvMap downsample(int h, int w) const;
 
 private:
-    Image image_;  // RGB, map frame, unscaled
+    Image image_;             // RGB, map frame, unscaled
     float max_pixel_ = 0.0f;  // largest channel value of image_
     float rotation_deg_ = 0.0f;
     float scale_ = 1.0f;

@@ -31,21 +31,20 @@ template <typename... Args>
 
 }  // namespace lsf
 
-#define LSF_CHECK(cond)                                                                 \
-    do {                                                                                \
-        if (!(cond))                                                                    \
-            throw std::logic_error(fmt::format("{}:{}: check failed: {}", __FILE__,     \
-                                               __LINE__, #cond));                       \
+#define LSF_CHECK(cond)                                                             \
+    do {                                                                            \
+        if (!(cond))                                                                \
+            throw std::logic_error(                                                 \
+                fmt::format("{}:{}: check failed: {}", __FILE__, __LINE__, #cond)); \
     } while (0)
 
-#define LSF_CHECK_OP(a, op, b)                                                          \
-    do {                                                                                \
-        const auto& lsf_a_ = (a);                                                       \
-        const auto& lsf_b_ = (b);                                                       \
-        if (!(lsf_a_ op lsf_b_))                                                        \
-            throw std::logic_error(fmt::format("{}:{}: check failed: {} {} {} ({} vs {})", \
-                                               __FILE__, __LINE__, #a, #op, #b, lsf_a_, \
-                                               lsf_b_));                                \
+#define LSF_CHECK_OP(a, op, b)                                                                    \
+    do {                                                                                          \
+        const auto& lsf_a_ = (a);                                                                 \
+        const auto& lsf_b_ = (b);                                                                 \
+        if (!(lsf_a_ op lsf_b_))                                                                  \
+            throw std::logic_error(fmt::format("{}:{}: check failed: {} {} {} ({} vs {})",        \
+                                               __FILE__, __LINE__, #a, #op, #b, lsf_a_, lsf_b_)); \
     } while (0)
 #define LSF_CHECK_EQ(a, b) LSF_CHECK_OP(a, ==, b)
 #define LSF_CHECK_LT(a, b) LSF_CHECK_OP(a, <, b)

@@ -29,7 +29,8 @@ std::vector<GBufferSample> cast_primary(const Camera& camera, const RayScene& sc
     parallel_chunks(n, kPixelChunk, [&](int64_t c, int64_t b, int64_t e) {
         std::vector<Ray> rays(static_cast<size_t>(e - b));
         for (int64_t i = b; i < e; ++i)
-            rays[size_t(i - b)] = camera.generate_ray(basis, float(i % W) + 0.5f, float(i / W) + 0.5f);
+            rays[size_t(i - b)] =
+                camera.generate_ray(basis, float(i % W) + 0.5f, float(i / W) + 0.5f);
         std::vector<Hit> hits(rays.size());
         scene.intersect_serial(rays, hits);
         std::vector<GBufferSample>& out = parts[size_t(c)];
@@ -72,8 +73,10 @@ std::vector<uint8_t> edge_pixels(const Camera& camera, const std::vector<GBuffer
                         const int u = x + dx, v = y + dy;
                         if ((dx == 0 && dy == 0) || u < 0 || v < 0 || u >= W || v >= H) continue;
                         const float e = dist[size_t(v) * W + u];
-                        if ((d < 0.0f) != (e < 0.0f)) is_edge = true;
-                        else if (depth_edges && d >= 0.0f && std::abs(d - e) > kDepthEdgeRelative * d)
+                        if ((d < 0.0f) != (e < 0.0f))
+                            is_edge = true;
+                        else if (depth_edges && d >= 0.0f &&
+                                 std::abs(d - e) > kDepthEdgeRelative * d)
                             is_edge = true;
                     }
                 edge[size_t(y) * W + x] = is_edge;
@@ -117,9 +120,9 @@ PrimarySamples cast_primary_antialiased(const Camera& camera, const RayScene& sc
         for (int64_t i = b; i < e; ++i) {
             const int p = edges[size_t(i)];
             for (int s = 0; s < n2; ++s)
-                rays[size_t((i - b) * n2 + s)] = camera.generate_ray(
-                    basis, float(p % W) + (float(s % n) + 0.5f) / float(n),
-                    float(p / W) + (float(s / n) + 0.5f) / float(n));
+                rays[size_t((i - b) * n2 + s)] =
+                    camera.generate_ray(basis, float(p % W) + (float(s % n) + 0.5f) / float(n),
+                                        float(p / W) + (float(s / n) + 0.5f) / float(n));
         }
         std::vector<Hit> hits(rays.size());
         scene.intersect_serial(rays, hits);
@@ -142,7 +145,8 @@ PrimarySamples cast_primary_antialiased(const Camera& camera, const RayScene& sc
     });
     std::vector<GBufferSample> sub;
     for (const auto& part : hit_parts) sub.insert(sub.end(), part.begin(), part.end());
-    for (const auto& part : miss_parts) out.misses.insert(out.misses.end(), part.begin(), part.end());
+    for (const auto& part : miss_parts)
+        out.misses.insert(out.misses.end(), part.begin(), part.end());
 
     // Merge: the centre hits of the other pixels and the edge pixels' sub-pixel hits, both in
     // pixel order.

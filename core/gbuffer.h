@@ -51,9 +51,9 @@ struct PrimarySamples {
         Vec3f direction = Vec3f::Zero();  // unit ray direction (toward the scene)
         float weight = 0.0f;
     };
-    std::vector<Miss> misses;      // the sub-pixel rays of edge pixels that hit nothing
-    int64_t masked_pixels = 0;     // pixels whose centre ray hits (cast_primary's count)
-    int64_t edge_pixels = 0;       // pixels split into n x n rays (edges, or all with all_pixels)
+    std::vector<Miss> misses;   // the sub-pixel rays of edge pixels that hit nothing
+    int64_t masked_pixels = 0;  // pixels whose centre ray hits (cast_primary's count)
+    int64_t edge_pixels = 0;    // pixels split into n x n rays (edges, or all with all_pixels)
 };
 
 // Per pixel (row-major), 1 where the pixel is an edge pixel of cast_primary's `centre` samples:

@@ -93,8 +93,9 @@ ImageLoadReport sanitize_pixels(Image& image, bool half_source) {
             report.first_bad_x = int(i % image.width);
             report.first_bad_y = int(i / image.width);
         }
-        ++(broken ? report.nonfinite_pixels
-                  : saturated ? report.saturated_pixels : report.negative_pixels);
+        ++(broken      ? report.nonfinite_pixels
+           : saturated ? report.saturated_pixels
+                       : report.negative_pixels);
     }
     return report;
 }
@@ -137,16 +138,16 @@ Image load_image(const fs::path& path, const ImageLoadOptions& options, ImageLoa
     in->close();
 
     // 8/16-bit integer formats are display-encoded; float formats (EXR, HDR) are linear.
-    const bool integer = src_type.basetype == OIIO::TypeDesc::UINT8 ||
-                         src_type.basetype == OIIO::TypeDesc::UINT16 ||
-                         src_type.basetype == OIIO::TypeDesc::INT8 ||
-                         src_type.basetype == OIIO::TypeDesc::INT16;
+    const bool integer =
+        src_type.basetype == OIIO::TypeDesc::UINT8 || src_type.basetype == OIIO::TypeDesc::UINT16 ||
+        src_type.basetype == OIIO::TypeDesc::INT8 || src_type.basetype == OIIO::TypeDesc::INT16;
     const bool decode = integer && options.linearize_8bit;
 
     // Keep the first three colour channels (grey expanded to RGB) and optionally alpha.
     const bool has_alpha = spec.alpha_channel >= 0 || src_channels == 4 || src_channels == 2;
-    const int alpha_src = spec.alpha_channel >= 0 ? spec.alpha_channel
-                          : (src_channels == 4 ? 3 : (src_channels == 2 ? 1 : -1));
+    const int alpha_src = spec.alpha_channel >= 0
+                              ? spec.alpha_channel
+                              : (src_channels == 4 ? 3 : (src_channels == 2 ? 1 : -1));
     const int out_channels = (options.keep_alpha && has_alpha) ? 4 : 3;
     Image image(spec.width, spec.height, out_channels);
     const int colour_channels = src_channels >= 3 ? 3 : 1;
@@ -165,8 +166,8 @@ Image load_image(const fs::path& path, const ImageLoadOptions& options, ImageLoa
     r.source_type = src_type.c_str();
     r.source_channels = src_channels;
     if (r.nonfinite_pixels == r.pixels)
-        fail(where, "every pixel is NaN or infinite ({} x {}); nothing usable remains",
-             spec.width, spec.height);
+        fail(where, "every pixel is NaN or infinite ({} x {}); nothing usable remains", spec.width,
+             spec.height);
     if (r.sanitized_pixels() > 0) {
         if (options.strict) fail(where, "{} (rejected by --strict)", r.summary());
         spdlog::warn("{}: {}", where, r.summary());
@@ -206,7 +207,8 @@ void write_exr(const fs::path& path, const Image& image, bool half) {
         const int alpha = image.channel_index("A");
         spec.alpha_channel = alpha;
         spec.attribute("compression", "zip");
-        if (!out->open(tmp.string(), spec)) fail(where, "cannot open for writing: {}", out->geterror());
+        if (!out->open(tmp.string(), spec))
+            fail(where, "cannot open for writing: {}", out->geterror());
         if (!out->write_image(OIIO::TypeDesc::FLOAT, image.pixels.data()))
             fail(where, "write failed: {}", out->geterror());
         if (!out->close()) fail(where, "close failed: {}", out->geterror());
@@ -220,14 +222,16 @@ void write_hdr(const fs::path& path, const Image& image) {
     std::vector<float> rgb(size_t(image.pixel_count()) * 3);
     for (int64_t i = 0; i < image.pixel_count(); ++i)
         for (int k = 0; k < 3; ++k) {
-            const float v = image.pixels[size_t(i) * image.channels + (image.channels >= 3 ? k : 0)];
+            const float v =
+                image.pixels[size_t(i) * image.channels + (image.channels >= 3 ? k : 0)];
             rgb[size_t(i) * 3 + k] = std::isfinite(v) ? std::max(v, 0.0f) : 0.0f;
         }
     atomic_write(path, [&](const fs::path& tmp) {
         auto out = OIIO::ImageOutput::create(tmp.string());
         if (!out) fail(where, "cannot create HDR writer: {}", OIIO::geterror());
         OIIO::ImageSpec spec(image.width, image.height, 3, OIIO::TypeDesc::FLOAT);
-        if (!out->open(tmp.string(), spec)) fail(where, "cannot open for writing: {}", out->geterror());
+        if (!out->open(tmp.string(), spec))
+            fail(where, "cannot open for writing: {}", out->geterror());
         if (!out->write_image(OIIO::TypeDesc::FLOAT, rgb.data()))
             fail(where, "write failed: {}", out->geterror());
         if (!out->close()) fail(where, "close failed: {}", out->geterror());
@@ -254,7 +258,8 @@ void write_png(const fs::path& path, const Image& image, float exposure_stops) {
         auto out = OIIO::ImageOutput::create(tmp.string());
         if (!out) fail(where, "cannot create image writer: {}", OIIO::geterror());
         OIIO::ImageSpec spec(image.width, image.height, out_channels, OIIO::TypeDesc::UINT8);
-        if (!out->open(tmp.string(), spec)) fail(where, "cannot open for writing: {}", out->geterror());
+        if (!out->open(tmp.string(), spec))
+            fail(where, "cannot open for writing: {}", out->geterror());
         if (!out->write_image(OIIO::TypeDesc::UINT8, bytes.data()))
             fail(where, "write failed: {}", out->geterror());
         if (!out->close()) fail(where, "close failed: {}", out->geterror());
@@ -266,7 +271,8 @@ void write_image(const fs::path& path, const Image& image, float exposure_stops)
     for (char& ch : ext) ch = char(std::tolower(ch));
     if (ext == ".exr") return write_exr(path, image);
     if (ext == ".hdr") return write_hdr(path, image);
-    if (ext == ".png" || ext == ".jpg" || ext == ".jpeg") return write_png(path, image, exposure_stops);
+    if (ext == ".png" || ext == ".jpg" || ext == ".jpeg")
+        return write_png(path, image, exposure_stops);
     fail(path.string(), "unsupported output extension '{}' (expected .exr, .hdr or .png)", ext);
 }
 

@@ -62,17 +62,17 @@ struct Image {
 };
 
 struct ImageLoadOptions {
-    bool strict = false;        // any sanitised pixel (see the policy above) is an error
-    bool keep_alpha = false;    // keep a 4th channel if present (else RGB only)
-    bool linearize_8bit = true; // sRGB-decode 8/16-bit integer formats
+    bool strict = false;         // any sanitised pixel (see the policy above) is an error
+    bool keep_alpha = false;     // keep a 4th channel if present (else RGB only)
+    bool linearize_8bit = true;  // sRGB-decode 8/16-bit integer formats
 };
 
 struct ImageLoadReport {
     // Each sanitised pixel is counted once, in the first of these that applies to it.
-    int64_t pixels = 0;             // width x height of the file
-    int64_t nonfinite_pixels = 0;   // NaN / -Inf (or +Inf outside half) in a channel: set to 0
-    int64_t saturated_pixels = 0;   // +Inf in half (-> kHalfMax) or > kMaxImageValue (-> it)
-    int64_t negative_pixels = 0;    // a negative channel, clamped to 0
+    int64_t pixels = 0;            // width x height of the file
+    int64_t nonfinite_pixels = 0;  // NaN / -Inf (or +Inf outside half) in a channel: set to 0
+    int64_t saturated_pixels = 0;  // +Inf in half (-> kHalfMax) or > kMaxImageValue (-> it)
+    int64_t negative_pixels = 0;   // a negative channel, clamped to 0
     int first_bad_x = -1, first_bad_y = -1;  // the first sanitised pixel in row-major order
     int64_t sanitized_pixels() const {
         return nonfinite_pixels + negative_pixels + saturated_pixels;
@@ -80,8 +80,8 @@ struct ImageLoadReport {
     // "2 NaN/Inf pixels set to 0, 1 pixel with negative channels clamped to 0, first at (3, 1)"
     // (empty when nothing was sanitised).
     std::string summary() const;
-    std::string source_format;     // e.g. "openexr", "hdr", "png"
-    std::string source_type;       // e.g. "half", "float", "uint8"
+    std::string source_format;  // e.g. "openexr", "hdr", "png"
+    std::string source_type;    // e.g. "half", "float", "uint8"
     int source_channels = 0;
 };
 
@@ -107,8 +107,7 @@ void write_hdr(const std::filesystem::path& path, const Image& image);
 
 // 8-bit PNG (or JPG by extension): multiply by 2^exposure_stops, clamp to [0,1], sRGB encode.
 // Non-finite values are written as 0. One or three/four channels.
-void write_png(const std::filesystem::path& path, const Image& image,
-               float exposure_stops = 0.0f);
+void write_png(const std::filesystem::path& path, const Image& image, float exposure_stops = 0.0f);
 
 // Writes by extension: .exr -> write_exr, .hdr -> write_hdr, .png/.jpg -> write_png.
 void write_image(const std::filesystem::path& path, const Image& image,

@@ -37,7 +37,8 @@ Progress::Progress(std::string label, int64_t total)
       total_(std::max<int64_t>(total, 1)),
       start_(std::chrono::steady_clock::now()),
       last_draw_(start_) {
-    enabled_ = g_level != LogLevel::Quiet && (::isatty(STDERR_FILENO) || g_level == LogLevel::Verbose);
+    enabled_ =
+        g_level != LogLevel::Quiet && (::isatty(STDERR_FILENO) || g_level == LogLevel::Verbose);
 }
 
 Progress::~Progress() { finish(); }

@@ -13,9 +13,12 @@
 
 namespace lsf {
 
-template <typename T> using Vec2 = Eigen::Matrix<T, 2, 1>;
-template <typename T> using Vec3 = Eigen::Matrix<T, 3, 1>;
-template <typename T> using Vec4 = Eigen::Matrix<T, 4, 1>;
+template <typename T>
+using Vec2 = Eigen::Matrix<T, 2, 1>;
+template <typename T>
+using Vec3 = Eigen::Matrix<T, 3, 1>;
+template <typename T>
+using Vec4 = Eigen::Matrix<T, 4, 1>;
 using Vec2f = Vec2<float>;
 using Vec3f = Vec3<float>;
 using Vec4f = Vec4<float>;
@@ -30,7 +33,8 @@ inline constexpr double kInvPi = 1.0 / kPi;
 inline constexpr double kTwoPi = 2.0 * kPi;
 
 // Rec.709 luminance of linear RGB.
-template <typename T> inline T luminance(const Vec3<T>& c) {
+template <typename T>
+inline T luminance(const Vec3<T>& c) {
     return T(0.2126) * c[0] + T(0.7152) * c[1] + T(0.0722) * c[2];
 }
 

@@ -21,10 +21,10 @@ namespace OIIO = OIIO_NAMESPACE;
 
 const std::string& font_path() {
     static const std::string path = [] {
-        for (const char* p : {"/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
-                              "/usr/share/fonts/truetype/dejavu/DejaVuSansMono.ttf",
-                              "/usr/share/fonts/TTF/DejaVuSans.ttf",
-                              "/usr/share/fonts/dejavu/DejaVuSans.ttf"}) {
+        for (const char* p :
+             {"/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+              "/usr/share/fonts/truetype/dejavu/DejaVuSansMono.ttf",
+              "/usr/share/fonts/TTF/DejaVuSans.ttf", "/usr/share/fonts/dejavu/DejaVuSans.ttf"}) {
             std::error_code ec;
             if (std::filesystem::is_regular_file(p, ec)) return std::string(p);
         }
@@ -138,8 +138,9 @@ Image plot_chart(const PlotSpec& spec) {
     if (font_path().empty()) {
         static std::atomic<bool> warned{false};
         if (!warned.exchange(true))
-            spdlog::warn("plot: no DejaVu font found (Debian package fonts-dejavu-core); charts "
-                         "are drawn without text");
+            spdlog::warn(
+                "plot: no DejaVu font found (Debian package fonts-dejavu-core); charts "
+                "are drawn without text");
     }
     auto usable = [&](double x, double y) {
         return std::isfinite(x) && std::isfinite(y) && (!spec.log_x || x > 0);
@@ -248,7 +249,8 @@ Image plot_chart(const PlotSpec& spec) {
     }
     int legend_width = 0, entries = 0;
     for (const PlotSeries& s : spec.series)
-        if (!s.label.empty()) legend_width = std::max(legend_width, cv.text_width(s.label, 13)), ++entries;
+        if (!s.label.empty())
+            legend_width = std::max(legend_width, cv.text_width(s.label, 13)), ++entries;
     int ly = bottom - 12 - 20 * (entries - 1);
     for (const PlotSeries& s : spec.series) {
         if (s.label.empty()) continue;

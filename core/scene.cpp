@@ -122,11 +122,13 @@ HdriRef parse_hdri(const json& j, const std::string& where, const fs::path& base
         ref.path = resolve(base, j.get<std::string>());
         return ref;
     }
-    if (!j.is_object()) fail(where, "expected a file name, {{\"path\": ...}} or {{\"constant\": [r,g,b]}}");
+    if (!j.is_object())
+        fail(where, "expected a file name, {{\"path\": ...}} or {{\"constant\": [r,g,b]}}");
     reject_unknown_keys(j, where, {"path", "constant", "rotation_deg", "scale"});
     if (j.contains("constant")) {
         ref.constant = json_field::vec3(j, "constant", where);
-        if (ref.constant->minCoeff() < 0.0f) fail(where + ".constant", "expected non-negative radiance");
+        if (ref.constant->minCoeff() < 0.0f)
+            fail(where + ".constant", "expected non-negative radiance");
     } else {
         const std::string p = json_field::string(j, "path", where, "");
         if (p.empty()) fail(where, "needs \"path\" or \"constant\"");
@@ -182,7 +184,8 @@ SceneDesc parse_scene(const json& j, const std::string& where, const fs::path& b
     for (const char* key : {"asset", "hdri", "camera"})
         if (!j.contains(key)) fail(top + key, "missing (required)");
     s.asset = parse_asset(j["asset"], top + "asset", base_dir);
-    if (j.contains("material")) s.material = parse_material_override(j["material"], top + "material");
+    if (j.contains("material"))
+        s.material = parse_material_override(j["material"], top + "material");
     s.hdri = parse_hdri(j["hdri"], top + "hdri", base_dir);
     s.camera = camera_from_json(j["camera"], where, "camera");
     return s;
@@ -207,18 +210,23 @@ json scene_to_json(const SceneDesc& s) {
         j["asset"] = s.asset.path.string();
     } else {
         j["asset"] = {{"procedural", s.asset.procedural}};
-        if (s.asset.procedural == "sphere") j["asset"]["radius"] = s.asset.radius;
-        else j["asset"]["size"] = {s.asset.size.x(), s.asset.size.y(), s.asset.size.z()};
+        if (s.asset.procedural == "sphere")
+            j["asset"]["radius"] = s.asset.radius;
+        else
+            j["asset"]["size"] = {s.asset.size.x(), s.asset.size.y(), s.asset.size.z()};
     }
     json m = json::object();
     if (s.material.type) m["type"] = *s.material.type;
-    if (s.material.albedo) m["albedo"] = {s.material.albedo->x(), s.material.albedo->y(), s.material.albedo->z()};
+    if (s.material.albedo)
+        m["albedo"] = {s.material.albedo->x(), s.material.albedo->y(), s.material.albedo->z()};
     if (s.material.roughness) m["roughness"] = *s.material.roughness;
     if (s.material.ior) m["ior"] = *s.material.ior;
-    if (s.material.mfp_mm) m["mfp_mm"] = {s.material.mfp_mm->x(), s.material.mfp_mm->y(), s.material.mfp_mm->z()};
+    if (s.material.mfp_mm)
+        m["mfp_mm"] = {s.material.mfp_mm->x(), s.material.mfp_mm->y(), s.material.mfp_mm->z()};
     if (!m.empty()) j["material"] = m;
     if (s.hdri.constant)
-        j["hdri"] = {{"constant", {s.hdri.constant->x(), s.hdri.constant->y(), s.hdri.constant->z()}}};
+        j["hdri"] = {
+            {"constant", {s.hdri.constant->x(), s.hdri.constant->y(), s.hdri.constant->z()}}};
     else
         j["hdri"] = {{"path", s.hdri.path.string()}};
     j["hdri"]["rotation_deg"] = s.hdri.rotation_deg;

@@ -30,9 +30,9 @@ namespace lsf {
 class EnvMap;
 
 struct AssetRef {
-    std::filesystem::path path;  // empty for procedural
-    std::string procedural;      // "sphere" | "slab" | "plane"
-    float radius = 0.1f;         // sphere
+    std::filesystem::path path;             // empty for procedural
+    std::string procedural;                 // "sphere" | "slab" | "plane"
+    float radius = 0.1f;                    // sphere
     Vec3f size = Vec3f(0.1f, 0.02f, 0.1f);  // slab / plane extent
 };
 

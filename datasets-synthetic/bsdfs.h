@@ -264,8 +264,9 @@ struct RoughDielectricBsdf {
 
 // The boundary of a random walk seen from inside: reflect back into the medium with
 // probability R (cosine about n), else leave (cosine about -n). The path tracer sets R to
-// walk_exit_reflectance(ior) of slab_albedo.h: F_dr(ior), core/shading/fresnel.h. f = R / pi on wo's side and
-// (1 - R) / pi through, so every sample has weight 1 and the boundary conserves energy.
+// walk_exit_reflectance(ior) of slab_albedo.h: F_dr(ior), core/shading/fresnel.h. f = R / pi on
+// wo's side and (1 - R) / pi through, so every sample has weight 1 and the boundary conserves
+// energy.
 //
 // Why not the rough dielectric from inside too: the walk arrives from a near-isotropic
 // direction, and its next-event estimate through a glossy GGX transmission lobe of a small

@@ -131,7 +131,8 @@ DatasetPreset dataset_preset(const std::string& name) {
         p.head_triangles = 60000;
         p.head_cell_mm = 1.5f;
     } else {
-        fail("--preset", "unknown dataset preset '{}' (expected tiny, demo or full; micro for tests)", name);
+        fail("--preset",
+             "unknown dataset preset '{}' (expected tiny, demo or full; micro for tests)", name);
     }
     return p;
 }
@@ -188,20 +189,32 @@ json dataset_to_json(const Dataset& d) {
     j["renderer"] = d.renderer;
     j["total_render_seconds"] = d.total_render_seconds;
     for (const auto& a : d.assets)
-        j["assets"].push_back({{"id", a.id}, {"path", a.path.string()}, {"kind", a.kind},
-                               {"seed", a.seed}, {"split", a.split}});
+        j["assets"].push_back({{"id", a.id},
+                               {"path", a.path.string()},
+                               {"kind", a.kind},
+                               {"seed", a.seed},
+                               {"split", a.split}});
     for (const auto& h : d.hdris)
-        j["hdris"].push_back({{"id", h.id}, {"path", h.path.string()}, {"kind", h.kind},
-                              {"seed", h.seed}, {"rotation_deg", h.rotation_deg},
+        j["hdris"].push_back({{"id", h.id},
+                              {"path", h.path.string()},
+                              {"kind", h.kind},
+                              {"seed", h.seed},
+                              {"rotation_deg", h.rotation_deg},
                               {"split", h.split}});
     for (const auto& v : d.views)
-        j["views"].push_back({{"id", v.id}, {"camera", camera_to_json(v.camera)}, {"split", v.split}});
+        j["views"].push_back(
+            {{"id", v.id}, {"camera", camera_to_json(v.camera)}, {"split", v.split}});
     for (const auto& g : d.gbuffers)
         j["gbuffers"].push_back({{"asset", g.asset}, {"view", g.view}, {"path", g.path.string()}});
     for (const auto& im : d.images)
-        j["images"].push_back({{"asset", im.asset}, {"hdri", im.hdri}, {"view", im.view},
-                               {"path", im.path.string()}, {"split", im.split}, {"spp", im.spp},
-                               {"seed", im.seed}, {"render_seconds", im.render_seconds}});
+        j["images"].push_back({{"asset", im.asset},
+                               {"hdri", im.hdri},
+                               {"view", im.view},
+                               {"path", im.path.string()},
+                               {"split", im.split},
+                               {"spp", im.spp},
+                               {"seed", im.seed},
+                               {"render_seconds", im.render_seconds}});
     return j;
 }
 
@@ -249,7 +262,8 @@ Dataset generate_dataset(const DatasetPreset& p, const fs::path& root,
         e.id = fmt::format("{}{}", e.kind, i);
         e.path = fs::path("assets") / (e.id + ".glb");
         write_gltf(root / e.path, asset);
-        spdlog::info("dataset: asset {} ({} triangles, {})", e.id, asset.mesh.triangle_count(), e.split);
+        spdlog::info("dataset: asset {} ({} triangles, {})", e.id, asset.mesh.triangle_count(),
+                     e.split);
         d.assets.push_back(e);
         assets.push_back(std::move(asset));
     }
@@ -282,11 +296,11 @@ Dataset generate_dataset(const DatasetPreset& p, const fs::path& root,
         // Deterministic interleave: every k-th view is held out (test first, then val).
         const int k = std::max(1, nviews / std::max(1, p.test_views + p.val_views));
         const int slot = i % k == k / 2 ? i / k : -1;
-        v.split = slot >= 0 && slot < p.test_views                  ? "test"
+        v.split = slot >= 0 && slot < p.test_views                            ? "test"
                   : slot >= p.test_views && slot < p.test_views + p.val_views ? "val"
-                                                                               : "train";
-        v.camera = orbit_camera(Vec3f(0.0f, 0.01f, 0.0f), 0.62f, angles[i].first,
-                                angles[i].second, 30.0f, p.width, p.height);
+                                                                              : "train";
+        v.camera = orbit_camera(Vec3f(0.0f, 0.01f, 0.0f), 0.62f, angles[i].first, angles[i].second,
+                                30.0f, p.width, p.height);
         d.views.push_back(v);
     }
     // Make the split counts exact whatever the interleave gave.
@@ -295,14 +309,19 @@ Dataset generate_dataset(const DatasetPreset& p, const fs::path& root,
                                  [&](const DatasetView& v) { return v.split == s; }));
     };
     for (auto& v : d.views) {
-        if (v.split == "train" && count("test") < p.test_views) v.split = "test";
-        else if (v.split == "train" && count("val") < p.val_views) v.split = "val";
+        if (v.split == "train" && count("test") < p.test_views)
+            v.split = "test";
+        else if (v.split == "train" && count("val") < p.val_views)
+            v.split = "val";
     }
 
-    d.renderer = {{"name", "lsf reference path tracer"}, {"max_depth", RenderSettings{}.max_depth},
+    d.renderer = {{"name", "lsf reference path tracer"},
+                  {"max_depth", RenderSettings{}.max_depth},
                   {"rr_start_depth", RenderSettings{}.rr_start_depth},
-                  {"train_spp", p.train_spp}, {"test_spp", p.test_spp},
-                  {"width", p.width}, {"height", p.height}};
+                  {"train_spp", p.train_spp},
+                  {"test_spp", p.test_spp},
+                  {"width", p.width},
+                  {"height", p.height}};
 
     // The work list, then render it (one PathTracer per (asset, hdri, spp)).
     struct Job {
@@ -319,7 +338,8 @@ Dataset generate_dataset(const DatasetPreset& p, const fs::path& root,
             }
     int64_t total_pixels = 0;
     for (const Job& j : jobs)
-        total_pixels += int64_t(p.width) * p.height * (j.split == "train" ? p.train_spp : p.test_spp);
+        total_pixels +=
+            int64_t(p.width) * p.height * (j.split == "train" ? p.train_spp : p.test_spp);
     Progress progress(fmt::format("dataset {} ({} images)", p.name, jobs.size()), total_pixels);
     if (!options.progress) progress.finish();
 
@@ -415,7 +435,8 @@ Dataset load_dataset(const fs::path& root) {
     d.total_render_seconds = j.value("total_render_seconds", 0.0);
     auto check_file = [&](const fs::path& rel, const std::string& field) {
         if (rel.is_absolute() || rel.string().find("..") != std::string::npos)
-            fail(where, "{}: path '{}' must be relative to the dataset folder", field, rel.string());
+            fail(where, "{}: path '{}' must be relative to the dataset folder", field,
+                 rel.string());
         if (!fs::exists(root / rel)) fail(where, "{}: file '{}' is missing", field, rel.string());
     };
     std::set<std::string> ids;
@@ -430,8 +451,11 @@ Dataset load_dataset(const fs::path& root) {
     for (size_t i = 0; i < req(j, "hdris", "manifest").size(); ++i) {
         const json& h = j["hdris"][i];
         const std::string f = fmt::format("hdris[{}]", i);
-        DatasetHdriEntry e{str(h, "id", f), str(h, "path", f), h.value("kind", "external"),
-                           h.value("seed", uint64_t(0)), h.value("rotation_deg", 0.0f),
+        DatasetHdriEntry e{str(h, "id", f),
+                           str(h, "path", f),
+                           h.value("kind", "external"),
+                           h.value("seed", uint64_t(0)),
+                           h.value("rotation_deg", 0.0f),
                            str(h, "split", f)};
         check_file(e.path, f + ".path");
         d.hdris.push_back(e);

@@ -40,7 +40,7 @@ struct DatasetAssetEntry {
     std::filesystem::path path;  // relative to the dataset folder
     std::string kind;            // head | jade | external
     uint64_t seed = 0;
-    std::string split;           // train | test
+    std::string split;  // train | test
 };
 
 struct DatasetHdriEntry {
@@ -93,13 +93,13 @@ struct Dataset {
 
 struct DatasetPreset {
     std::string name;
-    int train_assets = 1, test_assets = 0;   // procedural heads
-    int jade_assets = 0;                     // translucent objects (train)
-    int train_hdris = 2, test_hdris = 1;     // cycled over sky / studio / random
+    int train_assets = 1, test_assets = 0;  // procedural heads
+    int jade_assets = 0;                    // translucent objects (train)
+    int train_hdris = 2, test_hdris = 1;    // cycled over sky / studio / random
     int train_views = 3, val_views = 1, test_views = 1;
-    int width = 64, height = 64;             // image size
+    int width = 64, height = 64;  // image size
     int train_spp = 16, test_spp = 128;
-    int hdri_width = 512;                    // equirect width (height = width / 2)
+    int hdri_width = 512;  // equirect width (height = width / 2)
     int texture_size = 256;
     int64_t head_triangles = 20000;
     float head_cell_mm = 2.0f;

@@ -24,9 +24,9 @@ constexpr int kFaces[6][4] = {
 
 // The 12 cube edges as (base corner, axis): the base has a 0 bit on the axis.
 struct CubeEdges {
-    int id[8][8];             // corner pair -> edge 0..11 (or -1)
+    int id[8][8];  // corner pair -> edge 0..11 (or -1)
     int base[12], axis[12];
-    int faces[12] = {};       // bit mask of the two kFaces containing the edge
+    int faces[12] = {};  // bit mask of the two kFaces containing the edge
     CubeEdges() {
         for (auto& row : id) std::fill(std::begin(row), std::end(row), -1);
         int n = 0;
@@ -71,7 +71,8 @@ ScalarGrid sample_field(const ScalarField& field, const Eigen::AlignedBox3f& box
 
     // Coarse samples every kBlock cells (the last one clamped to the border).
     constexpr int kBlock = 4;
-    const int bx = (g.nx - 2) / kBlock + 1, by = (g.ny - 2) / kBlock + 1, bz = (g.nz - 2) / kBlock + 1;
+    const int bx = (g.nx - 2) / kBlock + 1, by = (g.ny - 2) / kBlock + 1,
+              bz = (g.nz - 2) / kBlock + 1;
     auto coarse_index = [](int c, int n) { return std::min(c * kBlock, n - 1); };
     std::vector<float> coarse(size_t(bx + 1) * (by + 1) * (bz + 1));
     parallel_for(0, int64_t(by + 1) * (bz + 1), 8, [&](int64_t row) {
@@ -92,12 +93,15 @@ ScalarGrid sample_field(const ScalarField& field, const Eigen::AlignedBox3f& box
             for (int ci = 0; ci < bx; ++ci) {
                 bool pos = true, neg = true, far = true;
                 for (int c = 0; c < 8; ++c) {
-                    const float v = coarse_at(ci + (c & 1), cj + ((c >> 1) & 1), ck + ((c >> 2) & 1));
+                    const float v =
+                        coarse_at(ci + (c & 1), cj + ((c >> 1) & 1), ck + ((c >> 2) & 1));
                     pos &= v >= 0.0f;
                     neg &= v < 0.0f;
                     far &= std::abs(v) > band;
                 }
-                block_state[(size_t(ck) * by + cj) * bx + ci] = far && pos ? 1 : far && neg ? -1 : 0;
+                block_state[(size_t(ck) * by + cj) * bx + ci] = far && pos   ? 1
+                                                                : far && neg ? -1
+                                                                             : 0;
             }
     // Per fine sample: evaluated if any block containing it must be; rows are independent.
     parallel_for(0, int64_t(g.ny) * g.nz, 8, [&](int64_t row) {
@@ -119,8 +123,10 @@ ScalarGrid sample_field(const ScalarField& field, const Eigen::AlignedBox3f& box
                 for (int bj = j0; bj <= j1 && !evaluate; ++bj)
                     for (int bi = i0; bi <= i1 && !evaluate; ++bi) {
                         const int s = block_state[(size_t(bk) * by + bj) * bx + bi];
-                        if (s == 0) evaluate = true;
-                        else sign = s;
+                        if (s == 0)
+                            evaluate = true;
+                        else
+                            sign = s;
                     }
             out[i] = evaluate ? field(g.point(i, j, k)) : float(sign) * band;
         }
@@ -166,8 +172,10 @@ IsoMesh extract_isosurface(const ScalarGrid& grid) {
                     for (int e = 0; e < 4; ++e) {
                         const int a = face[e], b = face[(e + 1) % 4];
                         if (in[a] == in[b]) continue;
-                        if (in[b]) enter[ne++] = e;
-                        else leave[nl++] = e;
+                        if (in[b])
+                            enter[ne++] = e;
+                        else
+                            leave[nl++] = e;
                     }
                     auto edge = [&](int e) { return kEdges.id[face[e]][face[(e + 1) % 4]]; };
                     if (ne == 1) {
@@ -227,7 +235,8 @@ IsoMesh extract_isosurface(const ScalarGrid& grid) {
                     for (int a = 0; a < n && apex < 0; ++a) {
                         bool ok = true;
                         for (int d = 2; d + 1 < n && ok; ++d)
-                            ok = !(kEdges.faces[loop_edge[a]] & kEdges.faces[loop_edge[(a + d) % n]]);
+                            ok = !(kEdges.faces[loop_edge[a]] &
+                                   kEdges.faces[loop_edge[(a + d) % n]]);
                         if (ok) apex = a;
                     }
                     if (apex >= 0) {
@@ -358,9 +367,12 @@ MeshTopology mesh_topology(const std::vector<Vec3f>& positions,
         size_t j = i;
         while (j < halves.size() && halves[j].key == halves[i].key) ++j;
         ++topo.edges;
-        if (j - i == 1) ++topo.boundary_edges;
-        else if (j - i > 2) ++topo.non_manifold_edges;
-        else if (halves[i].forward == halves[i + 1].forward) ++topo.inconsistent_edges;
+        if (j - i == 1)
+            ++topo.boundary_edges;
+        else if (j - i > 2)
+            ++topo.non_manifold_edges;
+        else if (halves[i].forward == halves[i + 1].forward)
+            ++topo.inconsistent_edges;
         i = j;
     }
     // Components by union-find over vertices.
@@ -384,9 +396,10 @@ MeshTopology mesh_topology(const std::vector<Vec3f>& positions,
         }
     topo.euler_characteristic = vertices - topo.edges + int64_t(triangles.size());
     for (const Vec3i& t : triangles)
-        topo.signed_volume += double(positions[t[0]].cast<double>().dot(
-                                  positions[t[1]].cast<double>().cross(positions[t[2]].cast<double>()))) /
-                              6.0;
+        topo.signed_volume +=
+            double(positions[t[0]].cast<double>().dot(
+                positions[t[1]].cast<double>().cross(positions[t[2]].cast<double>()))) /
+            6.0;
     return topo;
 }
 

@@ -80,12 +80,12 @@ std::vector<Vec3f> field_normals(const IsoMesh& mesh, const ScalarField& field, 
 // Topology summary on the vertex indices as given (no welding).
 struct MeshTopology {
     int64_t edges = 0;
-    int64_t boundary_edges = 0;       // used by one triangle
-    int64_t non_manifold_edges = 0;   // used by more than two
-    int64_t inconsistent_edges = 0;   // used twice in the same direction (orientation flip)
-    int64_t components = 0;           // connected components of triangles
-    int64_t euler_characteristic = 0; // V - E + F over referenced vertices
-    double signed_volume = 0.0;       // > 0 for outward (counter-clockwise) winding
+    int64_t boundary_edges = 0;        // used by one triangle
+    int64_t non_manifold_edges = 0;    // used by more than two
+    int64_t inconsistent_edges = 0;    // used twice in the same direction (orientation flip)
+    int64_t components = 0;            // connected components of triangles
+    int64_t euler_characteristic = 0;  // V - E + F over referenced vertices
+    double signed_volume = 0.0;        // > 0 for outward (counter-clockwise) winding
 };
 MeshTopology mesh_topology(const std::vector<Vec3f>& positions,
                            const std::vector<Vec3i>& triangles);

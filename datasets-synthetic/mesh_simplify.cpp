@@ -12,9 +12,16 @@ struct Quadric {
     double m[10] = {};
     void add_plane(const Vec3d& n, double d, double w) {
         const double a = n.x(), b = n.y(), c = n.z();
-        m[0] += w * a * a; m[1] += w * a * b; m[2] += w * a * c; m[3] += w * a * d;
-        m[4] += w * b * b; m[5] += w * b * c; m[6] += w * b * d;
-        m[7] += w * c * c; m[8] += w * c * d; m[9] += w * d * d;
+        m[0] += w * a * a;
+        m[1] += w * a * b;
+        m[2] += w * a * c;
+        m[3] += w * a * d;
+        m[4] += w * b * b;
+        m[5] += w * b * c;
+        m[6] += w * b * d;
+        m[7] += w * c * c;
+        m[8] += w * c * d;
+        m[9] += w * d * d;
     }
     Quadric& operator+=(const Quadric& o) {
         for (int i = 0; i < 10; ++i) m[i] += o.m[i];
@@ -22,8 +29,8 @@ struct Quadric {
     }
     double error(const Vec3f& vf) const {
         const double x = vf.x(), y = vf.y(), z = vf.z();
-        return m[0] * x * x + 2 * m[1] * x * y + 2 * m[2] * x * z + 2 * m[3] * x +
-               m[4] * y * y + 2 * m[5] * y * z + 2 * m[6] * y + m[7] * z * z + 2 * m[8] * z + m[9];
+        return m[0] * x * x + 2 * m[1] * x * y + 2 * m[2] * x * z + 2 * m[3] * x + m[4] * y * y +
+               2 * m[5] * y * z + 2 * m[6] * y + m[7] * z * z + 2 * m[8] * z + m[9];
     }
 };
 
@@ -85,8 +92,10 @@ public:
             if (!vertex_alive_[c.a] || !vertex_alive_[c.b] || version_[c.a] != c.version_a ||
                 version_[c.b] != c.version_b)
                 continue;
-            if (collapse(c.a, c.b, c.target)) ++stats.collapses;
-            else ++stats.rejected;
+            if (collapse(c.a, c.b, c.target))
+                ++stats.collapses;
+            else
+                ++stats.rejected;
         }
         compact();
         return stats;
@@ -143,9 +152,15 @@ private:
         ring_b_.erase(std::unique(ring_b_.begin(), ring_b_.end()), ring_b_.end());
         int common = 0;
         for (size_t i = 0, j = 0; i < ring_a_.size() && j < ring_b_.size();) {
-            if (ring_a_[i] < ring_b_[j]) ++i;
-            else if (ring_b_[j] < ring_a_[i]) ++j;
-            else { ++common; ++i; ++j; }
+            if (ring_a_[i] < ring_b_[j])
+                ++i;
+            else if (ring_b_[j] < ring_a_[i])
+                ++j;
+            else {
+                ++common;
+                ++i;
+                ++j;
+            }
         }
         // (a and b are in each other's ring; the shared ones exclude them.)
         if (common != 2) return false;
@@ -169,7 +184,8 @@ private:
                 const Vec3f n_new = (q[1] - q[0]).cross(q[2] - q[0]);
                 const float lo = n_old.norm(), ln = n_new.norm();
                 if (!(ln > 0.0f)) return false;
-                if (lo > 0.0f && n_old.dot(n_new) < options_.min_normal_cosine * lo * ln) return false;
+                if (lo > 0.0f && n_old.dot(n_new) < options_.min_normal_cosine * lo * ln)
+                    return false;
                 const float q_new = quality(q[0], q[1], q[2]);
                 if (q_new < std::min(options_.min_quality, quality(p[0], p[1], p[2]))) return false;
                 if (options_.max_edge_length > 0.0f) {

@@ -22,9 +22,9 @@ namespace lsf::data {
 
 struct SimplifyOptions {
     int64_t target_triangles = 0;
-    float max_edge_length = 0.0f;    // meters; 0 = unbounded
+    float max_edge_length = 0.0f;  // meters; 0 = unbounded
     float min_normal_cosine = 0.5f;
-    float min_quality = 0.15f;       // 4 sqrt(3) area / sum of squared edges; 1 = equilateral
+    float min_quality = 0.15f;  // 4 sqrt(3) area / sum of squared edges; 1 = equilateral
 };
 
 struct SimplifyStats {

@@ -86,8 +86,9 @@ float fbm(const Vec3f& p, float frequency, int octaves, uint64_t seed, float foo
         const float w = bandlimit_weight(1.0f / f, footprint);
         // Each octave gets its own seed and an irrational offset so lattice zeros don't align.
         if (w > 0.0f)
-            sum += w * amplitude *
-                   gradient_noise(p * f + Vec3f(0.31f, 0.73f, 0.57f) * float(o), seed + uint64_t(o));
+            sum +=
+                w * amplitude *
+                gradient_noise(p * f + Vec3f(0.31f, 0.73f, 0.57f) * float(o), seed + uint64_t(o));
         norm += amplitude;
         amplitude *= gain;
         f *= lacunarity;

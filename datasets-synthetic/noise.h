@@ -48,11 +48,11 @@ public:
         state_ += 0x9E3779B97F4A7C15ull;
         return mix64(state_ - 0x9E3779B97F4A7C15ull);
     }
-    float uniform() { return hash_to_unit(next()); }                      // [0, 1)
+    float uniform() { return hash_to_unit(next()); }                          // [0, 1)
     float uniform(float lo, float hi) { return lo + (hi - lo) * uniform(); }  // [lo, hi)
-    float log_uniform(float lo, float hi);                                 // lo * (hi/lo)^U
+    float log_uniform(float lo, float hi);                                    // lo * (hi/lo)^U
     int uniform_int(int lo, int hi_inclusive);
-    float normal();  // standard normal (Box-Muller)
+    float normal();       // standard normal (Box-Muller)
     Vec3f unit_vector();  // uniform on the sphere
 
 private:
@@ -75,9 +75,9 @@ float bandlimit_weight(float wavelength, float footprint);
 
 // Cellular noise [2] with one jittered feature point per unit cell.
 struct Cellular {
-    float f1 = 0.0f;        // distance to the nearest feature point (cell units)
-    float f2 = 0.0f;        // distance to the second nearest
-    uint64_t id = 0;        // hash of the nearest point's cell (a per-spot random number)
+    float f1 = 0.0f;                // distance to the nearest feature point (cell units)
+    float f2 = 0.0f;                // distance to the second nearest
+    uint64_t id = 0;                // hash of the nearest point's cell (a per-spot random number)
     Vec3f nearest = Vec3f::Zero();  // nearest feature point (same space as p)
 };
 Cellular cellular(const Vec3f& p, uint64_t seed);

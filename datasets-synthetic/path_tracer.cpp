@@ -195,24 +195,18 @@ struct VertexBsdf {
     BsdfEval eval(const Vec3f& wo, const Vec3f& wi, const Vec3f& n) const {
         if (diffuse_exit) return exit.eval(wo, wi, n);
         switch (kind) {
-            case MaterialKind::Lambert:
-                return lambert.eval(wo, wi, n);
-            case MaterialKind::Plastic:
-                return plastic.eval(wo, wi, n);
-            case MaterialKind::Subsurface:
-                return dielectric.eval(wo, wi, n);
+            case MaterialKind::Lambert: return lambert.eval(wo, wi, n);
+            case MaterialKind::Plastic: return plastic.eval(wo, wi, n);
+            case MaterialKind::Subsurface: return dielectric.eval(wo, wi, n);
         }
         return {};
     }
     BsdfSample sample(const Vec3f& wo, const Vec3f& n, const Vec2f& u, float u_lobe) const {
         if (diffuse_exit) return exit.sample(wo, n, u, u_lobe);
         switch (kind) {
-            case MaterialKind::Lambert:
-                return lambert.sample(wo, n, u, u_lobe);
-            case MaterialKind::Plastic:
-                return plastic.sample(wo, n, u, u_lobe);
-            case MaterialKind::Subsurface:
-                return dielectric.sample(wo, n, u, u_lobe);
+            case MaterialKind::Lambert: return lambert.sample(wo, n, u, u_lobe);
+            case MaterialKind::Plastic: return plastic.sample(wo, n, u, u_lobe);
+            case MaterialKind::Subsurface: return dielectric.sample(wo, n, u, u_lobe);
         }
         return {};
     }
@@ -224,8 +218,8 @@ Vec3f trace_path(const SceneData& sc, Ray ray, Pcg32& rng, PathStats& counters,
     const RenderSettings& settings = sc.settings;
     const Material& material = sc.asset.material;
     Vec3f L = Vec3f::Zero();
-    Vec3f beta = beta0;          // path throughput
-    bool inside = false;         // in the medium of a subsurface material
+    Vec3f beta = beta0;   // path throughput
+    bool inside = false;  // in the medium of a subsurface material
     Medium medium;
     // Density of the BSDF sample that produced `ray`, for MIS against environment sampling
     // when it escapes; mis = false for camera rays, Dirac lobes and leaks (weight 1).
@@ -351,8 +345,8 @@ Vec3f trace_path(const SceneData& sc, Ray ray, Pcg32& rng, PathStats& counters,
         // walk cosine-distributed about the inward normal, whatever wo was, so the medium's
         // share of it is the same for every view (slab_albedo.h; as Chiang et al. and Cycles).
         if (diffuse_boundary && !inside && bs.valid() && bs.transmission)
-            bs.wi = shading::frame_from_normal<float>(Vec3f(-ns)).to_world(
-                sample_cosine_hemisphere(rng.uniform2()));
+            bs.wi = shading::frame_from_normal<float>(Vec3f(-ns))
+                        .to_world(sample_cosine_hemisphere(rng.uniform2()));
         if (!bs.valid() || !consistent_side(bs.wi, ng, ns, bs.transmission)) break;
         beta = beta.cwiseProduct(bs.weight);
         prev_pdf = bs.pdf;

@@ -94,11 +94,11 @@ struct SceneDesc;
 namespace lsf::data {
 
 struct RenderSettings {
-    int spp = 64;                     // samples per pixel (the target; >= 1)
-    uint64_t seed = 0;                // image seed (same seed -> same image)
-    double time_limit_s = 0;          // > 0: stop after the last whole pass that fits (>= 1 pass)
-    int max_depth = 64;               // surface vertices per path (medium scattering not counted)
-    int rr_start_depth = 4;           // Russian roulette from this surface vertex on
+    int spp = 64;             // samples per pixel (the target; >= 1)
+    uint64_t seed = 0;        // image seed (same seed -> same image)
+    double time_limit_s = 0;  // > 0: stop after the last whole pass that fits (>= 1 pass)
+    int max_depth = 64;       // surface vertices per path (medium scattering not counted)
+    int rr_start_depth = 4;   // Russian roulette from this surface vertex on
     // Runaway guard: medium scattering events per path before it is dropped (counted in
     // truncated_walks, warned). No physical scene reaches it: a non-absorbing walk in a 0.1 m
     // sphere of skin's 0.68 mm blue mean free path needs ~(100 / 0.68)^2 ~ 2e4 events to cross.
@@ -118,8 +118,8 @@ struct RenderSettings {
     // interreflection adds is the default image minus this one (a diagnostic; the light inside
     // the medium, its internal reflections included, is unchanged).
     bool interreflection = true;
-    bool aovs = false;                // also produce RenderResult::aovs
-    bool progress = true;             // progress bar on stderr (lsf::Progress rules)
+    bool aovs = false;     // also produce RenderResult::aovs
+    bool progress = true;  // progress bar on stderr (lsf::Progress rules)
 };
 
 // Throws lsf::Error("render settings", ...) naming the bad field.

@@ -55,7 +55,8 @@ Vec3f hsv_to_rgb(float h, float s, float v) {
 
 // Pixel-centre direction of (i, j).
 Vec3f pixel_direction(int i, int j, int width, int height) {
-    return equirect_to_direction((float(i) + 0.5f) / float(width), (float(j) + 0.5f) / float(height));
+    return equirect_to_direction((float(i) + 0.5f) / float(width),
+                                 (float(j) + 0.5f) / float(height));
 }
 
 // ---- sky ----
@@ -64,8 +65,8 @@ struct SkyModel {
     float turbidity;
     float A, B, C, D, E;  // Perez coefficients for luminance [2]
     Vec3f sun_dir;
-    float sun_theta;      // zenith angle used by the sky (clamped to the horizon)
-    float zenith_norm;    // 1 / F(0, theta_s): zenith luminance 1
+    float sun_theta;    // zenith angle used by the sky (clamped to the horizon)
+    float zenith_norm;  // 1 / F(0, theta_s): zenith luminance 1
     Vec3f zenith_color, horizon_color, glow_color;
 
     explicit SkyModel(float T, const Vec3f& sun) : turbidity(T), sun_dir(sun) {
@@ -78,7 +79,8 @@ struct SkyModel {
         zenith_norm = 1.0f / perez(1.0f, sun_theta);
         // Hazier skies are whiter.
         const float haze = std::clamp((T - 2.0f) / 8.0f, 0.0f, 1.0f);
-        zenith_color = with_luminance_one(Vec3f(0.30f, 0.52f, 1.0f) * (1 - haze) + Vec3f::Ones() * haze);
+        zenith_color =
+            with_luminance_one(Vec3f(0.30f, 0.52f, 1.0f) * (1 - haze) + Vec3f::Ones() * haze);
         horizon_color = with_luminance_one(Vec3f(0.82f, 0.90f, 1.0f));
         glow_color = with_luminance_one(Vec3f(1.0f, 0.92f, 0.78f));
     }
@@ -150,8 +152,7 @@ ProceduralHdri make_sky(const HdriOptions& o, int width, int height) {
     const bool sun_visible = elevation > -0.5f * kSunDiameterDeg;
 
     // Ground: Lambertian under sky + sun.
-    const Vec3f ground_irradiance =
-        sky_irradiance + sun.energy() * std::max(sun_dir.y(), 0.0f);
+    const Vec3f ground_irradiance = sky_irradiance + sun.energy() * std::max(sun_dir.y(), 0.0f);
     const Vec3f ground = ground_albedo.cwiseProduct(ground_irradiance) * float(kInvPi);
 
     ProceduralHdri out;
@@ -160,9 +161,9 @@ ProceduralHdri make_sky(const HdriOptions& o, int width, int height) {
     const float pixel_radius = 0.5f * std::sqrt(dtheta * dtheta + dphi * dphi);
     const float cos_reach = std::cos(std::min(radius + pixel_radius, float(kPi)));
     const float cos_radius = std::cos(radius);
-    const int sub = std::clamp(
-        int(std::ceil(kSunSamplesAcross * std::max(dtheta, dphi) / (2.0f * radius))), 4,
-        kMaxSunSubsamples);
+    const int sub =
+        std::clamp(int(std::ceil(kSunSamplesAcross * std::max(dtheta, dphi) / (2.0f * radius))), 4,
+                   kMaxSunSubsamples);
     const float horizon_band = 0.5f * kDeg;
     parallel_for(0, height, 4, [&](int64_t j) {
         for (int i = 0; i < width; ++i) {
@@ -192,16 +193,17 @@ ProceduralHdri make_sky(const HdriOptions& o, int width, int height) {
     if (sun_visible) out.sun = sun;
     out.description = {{"turbidity", turbidity},
                        {"ground_albedo", to_json(ground_albedo)},
-                       {"sun", {{"elevation_deg", elevation},
-                                {"azimuth_deg", azimuth},
-                                {"direction", to_json(sun_dir)},
-                                {"angular_diameter_deg", kSunDiameterDeg},
-                                {"factor", factor},
-                                {"visible", sun_visible},
-                                {"sky_mean_luminance", sun.sky_mean_luminance},
-                                {"radiance", to_json(sun.radiance)},
-                                {"solid_angle_sr", sun.solid_angle},
-                                {"energy", to_json(sun.energy())}}}};
+                       {"sun",
+                        {{"elevation_deg", elevation},
+                         {"azimuth_deg", azimuth},
+                         {"direction", to_json(sun_dir)},
+                         {"angular_diameter_deg", kSunDiameterDeg},
+                         {"factor", factor},
+                         {"visible", sun_visible},
+                         {"sky_mean_luminance", sun.sky_mean_luminance},
+                         {"radiance", to_json(sun.radiance)},
+                         {"solid_angle_sr", sun.solid_angle},
+                         {"energy", to_json(sun.energy())}}}};
     return out;
 }
 
@@ -228,10 +230,12 @@ struct Softbox {
 
 ProceduralHdri make_studio(const HdriOptions& o, int width, int height) {
     Rng rng(derive_seed(o.seed, "hdri.studio"));
-    const Vec3f tint = with_luminance_one(Vec3f(rng.uniform(0.9f, 1.1f), 1.0f, rng.uniform(0.9f, 1.1f)));
+    const Vec3f tint =
+        with_luminance_one(Vec3f(rng.uniform(0.9f, 1.1f), 1.0f, rng.uniform(0.9f, 1.1f)));
     const float background = rng.uniform(0.01f, 0.03f);
-    const Vec3f floor_albedo = Vec3f::Constant(rng.uniform(0.1f, 0.4f)).cwiseProduct(
-        Vec3f(rng.uniform(0.9f, 1.1f), 1.0f, rng.uniform(0.9f, 1.1f)));
+    const Vec3f floor_albedo =
+        Vec3f::Constant(rng.uniform(0.1f, 0.4f))
+            .cwiseProduct(Vec3f(rng.uniform(0.9f, 1.1f), 1.0f, rng.uniform(0.9f, 1.1f)));
     const int n = rng.uniform_int(2, 4);
     std::vector<Softbox> boxes(n);
     const float key_azimuth = rng.uniform(0.0f, 360.0f);
@@ -294,9 +298,8 @@ ProceduralHdri make_studio(const HdriOptions& o, int width, int height) {
                         {"height_deg", b.height_deg},
                         {"kelvin", b.kelvin},
                         {"luminance", b.luminance}});
-    out.description = {{"background", background},
-                       {"floor_albedo", to_json(floor_albedo)},
-                       {"softboxes", list}};
+    out.description = {
+        {"background", background}, {"floor_albedo", to_json(floor_albedo)}, {"softboxes", list}};
     return out;
 }
 
@@ -306,7 +309,8 @@ ProceduralHdri make_random(const HdriOptions& o, int width, int height) {
     Rng rng(derive_seed(o.seed, "hdri.random"));
     const float level = rng.uniform(0.02f, 0.08f);
     const Vec3f top = with_luminance_one(hsv_to_rgb(rng.uniform(), rng.uniform(0.1f, 0.5f), 1.0f));
-    const Vec3f bottom = with_luminance_one(hsv_to_rgb(rng.uniform(), rng.uniform(0.1f, 0.5f), 1.0f));
+    const Vec3f bottom =
+        with_luminance_one(hsv_to_rgb(rng.uniform(), rng.uniform(0.1f, 0.5f), 1.0f));
     struct Lobe {
         Vec3f mu, radiance;
         float kappa;
@@ -318,7 +322,8 @@ ProceduralHdri make_random(const HdriOptions& o, int width, int height) {
     for (Lobe& l : lobes) {
         l.mu = rng.unit_vector();
         l.kappa = rng.log_uniform(4.0f, 400.0f);
-        const Vec3f c = with_luminance_one(hsv_to_rgb(rng.uniform(), rng.uniform(0.3f, 1.0f), 1.0f));
+        const Vec3f c =
+            with_luminance_one(hsv_to_rgb(rng.uniform(), rng.uniform(0.3f, 1.0f), 1.0f));
         l.radiance = c * rng.log_uniform(0.5f, 50.0f);
         kappa_max = std::max(kappa_max, l.kappa);
         list.push_back({{"mu", to_json(l.mu)}, {"kappa", l.kappa}, {"peak", to_json(l.radiance)}});
@@ -337,7 +342,8 @@ ProceduralHdri make_random(const HdriOptions& o, int width, int height) {
                                                           (float(j) + (b + 0.5f) / sub) / height);
                     const float t = 0.5f + 0.5f * d.y();
                     Vec3f Ls = level * (bottom * (1.0f - t) + top * t);
-                    for (const Lobe& l : lobes) Ls += l.radiance * std::exp(l.kappa * (d.dot(l.mu) - 1.0f));
+                    for (const Lobe& l : lobes)
+                        Ls += l.radiance * std::exp(l.kappa * (d.dot(l.mu) - 1.0f));
                     L += Ls;
                 }
             out.image.set_rgb(i, int(j), L / float(sub * sub));
@@ -372,9 +378,10 @@ Vec3f color_temperature_rgb(float kelvin) {
                         ? -0.2661239e9f / T3 - 0.2343589e6f / T2 + 0.8776956e3f / T + 0.179910f
                         : -3.0258469e9f / T3 + 2.1070379e6f / T2 + 0.2226347e3f / T + 0.240390f;
     const float x2 = x * x, x3 = x2 * x;
-    const float y = T <= 2222.0f   ? -1.1063814f * x3 - 1.34811020f * x2 + 2.18555832f * x - 0.20219683f
-                    : T <= 4000.0f ? -0.9549476f * x3 - 1.37418593f * x2 + 2.09137015f * x - 0.16748867f
-                                   : 3.0817580f * x3 - 5.87338670f * x2 + 3.75112997f * x - 0.37001483f;
+    const float y =
+        T <= 2222.0f   ? -1.1063814f * x3 - 1.34811020f * x2 + 2.18555832f * x - 0.20219683f
+        : T <= 4000.0f ? -0.9549476f * x3 - 1.37418593f * x2 + 2.09137015f * x - 0.16748867f
+                       : 3.0817580f * x3 - 5.87338670f * x2 + 3.75112997f * x - 0.37001483f;
     // xyY (Y = 1) -> XYZ -> linear Rec.709.
     const float X = x / y, Z = (1.0f - x - y) / y;
     const Vec3f rgb(3.2406f * X - 1.5372f - 0.4986f * Z, -0.9689f * X + 1.8758f + 0.0415f * Z,
@@ -383,7 +390,8 @@ Vec3f color_temperature_rgb(float kelvin) {
 }
 
 ProceduralHdri make_procedural_hdri(const HdriOptions& o) {
-    const std::string where = fmt::format("procedural {} HDRI (seed {})", hdri_kind_name(o.kind), o.seed);
+    const std::string where =
+        fmt::format("procedural {} HDRI (seed {})", hdri_kind_name(o.kind), o.seed);
     if (o.width < 8 || o.width > 16384 || o.width % 2 != 0)
         fail(where, "width {} invalid (expected an even number in 8..16384; height = width / 2)",
              o.width);
@@ -392,13 +400,14 @@ ProceduralHdri make_procedural_hdri(const HdriOptions& o) {
     if (o.sun_elevation_deg && !(*o.sun_elevation_deg >= -90.0f && *o.sun_elevation_deg <= 90.0f))
         fail(where, "sun elevation {} invalid (expected -90..90 degrees)", *o.sun_elevation_deg);
     if (o.sun_azimuth_deg && !std::isfinite(*o.sun_azimuth_deg))
-        fail(where, "sun azimuth {} invalid (expected a finite angle in degrees)", *o.sun_azimuth_deg);
+        fail(where, "sun azimuth {} invalid (expected a finite angle in degrees)",
+             *o.sun_azimuth_deg);
     const int width = o.width, height = o.width / 2;
     ProceduralHdri out = o.kind == HdriKind::Sky      ? make_sky(o, width, height)
                          : o.kind == HdriKind::Studio ? make_studio(o, width, height)
                                                       : make_random(o, width, height);
-    json d = {{"kind", hdri_kind_name(o.kind)}, {"seed", o.seed}, {"width", width},
-              {"height", height}};
+    json d = {
+        {"kind", hdri_kind_name(o.kind)}, {"seed", o.seed}, {"width", width}, {"height", height}};
     d.update(out.description);
     out.description = d;
     return out;

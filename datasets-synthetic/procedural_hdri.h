@@ -59,11 +59,11 @@ struct HdriOptions {
 };
 
 struct SunInfo {
-    Vec3f direction = Vec3f::UnitY();   // unit, towards the sun
+    Vec3f direction = Vec3f::UnitY();  // unit, towards the sun
     float angular_diameter_deg = 0.53f;
-    float solid_angle = 0.0f;           // sr, 2 pi (1 - cos(radius))
-    Vec3f radiance = Vec3f::Zero();     // added on the disk
-    float factor = 0.0f;                // luminance(radiance) / sky_mean_luminance
+    float solid_angle = 0.0f;        // sr, 2 pi (1 - cos(radius))
+    Vec3f radiance = Vec3f::Zero();  // added on the disk
+    float factor = 0.0f;             // luminance(radiance) / sky_mean_luminance
     float sky_mean_luminance = 0.0f;
     Vec3f energy() const { return radiance * solid_angle; }
 };

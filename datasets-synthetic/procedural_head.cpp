@@ -35,7 +35,8 @@ struct EarGeometry {
 
 // All primitives of one head, design frame (meters). Built once per shape.
 struct HeadGeometry {
-    Vec3f cranium_c, cranium_r, parietal_c, parietal_r, occiput_c, occiput_r, midface_c, midface_r, jaw_c, jaw_r;
+    Vec3f cranium_c, cranium_r, parietal_c, parietal_r, occiput_c, occiput_r, midface_c, midface_r,
+        jaw_c, jaw_r;
     Vec3f gonion_c[2];
     float gonion_r;
     Vec3f chin_c, chin_r, muzzle_c, muzzle_r;
@@ -152,7 +153,9 @@ HeadGeometry build_geometry(const HeadShape& s) {
     const float side_x = half_width(g.cranium_c, g.cranium_r, ear_y, ear_z);
     const float phi = s.ear_flare_deg * kDeg, tau = s.ear_tilt_deg * kDeg;
     const Vec3f side_point(side_x, ear_y, ear_z);  // right side; the left one mirrors it
-    const Vec3f n0 = (side_point - g.cranium_c).cwiseQuotient(g.cranium_r.cwiseProduct(g.cranium_r)).normalized();
+    const Vec3f n0 = (side_point - g.cranium_c)
+                         .cwiseQuotient(g.cranium_r.cwiseProduct(g.cranium_r))
+                         .normalized();
     const Vec3f fwd0 = (Vec3f::UnitZ() - n0 * n0.z()).normalized();
     const Vec3f up0 = fwd0.cross(n0);
     const Vec3f n = std::cos(phi) * n0 + std::sin(phi) * fwd0;
@@ -167,7 +170,7 @@ HeadGeometry build_geometry(const HeadShape& s) {
     // the centre.
     constexpr float kFrontGap = 0.0045f;
     float offset = kFrontGap + std::sin(phi) * sdf::length2(extent_up * std::sin(tau),
-                                                             extent_fwd * std::cos(tau));
+                                                            extent_fwd * std::cos(tau));
     const Mat3f mirror = Vec3f(-1.0f, 1.0f, 1.0f).asDiagonal();
     auto place_ears = [&](float out) {
         for (int k = 0; k < 2; ++k) {
@@ -219,14 +222,16 @@ HeadGeometry build_geometry(const HeadShape& s) {
                     const Vec3f p = e.centre + e.frame * q;
                     if (ear_sdf(e, p, /*with_root=*/false) > 0.0f) continue;
                     // Next to the root the ear may join the head (one strip with the root's).
-                    if (sdf::rounded_rectangle(p, e.root_o, e.root_e1, e.root_e2, e.root_r) < kRootZone)
+                    if (sdf::rounded_rectangle(p, e.root_o, e.root_e1, e.root_e2, e.root_r) <
+                        kRootZone)
                         continue;
                     local.push_back(q);
                 }
         for (int it = 0; it < 40; ++it) {
             float nearest = 1e3f;
             for (const Vec3f& q : local)
-                nearest = std::min(nearest, head_parts(g, g.ear[0].centre + g.ear[0].frame * q, false).total);
+                nearest = std::min(
+                    nearest, head_parts(g, g.ear[0].centre + g.ear[0].frame * q, false).total);
             if (nearest >= kClearance) break;
             offset += 0.0005f;
             place_ears(offset);
@@ -266,7 +271,6 @@ float ear_sdf(const EarGeometry& e, const Vec3f& p, bool with_root) {
     if (!with_root) return d;
     return smin(d, sdf::rounded_rectangle(p, e.root_o, e.root_e1, e.root_e2, e.root_r), 0.004f);
 }
-
 
 HeadParts head_parts(const HeadGeometry& g, const Vec3f& p, bool with_ears) {
     using namespace sdf;
@@ -316,8 +320,10 @@ HeadParts head_parts(const HeadGeometry& g, const Vec3f& p, bool with_ears) {
     float ears = 1e3f;
     for (int k = 0; k < 2; ++k) {
         const float bound = (p - g.ear[k].centre).norm() - g.ear_bound;
-        if (bound > d + 0.0025f + 0.01f) ears = std::min(ears, bound);
-        else ears = std::min(ears, ear_sdf(g.ear[k], p));
+        if (bound > d + 0.0025f + 0.01f)
+            ears = std::min(ears, bound);
+        else
+            ears = std::min(ears, ear_sdf(g.ear[k], p));
     }
     // A small blend: the flap's 3.5 mm clearance to the head must stay open.
     d = smin(d, ears, 0.0025f);
@@ -333,7 +339,8 @@ const Vec3f kSkinWhite(0.92f, 0.90f, 0.88f);
 
 Vec3f skin_albedo(float melanin, float hemoglobin) {
     const Vec3f tau = melanin * kMelaninAbsorption + hemoglobin * kHemoglobinAbsorption;
-    return kSkinWhite.cwiseProduct(Vec3f(std::exp(-tau.x()), std::exp(-tau.y()), std::exp(-tau.z())));
+    return kSkinWhite.cwiseProduct(
+        Vec3f(std::exp(-tau.x()), std::exp(-tau.y()), std::exp(-tau.z())));
 }
 
 float gaussian(const Vec3f& p, const Vec3f& c, float sigma) {
@@ -361,7 +368,8 @@ public:
         const float ears = smoothstep(0.004f, 0.0f, ear_distance);
         float cheeks = 0.0f;
         for (int k = 0; k < 2; ++k)
-            cheeks = std::max(cheeks, gaussian(p, g_.cheek_c[k] + Vec3f(0, -0.008f, 0.012f), 0.016f));
+            cheeks =
+                std::max(cheeks, gaussian(p, g_.cheek_c[k] + Vec3f(0, -0.008f, 0.012f), 0.016f));
         const float nose_tip = gaussian(p, g_.bulb_c, 0.008f);
         h += 0.12f * lips + 0.030f * cheeks + 0.025f * ears + 0.025f * nose_tip;
         m *= 1.0f + 0.15f * lips;
@@ -372,28 +380,31 @@ public:
             orbit = std::max(orbit, gaussian(p, g_.socket_c[k] - Vec3f(0, 0, 0.006f), 0.012f));
             const float side = k == 0 ? 1.0f : -1.0f;
             const float x = p.x() * side;  // towards the temple
-            const float arch = 0.0295f + 0.0045f * std::sin(std::clamp((x - 0.010f) / 0.040f, 0.0f, 1.0f) *
-                                                           float(kPi)) - 0.002f * std::max(x - 0.04f, 0.0f) / 0.01f;
+            const float arch =
+                0.0295f +
+                0.0045f * std::sin(std::clamp((x - 0.010f) / 0.040f, 0.0f, 1.0f) * float(kPi)) -
+                0.002f * std::max(x - 0.04f, 0.0f) / 0.01f;
             const float along = smoothstep(0.006f, 0.011f, x) * smoothstep(0.052f, 0.044f, x);
             const float across = smoothstep(0.0045f, 0.0025f, std::abs(p.y() - arch - 0.0035f));
             brows = std::max(brows, along * across * smoothstep(0.06f, 0.075f, p.z()));
         }
         // Hair strands: noise stretched along the brow (x), fine across it.
-        const float strands = 0.5f + 0.5f * fbm(Vec3f(p.x() * 0.15f, p.y(), p.z()), 900.0f, 2,
-                                                seed_ + 4, fp);
+        const float strands =
+            0.5f + 0.5f * fbm(Vec3f(p.x() * 0.15f, p.y(), p.z()), 900.0f, 2, seed_ + 4, fp);
         m *= 1.0f + 0.12f * orbit;
 
         // Freckles: sparse spots on the face (cheeks, nose, forehead), seeded density.
         if (s_.freckles > 0.0f) {
             const float face = smoothstep(0.045f, 0.075f, p.z()) *
-                               smoothstep(-0.035f, -0.015f, p.y()) * smoothstep(0.075f, 0.05f, p.y());
+                               smoothstep(-0.035f, -0.015f, p.y()) *
+                               smoothstep(0.075f, 0.05f, p.y());
             if (face > 0.0f) {
                 const Cellular c = cellular(p / 0.0032f, seed_ + 5);
                 const float pick = hash_to_unit(c.id);
                 if (pick < 0.55f * s_.freckles) {
                     const float r = 0.20f + 0.18f * hash_to_unit(mix64(c.id));
-                    const float spot = smoothstep(r, 0.6f * r, c.f1) *
-                                       bandlimit_weight(2.0f * r * 0.0032f, fp);
+                    const float spot =
+                        smoothstep(r, 0.6f * r, c.f1) * bandlimit_weight(2.0f * r * 0.0032f, fp);
                     m += spot * face * s_.freckles * (0.25f + 0.3f * hash_to_unit(mix64(c.id ^ 7)));
                 }
             }
@@ -403,8 +414,8 @@ public:
         a = a + (s_.hair * (0.6f + 0.8f * strands) - a) * hair;
 
         // Eyes: sclera, iris and pupil painted by the angle from the eyeball's forward axis.
-        const float eye_distance = std::min(sdf::sphere(p, g_.eye_c[0], g_.eye_r),
-                                            sdf::sphere(p, g_.eye_c[1], g_.eye_r));
+        const float eye_distance =
+            std::min(sdf::sphere(p, g_.eye_c[0], g_.eye_r), sdf::sphere(p, g_.eye_c[1], g_.eye_r));
         const float on_eye = smoothstep(0.0009f, 0.0002f, eye_distance);
         if (on_eye > 0.0f) {
             const int k = p.x() > 0.0f ? 0 : 1;
@@ -427,7 +438,8 @@ public:
         const float r = 0.30f + 0.12f * hash_to_unit(c.id);
         const float bump = std::max(0.0f, 1.0f - (c.f1 / r) * (c.f1 / r));
         float poriness = 1.0f;
-        for (int k = 0; k < 2; ++k) poriness += 0.6f * gaussian(p, g_.cheek_c[k] + Vec3f(0, 0, 0.015f), 0.02f);
+        for (int k = 0; k < 2; ++k)
+            poriness += 0.6f * gaussian(p, g_.cheek_c[k] + Vec3f(0, 0, 0.015f), 0.02f);
         poriness += 0.8f * gaussian(p, g_.bulb_c, 0.012f);
         const float lips = smoothstep(0.0015f, -0.0005f, lips_distance(p));
         poriness *= 1.0f - 0.85f * lips;
@@ -435,9 +447,9 @@ public:
         // Fine grain (2 mm and finer).
         h += 0.000008f * fbm(p, 500.0f, 3, seed_ + 11, fp);
         // Forehead wrinkles: horizontal creases with a wavy phase, fading at temples and brows.
-        const float forehead = smoothstep(0.042f, 0.050f, p.y()) * smoothstep(0.092f, 0.075f, p.y()) *
-                               smoothstep(0.055f, 0.030f, std::abs(p.x())) *
-                               smoothstep(0.055f, 0.075f, p.z());
+        const float forehead =
+            smoothstep(0.042f, 0.050f, p.y()) * smoothstep(0.092f, 0.075f, p.y()) *
+            smoothstep(0.055f, 0.030f, std::abs(p.x())) * smoothstep(0.055f, 0.075f, p.z());
         if (forehead > 0.0f && s_.wrinkles > 0.0f) {
             const float wavelength = 0.0062f + 0.0015f * hash_to_unit(seed_);
             const float wander = 0.0016f * fbm(p, 45.0f, 2, seed_ + 12, 0.0f);
@@ -454,19 +466,21 @@ public:
         if (lips > 0.0f) {
             const float phase = p.x() / 0.0011f + 0.6f * fbm(p, 300.0f, 1, seed_ + 14, 0.0f);
             const float x = phase - std::floor(phase) - 0.5f;
-            h -= 0.00002f * lips * std::exp(-(x * x) / 0.02f) * bandlimit_weight(0.0011f * 0.3f, fp);
+            h -=
+                0.00002f * lips * std::exp(-(x * x) / 0.02f) * bandlimit_weight(0.0011f * 0.3f, fp);
         }
         return h;
     }
 
     float roughness(const Vec3f& p, const Vec3f& n, float fp) const {
         // Multiplier of material.roughness: oilier T-zone, smoother lips, wet eyes.
-        const float t_zone = std::max(gaussian(p, g_.bulb_c, 0.015f),
-                                      gaussian(p, Vec3f(0, 0.065f, 0.085f), 0.02f));
+        const float t_zone =
+            std::max(gaussian(p, g_.bulb_c, 0.015f), gaussian(p, Vec3f(0, 0.065f, 0.085f), 0.02f));
         const float lips = smoothstep(0.0015f, -0.0005f, lips_distance(p));
         float eyes = 0.0f;
         for (int k = 0; k < 2; ++k)
-            eyes = std::max(eyes, smoothstep(0.0009f, 0.0002f, sdf::sphere(p, g_.eye_c[k], g_.eye_r)));
+            eyes =
+                std::max(eyes, smoothstep(0.0009f, 0.0002f, sdf::sphere(p, g_.eye_c[k], g_.eye_r)));
         float r = 0.95f + 0.05f * fbm(p, 80.0f, 2, seed_ + 20, fp);
         r *= 1.0f - 0.15f * t_zone;
         r *= 1.0f - 0.20f * lips;
@@ -522,12 +536,15 @@ HeadShape make_head_shape(uint64_t seed) {
                             {0.14f, 0.24f, 0.10f}, {0.12f, 0.22f, 0.36f}, {0.24f, 0.27f, 0.29f}};
     s.iris = irises[skin.uniform_int(0, 5)] * skin.uniform(0.8f, 1.2f);
     // Brow hair: darker palettes for darker skin.
-    const Vec3f hairs[] = {{0.020f, 0.015f, 0.012f}, {0.050f, 0.030f, 0.020f},
-                           {0.100f, 0.060f, 0.035f}, {0.160f, 0.060f, 0.030f},
+    const Vec3f hairs[] = {{0.020f, 0.015f, 0.012f},
+                           {0.050f, 0.030f, 0.020f},
+                           {0.100f, 0.060f, 0.035f},
+                           {0.160f, 0.060f, 0.030f},
                            {0.300f, 0.210f, 0.120f}};
     s.hair = hairs[skin.uniform_int(0, s.melanin > 0.4f ? 1 : 4)] * skin.uniform(0.85f, 1.15f);
     s.roughness = skin.uniform(0.35f, 0.45f);
-    for (int c = 0; c < 3; ++c) s.mfp_mm[c] = Vec3f(3.67f, 1.37f, 0.68f)[c] * skin.uniform(0.85f, 1.15f);
+    for (int c = 0; c < 3; ++c)
+        s.mfp_mm[c] = Vec3f(3.67f, 1.37f, 0.68f)[c] * skin.uniform(0.85f, 1.15f);
     return s;
 }
 
@@ -538,8 +555,11 @@ HeadLandmarks head_landmarks(const HeadShape& shape) {
     l.mouth = g.crease_c;
     l.chin = g.chin_c + Vec3f(0.0f, 0.0f, g.chin_r.z());
     const float fy = 0.070f;
-    l.forehead = Vec3f(0.0f, fy, g.cranium_c.z() + g.cranium_r.z() *
-                                      std::sqrt(1.0f - std::pow((fy - g.cranium_c.y()) / g.cranium_r.y(), 2.0f)));
+    l.forehead =
+        Vec3f(0.0f, fy,
+              g.cranium_c.z() +
+                  g.cranium_r.z() *
+                      std::sqrt(1.0f - std::pow((fy - g.cranium_c.y()) / g.cranium_r.y(), 2.0f)));
     for (int k = 0; k < 2; ++k) {
         l.eye[k] = g.eye_c[k] + Vec3f(0.0f, 0.0f, g.eye_r);
         l.cheek[k] = g.cheek_c[k] + Vec3f(0.0f, 0.0f, g.cheek_r.z());
@@ -586,17 +606,17 @@ ProceduralHead make_procedural_head(const HeadOptions& options) {
     build.texture_size = options.texture_size;
     build.front_weight = 1.4f;
     build.where = where;
-    SdfAsset built = build_sdf_asset(
-        [&](const Vec3f& p) { return head_parts(geometry, p).total; }, fields, build);
+    SdfAsset built = build_sdf_asset([&](const Vec3f& p) { return head_parts(geometry, p).total; },
+                                     fields, build);
 
     head.asset = std::move(built.asset);
     head.translation = built.translation;
     head.stats = built.stats;
     head.landmarks = head_landmarks(head.shape);
     HeadLandmarks& l = head.landmarks;
-    for (Vec3f* p : {&l.nose_tip, &l.mouth, &l.chin, &l.forehead, &l.eye[0], &l.eye[1],
-                     &l.cheek[0], &l.cheek[1], &l.ear_centre[0], &l.ear_centre[1],
-                     &l.ear_flap[0], &l.ear_flap[1]})
+    for (Vec3f* p :
+         {&l.nose_tip, &l.mouth, &l.chin, &l.forehead, &l.eye[0], &l.eye[1], &l.cheek[0],
+          &l.cheek[1], &l.ear_centre[0], &l.ear_centre[1], &l.ear_flap[0], &l.ear_flap[1]})
         *p += head.translation;
 
     Material& m = head.asset.material;

@@ -71,8 +71,8 @@ SurfaceFields head_surface_fields(const HeadShape& shape, bool with_roughness = 
 
 struct HeadOptions {
     uint64_t seed = 0;
-    int texture_size = 1024;   // albedo / normal / roughness maps, square
-    float cell_mm = 1.5f;      // marching-cubes grid spacing (resolves the 4 mm ears)
+    int texture_size = 1024;           // albedo / normal / roughness maps, square
+    float cell_mm = 1.5f;              // marching-cubes grid spacing (resolves the 4 mm ears)
     int64_t target_triangles = 60000;  // after quadric simplification (0 = none)
     bool roughness_map = true;
 };

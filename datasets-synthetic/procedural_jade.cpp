@@ -40,8 +40,8 @@ JadeShape make_jade_shape(uint64_t seed) {
         s.groove_major[k] = rng.uniform(0.024f, 0.038f);
     }
     // Palette: imperial green, spinach green, celadon, pale "mutton fat".
-    const Vec3f bases[] = {{0.06f, 0.38f, 0.10f}, {0.10f, 0.25f, 0.10f},
-                           {0.35f, 0.55f, 0.36f}, {0.70f, 0.72f, 0.55f}};
+    const Vec3f bases[] = {
+        {0.06f, 0.38f, 0.10f}, {0.10f, 0.25f, 0.10f}, {0.35f, 0.55f, 0.36f}, {0.70f, 0.72f, 0.55f}};
     Rng look(derive_seed(seed, "jade.look"));
     s.base = bases[look.uniform_int(0, 3)] * look.uniform(0.85f, 1.1f);
     s.vein = (s.base + Vec3f(0.55f, 0.50f, 0.45f)).cwiseMin(0.9f);
@@ -77,9 +77,9 @@ ProceduralJade make_procedural_jade(const JadeOptions& options) {
         // dark inclusions.
         const float cloud = fbm(p, 30.0f, 3, seed + 1, fp);
         Vec3f a = s.base * (1.0f + 0.25f * cloud);
-        const Vec3f warped = p + 0.01f * Vec3f(fbm(p, 20.0f, 2, seed + 2, fp),
-                                               fbm(p, 20.0f, 2, seed + 3, fp),
-                                               fbm(p, 20.0f, 2, seed + 4, fp));
+        const Vec3f warped =
+            p + 0.01f * Vec3f(fbm(p, 20.0f, 2, seed + 2, fp), fbm(p, 20.0f, 2, seed + 3, fp),
+                              fbm(p, 20.0f, 2, seed + 4, fp));
         const float ridge = std::abs(fbm(warped, 35.0f, 3, seed + 5, fp));
         const float vein = sdf::smoothstep(0.08f, 0.0f, ridge) * 0.6f;
         a = a + (s.vein - a) * vein;

@@ -127,11 +127,12 @@ SdfAsset build_sdf_asset(const ScalarField& sdf, const SurfaceFields& fields,
         for (Vec3f& p : mesh.positions) p += out.translation;
     }
     finalize_mesh(mesh, out.asset.report, options.where);
-    spdlog::debug("{}: {} vertices, {} triangles, {} charts ({:.0f}% of the texture used), "
-                  "mesh {:.2f}s, atlas {:.2f}s, bake {:.2f}s",
-                  options.where, mesh.vertex_count(), mesh.triangle_count(), out.stats.charts,
-                  100.0 * out.stats.uv_used_fraction, out.stats.seconds_mesh,
-                  out.stats.seconds_atlas, out.stats.seconds_bake);
+    spdlog::debug(
+        "{}: {} vertices, {} triangles, {} charts ({:.0f}% of the texture used), "
+        "mesh {:.2f}s, atlas {:.2f}s, bake {:.2f}s",
+        options.where, mesh.vertex_count(), mesh.triangle_count(), out.stats.charts,
+        100.0 * out.stats.uv_used_fraction, out.stats.seconds_mesh, out.stats.seconds_atlas,
+        out.stats.seconds_bake);
     return out;
 }
 

@@ -39,8 +39,8 @@ struct SdfAssetOptions {
     int64_t target_triangles = 0;
     float max_edge = 0.008f;
     int texture_size = 1024;
-    int dilate_texels = 3;       // gutter fill (fewer below 1024^2); atlas padding = this + 1
-    float front_weight = 1.0f;   // extra texel density for +Z charts (see AtlasOptions)
+    int dilate_texels = 3;      // gutter fill (fewer below 1024^2); atlas padding = this + 1
+    float front_weight = 1.0f;  // extra texel density for +Z charts (see AtlasOptions)
     bool centre_on_bounds = true;
     std::string where = "procedural asset";  // names the asset in messages
 };

@@ -84,8 +84,8 @@ std::vector<double> simulate_excursion_albedo(const std::vector<double>& alpha, 
 // The whole walk of the same half-space behind the diffuse exit: reflect with probability F
 // (sampled), else escape; the escaping share for each alpha_i. Tests the renewal law above
 // against the walk itself.
-std::vector<double> simulate_slab_albedo(const std::vector<double>& alpha, double F,
-                                         int64_t walks, uint64_t seed);
+std::vector<double> simulate_slab_albedo(const std::vector<double>& alpha, double F, int64_t walks,
+                                         uint64_t seed);
 
 // The table's nodes, s = i / kSlabAlbedoSteps, as alpha = 1 - s^2.
 std::vector<double> slab_albedo_nodes();

@@ -14,7 +14,8 @@ void compute_tangents(Mesh& mesh) {
     LSF_CHECK_EQ(mesh.uvs.size(), n);
     std::vector<Vec3f> dpdu(n, Vec3f::Zero()), dpdv(n, Vec3f::Zero());
     for (const Vec3i& t : mesh.triangles) {
-        const Vec3f &p0 = mesh.positions[t[0]], &p1 = mesh.positions[t[1]], &p2 = mesh.positions[t[2]];
+        const Vec3f &p0 = mesh.positions[t[0]], &p1 = mesh.positions[t[1]],
+                    &p2 = mesh.positions[t[2]];
         const Vec2f d1 = mesh.uvs[t[1]] - mesh.uvs[t[0]], d2 = mesh.uvs[t[2]] - mesh.uvs[t[0]];
         const float det = d1.x() * d2.y() - d2.x() * d1.y();
         if (!(std::abs(det) > 0.0f)) continue;
@@ -37,8 +38,10 @@ void compute_tangents(Mesh& mesh) {
         const Vec3f& nn = mesh.normals[i];
         Vec3f t = dpdu[i] - nn * nn.dot(dpdu[i]);
         Vec3f b;
-        if (t.norm() > 1e-6f * std::max(dpdu[i].norm(), 1e-30f) && t.norm() > 0.0f) t.normalize();
-        else orthonormal_basis(nn, t, b);
+        if (t.norm() > 1e-6f * std::max(dpdu[i].norm(), 1e-30f) && t.norm() > 0.0f)
+            t.normalize();
+        else
+            orthonormal_basis(nn, t, b);
         const float w = nn.cross(t).dot(-dpdv[i]) < 0.0f ? -1.0f : 1.0f;
         mesh.tangents[i] = Vec4f(t.x(), t.y(), t.z(), w);
     }
@@ -119,11 +122,14 @@ Image bake(const Mesh& mesh, const TexelCoverage& cov, int channels, const Texel
                       w[2] * mesh.normals[tri[2]];
             n.normalize();
             Vec3f tg = w[0] * mesh.tangents[tri[0]].head<3>() +
-                       w[1] * mesh.tangents[tri[1]].head<3>() + w[2] * mesh.tangents[tri[2]].head<3>();
+                       w[1] * mesh.tangents[tri[1]].head<3>() +
+                       w[2] * mesh.tangents[tri[2]].head<3>();
             tg -= n * n.dot(tg);
             Vec3f b;
-            if (tg.norm() > 1e-6f) tg.normalize();
-            else orthonormal_basis(n, tg, b);
+            if (tg.norm() > 1e-6f)
+                tg.normalize();
+            else
+                orthonormal_basis(n, tg, b);
             // A chart never mixes handedness inside a triangle; the first corner's w is the
             // triangle's.
             const float hand = mesh.tangents[tri[0]].w() < 0.0f ? -1.0f : 1.0f;

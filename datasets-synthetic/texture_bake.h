@@ -35,10 +35,10 @@ TexelCoverage rasterize_uvs(const Mesh& mesh, int size);
 
 struct SurfaceSample {
     Vec3f position;
-    Vec3f normal;                // interpolated shading normal, unit
-    Vec3f tangent, bitangent;    // orthonormal with `normal`, the frame a renderer rebuilds
+    Vec3f normal;              // interpolated shading normal, unit
+    Vec3f tangent, bitangent;  // orthonormal with `normal`, the frame a renderer rebuilds
     int triangle = -1;
-    float footprint = 0.0f;      // meters per texel here (band limit for the fields)
+    float footprint = 0.0f;  // meters per texel here (band limit for the fields)
 };
 
 // fn(sample, out) writes `channels` floats for one texel; called in parallel.

@@ -153,7 +153,8 @@ UvAtlas build_uv_atlas(const std::vector<Vec3f>& positions, const std::vector<Ve
         halves.reserve(size_t(nt) * 3);
         for (int t = 0; t < nt; ++t)
             for (int k = 0; k < 3; ++k) {
-                const uint32_t a = uint32_t(triangles[t][k]), b = uint32_t(triangles[t][(k + 1) % 3]);
+                const uint32_t a = uint32_t(triangles[t][k]),
+                               b = uint32_t(triangles[t][(k + 1) % 3]);
                 halves.emplace_back((uint64_t(std::min(a, b)) << 32) | std::max(a, b), t * 3 + k);
             }
         std::sort(halves.begin(), halves.end());
@@ -169,8 +170,9 @@ UvAtlas build_uv_atlas(const std::vector<Vec3f>& positions, const std::vector<Ve
     auto cosine = [&](int t, int axis) { return face_normal[t].dot(kAxis[axis]); };
     std::vector<int> label(nt);
     for (int t = 0; t < nt; ++t) {
-        const Vec3f ns = (normals[triangles[t][0]] + normals[triangles[t][1]] +
-                          normals[triangles[t][2]]).normalized();
+        const Vec3f ns =
+            (normals[triangles[t][0]] + normals[triangles[t][1]] + normals[triangles[t][2]])
+                .normalized();
         int best = 0, best_geo = 0;
         for (int a = 1; a < 6; ++a) {
             if (ns.dot(kAxis[a]) > ns.dot(kAxis[best])) best = a;
@@ -207,7 +209,8 @@ UvAtlas build_uv_atlas(const std::vector<Vec3f>& positions, const std::vector<Ve
         const Tri2 q = tri2(t, chart_axis[c]);
         bool ok = true;
         bins.for_each_near(c, q, [&](int other) {
-            if (ok && other != t && chart[other] == c && interiors_overlap(q, tri2(other, chart_axis[c])))
+            if (ok && other != t && chart[other] == c &&
+                interiors_overlap(q, tri2(other, chart_axis[c])))
                 ok = false;
         });
         return ok;
@@ -216,9 +219,8 @@ UvAtlas build_uv_atlas(const std::vector<Vec3f>& positions, const std::vector<Ve
     // Grow charts from the best-aligned seeds, breadth first.
     std::vector<int> seeds(nt);
     std::iota(seeds.begin(), seeds.end(), 0);
-    std::stable_sort(seeds.begin(), seeds.end(), [&](int a, int b) {
-        return cosine(a, label[a]) > cosine(b, label[b]);
-    });
+    std::stable_sort(seeds.begin(), seeds.end(),
+                     [&](int a, int b) { return cosine(a, label[a]) > cosine(b, label[b]); });
     std::deque<int> queue;
     for (int seed : seeds) {
         if (chart[seed] >= 0) continue;
@@ -305,7 +307,8 @@ UvAtlas build_uv_atlas(const std::vector<Vec3f>& positions, const std::vector<Ve
             const Eigen::Rotation2Df rot(a);
             Vec2f l = Vec2f::Constant(1e30f), h = Vec2f::Constant(-1e30f);
             for (int v : chart_vertices[c]) {
-                const Vec2f q = rot * project(atlas.chart_axis[c], positions[atlas.source_vertex[v]]);
+                const Vec2f q =
+                    rot * project(atlas.chart_axis[c], positions[atlas.source_vertex[v]]);
                 l = l.cwiseMin(q);
                 h = h.cwiseMax(q);
             }
@@ -333,12 +336,16 @@ UvAtlas build_uv_atlas(const std::vector<Vec3f>& positions, const std::vector<Ve
     std::vector<Placement> placement;
     for (int it = 0; it < 40; ++it) {
         const float mid = 0.5f * (density_lo + density_hi);
-        if (shelf_pack(extent, weight, mid, pad, size, placement)) density_lo = mid;
-        else density_hi = mid;
+        if (shelf_pack(extent, weight, mid, pad, size, placement))
+            density_lo = mid;
+        else
+            density_hi = mid;
     }
     if (!(density_lo > 0.0f) || !shelf_pack(extent, weight, density_lo, pad, size, placement))
-        fail("uv atlas", "{} charts do not fit a {}x{} texture with {}-texel padding (use a "
-             "larger texture)", nc, size, size, pad);
+        fail("uv atlas",
+             "{} charts do not fit a {}x{} texture with {}-texel padding (use a "
+             "larger texture)",
+             nc, size, size, pad);
 
     atlas.uvs.resize(nv);
     atlas.chart_texels_per_meter.resize(nc);

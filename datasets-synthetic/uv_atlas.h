@@ -35,10 +35,10 @@ struct UvAtlas {
     std::vector<Vec2f> uvs;          // per output vertex
     std::vector<Vec3i> triangles;    // input triangles re-indexed to output vertices, same order
     std::vector<int> triangle_chart;
-    std::vector<int> chart_axis;     // per chart: 0..5 = +X, -X, +Y, -Y, +Z, -Z
+    std::vector<int> chart_axis;  // per chart: 0..5 = +X, -X, +Y, -Y, +Z, -Z
     std::vector<float> chart_texels_per_meter;
     int chart_count() const { return int(chart_axis.size()); }
-    float used_fraction = 0.0f;      // UV area of all triangles / texture area
+    float used_fraction = 0.0f;  // UV area of all triangles / texture area
 };
 
 UvAtlas build_uv_atlas(const std::vector<Vec3f>& positions, const std::vector<Vec3f>& normals,

@@ -18,7 +18,7 @@ int main(int argc, char** argv) {
         const lsf::Shader shader = lsf::Shader::load(argv[1]);
         const lsf::Asset asset = lsf::load_asset(argv[2]);
         const lsf::Environment env = lsf::Environment::load(argv[3]);
-        const lsf::PreparedAsset prepared = shader.prepare(asset);  // visibility, features
+        const lsf::PreparedAsset prepared = shader.prepare(asset);    // visibility, features
         const lsf::PreparedEnvironment lights = shader.prepare(env);  // SkyDome, lighting code
 
         // Frame the asset: look at its centre from +Z, fitting its bounding sphere in the fov.

@@ -78,10 +78,10 @@ DiffusionKernel build_diffusion_kernel(const Mesh& mesh, const Vec3f& widths_m) 
     double total_area = 0.0;
     for (const Vec3i& t : mesh.triangles) {
         const Vec3f& a = mesh.positions[size_t(t[0])];
-        const float A = 0.5f * (mesh.positions[size_t(t[1])] - a)
-                                   .cross(mesh.positions[size_t(t[2])] - a)
-                                   .norm() /
-                        3.0f;
+        const float A =
+            0.5f *
+            (mesh.positions[size_t(t[1])] - a).cross(mesh.positions[size_t(t[2])] - a).norm() /
+            3.0f;
         for (int c = 0; c < 3; ++c) varea[size_t(t[c])] += A;
         total_area += 3.0 * double(A);
     }
@@ -100,7 +100,8 @@ DiffusionKernel build_diffusion_kernel(const Mesh& mesh, const Vec3f& widths_m) 
     } else {
         // Half the budget for a flat tiling: a curved surface cuts more, smaller pieces out of
         // the voxels (measured 1.7x the flat count on a 473K-vertex head).
-        const double h = std::pow(total_area * support / (0.5 * double(kDiffusionMaxEntries)), 0.25);
+        const double h =
+            std::pow(total_area * support / (0.5 * double(kDiffusionMaxEntries)), 0.25);
         std::unordered_map<int64_t, int32_t> cluster;
         k.node_of.resize(size_t(nvert));
         std::vector<Vec3d> acc;
@@ -139,7 +140,8 @@ DiffusionKernel build_diffusion_kernel(const Mesh& mesh, const Vec3f& widths_m) 
     // Uniform grid of cell 3 smax: a vertex's support lies in its cell's 27 neighbours.
     const float cell = 3.0f * smax;
     std::unordered_map<int64_t, std::vector<int32_t>> grid;
-    for (int64_t v = 0; v < nv; ++v) grid[voxel_key(voxel(pos[size_t(v)], cell))].push_back(int32_t(v));
+    for (int64_t v = 0; v < nv; ++v)
+        grid[voxel_key(voxel(pos[size_t(v)], cell))].push_back(int32_t(v));
 
     std::vector<std::vector<int32_t>> rows(static_cast<size_t>(nv));
     std::vector<std::vector<Vec3f>> wrows(static_cast<size_t>(nv));
@@ -189,7 +191,8 @@ DiffusionKernel build_diffusion_kernel(const Mesh& mesh, const Vec3f& widths_m) 
         }
     });
     k.offsets.assign(size_t(nv) + 1, 0);
-    for (int64_t v = 0; v < nv; ++v) k.offsets[size_t(v) + 1] = k.offsets[size_t(v)] + int64_t(rows[size_t(v)].size());
+    for (int64_t v = 0; v < nv; ++v)
+        k.offsets[size_t(v) + 1] = k.offsets[size_t(v)] + int64_t(rows[size_t(v)].size());
     k.neighbours.reserve(size_t(k.offsets.back()));
     k.weights.reserve(size_t(k.offsets.back()));
     for (int64_t v = 0; v < nv; ++v) {
@@ -262,7 +265,8 @@ std::vector<Vec3f> diffusion_delta(const DiffusionKernel& kernel, const std::vec
     // Clusters: their area-weighted mean irradiance, blurred, minus each vertex's own.
     const int64_t nodes = int64_t(kernel.offsets.size()) - 1;
     std::vector<Vec3f> Dn(static_cast<size_t>(nodes), Vec3f::Zero());
-    for (size_t v = 0; v < D.size(); ++v) Dn[size_t(kernel.node_of[v])] += kernel.vertex_share[v] * D[v];
+    for (size_t v = 0; v < D.size(); ++v)
+        Dn[size_t(kernel.node_of[v])] += kernel.vertex_share[v] * D[v];
     std::vector<Vec3f> blurred(static_cast<size_t>(nodes));
     parallel_chunks(nodes, 512, [&](int64_t, int64_t b, int64_t e) {
         for (int64_t n = b; n < e; ++n) blurred[size_t(n)] = blur_at(kernel, Dn, n);

@@ -66,9 +66,9 @@ Vec3f asset_mean_albedo(const Asset& asset);
 inline constexpr int64_t kDiffusionMaxEntries = int64_t(4) << 20;  // 4M rows = 64 MB
 
 struct DiffusionKernel {
-    std::vector<int64_t> offsets;    // nodes + 1 entries, or empty
+    std::vector<int64_t> offsets;     // nodes + 1 entries, or empty
     std::vector<int32_t> neighbours;  // node indices
-    std::vector<Vec3f> weights;      // per channel; each row's weights sum to 1 per channel
+    std::vector<Vec3f> weights;       // per channel; each row's weights sum to 1 per channel
     std::vector<int32_t> node_of;     // per vertex its cluster; empty: the nodes are the vertices
     std::vector<float> vertex_share;  // per vertex its share of its cluster's mean (clusters only)
     int vertices = 0;

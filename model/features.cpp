@@ -244,7 +244,8 @@ AssetFeatures prepare_asset_features(const Asset& asset, const RayScene& scene,
     if (settings.texture_filtering) {
         if (asset.albedo_map) f.albedo_mips = build_mips(*asset.albedo_map);
         if (asset.normal_map) f.normal_mips = build_mips(*asset.normal_map);
-        if (asset.metallic_roughness_map) f.roughness_mips = build_mips(*asset.metallic_roughness_map);
+        if (asset.metallic_roughness_map)
+            f.roughness_mips = build_mips(*asset.metallic_roughness_map);
     }
 
     const Eigen::AlignedBox3f box = asset.bounds();
@@ -304,8 +305,8 @@ std::vector<Image> build_mips(const Image& image) {
     return mips;
 }
 
-Vec3f sample_texture_trilinear(const Image& base, const std::vector<Image>& mips,
-                               const Vec2f& uv, float lod) {
+Vec3f sample_texture_trilinear(const Image& base, const std::vector<Image>& mips, const Vec2f& uv,
+                               float lod) {
     if (!(lod > 0.0f) || mips.empty()) return sample_texture_bilinear(base, uv);
     const float top = float(mips.size());
     if (lod >= top) return sample_texture_bilinear(mips.back(), uv);
@@ -388,8 +389,7 @@ void sample_features(const AssetFeatures& af, const Asset& asset, int tri, const
     }
 
     Vec3f albedo = mat.albedo;
-    if (asset.albedo_map)
-        albedo = albedo.cwiseProduct(lookup(*asset.albedo_map, af.albedo_mips));
+    if (asset.albedo_map) albedo = albedo.cwiseProduct(lookup(*asset.albedo_map, af.albedo_mips));
     float roughness = mat.roughness;
     if (asset.metallic_roughness_map)
         roughness *= lookup(*asset.metallic_roughness_map, af.roughness_mips)[1];

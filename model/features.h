@@ -153,8 +153,8 @@ std::vector<Image> build_mips(const Image& image);
 
 // Trilinear lookup: bilinear at levels floor(lod) and floor(lod) + 1 (level 0 = base, level i
 // = mips[i - 1]), blended; lod <= 0 is sample_texture_bilinear(base).
-Vec3f sample_texture_trilinear(const Image& base, const std::vector<Image>& mips,
-                               const Vec2f& uv, float lod);
+Vec3f sample_texture_trilinear(const Image& base, const std::vector<Image>& mips, const Vec2f& uv,
+                               float lod);
 
 // Per-light visibility of a sample: out[k] = cache.interpolated(tri, bary, candidate_index[k]),
 // for k < candidate_index.size().

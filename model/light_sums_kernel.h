@@ -23,20 +23,20 @@ inline constexpr int kLightLanes = 8;
 
 // Per-sample constants, hoisted out of the light loop. The caller guarantees cos_o > 0.
 struct LightSumParams {
-    float n[3];        // unit shading normal
-    float n_defect;    // 1 - |n|^2 (from double): n is unit only to float rounding
-    float wo[3];       // unit direction toward the viewer
-    float cos_o;       // n . wo (> 0)
-    float alpha2;      // alpha^2 (alpha already clamped to >= kMinAlpha)
-    float smith_o;     // So = sqrt(alpha^2 + (1 - alpha^2) cos_o^2), the wo half of Smith G2
-    float specular;    // s
-    float eta;         // IOR n_inside / n_outside
-    float width[3];    // max0(sigma_c)
-    float inv_norm[3]; // 1 / N(width_c) of the scattering cosine
-    float max_width;   // max_c width[c] (culling)
-    int surface;       // terms.surface (0 / 1)
-    int subsurface;    // terms.subsurface (0 / 1)
-    int cull;          // skip blocks whose lanes are all culled
+    float n[3];         // unit shading normal
+    float n_defect;     // 1 - |n|^2 (from double): n is unit only to float rounding
+    float wo[3];        // unit direction toward the viewer
+    float cos_o;        // n . wo (> 0)
+    float alpha2;       // alpha^2 (alpha already clamped to >= kMinAlpha)
+    float smith_o;      // So = sqrt(alpha^2 + (1 - alpha^2) cos_o^2), the wo half of Smith G2
+    float specular;     // s
+    float eta;          // IOR n_inside / n_outside
+    float width[3];     // max0(sigma_c)
+    float inv_norm[3];  // 1 / N(width_c) of the scattering cosine
+    float max_width;    // max_c width[c] (culling)
+    int surface;        // terms.surface (0 / 1)
+    int subsurface;     // terms.subsurface (0 / 1)
+    int cull;           // skip blocks whose lanes are all culled
     // When set: only list the lights above the horizon of an enabled term (their indices, in
     // increasing order, K entries of room) and count them in out.contributing; no sums.
     int32_t* horizon_out;

@@ -47,7 +47,8 @@ static inline void light_sums_kernel(const LightSumParams& p, const LightArrays&
         // Horizon culling (light_is_culled): no surface term below n . wi = 0, no subsurface
         // term below n . wi = -max_c sigma_c.
         const VM up = vgt(ci, zero);
-        const VM horizon = valid & ((surface_on & up) | (subsurface_on & vgt(ci + max_width, zero)));
+        const VM horizon =
+            valid & ((surface_on & up) | (subsurface_on & vgt(ci + max_width, zero)));
         const int hbits = vbits(horizon);
         if (p.horizon_out) {
             for (int j = 0; j < n; ++j)
@@ -79,7 +80,8 @@ static inline void light_sums_kernel(const LightSumParams& p, const LightArrays&
         }
         const VM live = horizon & vgt(V, zero);
         const int lbits = vbits(live);
-        const int nh = __builtin_popcount(unsigned(hbits)), nl = __builtin_popcount(unsigned(lbits));
+        const int nh = __builtin_popcount(unsigned(hbits)),
+                  nl = __builtin_popcount(unsigned(lbits));
         below += n - nh;
         occluded += nh - nl;
         contributing += nl;
@@ -132,6 +134,7 @@ static inline void light_sums_kernel(const LightSumParams& p, const LightArrays&
 static inline void light_bits_kernel(const LightArrays& L, const uint64_t* row, uint8_t* out) {
     for (int base = 0; base < L.K; base += kLightLanes) {
         const int n = L.K - base < kLightLanes ? L.K - base : kLightLanes;
-        out[base / kLightLanes] = uint8_t(vcandidate_bits(row, L.candidate + base) & ((1 << n) - 1));
+        out[base / kLightLanes] =
+            uint8_t(vcandidate_bits(row, L.candidate + base) & ((1 << n) - 1));
     }
 }

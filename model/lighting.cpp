@@ -97,12 +97,14 @@ PreparedLighting prepare_lighting(const EnvMap& env, const SkyDomeSettings& skyd
         }
         const SH9d sh = sh_project_double(small);
         for (int i = 0; i < 9; ++i)
-            for (int c = 0; c < 3; ++c) P.env_sh[size_t(i * 3 + c)] = float(sh[size_t(i)][c] * inv_E);
+            for (int c = 0; c < 3; ++c)
+                P.env_sh[size_t(i * 3 + c)] = float(sh[size_t(i)][c] * inv_E);
     }
 
     for (int i = 0; i < 9; ++i)
         for (int c = 0; c < 3; ++c)
-            P.residual_sh[size_t(i * 3 + c)] = float(double(P.lights.residual[size_t(i)][c]) * inv_E);
+            P.residual_sh[size_t(i * 3 + c)] =
+                float(double(P.lights.residual[size_t(i)][c]) * inv_E);
 
     const size_t K = P.lights.size();
     P.light_tokens.resize(K * kTokenWidth);

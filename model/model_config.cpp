@@ -12,18 +12,12 @@ namespace lsf {
 
 const char* activation_name(Activation a) {
     switch (a) {
-        case Activation::None:
-            return "none";
-        case Activation::ReLU:
-            return "relu";
-        case Activation::LeakyReLU:
-            return "leaky_relu";
-        case Activation::Softplus:
-            return "softplus";
-        case Activation::Sigmoid:
-            return "sigmoid";
-        case Activation::Tanh:
-            return "tanh";
+        case Activation::None: return "none";
+        case Activation::ReLU: return "relu";
+        case Activation::LeakyReLU: return "leaky_relu";
+        case Activation::Softplus: return "softplus";
+        case Activation::Sigmoid: return "sigmoid";
+        case Activation::Tanh: return "tanh";
     }
     return "?";
 }

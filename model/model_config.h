@@ -91,18 +91,14 @@ inline T apply_activation(Activation a, const T& x) {
     using std::log1p;
     using std::tanh;
     switch (a) {
-        case Activation::None:
-            return x;
-        case Activation::ReLU:
-            return x > T(0) ? x : T(0);
-        case Activation::LeakyReLU:
-            return x > T(0) ? x : T(kLeakyReluSlope) * x;
+        case Activation::None: return x;
+        case Activation::ReLU: return x > T(0) ? x : T(0);
+        case Activation::LeakyReLU: return x > T(0) ? x : T(kLeakyReluSlope) * x;
         case Activation::Softplus:  // max(x, 0) + log1p(e^-|x|): no overflow
             return (x > T(0) ? x : T(0)) + log1p(exp(x > T(0) ? -x : x));
         case Activation::Sigmoid:
             return x >= T(0) ? T(1) / (T(1) + exp(-x)) : exp(x) / (T(1) + exp(x));
-        case Activation::Tanh:
-            return tanh(x);
+        case Activation::Tanh: return tanh(x);
     }
     return x;
 }
@@ -202,7 +198,7 @@ struct ModelConfig {
     // map's albedo); 7: the map's albedo again, which the ground truth now shows (a version-6
     // file keeps its effective albedo).
     static constexpr int kVersion = 7;
-    uint64_t seed = 1;                  // weight initialisation
+    uint64_t seed = 1;  // weight initialisation
     FeatureSettings features;
     LightingSettings lighting;
     SkyDomeSettings skydome;

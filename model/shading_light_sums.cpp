@@ -217,8 +217,8 @@ simd::LightSumParams make_params(const ShadeInputs<float>& in, const detail::Sha
         p.width[k] = w;
         p.inv_norm[k] = 1.0f / (w > 1.0f ? 4.0f * w : shading::sqr(1.0f + w));
     }
-    p.n_defect = float(1.0 - (double(in.n[0]) * in.n[0] + double(in.n[1]) * in.n[1] +
-                              double(in.n[2]) * in.n[2]));
+    p.n_defect = float(
+        1.0 - (double(in.n[0]) * in.n[0] + double(in.n[1]) * in.n[1] + double(in.n[2]) * in.n[2]));
     p.cos_o = c.cos_o;
     p.alpha2 = c.alpha * c.alpha;
     p.smith_o = std::sqrt(p.alpha2 + (1.0f - p.alpha2) * c.cos_o * c.cos_o);
@@ -241,8 +241,7 @@ SimdIsa best_simd_isa() {
 
 const char* simd_isa_name(SimdIsa isa) {
     switch (resolve(isa)) {
-        case SimdIsa::Avx2:
-            return "avx2+fma";
+        case SimdIsa::Avx2: return "avx2+fma";
         default:
 #if defined(__SSE2__)
             return "sse2";
@@ -288,10 +287,10 @@ void spatial_split(std::vector<int>& idx, size_t b, size_t e, const Vec3f* dirs)
 }  // namespace
 
 LightsSoA::LightsSoA(const LightSet& lights, LightOrder order)
-    : LightsSoA(lights_view(lights),
-                lights.candidate_index.size() == lights.size() ? lights.candidate_index.data()
-                                                               : nullptr,
-                order) {}
+    : LightsSoA(
+          lights_view(lights),
+          lights.candidate_index.size() == lights.size() ? lights.candidate_index.data() : nullptr,
+          order) {}
 
 LightsSoA::LightsSoA(const LightsView& lights, const int* candidate_index, LightOrder order)
     : K(lights.K) {

@@ -87,10 +87,10 @@ inline VF vvisibility_bytes(const unsigned bits[3], const float bary[3]) {
 // The cache bits of eight candidates of one row, as a byte (lane j -> bit j).
 inline unsigned vcandidate_bits(const uint64_t* row, const int32_t* candidates) {
     const __m256i cand = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(candidates));
-    const __m256i w = _mm256_i32gather_epi32(reinterpret_cast<const int*>(row),
-                                             _mm256_srli_epi32(cand, 5), 4);
-    const __m256i bit = _mm256_slli_epi32(
-        _mm256_srlv_epi32(w, _mm256_and_si256(cand, _mm256_set1_epi32(31))), 31);
+    const __m256i w =
+        _mm256_i32gather_epi32(reinterpret_cast<const int*>(row), _mm256_srli_epi32(cand, 5), 4);
+    const __m256i bit =
+        _mm256_slli_epi32(_mm256_srlv_epi32(w, _mm256_and_si256(cand, _mm256_set1_epi32(31))), 31);
     return unsigned(_mm256_movemask_ps(_mm256_castsi256_ps(bit)));
 }
 

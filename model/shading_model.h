@@ -100,11 +100,11 @@ struct ShadeInputs {
     T specular = T(1);                          // s >= 0
     Vec3<T> sigma = Vec3<T>(T(0), T(0), T(0));  // scattering-cosine widths >= 0 (0: Lambert cosine)
     T roughness_factor = T(1);                  // rf > 0: roughness' = roughness * rf
-    Vec3<T> diffuse_gain = Vec3<T>(T(1), T(1), T(1));  // gamma > 0, multiplies the bracket
+    Vec3<T> diffuse_gain = Vec3<T>(T(1), T(1), T(1));   // gamma > 0, multiplies the bracket
     Vec3<T> transmittance = Vec3<T>(T(0), T(0), T(0));  // tau in [0, 1]
     Vec3<T> back = Vec3<T>(T(0), T(0), T(0));  // B, the back-side irradiance (model/transmission.h)
     Vec3<T> diffusion_weight = Vec3<T>(T(0), T(0), T(0));  // beta in [0, 1]
-    Vec3<T> diffusion = Vec3<T>(T(0), T(0), T(0));  // Delta (model/diffusion.h)
+    Vec3<T> diffusion = Vec3<T>(T(0), T(0), T(0));         // Delta (model/diffusion.h)
     // Field SH, field_samples x 12 (layout in the header comment), already times E. May be null
     // when terms.field is false.
     const T* field_sh = nullptr;
@@ -241,7 +241,8 @@ inline LightSums<T> shade_light_sums(const ShadeInputs<T>& in, const detail::Sha
 
 // T_o albedo (tau B + beta Delta) of one channel (the terms present).
 template <typename T>
-inline T transmission_and_diffusion(const ShadeInputs<T>& in, const detail::ShadeCommon<T>& c, int ch) {
+inline T transmission_and_diffusion(const ShadeInputs<T>& in, const detail::ShadeCommon<T>& c,
+                                    int ch) {
     T x = T(0);
     if (in.terms.transmission) x += in.transmittance[ch] * in.back[ch];
     if (in.terms.diffusion) x += in.diffusion_weight[ch] * in.diffusion[ch];
@@ -275,8 +276,8 @@ inline Vec3<T> shade_sample(const ShadeInputs<T>& in, const LightsView& lights, 
 // Vector-Jacobian product of shade_sample: given dLoss/dLo (RGB), ADDS dLoss/d{s, sigma, rf,
 // gamma, tau, beta, field_sh} into `grads`. Derivatives at the kinks are one-sided like the
 // kernels' (a clamped alpha, a clamped irradiance, a zero scattering cosine or a channel clamped
-// at Lo = 0 pass no gradient). One pass over the lights: the per-channel parts are accumulated, then the
-// outer clamp's mask is applied.
+// at Lo = 0 pass no gradient). One pass over the lights: the per-channel parts are accumulated,
+// then the outer clamp's mask is applied.
 template <typename T>
 inline void shade_sample_vjp(const ShadeInputs<T>& in, const LightsView& lights, const Vec3<T>& dLo,
                              ShadeGrads<T>* grads) {

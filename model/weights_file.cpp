@@ -105,15 +105,16 @@ json weights_normalisation_json(const ModelConfig& config) {
     };
 }
 
-std::string encode_weights_file(const ModelConfig& config, const std::vector<WeightsTensor>& tensors,
-                                const json& producer) {
+std::string encode_weights_file(const ModelConfig& config,
+                                const std::vector<WeightsTensor>& tensors, const json& producer) {
     const std::string where = "encode_weights_file";
     config.validate(where);
     const auto expected = expected_shapes(config);
     std::map<std::string, const WeightsTensor*> by_name;
     for (const auto& t : tensors) {
         auto e = expected.find(t.name);
-        if (e == expected.end()) fail(where, "tensor \"{}\" is not part of the model config", t.name);
+        if (e == expected.end())
+            fail(where, "tensor \"{}\" is not part of the model config", t.name);
         if (t.shape != e->second)
             fail(where, "tensor \"{}\" has shape {}, the config needs {}", t.name,
                  shape_str(t.shape), shape_str(e->second));
@@ -134,19 +135,20 @@ std::string encode_weights_file(const ModelConfig& config, const std::vector<Wei
             for (const std::string& name : {net.weight_name(l), net.bias_name(l)}) {
                 const WeightsTensor* t = by_name.at(name);
                 const uint64_t bytes = uint64_t(t->numel()) * 4;
-                table.push_back({{"name", name}, {"dtype", "f32"}, {"shape", t->shape},
-                                 {"offset", offset}, {"bytes", bytes}});
+                table.push_back({{"name", name},
+                                 {"dtype", "f32"},
+                                 {"shape", t->shape},
+                                 {"offset", offset},
+                                 {"bytes", bytes}});
                 order.push_back(t);
                 offset = align_up(offset + bytes, kWeightsAlignment);
             }
     const uint64_t data_bytes = offset;
 
-    json header = {{"format", "lsfw"},
-                   {"version", kWeightsFormatVersion},
-                   {"model", config.to_json()},
-                   {"normalisation", weights_normalisation_json(config)},
-                   {"data_bytes", data_bytes},
-                   {"tensors", table}};
+    json header = {
+        {"format", "lsfw"},          {"version", kWeightsFormatVersion},
+        {"model", config.to_json()}, {"normalisation", weights_normalisation_json(config)},
+        {"data_bytes", data_bytes},  {"tensors", table}};
     if (!producer.is_null()) header["producer"] = producer;
     const std::string text = header.dump();
 
@@ -160,7 +162,8 @@ std::string encode_weights_file(const ModelConfig& config, const std::vector<Wei
     for (size_t i = 0; i < order.size(); ++i) {
         const uint64_t off = table[i]["offset"].get<uint64_t>();
         // Little-endian f32 on every platform we build for (x86-64, aarch64).
-        std::memcpy(out.data() + data_offset + off, order[i]->data.data(), order[i]->data.size() * 4);
+        std::memcpy(out.data() + data_offset + off, order[i]->data.data(),
+                    order[i]->data.size() * 4);
     }
     put_u64(out, fnv1a64(out.data(), out.size()));
     return out;
@@ -192,7 +195,8 @@ WeightsFile decode_weights_file(std::span<const uint8_t> bytes, const std::strin
     const uint64_t stored = get_u64(bytes.data() + size - 8);
     const uint64_t computed = fnv1a64(bytes.data(), size - 8);
     if (stored != computed)
-        fail(source, "checksum mismatch (stored {:016x}, computed {:016x}): file corrupt or truncated",
+        fail(source,
+             "checksum mismatch (stored {:016x}, computed {:016x}): file corrupt or truncated",
              stored, computed);
 
     try {
@@ -215,8 +219,7 @@ WeightsFile decode_checked(std::span<const uint8_t> bytes, const std::string& so
     if (wf.header.is_discarded()) fail(source + ":header", "header is not valid JSON");
     const json& h = wf.header;
     if (!h.is_object()) fail(source + ":header", "expected a JSON object");
-    if (h.value("format", json()) != "lsfw")
-        fail(source + ":header.format", "expected \"lsfw\"");
+    if (h.value("format", json()) != "lsfw") fail(source + ":header.format", "expected \"lsfw\"");
     if (!h.contains("model")) fail(source + ":header", "missing field \"model\"");
     wf.config = ModelConfig::from_json(h["model"], source + ":model");
     wf.config.validate(source + ":model");
@@ -264,8 +267,7 @@ WeightsFile decode_checked(std::span<const uint8_t> bytes, const std::string& so
             fail(wn + ".offset", "bytes [{}, {}) lie outside the {} data bytes", offset,
                  offset + nbytes, data_bytes);
         auto ex = expected.find(t.name);
-        if (ex == expected.end())
-            fail(wn, "tensor is not part of the model config's networks");
+        if (ex == expected.end()) fail(wn, "tensor is not part of the model config's networks");
         if (ex->second != t.shape)
             fail(wn + ".shape", "shape {} does not match the config's {}", shape_str(t.shape),
                  shape_str(ex->second));

@@ -61,8 +61,8 @@ struct WeightsTensor {
 };
 
 struct WeightsFile {
-    nlohmann::json header;  // the whole JSON header as read
-    ModelConfig config;     // parsed from header["model"]
+    nlohmann::json header;               // the whole JSON header as read
+    ModelConfig config;                  // parsed from header["model"]
     std::vector<WeightsTensor> tensors;  // in table order
     uint64_t file_bytes = 0;
     uint64_t checksum = 0;
@@ -79,7 +79,8 @@ uint64_t fnv1a64(const void* data, size_t size, uint64_t hash = 0xcbf29ce4842223
 // Serialises config + tensors (exactly config.networks()' tensors, any order; they are written in
 // networks() order) into the layout above. `normalisation` and `producer` go into the header as
 // given (null = omitted). Throws lsf::Error if the tensors do not match the config.
-std::string encode_weights_file(const ModelConfig& config, const std::vector<WeightsTensor>& tensors,
+std::string encode_weights_file(const ModelConfig& config,
+                                const std::vector<WeightsTensor>& tensors,
                                 const nlohmann::json& producer = nullptr);
 // Encodes and writes atomically (core/fs.h).
 void write_weights_file(const std::filesystem::path& path, const ModelConfig& config,

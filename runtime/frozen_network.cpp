@@ -22,17 +22,15 @@ void bias_act_loop(float* Y, int rows, int cols, const float* b, Fn&& fn) {
 
 void add_bias_activate(float* Y, int rows, int cols, const float* b, Activation act) {
     switch (act) {
-        case Activation::None:
-            return bias_act_loop(Y, rows, cols, b, [](float v) { return v; });
+        case Activation::None: return bias_act_loop(Y, rows, cols, b, [](float v) { return v; });
         case Activation::ReLU:
             return bias_act_loop(Y, rows, cols, b, [](float v) { return v > 0.0f ? v : 0.0f; });
         case Activation::LeakyReLU:
             return bias_act_loop(Y, rows, cols, b,
                                  [](float v) { return v > 0.0f ? v : kLeakyReluSlope * v; });
         case Activation::Softplus:
-            return bias_act_loop(Y, rows, cols, b, [](float v) {
-                return apply_activation(Activation::Softplus, v);
-            });
+            return bias_act_loop(Y, rows, cols, b,
+                                 [](float v) { return apply_activation(Activation::Softplus, v); });
         case Activation::Sigmoid:
             return bias_act_loop(Y, rows, cols, b,
                                  [](float v) { return apply_activation(Activation::Sigmoid, v); });
@@ -65,7 +63,8 @@ void FrozenMlp::pack() {
         l.out_pad = (out + 7) / 8 * 8;
         l.Wt.assign(size_t(in) * size_t(l.out_pad), 0.0f);
         for (int i = 0; i < in; ++i)
-            for (int o = 0; o < out; ++o) l.Wt[size_t(i) * size_t(l.out_pad) + size_t(o)] = l.W(o, i);
+            for (int o = 0; o < out; ++o)
+                l.Wt[size_t(i) * size_t(l.out_pad) + size_t(o)] = l.W(o, i);
         l.b_pad.assign(size_t(l.out_pad), 0.0f);
         for (int o = 0; o < out; ++o) l.b_pad[size_t(o)] = l.b[o];
     }

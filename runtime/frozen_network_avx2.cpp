@@ -35,8 +35,8 @@ inline void block(const float* X, int x_stride, const float* Wt, int in, int out
     for (int b = 0; b < NB; ++b) {
         const int col = o + 8 * b;
         const int n = out - col < 8 ? out - col : 8;
-        const __m256i mask = _mm256_cmpgt_epi32(_mm256_set1_epi32(n),
-                                                _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
+        const __m256i mask =
+            _mm256_cmpgt_epi32(_mm256_set1_epi32(n), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
         for (int r = 0; r < R; ++r) {
             const __m256 v = relu ? _mm256_max_ps(acc[r][b], zero) : acc[r][b];
             if (n == 8)
@@ -51,7 +51,8 @@ template <int R>
 inline void rows(const float* X, int x_stride, const float* Wt, int in, int out, int out_pad,
                  const float* bias, int relu, float* Y) {
     int o = 0;
-    for (; o + 16 <= out_pad; o += 16) block<R, 2>(X, x_stride, Wt, in, out_pad, bias, relu, Y, out, o, out);
+    for (; o + 16 <= out_pad; o += 16)
+        block<R, 2>(X, x_stride, Wt, in, out_pad, bias, relu, Y, out, o, out);
     if (o < out_pad) block<R, 1>(X, x_stride, Wt, in, out_pad, bias, relu, Y, out, o, out);
 }
 

@@ -88,10 +88,10 @@ struct PreparedVertexTerms::State {
     uint64_t shader_checksum = 0;
     std::shared_ptr<const PreparedAsset::State> asset;
     std::shared_ptr<const PreparedEnvironment::State> environment;
-    int samples = 0;        // S field samples per vertex (0: no field)
-    std::vector<float> sh;  // [vertex][j][12], already times E
-    bool opaque_skip = false;    // built with sigma = 0 / S = 1 (opaque material, option on)
-    std::vector<Vec3f> direct;   // per vertex sum_k V_k L_k g_sigma(n . w_k), or empty
+    int samples = 0;            // S field samples per vertex (0: no field)
+    std::vector<float> sh;      // [vertex][j][12], already times E
+    bool opaque_skip = false;   // built with sigma = 0 / S = 1 (opaque material, option on)
+    std::vector<Vec3f> direct;  // per vertex sum_k V_k L_k g_sigma(n . w_k), or empty
     double ms = 0;
 };
 
@@ -232,9 +232,8 @@ json Shader::describe() const {
         if (n->empty()) continue;
         json widths = json::array({n->in()});
         for (int l = 0; l < n->layers(); ++l) widths.push_back(n->layer(l).W.rows());
-        nets.push_back({{"name", n->spec().name},
-                        {"gemm_widths", widths},
-                        {"flops_per_row", n->flops(1)}});
+        nets.push_back(
+            {{"name", n->spec().name}, {"gemm_widths", widths}, {"flops_per_row", n->flops(1)}});
     }
     d["runtime"] = {{"networks", nets}, {"folded_code_inputs", impl_->folded_code_inputs}};
     return d;
@@ -569,7 +568,8 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
     if (options.tile_rows < 1)
         fail("Shader::render", "options.tile_rows: expected >= 1, got {}", options.tile_rows);
     if (options.antialias < 1 || options.antialias > 16)
-        fail("Shader::render", "options.antialias: expected 1 to 16 sub-pixel rays per axis, got {}",
+        fail("Shader::render",
+             "options.antialias: expected 1 to 16 sub-pixel rays per axis, got {}",
              options.antialias);
     const Impl& I = *impl_;
     const ModelConfig& cfg = I.config;
@@ -582,10 +582,12 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
     if (vertex_terms && options.vertex_cache) {
         VT = &vertex_terms->state();
         if (VT->asset.get() != &A || VT->environment.get() != &E)
-            fail("Shader::render", "the vertex terms were prepared for another asset or environment");
+            fail("Shader::render",
+                 "the vertex terms were prepared for another asset or environment");
         if (VT->opaque_skip != (A.opaque && options.opaque_skips_subsurface))
-            fail("Shader::render", "the vertex terms were prepared with another "
-                                   "opaque_skips_subsurface option");
+            fail("Shader::render",
+                 "the vertex terms were prepared with another "
+                 "opaque_skips_subsurface option");
     }
 
     RenderStats st;
@@ -598,8 +600,8 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
 
     // Primary visibility: only pixels a ray hits are shaded; edge pixels at sub-pixel points.
     auto t = Clock::now();
-    const PrimarySamples primary = cast_primary_antialiased(camera, *A.scene, options.antialias,
-                                                            options.antialias_all_pixels);
+    const PrimarySamples primary =
+        cast_primary_antialiased(camera, *A.scene, options.antialias, options.antialias_all_pixels);
     const std::vector<GBufferSample>& px = primary.hits;
     st.primary_ms = ms_since(t);
     const int64_t N = int64_t(px.size());
@@ -736,8 +738,7 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
                     }
                 }
             } else {
-                eval_field_tile(I, E, feat.data(), n, S, in_buf, out_buf, scratch,
-                                field_sh.data());
+                eval_field_tile(I, E, feat.data(), n, S, in_buf, out_buf, scratch, field_sh.data());
                 flops += int64_t(S) * I.field.flops(n);
             }
         }

@@ -15,8 +15,7 @@ inline std::filesystem::path temp_dir() {
     const char* base = std::getenv("LSF_TEST_TMP");
     std::filesystem::path root = base ? base : std::filesystem::temp_directory_path();
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    std::filesystem::path dir =
-        root / (std::string(info->test_suite_name()) + "." + info->name());
+    std::filesystem::path dir = root / (std::string(info->test_suite_name()) + "." + info->name());
     std::filesystem::remove_all(dir);
     std::filesystem::create_directories(dir);
     return dir;

@@ -82,7 +82,8 @@ std::string encode_train_checkpoint(const TrainCheckpoint& c) {
 
 TrainCheckpoint decode_train_checkpoint(std::string_view b, const std::string& source) {
     const uint64_t size = b.size();
-    if (size < 8 + 4 + 8 + 8 + 4) fail(source, "{} bytes: too short for a checkpoint (truncated?)", size);
+    if (size < 8 + 4 + 8 + 8 + 4)
+        fail(source, "{} bytes: too short for a checkpoint (truncated?)", size);
     if (std::memcmp(b.data(), kMagic, 8) != 0) fail(source, "bad magic: not a training checkpoint");
     const uint32_t version = uint32_t(get_le(b.data() + 8, 4));
     if (version != kTrainCheckpointVersion)
@@ -91,7 +92,8 @@ TrainCheckpoint decode_train_checkpoint(std::string_view b, const std::string& s
     const uint32_t stored = uint32_t(get_le(b.data() + size - 4, 4));
     const uint32_t computed = ad::crc32(b.data(), size - 4);
     if (stored != computed)
-        fail(source, "CRC mismatch (stored {:08x}, computed {:08x}): checkpoint corrupt or truncated",
+        fail(source,
+             "CRC mismatch (stored {:08x}, computed {:08x}): checkpoint corrupt or truncated",
              stored, computed);
     const uint64_t meta_len = get_le(b.data() + 12, 8);
     const uint64_t avail = size - 20 - 8 - 4;

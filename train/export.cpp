@@ -38,10 +38,11 @@ void export_model(const Model& model, const std::filesystem::path& out, const js
 
 json export_run(const std::filesystem::path& run_dir, const std::filesystem::path& out) {
     const TrainCheckpoint ckpt = load_latest_checkpoint(run_dir);
-    const TrainConfig cfg =
-        TrainConfig::from_json(ckpt.train_config, (run_dir / kCheckpointName).string() + ":train_config");
+    const TrainConfig cfg = TrainConfig::from_json(
+        ckpt.train_config, (run_dir / kCheckpointName).string() + ":train_config");
     Model model(cfg.model);
-    ad::load_checkpoint(ckpt.state, model.parameters(), nullptr, (run_dir / kCheckpointName).string());
+    ad::load_checkpoint(ckpt.state, model.parameters(), nullptr,
+                        (run_dir / kCheckpointName).string());
     json producer = {{"producer", "lsf train"},
                      {"run", run_dir.string()},
                      {"step", ckpt.step},

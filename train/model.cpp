@@ -253,10 +253,9 @@ ModelOutputs Model::forward_all(const Batch& batch, ad::Tape& tape) const {
                     for (int ch = 0; ch < 3; ++ch)
                         env[h * 27 + size_t(ch * 9 + i)] =
                             transfer_source(terms, *batch.lightings[h])[size_t(i * 3 + ch)];
-            env_rows = ad::gather(
-                tape.constant(heap_from_floats(env.data(), int64_t(batch.lightings.size()), 27,
-                                               dtype_)),
-                0, index);
+            env_rows = ad::gather(tape.constant(heap_from_floats(
+                                      env.data(), int64_t(batch.lightings.size()), 27, dtype_)),
+                                  0, index);
         }
         // apply_field_transfer (model/model_config.h) on tape tensors: [N, 36] -> [N, 12].
         auto apply_transfer = [&](const ad::Tensor& t) {

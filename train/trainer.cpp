@@ -85,11 +85,30 @@ TrainConfig TrainConfig::from_json(const json& j, const std::string& where) {
             fail(where + "." + key, "wrong type: {}", it->dump());
         }
     };
-    static const char* known[] = {"steps", "batch_rows", "seed", "loss", "loss_eps", "transfer_l2", "skip_silhouettes", "optimizer",
-                                  "lr", "beta1", "beta2", "eps", "weight_decay", "grad_clip",
-                                  "schedule", "min_lr", "warmup_steps", "step_size", "gamma",
-                                  "val_interval", "checkpoint_interval", "preview_interval",
-                                  "val_images", "model"};
+    static const char* known[] = {"steps",
+                                  "batch_rows",
+                                  "seed",
+                                  "loss",
+                                  "loss_eps",
+                                  "transfer_l2",
+                                  "skip_silhouettes",
+                                  "optimizer",
+                                  "lr",
+                                  "beta1",
+                                  "beta2",
+                                  "eps",
+                                  "weight_decay",
+                                  "grad_clip",
+                                  "schedule",
+                                  "min_lr",
+                                  "warmup_steps",
+                                  "step_size",
+                                  "gamma",
+                                  "val_interval",
+                                  "checkpoint_interval",
+                                  "preview_interval",
+                                  "val_images",
+                                  "model"};
     for (auto it = j.begin(); it != j.end(); ++it)
         if (std::find_if(std::begin(known), std::end(known),
                          [&](const char* k) { return it.key() == k; }) == std::end(known))
@@ -156,7 +175,7 @@ struct AssetData {
     Asset asset;
     std::unique_ptr<RayScene> scene;
     VisibilityCache cache;
-    VisibilityCache back;  // back-visibility cache (model/transmission.h), with the term only
+    VisibilityCache back;       // back-visibility cache (model/transmission.h), with the term only
     DiffusionKernel diffusion;  // model/diffusion.h, with the term and a subsurface material only
     AssetFeatures features;
 };
@@ -172,12 +191,12 @@ struct ViewData {  // one (asset, view)
 
 struct ImageData {  // one dataset image
     size_t dataset_index = 0;
-    int view = 0;     // into views
-    int lighting = 0; // into lightings
+    int view = 0;      // into views
+    int lighting = 0;  // into lightings
     Image reference;
-    const std::vector<Vec3f>* back = nullptr;  // per-vertex B of (asset, lighting), or null
+    const std::vector<Vec3f>* back = nullptr;       // per-vertex B of (asset, lighting), or null
     const std::vector<Vec3f>* diffusion = nullptr;  // per-vertex Delta, or null
-    std::vector<float> target;  // pixels x 3, exposed
+    std::vector<float> target;                      // pixels x 3, exposed
     float exposure = 1.0f;
 };
 
@@ -192,8 +211,8 @@ void write_metrics_csv(const fs::path& path, const std::vector<MetricsRow>& rows
 json rows_to_json(const std::vector<MetricsRow>& rows) {
     json a = json::array();
     for (const auto& r : rows)
-        a.push_back({r.step, r.loss, r.lr, r.val_loss, r.val_psnr, r.val_ssim, r.seconds,
-                     r.skipped_steps});
+        a.push_back(
+            {r.step, r.loss, r.lr, r.val_loss, r.val_psnr, r.val_ssim, r.seconds, r.skipped_steps});
     return a;
 }
 
@@ -246,8 +265,10 @@ struct Trainer::Impl {
         schedule = config.make_schedule();
         for (size_t i = 0; i < d.images.size(); ++i) {
             const auto& im = d.images[i];
-            if (im.split == "train") train.push_back(make_image(i));
-            else if (im.split == "val") val.push_back(make_image(i));
+            if (im.split == "train")
+                train.push_back(make_image(i));
+            else if (im.split == "val")
+                val.push_back(make_image(i));
         }
         if (train.empty()) fail(d.root.string(), "dataset has no training images");
         int64_t acc = 0;
@@ -263,7 +284,8 @@ struct Trainer::Impl {
         auto a = std::make_unique<AssetData>();
         a->asset = load_asset(dataset.resolve(dataset.asset(id).path));
         a->scene = std::make_unique<RayScene>(a->asset.mesh);
-        a->cache = build_visibility_cache(*a->scene, a->asset.mesh, config.model.skydome.candidates);
+        a->cache =
+            build_visibility_cache(*a->scene, a->asset.mesh, config.model.skydome.candidates);
         if (config.model.terms.transmission)
             a->back = build_back_visibility_cache(*a->scene, a->asset.mesh,
                                                   config.model.skydome.candidates);
@@ -326,10 +348,10 @@ struct Trainer::Impl {
             auto it = lit.find(key);
             if (it == lit.end()) {
                 const AssetData& a = *assets[size_t(asset)];
-                it = lit.emplace(key, vertex_lighting(a.cache,
-                                                      terms.transmission ? &a.back : nullptr,
-                                                      terms.diffusion ? &a.diffusion : nullptr,
-                                                      lightings[size_t(d.lighting)]->lights))
+                it = lit.emplace(key,
+                                 vertex_lighting(a.cache, terms.transmission ? &a.back : nullptr,
+                                                 terms.diffusion ? &a.diffusion : nullptr,
+                                                 lightings[size_t(d.lighting)]->lights))
                          .first;
             }
             if (!it->second.back.empty()) d.back = &it->second.back;
@@ -354,8 +376,13 @@ struct Trainer::Impl {
         const ViewData& v = views[size_t(im.view)];
         const AssetData& a = *assets[size_t(v.asset)];
         const GBufferSample& g = v.pixels[pixel];
-        return {v.rows.data() + pixel * size_t(a.features.layout.count), &a.cache,
-                a.asset.mesh.triangles[size_t(g.tri)], g.bary, im.lighting, im.back, im.diffusion};
+        return {v.rows.data() + pixel * size_t(a.features.layout.count),
+                &a.cache,
+                a.asset.mesh.triangles[size_t(g.tri)],
+                g.bary,
+                im.lighting,
+                im.back,
+                im.diffusion};
     }
 
     // One optimisation step; returns the loss (NaN when the step was skipped).
@@ -412,8 +439,9 @@ struct Trainer::Impl {
             for (size_t p = s; p < e; ++p) {
                 const int px = v.pixels[p].pixel;
                 const size_t r = p - s;
-                out.set_rgb(px % out.width, px / out.width,
-                            Vec3f(float(vals[r * 3]), float(vals[r * 3 + 1]), float(vals[r * 3 + 2])));
+                out.set_rgb(
+                    px % out.width, px / out.width,
+                    Vec3f(float(vals[r * 3]), float(vals[r * 3 + 1]), float(vals[r * 3 + 2])));
             }
         }
         return out;
@@ -439,8 +467,8 @@ struct Trainer::Impl {
     std::vector<const ImageData*> val_set() const {
         const auto& src = val.empty() ? train : val;  // no val split: monitor on train images
         std::vector<const ImageData*> out;
-        const size_t n = config.val_images > 0 ? std::min(src.size(), size_t(config.val_images))
-                                               : src.size();
+        const size_t n =
+            config.val_images > 0 ? std::min(src.size(), size_t(config.val_images)) : src.size();
         for (size_t i = 0; i < n; ++i) out.push_back(&src[i]);
         return out;
     }
@@ -478,9 +506,10 @@ struct Trainer::Impl {
                 out.set_rgb(W + x, y, t);
                 if (!v.mask[size_t(y * W + x)]) continue;
                 // Relative error e in [0, 1] mapped blue -> green -> red.
-                const float e = std::min(1.0f, std::abs(luminance(p) - luminance(t)) /
-                                                   (luminance(t) + 0.05f));
-                const Vec3f c = e < 0.5f ? Vec3f(0, 2 * e, 1 - 2 * e) : Vec3f(2 * e - 1, 2 - 2 * e, 0);
+                const float e =
+                    std::min(1.0f, std::abs(luminance(p) - luminance(t)) / (luminance(t) + 0.05f));
+                const Vec3f c =
+                    e < 0.5f ? Vec3f(0, 2 * e, 1 - 2 * e) : Vec3f(2 * e - 1, 2 - 2 * e, 0);
                 out.set_rgb(2 * W + x, y, c);
             }
         fs::create_directories(dir);
@@ -493,7 +522,8 @@ struct Trainer::Impl {
         c.step = step;
         c.rng = rng_state(rng);
         c.elapsed_seconds = elapsed;
-        c.extra = {{"metrics", rows_to_json(rows)}, {"loss_sum", loss_sum}, {"loss_count", loss_count}};
+        c.extra = {
+            {"metrics", rows_to_json(rows)}, {"loss_sum", loss_sum}, {"loss_count", loss_count}};
         c.state = ad::save_checkpoint(model.parameters(), optimizer.get());
         return c;
     }
@@ -563,8 +593,8 @@ void Trainer::train(const TrainOptions& o) {
         }
         const bool last = s.step == s.config.steps;
         if ((s.config.val_interval > 0 && s.step % s.config.val_interval == 0) || last) {
-            const fs::path previews = (o.write_previews && !o.run_dir.empty())
-                                          ? o.run_dir / "previews" : fs::path();
+            const fs::path previews =
+                (o.write_previews && !o.run_dir.empty()) ? o.run_dir / "previews" : fs::path();
             const ValidationResult v = s.validate(previews);
             MetricsRow r;
             r.step = s.step;
@@ -585,15 +615,16 @@ void Trainer::train(const TrainOptions& o) {
                 write_png(o.run_dir / "loss_plot.png", plot_metrics(s.rows));
             }
         }
-        if (!o.run_dir.empty() && ((s.config.checkpoint_interval > 0 &&
-                                    s.step % s.config.checkpoint_interval == 0) ||
-                                   s.step == end))
+        if (!o.run_dir.empty() &&
+            ((s.config.checkpoint_interval > 0 && s.step % s.config.checkpoint_interval == 0) ||
+             s.step == end))
             save_checkpoint(o.run_dir, s.make_checkpoint());
     }
     progress.finish();
 }
 
-void run_training(const fs::path& data_dir, const TrainConfig& config, const TrainOptions& options) {
+void run_training(const fs::path& data_dir, const TrainConfig& config,
+                  const TrainOptions& options) {
     const data::Dataset dataset = data::load_dataset(data_dir);
     TrainConfig cfg = config;
     if (options.resume) {
@@ -654,8 +685,8 @@ Image plot_metrics(const std::vector<MetricsRow>& rows, int width, int height) {
     for (size_t i = 1; i < rows.size(); ++i) {
         const auto &a = rows[i - 1], &b = rows[i];
         if (std::isfinite(a.loss) && std::isfinite(b.loss) && a.loss > 0 && b.loss > 0)
-            line(X(double(a.step)), YL(std::log10(a.loss)), X(double(b.step)), YL(std::log10(b.loss)),
-                 loss_c);
+            line(X(double(a.step)), YL(std::log10(a.loss)), X(double(b.step)),
+                 YL(std::log10(b.loss)), loss_c);
         line(X(double(a.step)), YP(a.val_psnr), X(double(b.step)), YP(b.val_psnr), psnr_c);
     }
     return img;

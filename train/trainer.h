@@ -47,21 +47,21 @@ struct Dataset;
 namespace lsf::train {
 
 struct TrainConfig {
-    int64_t steps = 2000;        // total trainer iterations of the run
-    int batch_rows = 8192;       // pixels per step
-    uint64_t seed = 1;           // batch sampling (the model's init seed is model.seed)
+    int64_t steps = 2000;              // total trainer iterations of the run
+    int batch_rows = 8192;             // pixels per step
+    uint64_t seed = 1;                 // batch sampling (the model's init seed is model.seed)
     std::string loss = "relative_l2";  // relative_l2 | log_l2 | l2
-    double loss_eps = 1e-2;      // relative_l2 guard
+    double loss_eps = 1e-2;            // relative_l2 guard
     ad::OptimizerConfig optimizer{"adam", 5e-3, 0.9, 0.99, 1e-8, 0.9, false, 0.0, 1.0};
     std::string schedule = "cosine";  // constant | cosine | step
-    double min_lr = 5e-5;        // cosine
+    double min_lr = 5e-5;             // cosine
     int64_t warmup_steps = 50;
-    int64_t step_size = 1000;    // step schedule
-    double gamma = 0.5;          // step schedule
-    int64_t val_interval = 200;        // validation + metrics row every this many steps (0 off)
-    int64_t checkpoint_interval = 200; // checkpoint every this many steps (and at the end)
-    int64_t preview_interval = 0;      // preview PNGs (0: at each validation)
-    int val_images = 4;                // validation images rendered per validation (0 = all)
+    int64_t step_size = 1000;           // step schedule
+    double gamma = 0.5;                 // step schedule
+    int64_t val_interval = 200;         // validation + metrics row every this many steps (0 off)
+    int64_t checkpoint_interval = 200;  // checkpoint every this many steps (and at the end)
+    int64_t preview_interval = 0;       // preview PNGs (0: at each validation)
+    int val_images = 4;                 // validation images rendered per validation (0 = all)
     // Transfer field (ModelTerms::transfer_field): loss += transfer_l2 x mean(t^2) over its
     // outputs. A few training HDRIs span only a few directions of the environment SH; ridge
     // regression keeps the transfer small along the others, so a new HDRI's unseen components
@@ -86,8 +86,8 @@ ad::Tensor hdr_loss(const std::string& name, const ad::Tensor& pred, const ad::T
                     double eps);
 
 struct ValidationResult {
-    double loss = 0.0;   // mean training loss over the validation pixels
-    double psnr = 0.0;   // mean over the images (dB)
+    double loss = 0.0;  // mean training loss over the validation pixels
+    double psnr = 0.0;  // mean over the images (dB)
     double ssim = 0.0;
     int images = 0;
 };

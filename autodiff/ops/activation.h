@@ -24,9 +24,7 @@ void activation_forward(Activation act, T slope, const T* z_ptr, T* y_ptr, int64
         case Activation::None:
             if (y_ptr != z_ptr) y = z;
             break;
-        case Activation::ReLU:
-            y = z.max(T(0));
-            break;
+        case Activation::ReLU: y = z.max(T(0)); break;
         case Activation::LeakyReLU:
             // max / min vectorise (select() does not in Eigen 3.4); exact: one term is 0.
             y = z.max(T(0)) + slope * z.min(T(0));
@@ -45,9 +43,7 @@ void activation_forward(Activation act, T slope, const T* z_ptr, T* y_ptr, int64
             }
             break;
         }
-        case Activation::Tanh:
-            y = z.tanh();
-            break;
+        case Activation::Tanh: y = z.tanh(); break;
         case Activation::Softplus: {
             // max(z, 0) + log1p(e^-|z|)
             Eigen::Array<T, 1024, 1> t;
@@ -93,25 +89,13 @@ void activation_backward(Activation act, T slope, const T* y_ptr, const T* dy_pt
         }
     };
     switch (act) {
-        case Activation::None:
-            put(dy);
-            break;
-        case Activation::ReLU:
-            rect(T(0));
-            break;
-        case Activation::LeakyReLU:
-            rect(slope);
-            break;
-        case Activation::Sigmoid:
-            put(dy * y * (T(1) - y));
-            break;
-        case Activation::Tanh:
-            put(dy * (T(1) - y * y));
-            break;
+        case Activation::None: put(dy); break;
+        case Activation::ReLU: rect(T(0)); break;
+        case Activation::LeakyReLU: rect(slope); break;
+        case Activation::Sigmoid: put(dy * y * (T(1) - y)); break;
+        case Activation::Tanh: put(dy * (T(1) - y * y)); break;
         // d softplus / dz = sigmoid(z) = 1 - e^-y, via expm1 for accuracy when y is tiny.
-        case Activation::Softplus:
-            put(-dy * (-y).expm1());
-            break;
+        case Activation::Softplus: put(-dy * (-y).expm1()); break;
     }
 }
 

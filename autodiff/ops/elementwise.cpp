@@ -455,18 +455,12 @@ Activation parse_activation(std::string_view name) {
 
 Tensor activate(const Tensor& a, Activation act, double leaky_slope) {
     switch (act) {
-        case Activation::None:
-            return a;
-        case Activation::ReLU:
-            return relu(a);
-        case Activation::LeakyReLU:
-            return leaky_relu(a, leaky_slope);
-        case Activation::Sigmoid:
-            return sigmoid(a);
-        case Activation::Tanh:
-            return tanh(a);
-        case Activation::Softplus:
-            return softplus(a);
+        case Activation::None: return a;
+        case Activation::ReLU: return relu(a);
+        case Activation::LeakyReLU: return leaky_relu(a, leaky_slope);
+        case Activation::Sigmoid: return sigmoid(a);
+        case Activation::Tanh: return tanh(a);
+        case Activation::Softplus: return softplus(a);
     }
     return a;
 }

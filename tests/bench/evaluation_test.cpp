@@ -97,12 +97,12 @@ TEST(TimeVsError, ScoresThePathTracerCurveAndTheRuntimeAndCachesReferences) {
     o.fit_pixels = 500;
     o.progress = false;
     const auto r = lsf::bench::run_time_vs_error(o);
-    const std::vector<std::string> ids = {"pt_1",           "pt_16",      "neural",  "direct_only",
-                                          "uniform_skydome", "lambert_sh", "analytic"};
+    const std::vector<std::string> ids = {
+        "pt_1", "pt_16", "neural", "direct_only", "uniform_skydome", "lambert_sh", "analytic"};
     ASSERT_EQ(r.rows.size(), ids.size());
     for (size_t i = 0; i < ids.size(); ++i) EXPECT_EQ(r.rows[i].id, ids[i]);
-    EXPECT_FALSE(lsf::read_weights_file(r.rows[3].info["model"].get<std::string>())
-                     .config.terms.field);
+    EXPECT_FALSE(
+        lsf::read_weights_file(r.rows[3].info["model"].get<std::string>()).config.terms.field);
     // The uniform SkyDome makes every candidate a light: more than the model's K_max.
     EXPECT_GT(r.rows[4].info["mean_lights"].get<double>(),
               r.rows[2].info["mean_lights"].get<double>());

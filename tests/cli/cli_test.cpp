@@ -46,9 +46,7 @@ TEST(Cli, EverySubcommandHasHelp) {
     EXPECT_TRUE(seen.count(" info")) << "info subcommand missing";
 }
 
-TEST(Cli, UnknownSubcommandFails) {
-    EXPECT_NE(test::run_lsf("no-such-command").exit_code, 0);
-}
+TEST(Cli, UnknownSubcommandFails) { EXPECT_NE(test::run_lsf("no-such-command").exit_code, 0); }
 
 TEST(Cli, InfoMissingFileNamesIt) {
     const auto r = test::run_lsf("info /nonexistent/env.exr");
@@ -110,16 +108,16 @@ TEST(Cli, CompareGivesTheProjectMetricsAndRejectsMismatches) {
     write_exr(dir / "ref.exr", ref);
     write_exr(dir / "off.exr", off);
     write_exr(dir / "small.exr", Image::rgb(8, 8, 0.5f));
-    const auto same = test::run_lsf(
-        "compare --json --test " + (dir / "ref.exr").string() + " --reference " +
-            (dir / "ref.exr").string(), /*stdout_only=*/true);
+    const auto same = test::run_lsf("compare --json --test " + (dir / "ref.exr").string() +
+                                        " --reference " + (dir / "ref.exr").string(),
+                                    /*stdout_only=*/true);
     ASSERT_EQ(same.exit_code, 0) << same.output;
     const auto js = nlohmann::json::parse(same.output);
     EXPECT_EQ(js["psnr"].get<double>(), kPsnrCapDb);  // identical images
     EXPECT_EQ(js["pixels"].get<int>(), 256);
-    const auto diff = test::run_lsf(
-        "compare --json --test " + (dir / "off.exr").string() + " --reference " +
-            (dir / "ref.exr").string(), /*stdout_only=*/true);
+    const auto diff = test::run_lsf("compare --json --test " + (dir / "off.exr").string() +
+                                        " --reference " + (dir / "ref.exr").string(),
+                                    /*stdout_only=*/true);
     ASSERT_EQ(diff.exit_code, 0) << diff.output;
     // The same figure as the library's compare_images on the same pixels.
     EXPECT_NEAR(nlohmann::json::parse(diff.output)["psnr"].get<double>(),
@@ -160,7 +158,8 @@ TEST(Cli, StrictRejectsNonFinitePixels) {
     Image img = Image::rgb(8, 4, 1.0f);
     img.at(3, 2)[0] = std::nanf("");
     write_exr(dir / "nan.exr", img);
-    auto r = test::run_lsf("--quiet info --json " + (dir / "nan.exr").string(), /*stdout_only=*/true);
+    auto r =
+        test::run_lsf("--quiet info --json " + (dir / "nan.exr").string(), /*stdout_only=*/true);
     ASSERT_EQ(r.exit_code, 0) << r.output;
     EXPECT_EQ(nlohmann::json::parse(r.output)["sanitized_pixels"], 1);
     r = test::run_lsf("info --strict " + (dir / "nan.exr").string());

@@ -51,7 +51,8 @@ TEST(EdgePixels, SilhouettesAreWhereANeighbourHitDiffersAndDepthEdgesAddTheOverl
                 for (int dx = -1; dx <= 1; ++dx) {
                     const int u = x + dx, v = y + dy;
                     if (u < 0 || v < 0 || u >= cam.width || v >= cam.height) continue;
-                    differs = differs || hit[size_t(v * cam.width + u)] != hit[size_t(y * cam.width + x)];
+                    differs =
+                        differs || hit[size_t(v * cam.width + u)] != hit[size_t(y * cam.width + x)];
                 }
             const size_t p = size_t(y * cam.width + x);
             EXPECT_EQ(bool(sil[p]), differs) << x << "," << y;

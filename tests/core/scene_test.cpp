@@ -68,9 +68,11 @@ TEST(Scene, BadFieldsAreNamed) {
         EXPECT_NE(msg.find("bad.json"), std::string::npos) << msg;
         EXPECT_NE(msg.find(field), std::string::npos) << "expected '" << field << "' in: " << msg;
     };
-    const std::string cam = R"("camera": {"position": [0,0,1], "look_at": [0,0,0], "fov_y_deg": 30, "width": 8, "height": 8})";
-    check(R"({"asset": "a.glb", "hdri": "e.exr", "camera": {"position": [0,0,1], "look_at": [0,0,0], "fov_y_deg": 200, "width": 8, "height": 8}})",
-          "camera.fov_y_deg");
+    const std::string cam =
+        R"("camera": {"position": [0,0,1], "look_at": [0,0,0], "fov_y_deg": 30, "width": 8, "height": 8})";
+    check(
+        R"({"asset": "a.glb", "hdri": "e.exr", "camera": {"position": [0,0,1], "look_at": [0,0,0], "fov_y_deg": 200, "width": 8, "height": 8}})",
+        "camera.fov_y_deg");
     check(R"({"asset": "a.glb", "hdri": "e.exr", "camra": {}})", "camra");
     check(R"({"hdri": "e.exr", )" + cam + "}", "asset");
     check(R"({"asset": {"procedural": "cube"}, "hdri": "e.exr", )" + cam + "}", "asset.procedural");
@@ -80,9 +82,10 @@ TEST(Scene, BadFieldsAreNamed) {
     check(R"({"asset": {"procedural": "sphere"}, "material": {"roughness": 2}, "hdri": "e.exr", )" +
               cam + "}",
           "material.roughness");
-    check(R"({"asset": {"procedural": "sphere"}, "material": {"mfp_mm": [1, 0, 1]}, "hdri": "e.exr", )" +
-              cam + "}",
-          "material.mfp_mm");
+    check(
+        R"({"asset": {"procedural": "sphere"}, "material": {"mfp_mm": [1, 0, 1]}, "hdri": "e.exr", )" +
+            cam + "}",
+        "material.mfp_mm");
     check("{ not json", "invalid JSON");
 }
 

@@ -13,7 +13,8 @@ namespace {
 // Vertices whose incident triangles do not form a single fan (a pinch point is a closed
 // surface's other way of being non-manifold, invisible to edge counts).
 int64_t non_manifold_vertices(const IsoMesh& mesh) {
-    // For each vertex, the link: edges (b, c) opposite to it; a manifold vertex's link is one cycle.
+    // For each vertex, the link: edges (b, c) opposite to it; a manifold vertex's link is one
+    // cycle.
     std::vector<std::vector<std::pair<int, int>>> link(mesh.positions.size());
     for (const Vec3i& t : mesh.triangles)
         for (int k = 0; k < 3; ++k) link[t[k]].emplace_back(t[(k + 1) % 3], t[(k + 2) % 3]);

@@ -333,7 +333,8 @@ TEST(DiffuseExit, EnergyConservingAndConsistentWithItsSampling) {
     constexpr int kN = 256;
     for (int i = 0; i < kN; ++i)
         for (int j = 0; j < kN; ++j) {
-            const float z = -1.0f + 2.0f * (i + 0.5f) / kN, phi = 2.0f * float(kPi) * (j + 0.5f) / kN;
+            const float z = -1.0f + 2.0f * (i + 0.5f) / kN,
+                        phi = 2.0f * float(kPi) * (j + 0.5f) / kN;
             const float r = std::sqrt(std::max(0.0f, 1.0f - z * z));
             const Vec3f wi = frame.to_world(Vec3f(r * std::cos(phi), r * std::sin(phi), z));
             integral += exit.eval(wo, wi, n).pdf * (2.0 / kN) * (2.0 * kPi / kN);
@@ -568,8 +569,7 @@ TEST(Subsurface, SlabReflectanceRisesWithSingleScatteringAlbedo) {
         const double R = slab_total_reflectance(slab, 4000, 3).mean();
         // Adjacent steps differ by > 0.05 in reflectance; the noise is ~0.01.
         EXPECT_GT(R, prev + 0.02) << "A = " << A
-                                  << " (alpha = " << single_scattering_albedo(A, 1.4f)
-                                  << ")";
+                                  << " (alpha = " << single_scattering_albedo(A, 1.4f) << ")";
         EXPECT_LT(R, 1.0);
         prev = R;
     }
@@ -678,9 +678,8 @@ TEST(SubsurfaceSlow, SlabShowsItsAlbedoUnderTheSpecularLayer) {
                                                        paths_for(pilot, kPilot, tol), ++seed);
                     const double L = e.mean[1];  // a grey medium: the channels are equal
                     ASSERT_LT(3.5 * e.standard_error[1], tol);  // the test resolves the law
-                    EXPECT_NEAR(L, expected, tol)
-                        << "ior " << ior << " roughness " << roughness << " A " << A
-                        << " view " << theta_deg << " deg";
+                    EXPECT_NEAR(L, expected, tol) << "ior " << ior << " roughness " << roughness
+                                                  << " A " << A << " view " << theta_deg << " deg";
                     worst = std::max(worst, std::abs(L - expected) / tol);
                     rel_sum[a] += (L - expected) / expected / 27.0;
                 }

@@ -162,7 +162,8 @@ TEST(SkyHdri, CircumsolarSkyIsBrighterThanTheAntisolarSky) {
     const ProceduralHdri h = sky(256, 0.0f, 7, 30.0f);
     auto at = [&](const Vec3f& d) {
         const Vec2f uv = direction_to_equirect(d.normalized());
-        return luminance(h.image.rgb_at(std::min(int(uv.x() * 256), 255), std::min(int(uv.y() * 128), 127)));
+        return luminance(
+            h.image.rgb_at(std::min(int(uv.x() * 256), 255), std::min(int(uv.y() * 128), 127)));
     };
     const Vec3f sun = h.sun->direction;
     const Vec3f near_sun = Eigen::AngleAxisf(5.0f * float(kPi) / 180.0f, Vec3f::UnitY()) * sun;
@@ -175,7 +176,8 @@ TEST(SkyHdri, SunBelowTheHorizonIsHidden) {
     EXPECT_FALSE(h.sun.has_value());
     float peak = 0.0f;
     for (int j = 0; j < h.image.height; ++j)
-        for (int i = 0; i < h.image.width; ++i) peak = std::max(peak, luminance(h.image.rgb_at(i, j)));
+        for (int i = 0; i < h.image.width; ++i)
+            peak = std::max(peak, luminance(h.image.rgb_at(i, j)));
     EXPECT_LT(peak, 100.0f);
 }
 
@@ -239,8 +241,10 @@ TEST(ColorTemperature, D65IsNearWhiteAndTungstenIsWarm) {
 TEST(DatagenHdriCli, WritesAFloatExrAndReportsTheSun) {
     const auto dir = test::temp_dir();
     const auto out = dir / "env.exr";
-    const auto r = test::run_lsf("--quiet datagen hdri --kind sky --seed 2 --width 64 "
-                                 "--sun-factor 5000 --json --out " + out.string());
+    const auto r = test::run_lsf(
+        "--quiet datagen hdri --kind sky --seed 2 --width 64 "
+        "--sun-factor 5000 --json --out " +
+        out.string());
     ASSERT_EQ(r.exit_code, 0) << r.output;
     const auto j = nlohmann::json::parse(r.output.substr(r.output.find('{')));
     EXPECT_NEAR(j["sun"]["factor"].get<double>(), 5000.0, 1e-3);

@@ -90,8 +90,8 @@ TEST(SlabAlbedo, RenewalLawMatchesTheWholeWalk) {
     // from the table: the law is exact for the diffuse exit, so only noise separates them.
     const std::vector<double> alpha = spread_nodes(4);
     constexpr int64_t kWalks = 100000;
-    for (double F : {double(walk_exit_reflectance(1.4f)), double(walk_exit_reflectance(1.7f)),
-                     0.8}) {
+    for (double F :
+         {double(walk_exit_reflectance(1.4f)), double(walk_exit_reflectance(1.7f)), 0.8}) {
         const std::vector<double> A = simulate_slab_albedo(alpha, F, kWalks, 777);
         for (size_t i = 0; i < alpha.size(); ++i) {
             const double law = slab_albedo_from_excursion(excursion_albedo(alpha[i]), F);

@@ -104,8 +104,9 @@ TEST(Diffusion, RowsAreNormalisedAndAUniformIrradianceHasNoDelta) {
 }
 
 TEST(Diffusion, ALitEdgeBleedsLikeTheBlurredStep) {
-    // D = 1 for x < 0, 0 beyond (step_irradiance): the blur of width s is 0.5 erfc(x / (sqrt 2 s)), so Delta(x) =
-    // 0.5 erfc(x / (sqrt 2 s)) - step(x): light leaves the lit side and enters the shadow.
+    // D = 1 for x < 0, 0 beyond (step_irradiance): the blur of width s is 0.5 erfc(x / (sqrt 2 s)),
+    // so Delta(x) = 0.5 erfc(x / (sqrt 2 s)) - step(x): light leaves the lit side and enters the
+    // shadow.
     const Mesh m = fine_plane();
     const Vec3f s(2e-3f, 1e-3f, 0.5e-3f);
     const DiffusionKernel k = build_diffusion_kernel(m, s);

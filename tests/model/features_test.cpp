@@ -302,8 +302,7 @@ TEST(Features, TextureFilteringAveragesDetailFinerThanThePixel) {
     Asset a = asset_from(make_plane(0.1f, 0.1f, 1));
     Image checker = Image::rgb(64, 64);
     for (int y = 0; y < 64; ++y)
-        for (int x = 0; x < 64; ++x)
-            checker.set_rgb(x, y, Vec3f::Constant(float((x + y) % 2)));
+        for (int x = 0; x < 64; ++x) checker.set_rgb(x, y, Vec3f::Constant(float((x + y) % 2)));
     a.albedo_map = checker;
     RayScene scene(a.mesh);
     VisibilityCache cache = build_visibility_cache(scene, a.mesh, 64);
@@ -322,7 +321,8 @@ TEST(Features, TextureFilteringAveragesDetailFinerThanThePixel) {
     Vec3f bary(-1.0f, 0.0f, 0.0f);
     for (const Vec2f& texel : {Vec2f(10, 20), Vec2f(20, 10), Vec2f(40, 50), Vec2f(50, 40)}) {
         const Vec2f b12 = M.inverse() * ((texel + Vec2f(0.5f, 0.5f)) / 64.0f - u0);
-        if (b12.minCoeff() >= 0.0f && b12.sum() <= 1.0f) bary = Vec3f(1.0f - b12.sum(), b12[0], b12[1]);
+        if (b12.minCoeff() >= 0.0f && b12.sum() <= 1.0f)
+            bary = Vec3f(1.0f - b12.sum(), b12[0], b12[1]);
     }
     ASSERT_GE(bary.minCoeff(), 0.0f) << "no candidate texel lies in triangle 0";
     auto albedo_at = [&](float footprint_m, const AssetFeatures& af) {

@@ -74,7 +74,10 @@ Case random_case(uint32_t seed) {
     in.specular = u(rng) < 0.1f ? 0.0f : 2.0f * u(rng);
     for (int c = 0; c < 3; ++c) {
         const float s = u(rng);
-        in.sigma[c] = s < 0.2f ? 0.0f : s < 0.3f ? 40.0f * u(rng) : s < 0.4f ? -0.5f : 2.5f * u(rng);
+        in.sigma[c] = s < 0.2f   ? 0.0f
+                      : s < 0.3f ? 40.0f * u(rng)
+                      : s < 0.4f ? -0.5f
+                                 : 2.5f * u(rng);
     }
     in.terms.surface = u(rng) > 0.05f;
     in.terms.subsurface = u(rng) > 0.05f;
@@ -127,7 +130,9 @@ struct Reference {
 
 ShadeInputs<double> perturbed(const ShadeInputs<double>& in, std::mt19937& rng) {
     ShadeInputs<double> p = in;
-    auto nudge = [&](double x) { return x * (1.0 + (rng() % 2 ? 1.0 : -1.0) * kInputUlps * 0x1p-24); };
+    auto nudge = [&](double x) {
+        return x * (1.0 + (rng() % 2 ? 1.0 : -1.0) * kInputUlps * 0x1p-24);
+    };
     for (int i = 0; i < 3; ++i) {
         p.n[i] = nudge(p.n[i]);
         p.wo[i] = nudge(p.wo[i]);
@@ -169,7 +174,8 @@ Reference reference(const Case& cs) {
     return r;
 }
 
-void expect_sums_close(const LightSums<float>& got, const Reference& want, const std::string& what) {
+void expect_sums_close(const LightSums<float>& got, const Reference& want,
+                       const std::string& what) {
     for (int c = 0; c < 3; ++c) {
         EXPECT_NEAR(got.surface[c], want.sums.surface[c], want.tol_surface[c])
             << what << " surface ch " << c;
@@ -353,7 +359,9 @@ TEST(ShadeLightSumsSimd, CacheBitsEqualDenseVisibility) {
         const float b0 = u(rng), b1 = (1.0f - b0) * u(rng), b2 = 1.0f - b0 - b1;
         std::vector<float> dense(static_cast<size_t>(K));
         for (int k = 0; k < K; ++k) {
-            auto bit = [&](int v) { return float((rows[v][size_t(cand[k] >> 6)] >> (cand[k] & 63)) & 1u); };
+            auto bit = [&](int v) {
+                return float((rows[v][size_t(cand[k] >> 6)] >> (cand[k] & 63)) & 1u);
+            };
             dense[size_t(k)] = b0 * bit(0) + b1 * bit(1) + b2 * bit(2);
         }
         const LightsSoA soa(cs.view(), cand.data());
@@ -375,13 +383,16 @@ TEST(ShadeLightSumsSimd, CacheBitsEqualDenseVisibility) {
                 light_visibility_bits(soa, rows[v].data(), lb[v].data(), isa);
                 for (int k = 0; k < light_bit_bytes(soa) * 8; ++k) {
                     const bool want_bit =
-                        k < K && ((rows[v][size_t(cand[size_t(k)] >> 6)] >> (cand[size_t(k)] & 63)) & 1u);
-                    ASSERT_EQ(bool((lb[v][size_t(k >> 3)] >> (k & 7)) & 1u), want_bit) << what << " light " << k;
+                        k < K &&
+                        ((rows[v][size_t(cand[size_t(k)] >> 6)] >> (cand[size_t(k)] & 63)) & 1u);
+                    ASSERT_EQ(bool((lb[v][size_t(k >> 3)] >> (k & 7)) & 1u), want_bit)
+                        << what << " light " << k;
                 }
                 bytes.light_bits[v] = lb[v].data();
                 bytes.bary[v] = bits.bary[v];
             }
-            const LightSums<float> ref = shade_light_sums_simd(cs.in, c, soa, dv, false, nullptr, isa);
+            const LightSums<float> ref =
+                shade_light_sums_simd(cs.in, c, soa, dv, false, nullptr, isa);
             for (bool cull : {false, true}) {
                 expect_sums_identical(
                     shade_light_sums_simd(cs.in, c, soa, bits, cull, nullptr, isa), ref, what);
@@ -441,7 +452,8 @@ TEST(ShadeLightSumsSimd, ShadeSampleMatches) {
         Vec3d tol = Vec3d::Zero();
         std::mt19937 rng(99);
         for (int t = 0; t < kPerturbations; ++t)
-            tol = tol.cwiseMax((shade_sample(perturbed(ind, rng), cs.view(), false) - want).cwiseAbs());
+            tol = tol.cwiseMax(
+                (shade_sample(perturbed(ind, rng), cs.view(), false) - want).cwiseAbs());
         tol += kRelTol * want.cwiseAbs() + kAbsTolOfScale * magnitude_scale(cs);
         const LightsSoA soa(cs.view(), nullptr);
         for (SimdIsa isa : kIsas) {

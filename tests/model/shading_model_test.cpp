@@ -17,7 +17,7 @@ namespace lsf {
 namespace {
 
 constexpr int kS = 2;                               // field samples in the gradient tests
-constexpr int kMat = 14;  // s, sigma x3, rf, gamma x3, tau x3, beta x3
+constexpr int kMat = 14;                            // s, sigma x3, rf, gamma x3, tau x3, beta x3
 constexpr int kParams = kMat + kS * kFieldShCount;  // ... then the field
 
 // Derivatives in double agree with a forward-mode Jet to rounding: the VJP and the Jet evaluate
@@ -61,8 +61,8 @@ std::vector<double> default_theta(uint32_t seed) {
     t[2] = 0.3 + 0.2 * u(rng);
     t[3] = 1.4 + 0.2 * u(rng);  // sigma B > 1: the other branch of N(w)
     t[4] = 0.9 + 0.2 * u(rng);
-    for (int c = 0; c < 3; ++c) t[size_t(5 + c)] = 1.0 + 0.3 * u(rng);  // gamma
-    for (int c = 0; c < 3; ++c) t[size_t(8 + c)] = 0.5 + 0.3 * u(rng);  // tau
+    for (int c = 0; c < 3; ++c) t[size_t(5 + c)] = 1.0 + 0.3 * u(rng);   // gamma
+    for (int c = 0; c < 3; ++c) t[size_t(8 + c)] = 0.5 + 0.3 * u(rng);   // tau
     for (int c = 0; c < 3; ++c) t[size_t(11 + c)] = 0.3 + 0.4 * u(rng);  // beta
     for (int i = kMat; i < kParams; ++i) t[size_t(i)] = 0.4 * u(rng);
     for (int j = 0; j < kS; ++j)  // mostly positive E in every channel
@@ -240,8 +240,8 @@ TEST(ShadingModel, TermFlagsSelectTerms) {
         if (term == 5) {  // diffusion alone: T_o albedo beta Delta
             const double T_o = (1.0 - shading::fresnel_dielectric(in.n.dot(in.wo), 1.4)) / kPi;
             for (int c = 0; c < 3; ++c)
-                expect_close(T_o * in.albedo[c] * in.diffusion_weight[c] * in.diffusion[c],
-                             one[c], 1e-12, "diffusion");
+                expect_close(T_o * in.albedo[c] * in.diffusion_weight[c] * in.diffusion[c], one[c],
+                             1e-12, "diffusion");
         }
     }
     for (int c = 0; c < 3; ++c) expect_close(all[c], sum[c], 1e-12, "sum of terms");

@@ -50,7 +50,8 @@ LightSet one_light(const Vec3f& dir, const Vec3f& L) {
 std::vector<int> front_vertices(const Mesh& m, float z) {
     std::vector<int> out;
     for (size_t v = 0; v < m.positions.size(); ++v)
-        if (std::abs(m.positions[v].z() - z) < 1e-6f && m.normals[v].z() > 0.99f) out.push_back(int(v));
+        if (std::abs(m.positions[v].z() - z) < 1e-6f && m.normals[v].z() > 0.99f)
+            out.push_back(int(v));
     return out;
 }
 
@@ -70,7 +71,8 @@ TEST(Transmission, ThinSlabPassesLightFromBehindOnly) {
         for (int c = 0; c < 3; ++c)
             EXPECT_NEAR(B[size_t(v)][c], L[c] * -m.normals[size_t(v)].dot(behind), 1e-5f) << v;
     const std::vector<Vec3f> B_front = back_irradiance(back, one_light(Vec3f(0, 0, 1), L));
-    for (int v : front) EXPECT_EQ(B_front[size_t(v)], Vec3f::Zero()) << "light in front is not back light";
+    for (int v : front)
+        EXPECT_EQ(B_front[size_t(v)], Vec3f::Zero()) << "light in front is not back light";
 }
 
 TEST(Transmission, ThickBodiesAndShadowedBacksPassNothing) {

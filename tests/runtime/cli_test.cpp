@@ -55,11 +55,12 @@ TEST(RuntimeCli, RenderSceneAndPartsGiveTheSameExr) {
     const auto j = nlohmann::json::parse(a.output);
     EXPECT_GT(j["render"]["samples_shaded"].get<int64_t>(), 50);
     EXPECT_TRUE(j["prepare"].contains("asset_ms"));
-    const auto b = test::run_lsf("--quiet render --model " + q(f.model) + " --asset " +
-                                 q(f.asset) + " --hdri " + q(f.env) + " --camera " +
-                                 q(f.camera) + " --out " + q(f.dir / "b.exr") + " --stats");
+    const auto b = test::run_lsf("--quiet render --model " + q(f.model) + " --asset " + q(f.asset) +
+                                 " --hdri " + q(f.env) + " --camera " + q(f.camera) + " --out " +
+                                 q(f.dir / "b.exr") + " --stats");
     ASSERT_EQ(b.exit_code, 0) << b.output;
-    const Image ia = load_image_channels(f.dir / "a.exr"), ib = load_image_channels(f.dir / "b.exr");
+    const Image ia = load_image_channels(f.dir / "a.exr"),
+                ib = load_image_channels(f.dir / "b.exr");
     ASSERT_EQ(ia.channels, 4);
     EXPECT_EQ(ia.pixels, ib.pixels);
     double sum = 0;
@@ -72,8 +73,8 @@ TEST(RuntimeCli, RenderSceneAndPartsGiveTheSameExr) {
 
 TEST(RuntimeCli, RenderPngWithExposure) {
     const Files f = make_files();
-    const auto r = test::run_lsf("--quiet render --model " + q(f.model) + " --scene " +
-                                 q(f.scene) + " --out " + q(f.dir / "a.png") + " --exposure 1");
+    const auto r = test::run_lsf("--quiet render --model " + q(f.model) + " --scene " + q(f.scene) +
+                                 " --out " + q(f.dir / "a.png") + " --exposure 1");
     ASSERT_EQ(r.exit_code, 0) << r.output;
     const Image img = load_image(f.dir / "a.png");
     EXPECT_EQ(img.width, 20);
@@ -114,9 +115,8 @@ TEST(RuntimeCli, RenderBackgroundAndAntialiasOptions) {
 TEST(RuntimeCli, RenderBadInputFailsNamingIt) {
     const Files f = make_files();
     // Both a scene and parts; parts without a camera; a bad extension; a corrupt model.
-    for (const std::string& args :
-         {"--scene " + q(f.scene) + " --asset " + q(f.asset), "--asset " + q(f.asset) +
-                                                                  " --hdri " + q(f.env)}) {
+    for (const std::string& args : {"--scene " + q(f.scene) + " --asset " + q(f.asset),
+                                    "--asset " + q(f.asset) + " --hdri " + q(f.env)}) {
         const auto r = test::run_lsf("render --model " + q(f.model) + " " + args + " --out " +
                                      q(f.dir / "x.exr"));
         EXPECT_EQ(r.exit_code, 1) << r.output;
@@ -144,8 +144,8 @@ TEST(RuntimeCli, EvalReportsPerImageAndPerSplit) {
     fs::create_directories(root / "beauty");
     fs::copy_file(f.asset, root / "sphere.glb");
     fs::copy_file(f.env, root / "env.exr");
-    const auto r = test::run_lsf("--quiet render --model " + q(f.model) + " --scene " +
-                                 q(f.scene) + " --out " + q(root / "beauty/ref.exr"));
+    const auto r = test::run_lsf("--quiet render --model " + q(f.model) + " --scene " + q(f.scene) +
+                                 " --out " + q(root / "beauty/ref.exr"));
     ASSERT_EQ(r.exit_code, 0) << r.output;
     Image dim = load_image_channels(root / "beauty/ref.exr");
     for (float& v : dim.pixels) v *= 0.5f;
@@ -161,9 +161,9 @@ TEST(RuntimeCli, EvalReportsPerImageAndPerSplit) {
                 {"sphere", "env", "v1", "beauty/dim.exr", "test_view", 16, 0, 0.0}};
     atomic_write_text(root / "manifest.json", data::dataset_to_json(d).dump(1));
 
-    const auto e = test::run_lsf("--quiet eval --json --model " + q(f.model) + " --data " +
-                                     q(root) + " --split test",
-                                 /*stdout_only=*/true);
+    const auto e = test::run_lsf(
+        "--quiet eval --json --model " + q(f.model) + " --data " + q(root) + " --split test",
+        /*stdout_only=*/true);
     ASSERT_EQ(e.exit_code, 0) << e.output;
     const auto j = nlohmann::json::parse(e.output);
     ASSERT_EQ(j["images"].size(), 2u);
@@ -171,8 +171,8 @@ TEST(RuntimeCli, EvalReportsPerImageAndPerSplit) {
     EXPECT_NEAR(j["by_split"]["test_hdri"]["ssim"].get<double>(), 1.0, 1e-6);
     EXPECT_LT(j["by_split"]["test_view"]["psnr"].get<double>(), 40.0);
     EXPECT_GT(j["mean"]["ms_per_frame"].get<double>(), 0.0);
-    const auto none = test::run_lsf("eval --model " + q(f.model) + " --data " + q(root) +
-                                    " --split nothing");
+    const auto none =
+        test::run_lsf("eval --model " + q(f.model) + " --data " + q(root) + " --split nothing");
     EXPECT_EQ(none.exit_code, 1);
     EXPECT_NE(none.output.find("nothing"), std::string::npos) << none.output;
 }

@@ -45,18 +45,13 @@ Net make_net(const std::vector<int>& widths, Activation act, Activation out_act,
 
 double act_d(Activation a, double v) {
     switch (a) {
-        case Activation::None:
-            return v;
-        case Activation::ReLU:
-            return v > 0 ? v : 0;
-        case Activation::LeakyReLU:
-            return v > 0 ? v : kLeakyReluSlope * v;
+        case Activation::None: return v;
+        case Activation::ReLU: return v > 0 ? v : 0;
+        case Activation::LeakyReLU: return v > 0 ? v : kLeakyReluSlope * v;
         case Activation::Softplus:
             return v > 0 ? v + std::log1p(std::exp(-v)) : std::log1p(std::exp(v));
-        case Activation::Sigmoid:
-            return 1.0 / (1.0 + std::exp(-v));
-        case Activation::Tanh:
-            return std::tanh(v);
+        case Activation::Sigmoid: return 1.0 / (1.0 + std::exp(-v));
+        case Activation::Tanh: return std::tanh(v);
     }
     return v;
 }
@@ -92,11 +87,10 @@ void reference(const Net& n, const std::vector<float>& x, int rows, int stride,
 
 void check(const std::vector<int>& widths, Activation act, Activation out_act, int rows,
            int extra_stride, uint32_t seed) {
-    const std::string what = "widths " + std::to_string(widths.front()) + ".." +
-                             std::to_string(widths.back()) + " rows " + std::to_string(rows) +
-                             " act " + std::to_string(int(act)) + " out " +
-                             std::to_string(int(out_act)) + " [" +
-                             simd_isa_name(SimdIsa::Best) + "]";
+    const std::string what =
+        "widths " + std::to_string(widths.front()) + ".." + std::to_string(widths.back()) +
+        " rows " + std::to_string(rows) + " act " + std::to_string(int(act)) + " out " +
+        std::to_string(int(out_act)) + " [" + simd_isa_name(SimdIsa::Best) + "]";
     const Net n = make_net(widths, act, out_act, seed);
     const FrozenMlp net(n.spec, n.file);
     const int stride = widths.front() + extra_stride;

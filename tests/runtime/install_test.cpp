@@ -41,9 +41,8 @@ TEST(RuntimeInstallSlow, ExampleBuildsAgainstTheInstalledPackageAndRenders) {
     const fs::path prefix = dir / "prefix", log = dir / "log.txt";
     const std::string cmake = LSF_CMAKE_COMMAND;
 
-    ASSERT_EQ(run(cmake + " --install " + quote(LSF_BINARY_DIR) + " --prefix " + quote(prefix),
-                  log),
-              0)
+    ASSERT_EQ(
+        run(cmake + " --install " + quote(LSF_BINARY_DIR) + " --prefix " + quote(prefix), log), 0)
         << slurp(log);
     EXPECT_TRUE(fs::exists(prefix / "include/lsf/shader.h"));
     EXPECT_TRUE(fs::exists(prefix / "include/model/shading_model.h"));
@@ -78,11 +77,11 @@ TEST(RuntimeInstallSlow, ExampleBuildsAgainstTheInstalledPackageAndRenders) {
     write_exr(dir / "env.exr", test::fixture_env().image());
 
     const fs::path out = dir / "out.exr";
-    ASSERT_EQ(run(quote(build / "lsf_render_example") + " " + quote(dir / "model.lsfw") + " " +
-                      quote(dir / "sphere.glb") + " " + quote(dir / "env.exr") + " " +
-                      quote(out) + " 24",
-                  log),
-              0)
+    ASSERT_EQ(
+        run(quote(build / "lsf_render_example") + " " + quote(dir / "model.lsfw") + " " +
+                quote(dir / "sphere.glb") + " " + quote(dir / "env.exr") + " " + quote(out) + " 24",
+            log),
+        0)
         << slurp(log);
     // The example prints the render stats as one JSON line.
     std::istringstream lines(slurp(log));

@@ -32,13 +32,13 @@ void check_parity(const ModelConfig& cfg, const EnvMap& env, const std::string& 
     auto scene = test::fixture_scene(cfg, size, thin);
 
     // Trainer side: every masked pixel of the fixture camera through Model::forward.
-    const auto lighting = std::make_shared<const PreparedLighting>(
-        prepare_lighting(env, cfg.skydome, cfg.lighting));
+    const auto lighting =
+        std::make_shared<const PreparedLighting>(prepare_lighting(env, cfg.skydome, cfg.lighting));
     std::vector<Vec3f> back;  // the transmission term's B, as the trainer computes it
     if (cfg.terms.transmission)
-        back = back_irradiance(build_back_visibility_cache(*scene->scene, scene->asset.mesh,
-                                                           cfg.skydome.candidates),
-                               lighting->lights);
+        back = back_irradiance(
+            build_back_visibility_cache(*scene->scene, scene->asset.mesh, cfg.skydome.candidates),
+            lighting->lights);
     double max_back = 0.0;
     for (const Vec3f& b : back) max_back = std::max(max_back, double(b.maxCoeff()));
     if (thin && cfg.terms.transmission) {
@@ -49,8 +49,9 @@ void check_parity(const ModelConfig& cfg, const EnvMap& env, const std::string& 
     std::vector<Vec3f> delta;  // the diffusion term's Delta, as the trainer computes it
     if (cfg.terms.diffusion)
         delta = diffusion_delta(
-            build_diffusion_kernel(scene->asset.mesh, diffusion_widths_m(scene->asset.material,
-                                                                         cfg.diffusion.width_scale)),
+            build_diffusion_kernel(
+                scene->asset.mesh,
+                diffusion_widths_m(scene->asset.material, cfg.diffusion.width_scale)),
             cache_irradiance(scene->cache, lighting->lights));
     double max_delta = 0.0;
     for (const Vec3f& d : delta) max_delta = std::max(max_delta, double(d.cwiseAbs().maxCoeff()));

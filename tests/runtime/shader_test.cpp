@@ -112,7 +112,8 @@ TEST(Shader, VertexCacheIsReusedAcrossCameras) {
         EXPECT_TRUE(all_finite(r.image));
     }
     // The light loop keeps only the surface term: fewer (sample, light) pairs.
-    const RenderResult cached = rig.shader.render(rig.asset, rig.env, test::fixture_camera(16), {}, vt);
+    const RenderResult cached =
+        rig.shader.render(rig.asset, rig.env, test::fixture_camera(16), {}, vt);
     const RenderResult plain = rig.render();
     EXPECT_LT(cached.stats.light_evaluations, plain.stats.light_evaluations);
     // Options can switch the cache off even when it is passed.
@@ -148,9 +149,9 @@ TEST(Shader, VertexCacheApproximatesThePerSampleImage) {
     other.opaque_skips_subsurface = false;
     Rig lambert(test::tiny_config(), "lambert");
     const PreparedVertexTerms lvt = lambert.shader.prepare(lambert.asset, lambert.env);
-    EXPECT_THROW(lambert.shader.render(lambert.asset, lambert.env, test::fixture_camera(8), other,
-                                       lvt),
-                 Error);
+    EXPECT_THROW(
+        lambert.shader.render(lambert.asset, lambert.env, test::fixture_camera(8), other, lvt),
+        Error);
 }
 
 TEST(Shader, OnlyMaskedPixelsAreShaded) {
@@ -205,7 +206,8 @@ TEST(Shader, AntialiasingAveragesTheSubPixelRaysOfEdgePixels) {
                             box[k] += f.image.at(x * kN + i, y * kN + j)[k] / float(kN * kN);
                 bool is_box = true;
                 for (int k = 0; k < 4; ++k)
-                    is_box = is_box && std::abs(pa[k] - box[k]) <= 1e-4f * (1.0f + std::abs(box[k]));
+                    is_box =
+                        is_box && std::abs(pa[k] - box[k]) <= 1e-4f * (1.0f + std::abs(box[k]));
                 if (!same) {
                     ++edges;
                     EXPECT_TRUE(is_box) << "edge pixel " << x << "," << y << ": " << pa[0]
@@ -271,8 +273,8 @@ TEST(Shader, LightingDependentVertexTermsAreCachedPerAssetAndEnvironment) {
     expect_identical(first.image, again.image, "cached vertex lighting");
     // Another environment is another entry; the first one stays cached.
     const PreparedEnvironment other = rig.shader.prepare(test::fixture_env(2.0f, 90.0f));
-    EXPECT_FALSE(rig.shader.render(rig.asset, other, test::fixture_camera(16)).stats
-                     .vertex_lighting_cached);
+    EXPECT_FALSE(
+        rig.shader.render(rig.asset, other, test::fixture_camera(16)).stats.vertex_lighting_cached);
     EXPECT_TRUE(rig.render().stats.vertex_lighting_cached);
     // The same map prepared again is a new environment (the cache keys on the prepared state).
     const PreparedEnvironment same = rig.shader.prepare(test::fixture_env());
@@ -341,7 +343,8 @@ TEST(Shader, ScaleEquivariance) {
     const RenderResult b = rig.shader.render(rig.asset, scaled, test::fixture_camera(16));
     double max_a = 0.0;
     for (size_t i = 0; i < a.image.pixels.size(); i += 4)
-        for (int c = 0; c < 3; ++c) max_a = std::max(max_a, double(std::abs(a.image.pixels[i + c])));
+        for (int c = 0; c < 3; ++c)
+            max_a = std::max(max_a, double(std::abs(a.image.pixels[i + c])));
     for (size_t i = 0; i < a.image.pixels.size(); i += 4)
         for (int c = 0; c < 3; ++c)
             EXPECT_NEAR(b.image.pixels[i + size_t(c)] / k, a.image.pixels[i + size_t(c)],
@@ -401,8 +404,8 @@ TEST(Shader, RejectsForeignStateAndBadCameras) {
 TEST(Shader, StatsJsonNamesEveryPhase) {
     Rig rig(test::tiny_config());
     const nlohmann::json j = rig.render().stats.to_json();
-    for (const char* k : {"primary", "tiles", "total", "features_cpu", "material_cpu", "field_cpu",
-                          "shading_cpu"})
+    for (const char* k :
+         {"primary", "tiles", "total", "features_cpu", "material_cpu", "field_cpu", "shading_cpu"})
         EXPECT_TRUE(j["ms"].contains(k)) << k;
     EXPECT_GT(j["lights"].get<int>(), 0);
     EXPECT_GT(j["network_flops"].get<int64_t>(), 0);

@@ -64,8 +64,7 @@ TEST(RuntimeWeights, EachKindOfDamageNamesItself) {
     };
     EXPECT_NE(with([](auto& b) { b[0] = 'X'; }).find("magic"), std::string::npos);
     EXPECT_NE(with([](auto& b) { b[4] = 9; }).find("version 9"), std::string::npos);
-    EXPECT_NE(with([](auto& b) { b.resize(b.size() - 100); }).find("truncated"),
-              std::string::npos);
+    EXPECT_NE(with([](auto& b) { b.resize(b.size() - 100); }).find("truncated"), std::string::npos);
     EXPECT_NE(with([](auto& b) { b[b.size() - 20] ^= 1; }).find("checksum"), std::string::npos);
     EXPECT_NE(load_error({}).find("too short"), std::string::npos);
     // A shape changed in the header (checksum recomputed): the structural checks catch it.

@@ -19,13 +19,15 @@ namespace fs = std::filesystem;
 
 // A scene file beside `hdri`: a procedural sphere, 8 x 8.
 fs::path write_scene(const fs::path& dir, const fs::path& hdri) {
-    const nlohmann::json scene = {
-        {"asset", {{"procedural", "icosphere"}, {"radius", 0.1}}},
-        {"material", {{"type", "lambert"}}},
-        {"hdri", {{"path", hdri.filename().string()}}},
-        {"camera",
-         {{"position", {0, 0, 0.5}}, {"look_at", {0, 0, 0}}, {"fov_y_deg", 30}, {"width", 8},
-          {"height", 8}}}};
+    const nlohmann::json scene = {{"asset", {{"procedural", "icosphere"}, {"radius", 0.1}}},
+                                  {"material", {{"type", "lambert"}}},
+                                  {"hdri", {{"path", hdri.filename().string()}}},
+                                  {"camera",
+                                   {{"position", {0, 0, 0.5}},
+                                    {"look_at", {0, 0, 0}},
+                                    {"fov_y_deg", 30},
+                                    {"width", 8},
+                                    {"height", 8}}}};
     const fs::path path = dir / (hdri.stem().string() + "_scene.json");
     atomic_write_text(path, scene.dump(2));
     return path;
@@ -64,8 +66,7 @@ TEST(CliStress, SanitisedHdriRendersFiniteWithAWarningNamingTheFile) {
 TEST(CliStress, InfoReportsWhatThePolicyDid) {
     const fs::path dir = test::temp_dir();
     load_hdri_case(hdri_case("range_half", 16, 8), dir);
-    const auto r =
-        test::run_lsf("--quiet info --json " + (dir / "range_half.exr").string(), true);
+    const auto r = test::run_lsf("--quiet info --json " + (dir / "range_half.exr").string(), true);
     ASSERT_EQ(r.exit_code, 0) << r.output;
     const auto j = nlohmann::json::parse(r.output);
     EXPECT_GT(j["saturated_pixels"].get<int64_t>(), 0);

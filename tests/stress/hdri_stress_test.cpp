@@ -166,8 +166,8 @@ TEST(SkyDomeStress, FiniteAndKeepsTheEnergyOnEveryMapInBothModes) {
             EXPECT_TRUE(check.finite) << check.problem;
             EXPECT_LE(check.energy_rel_error, kSkyDomeEnergyRelTol)
                 << "map " << luminance(check.map_energy) << " lights "
-                << luminance(check.light_energy) << " residual "
-                << luminance(check.residual_energy) << " clipped " << check.clipped_fraction;
+                << luminance(check.light_energy) << " residual " << luminance(check.residual_energy)
+                << " clipped " << check.clipped_fraction;
             EXPECT_EQ(lights.stats.empty_cells, 0);
         }
     }
@@ -191,8 +191,8 @@ TEST(SkyDomeStress, ASinglePixelBecomesLightsThatCarryAllItsEnergy) {
     EXPECT_NEAR(luminance(lights.light_energy()), luminance(env.energy()),
                 kSkyDomeEnergyRelTol * luminance(env.energy()));
     const Vec3f centre = env.pixel_direction(kW / 3, kH / 3);
-    const double half_diagonal = 0.5 * std::hypot(kTwoPi / kW * std::sin(kPi * (kH / 3 + 1) / kH),
-                                                  kPi / kH);
+    const double half_diagonal =
+        0.5 * std::hypot(kTwoPi / kW * std::sin(kPi * (kH / 3 + 1) / kH), kPi / kH);
     int centroids = 0;
     for (size_t k = 0; k < lights.size(); ++k) {
         const Vec3f candidate = fibonacci_direction(lights.candidate_index[k], 800);

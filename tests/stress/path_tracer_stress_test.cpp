@@ -64,15 +64,14 @@ TEST(PathTracerStress, MaterialFurnaces) {
         SCOPED_TRACE(mc.name);
         const FurnaceExpectation e = furnace_expectation(mc.material);
         exact += e != FurnaceExpectation::AtMostOne;
-        const ProbeResult p =
-            surface_probe(mc.material, white,
-                          e == FurnaceExpectation::Zero ? Vec3d::Zero() : Vec3d::Ones(),
-                          kProbeSamples);
+        const ProbeResult p = surface_probe(
+            mc.material, white, e == FurnaceExpectation::Zero ? Vec3d::Zero() : Vec3d::Ones(),
+            kProbeSamples);
         EXPECT_TRUE(furnace_ok(p, e)) << "mean (" << p.mean.transpose() << ") standard error ("
                                       << p.standard_error.transpose() << ")";
-        expect_clean(path_tracer_check(sphere_asset(mc.material), sun_env(), front_camera(kSize),
-                                       kSpp),
-                     mc.name + " under the sun");
+        expect_clean(
+            path_tracer_check(sphere_asset(mc.material), sun_env(), front_camera(kSize), kSpp),
+            mc.name + " under the sun");
     }
     EXPECT_EQ(exact, 3);  // lambert albedo 0 and 1, skin albedo 1
 }
@@ -110,7 +109,8 @@ TEST(PathTracerStress, GrazingAndInsideCamerasRenderFinite) {
         m.type = type;
         m.roughness = 0.0f;
         const Asset plane = stress_plane(m);
-        const RenderCheck g = path_tracer_check(plane, sun_env(), grazing_plane_camera(kSize), kSpp);
+        const RenderCheck g =
+            path_tracer_check(plane, sun_env(), grazing_plane_camera(kSize), kSpp);
         expect_clean(g, "grazing plane");
         EXPECT_GT(g.shaded, 0);
         const RenderCheck s =

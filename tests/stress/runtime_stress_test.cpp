@@ -101,8 +101,9 @@ TEST(RuntimeStress, GrazingAndInsideCamerasRenderFinite) {
         expect_clean(g, "grazing plane");
         EXPECT_GT(g.shaded, 0);
         const PreparedAsset sphere = rig().shader.prepare(skin_sphere(m));
-        expect_clean(runtime_check(rig().shader, sphere, sun_env(), silhouette_camera(kSize), false),
-                     "silhouette");
+        expect_clean(
+            runtime_check(rig().shader, sphere, sun_env(), silhouette_camera(kSize), false),
+            "silhouette");
         const RenderCheck i =
             runtime_check(rig().shader, sphere, sun_env(), inside_camera(kSize), false);
         expect_clean(i, "inside");

@@ -22,8 +22,8 @@ inline const EnvMap& sun_env() {
 inline void expect_clean(const RenderCheck& c, const std::string& what) {
     EXPECT_TRUE(c.finite) << what;
     EXPECT_EQ(c.nonfinite_samples, 0) << what;
-    EXPECT_LE(c.scale_error_ratio, 1.0) << what << ": render(k x HDRI) vs k x render(HDRI), k = "
-                                        << c.scale_k;
+    EXPECT_LE(c.scale_error_ratio, 1.0)
+        << what << ": render(k x HDRI) vs k x render(HDRI), k = " << c.scale_k;
 }
 
 }  // namespace lsf::stress::fixtures

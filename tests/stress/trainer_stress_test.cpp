@@ -14,7 +14,8 @@ namespace {
 constexpr int kSteps = 8;
 
 TEST(TrainerStress, ThousandTimesTheLearningRateWritesNoNaN) {
-    const TrainingCheck c = huge_lr_training(test::micro_dataset(), kSteps, test::temp_dir() / "run");
+    const TrainingCheck c =
+        huge_lr_training(test::micro_dataset(), kSteps, test::temp_dir() / "run");
     EXPECT_EQ(c.steps, kSteps);
     EXPECT_DOUBLE_EQ(c.lr, 1000.0 * train::TrainConfig().optimizer.lr);
     EXPECT_TRUE(c.weights_finite) << c.problem;

@@ -67,7 +67,8 @@ inline std::unique_ptr<FixtureScene> fixture_scene(const ModelConfig& cfg, int i
         Image checker = Image::rgb(64, 64);
         for (int y = 0; y < 64; ++y)
             for (int x = 0; x < 64; ++x)
-                checker.set_rgb(x, y, (x + y) % 2 ? Vec3f(0.9f, 0.7f, 0.6f) : Vec3f(0.3f, 0.2f, 0.2f));
+                checker.set_rgb(x, y,
+                                (x + y) % 2 ? Vec3f(0.9f, 0.7f, 0.6f) : Vec3f(0.3f, 0.2f, 0.2f));
         f->asset.albedo_map = checker;
     }
     finalize_mesh(f->asset.mesh, f->asset.report, "fixture");

@@ -139,7 +139,8 @@ TEST(Model, GradcheckTransferField) {
     check_model_gradients(c, "transfer+shell");
 }
 
-// ---- transfer field: linear in the environment ---------------------------------------------------
+// ---- transfer field: linear in the environment
+// ---------------------------------------------------
 
 // A field-only model's output for environments A, B and A + B (pixel sums of two maps).
 std::array<std::vector<double>, 3> field_only_outputs(bool transfer) {
@@ -448,8 +449,8 @@ TEST(Model, EveryComponentSwitchChangesTheGraphAsDocumented) {
     }
     // No transmission (tau = 0, columns 8-10) or no diffusion (beta = 0, columns 11-13): 11
     // material outputs, the term's columns 0.
-    for (const auto& [term, first] : {std::pair{&ModelTerms::transmission, 8},
-                                      std::pair{&ModelTerms::diffusion, 11}}) {
+    for (const auto& [term, first] :
+         {std::pair{&ModelTerms::transmission, 8}, std::pair{&ModelTerms::diffusion, 11}}) {
         ModelConfig c = base;
         c.terms.*term = false;
         auto r = run(c);
@@ -583,11 +584,13 @@ TEST(ModelConfig, OlderVersionsReadAsTheModelsTheyWere) {
     EXPECT_FALSE(v3.features.texture_filtering) << "version 3 read textures with one tap";
     // A version's default is only a default: what the file's features block says wins, in
     // either order of the keys (it was overwritten by the version default once).
-    EXPECT_TRUE(ModelConfig::from_json({{"version", 3}, {"features", {{"texture_filtering", true}}}})
-                    .features.texture_filtering);
-    EXPECT_TRUE(ModelConfig::from_json(nlohmann::json::parse(
-                                           R"({"features": {"texture_filtering": true}, "version": 3})"))
-                    .features.texture_filtering);
+    EXPECT_TRUE(
+        ModelConfig::from_json({{"version", 3}, {"features", {{"texture_filtering", true}}}})
+            .features.texture_filtering);
+    EXPECT_TRUE(
+        ModelConfig::from_json(
+            nlohmann::json::parse(R"({"features": {"texture_filtering": true}, "version": 3})"))
+            .features.texture_filtering);
     EXPECT_FALSE(ModelConfig::from_json({{"version", 3}, {"features", {{"curvature", true}}}})
                      .features.texture_filtering);
     EXPECT_TRUE(ModelConfig().features.texture_filtering);

@@ -25,7 +25,7 @@ struct OpFixture {
     int S = 2;
     Tensor features, visibility, material, field;
     std::vector<int32_t> row_lighting;
-    std::vector<Vec3f> row_back;  // B of the transmission term: every third row is "thin"
+    std::vector<Vec3f> row_back;       // B of the transmission term: every third row is "thin"
     std::vector<Vec3f> row_diffusion;  // Delta of the diffusion term, of either sign
 
     OpFixture() {
@@ -60,8 +60,8 @@ struct OpFixture {
             for (int c = 5; c < 8; ++c) m[c] = rng.uniform(0.7, 1.3);
             for (int c = 8; c < 11; ++c) m[c] = rng.uniform(0.2, 0.8);
             for (int c = 11; c < 14; ++c) m[c] = rng.uniform(0.2, 0.8);
-            row_diffusion.push_back(Vec3f(float(rng.uniform(-0.3, 0.6)), float(rng.uniform(-0.2, 0.3)),
-                                          0.05f));
+            row_diffusion.push_back(
+                Vec3f(float(rng.uniform(-0.3, 0.6)), float(rng.uniform(-0.2, 0.3)), 0.05f));
             row_back.push_back(r % 3 == 0 ? Vec3f(float(rng.uniform(0.5, 2.0)), 0.6f, 0.2f)
                                           : Vec3f::Zero());
             for (int i = 0; i < S * kFieldShCount; ++i)

@@ -126,14 +126,14 @@ struct RenderStats {
     int threads = 0;            // worker threads available
     std::string simd;           // instruction set of the light-sum kernel ("avx2+fma", "sse2")
 
-    double primary_ms = 0.0;   // wall: primary rays (G-buffer)
+    double primary_ms = 0.0;     // wall: primary rays (G-buffer)
     double light_bits_ms = 0.0;  // wall: the visible vertices' cache bits in the lights' order
     // wall: the per-vertex lighting of the transmission and diffusion terms (B, Delta) for this
     // environment; ~0 when an earlier frame of the same asset and environment left them cached.
     double vertex_lighting_ms = 0.0;
     bool vertex_lighting_cached = false;
-    double tiles_ms = 0.0;     // wall: the parallel tile loop (features, networks, shading)
-    double total_ms = 0.0;     // wall: the whole render call
+    double tiles_ms = 0.0;  // wall: the parallel tile loop (features, networks, shading)
+    double total_ms = 0.0;  // wall: the whole render call
     double features_cpu_ms = 0.0;
     double material_cpu_ms = 0.0;
     double field_cpu_ms = 0.0;
@@ -219,7 +219,7 @@ public:
     ~Shader();
 
     const ModelConfig& config() const;
-    uint64_t checksum() const;  // of the weights file; prepared state carries it
+    uint64_t checksum() const;        // of the weights file; prepared state carries it
     nlohmann::json describe() const;  // describe_weights_file + the runtime's network plan
 
     PreparedAsset prepare(const Asset& asset) const;
