@@ -4,7 +4,7 @@
 set -euo pipefail
 
 PACKAGES=(
-  build-essential cmake ninja-build pkg-config git
+  build-essential cmake ninja-build pkg-config git clang-format
   libeigen3-dev
   libopenimageio-dev openimageio-tools libopenexr-dev
   libtinygltf-dev libtinyobjloader-dev

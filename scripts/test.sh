@@ -1,13 +1,16 @@
 #!/usr/bin/env bash
-# The test command: installs dependencies, builds lsf (Release), runs the whole GoogleTest
-# suite, then builds again with ASan + UBSan and runs the suite once more under the sanitizers
-# (the tests listed in LSF_ASAN_EXCLUDE are skipped there: they are slow under ASan and their
-# code paths are covered by the other suites).
+# The test command: installs dependencies, checks every C++ source against .clang-format,
+# builds lsf (Release), runs the whole GoogleTest suite, then builds again with ASan + UBSan and
+# runs the suite once more under the sanitizers (the tests listed in LSF_ASAN_EXCLUDE are skipped
+# there: they are slow under ASan and their code paths are covered by the other suites).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 JOBS=${JOBS:-$(nproc)}
 
 bash scripts/setup.sh
+
+echo "== Format"
+bash scripts/check_format.sh
 
 echo "== Release build"
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
