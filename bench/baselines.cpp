@@ -106,25 +106,14 @@ void BurleyDiffusionTable::spline_weights(double u, int n, int idx[4], double w[
 // ---- prepared state -----------------------------------------------------------------------------
 
 BaselineAsset prepare_baseline_asset(std::shared_ptr<const Asset> asset, int candidates) {
-    if (!asset) fail("prepare_baseline_asset", "null asset");
-    const std::string where = asset->source.empty() ? "asset" : asset->source.string();
-    if (asset->mesh.triangle_count() == 0) fail(where, "the asset has no triangles");
-    if (candidates < 1) fail(where, "visibility candidates: expected >= 1, got {}", candidates);
     const auto t0 = Clock::now();
-    BaselineAsset out;
-    auto scene = std::make_shared<RayScene>(asset->mesh);
-    auto cache =
-        std::make_shared<VisibilityCache>(build_visibility_cache(*scene, asset->mesh, candidates));
     // Only the curvature and the shading inputs are read back; the other columns stay off.
-    FeatureSettings fs;
-    fs.thickness = false;
-    fs.visibility = false;
-    auto features =
-        std::make_shared<AssetFeatures>(prepare_asset_features(*asset, *scene, *cache, fs));
-    out.asset = std::move(asset);
-    out.scene = std::move(scene);
-    out.visibility = std::move(cache);
-    out.features = std::move(features);
+    AssetPrepareSettings settings;
+    settings.candidates = candidates;
+    settings.features.thickness = false;
+    settings.features.visibility = false;
+    BaselineAsset out;
+    out.prepared = prepare_model_asset(std::move(asset), settings);
     out.prepare_ms = ms_since(t0);
     return out;
 }
@@ -144,8 +133,7 @@ BaselineEnvironment prepare_baseline_environment(const EnvMap& env, const SkyDom
 namespace {
 
 void check_asset(const BaselineAsset& A, const char* who) {
-    if (!A.asset || !A.scene || !A.visibility || !A.features)
-        fail(who, "the asset is not prepared (use prepare_baseline_asset)");
+    if (!A.prepared) fail(who, "the asset is not prepared (use prepare_baseline_asset)");
 }
 
 struct SampleShading {
@@ -158,9 +146,9 @@ struct SampleShading {
 // The runtime's shading inputs of a sample (model/features.h), plus the raw curvature.
 SampleShading sample_shading(const BaselineAsset& A, const GBufferSample& g,
                              std::vector<float>& row) {
-    const AssetFeatures& F = *A.features;
+    const AssetFeatures& F = A.prepared->features;
     row.resize(size_t(F.layout.count));
-    sample_features(F, *A.asset, g.tri, g.bary, g.wo, row.data(), g.footprint_m);
+    sample_features(F, *A.prepared->asset, g.tri, g.bary, g.wo, row.data(), g.footprint_m);
     const ShadeGeometry<float> geo = shade_geometry_from_row(F.layout, row.data());
     SampleShading s;
     s.n = geo.n;
@@ -169,7 +157,7 @@ SampleShading sample_shading(const BaselineAsset& A, const GBufferSample& g,
     s.roughness = geo.roughness;
     s.ior = geo.ior;
     s.cos_o = s.n.dot(s.wo);
-    const Vec3i& t = A.asset->mesh.triangles[size_t(g.tri)];
+    const Vec3i& t = A.prepared->asset->mesh.triangles[size_t(g.tri)];
     for (int c = 0; c < 3; ++c) s.H += g.bary[c] * F.curvature[size_t(t[c])];
     return s;
 }
@@ -199,8 +187,8 @@ struct SampleLights {
 
 void gather_lights(const BaselineAsset& A, const LightSet& lights, const GBufferSample& g,
                    const Vec3f& n, SampleLights* out) {
-    const VisibilityCache& cache = *A.visibility;
-    const Vec3i& tri = A.asset->mesh.triangles[size_t(g.tri)];
+    const VisibilityCache& cache = A.prepared->cache;
+    const Vec3i& tri = A.prepared->asset->mesh.triangles[size_t(g.tri)];
     out->spec.clear();
     out->spec_V.clear();
     out->h.fill(0.0);
@@ -285,9 +273,9 @@ void write_pixel(Image& img, int pixel, const Vec3d& Lo) {
 }
 
 void check_candidates(const BaselineAsset& A, const BaselineEnvironment& E, const char* who) {
-    if (E.lights.settings.candidates != A.visibility->candidates())
+    if (E.lights.settings.candidates != A.prepared->cache.candidates())
         fail(who, "the environment's SkyDome has {} candidates, the asset's visibility cache {}",
-             E.lights.settings.candidates, A.visibility->candidates());
+             E.lights.settings.candidates, A.prepared->cache.candidates());
 }
 
 }  // namespace
@@ -300,7 +288,7 @@ BaselineRender render_lambert_sh(const BaselineAsset& A, const BaselineEnvironme
     const auto t0 = Clock::now();
     validate_camera(camera, "render_lambert_sh", "camera");
     check_asset(A, "render_lambert_sh");
-    const std::vector<GBufferSample> px = cast_primary(camera, *A.scene);
+    const std::vector<GBufferSample> px = cast_primary(camera, *A.prepared->scene);
     BaselineRender out;
     out.image = blank_rgba(camera);
     out.samples = int64_t(px.size());
@@ -381,7 +369,7 @@ BaselineRender render_analytic(const BaselineAsset& A, const BaselineEnvironment
     check_asset(A, "render_analytic");
     check_candidates(A, E, "render_analytic");
     P.validate("render_analytic: params");
-    const std::vector<GBufferSample> px = cast_primary(camera, *A.scene);
+    const std::vector<GBufferSample> px = cast_primary(camera, *A.prepared->scene);
     BaselineRender out;
     out.image = blank_rgba(camera);
     out.samples = int64_t(px.size());
@@ -396,7 +384,7 @@ BaselineRender render_analytic(const BaselineAsset& A, const BaselineEnvironment
             if (s.cos_o > 0.0f) {  // else Lo = 0, as in the runtime's equation
                 const float alpha =
                     shading::roughness_to_alpha(float(double(s.roughness) * P.roughness_scale));
-                const Vec3d xu = scatter_unit_x(*A.asset, s);
+                const Vec3d xu = scatter_unit_x(*A.prepared->asset, s);
                 Vec3d Dsum = Vec3d::Zero();
                 Vec3d S;
                 if (!options.reference) {
@@ -408,12 +396,12 @@ BaselineRender render_analytic(const BaselineAsset& A, const BaselineEnvironment
                 } else {
                     // Every light through the bicubic interpolator, term by term.
                     S = Vec3d::Zero();
-                    const Vec3i& tri = A.asset->mesh.triangles[size_t(g.tri)];
+                    const Vec3i& tri = A.prepared->asset->mesh.triangles[size_t(g.tri)];
                     for (size_t k = 0; k < lights.size(); ++k) {
                         const Vec3f& w = lights.directions[k];
                         float Vs, Vd;
-                        light_visibility(*A.visibility, tri, g.bary, lights.candidate_index[k], w,
-                                         &Vs, &Vd);
+                        light_visibility(A.prepared->cache, tri, g.bary, lights.candidate_index[k],
+                                         w, &Vs, &Vd);
                         const double cos_i = double(s.n.dot(w));
                         const Vec3d L = lights.L_Omega[k].cast<double>();
                         if (Vs > 0.0f && cos_i > 0.0)
@@ -526,7 +514,7 @@ std::vector<FitPixel> fit_pixels(std::span<const AnalyticFitFrame> frames,
                  ref.height, F.camera.width, F.camera.height);
         if (ref.channels < 3)
             fail(who, "{}: the reference has {} channels, expected RGB", name, ref.channels);
-        samples[f] = cast_primary(F.camera, *F.asset->scene);
+        samples[f] = cast_primary(F.camera, *F.asset->prepared->scene);
         const int W = F.camera.width, H = F.camera.height;
         std::vector<uint8_t> hit(size_t(W) * H, 0);
         for (const GBufferSample& g : samples[f]) hit[size_t(g.pixel)] = 1;
@@ -589,7 +577,7 @@ std::vector<FitPixel> fit_pixels(std::span<const AnalyticFitFrame> frames,
             p.K = transmit(s) * s.albedo.cast<double>();
             p.E =
                 sh_irradiance_clamped(sh_cast<double>(lights.residual), Vec3d(s.n.cast<double>()));
-            p.xu = scatter_unit_x(*F.asset->asset, s);
+            p.xu = scatter_unit_x(*F.asset->prepared->asset, s);
             p.valid = true;
         }
     });

@@ -55,6 +55,7 @@
 #include "core/camera.h"
 #include "core/envmap.h"
 #include "model/features.h"
+#include "model/prepare.h"
 #include "core/image.h"
 #include "core/sh.h"
 #include "core/skydome.h"
@@ -132,10 +133,9 @@ private:
 
 // Per asset, not part of the timed frame. Copies share the prepared state.
 struct BaselineAsset {
-    std::shared_ptr<const Asset> asset;
-    std::shared_ptr<const RayScene> scene;
-    std::shared_ptr<const VisibilityCache> visibility;  // N = the SkyDome's candidates
-    std::shared_ptr<const AssetFeatures> features;  // per-vertex curvature; points at *visibility
+    // model/prepare.h's preparation with the baselines' settings: the scene, the visibility
+    // cache (N = the SkyDome's candidates) and the per-vertex curvature and shading inputs.
+    std::shared_ptr<const ModelAsset> prepared;
     double prepare_ms = 0;
 };
 // Throws lsf::Error for a null asset or one without triangles.

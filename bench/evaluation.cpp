@@ -121,6 +121,7 @@ MethodRow eval_neural(const Shader& shader, SceneCache& scenes,
                       const std::vector<EvalImage>& images, const NeuralSetup& setup, int repeats) {
     std::map<std::string, PreparedAsset> assets;
     std::map<std::string, PreparedEnvironment> envs;
+    std::map<std::pair<std::string, std::string>, PreparedVertexTerms> lit;  // B, Delta
     std::vector<ImageScore> scores;
     double lights = 0, prepare_ms = 0;
     json last_stats;
@@ -131,16 +132,20 @@ MethodRow eval_neural(const Shader& shader, SceneCache& scenes,
         if (!envs.count(im.hdri))
             envs[im.hdri] = setup.skydome ? shader.prepare(*scenes.env(im.hdri), *setup.skydome)
                                           : shader.prepare(*scenes.env(im.hdri));
+        RenderOptions ro = setup.render;
+        ro.background = scenes.env(im.hdri).get();  // the references show the HDRI
+        ro.vertex_cache = false;  // exact: the vertex terms carry B and Delta only
+        const auto pair = std::make_pair(im.asset, im.hdri);
+        if (!lit.count(pair)) lit[pair] = shader.prepare(assets[im.asset], envs[im.hdri], ro);
         prepare_ms +=
             std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
                 .count();
         const Camera& cam = scenes.d.view(im.view).camera;
-        RenderOptions ro = setup.render;
-        ro.background = scenes.env(im.hdri).get();  // the references show the HDRI
-        RenderResult r = shader.render(assets[im.asset], envs[im.hdri], cam, ro);  // warm
+        const PreparedVertexTerms& vt = lit[pair];
+        RenderResult r = shader.render(assets[im.asset], envs[im.hdri], cam, ro, vt);  // warm
         std::vector<double> ms;
         for (int k = 0; k < std::max(1, repeats); ++k) {
-            r = shader.render(assets[im.asset], envs[im.hdri], cam, ro);
+            r = shader.render(assets[im.asset], envs[im.hdri], cam, ro, vt);
             ms.push_back(r.stats.total_ms);
         }
         lights += r.stats.lights;
@@ -242,7 +247,7 @@ std::vector<MethodRow> eval_path_tracer(SceneCache& scenes, const std::vector<Ev
             // Unlike the reference's seed (and the dataset's): independent noise.
             rs.seed = data::mix64(im.seed ^ seed ^ (uint64_t(spp) << 40));
             rs.progress = false;
-            const data::RenderResult r = data::render_reference(
+            const data::PathTraceResult r = data::render_reference(
                 *scenes.asset(im.asset), *scenes.env(im.hdri), scenes.d.view(im.view).camera, rs);
             scores.push_back(score(r.beauty, e, r.seconds * 1000.0));
             paths_per_s += r.paths_per_second();
@@ -491,7 +496,7 @@ std::vector<EvalImage> references_in(SceneCache& scenes, int images_per_split,
             rs.seed = data::mix64(im.seed ^ o.seed);
             rs.progress = false;
             const Camera& cam = d.view(im.view).camera;
-            const data::RenderResult r =
+            const data::PathTraceResult r =
                 data::render_reference(*scenes.asset(im.asset), *scenes.env(im.hdri), cam, rs);
             write_exr(exr, r.beauty);
             atomic_write_text(side, json{{"image", e.name},

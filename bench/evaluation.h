@@ -8,8 +8,8 @@
 //     in <out>/references as EXR + a JSON sidecar written after the EXR (a sidecar means the
 //     EXR is complete; another spp or seed renders again), with a PNG preview exposed like the
 //     metrics (masked median luminance -> 0.18). The dataset's own test references
-//     (128 spp in the demo preset) are ~28.5 dB from converged, too noisy to score a model
-//     that is closer than that;
+//     (128 spp in the demo preset) are too noisy to score a model that is closer to the
+//     converged image than they are (bench/RESULTS.md, "Figures of the header comments");
 //   - metrics: core/metrics.h compare_images (tone-mapped, masked by the dataset G-buffer),
 //     averaged per split and over all images; ms per frame is the frame's wall time without
 //     the per-asset / per-HDRI preparation, for every method alike (the path tracer's is its

@@ -131,7 +131,7 @@ PathTracerBenchResult run_path_tracer_bench(const PathTracerBenchOptions& o) {
     {
         const data::PathTracer tracer(asset, env, s);
         const double cpu0 = process_cpu_seconds();
-        const data::RenderResult all = tracer.render(camera);
+        const data::PathTraceResult all = tracer.render(camera);
         r.cpu_seconds = process_cpu_seconds() - cpu0;
         r.paths_per_cpu_second = double(all.paths) / std::max(r.cpu_seconds, 1e-9);
         r.spp = all.spp_done;
@@ -141,7 +141,7 @@ PathTracerBenchResult run_path_tracer_bench(const PathTracerBenchOptions& o) {
         r.rays_per_path = double(all.rays) / double(std::max<int64_t>(all.paths, 1));
         if (o.single_core) {
             ThreadLimit one(1);
-            const data::RenderResult single = tracer.render(camera);
+            const data::PathTraceResult single = tracer.render(camera);
             r.paths_per_second_one_core = single.paths_per_second();
             r.rays_per_second_one_core = single.rays_per_second();
         }
@@ -153,14 +153,14 @@ PathTracerBenchResult run_path_tracer_bench(const PathTracerBenchOptions& o) {
         ref_s.seed = o.seed + 1000003;  // independent of the ladder's samples
         ref_s.aovs = true;
         ref_s.progress = true;
-        const data::RenderResult ref = data::PathTracer(asset, env, ref_s).render(camera);
+        const data::PathTraceResult ref = data::PathTracer(asset, env, ref_s).render(camera);
         r.reference_spp = ref.spp_done;
         r.reference_seconds = ref.seconds;
         const std::vector<uint8_t> mask = hit_mask(ref.aovs);
         for (int spp = 1; spp <= o.reference_spp / 4; spp *= 2) {
             data::RenderSettings ls = s;
             ls.spp = spp;
-            const data::RenderResult img = data::PathTracer(asset, env, ls).render(camera);
+            const data::PathTraceResult img = data::PathTracer(asset, env, ls).render(camera);
             const ImageMetrics m = compare_images(img.beauty, ref.beauty, mask);
             r.ladder.push_back({spp, img.seconds, m.psnr, m.ssim});
         }

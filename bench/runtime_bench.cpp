@@ -130,14 +130,19 @@ RuntimeBenchResult run_runtime_bench(const RuntimeBenchOptions& o) {
     const PreparedEnvironment pe = shader.prepare(env);
     r.prepare_environment_ms = ms_since(t);
 
+    // The exact frame: per-sample field, B and Delta prepared once for (asset, environment).
     RenderOptions ro;
     ro.tile_rows = o.tile_rows;
-    for (int i = 0; i < o.warmup; ++i) shader.render(pa, pe, camera, ro);
+    ro.vertex_cache = false;
+    t = Clock::now();
+    const PreparedVertexTerms lit = shader.prepare(pa, pe, ro);
+    r.prepare_vertex_lighting_ms = ms_since(t);
+    for (int i = 0; i < o.warmup; ++i) shader.render(pa, pe, camera, ro, lit);
     std::vector<double> frames, frame_cpu, net_ms;
     RenderResult last;
     for (int i = 0; i < o.repeats; ++i) {
         const double cpu0 = process_cpu_ms();
-        last = shader.render(pa, pe, camera, ro);
+        last = shader.render(pa, pe, camera, ro, lit);
         frame_cpu.push_back(process_cpu_ms() - cpu0);
         frames.push_back(last.stats.total_ms);
         net_ms.push_back(last.stats.network_cpu_ms());
@@ -173,12 +178,14 @@ RuntimeBenchResult run_runtime_bench(const RuntimeBenchOptions& o) {
 
     // The per-vertex field cache: its prepare, its frame time, its error vs per-sample.
     t = Clock::now();
-    const PreparedVertexTerms vt = shader.prepare(pa, pe);
+    RenderOptions cached = ro;
+    cached.vertex_cache = true;
+    const PreparedVertexTerms vt = shader.prepare(pa, pe, cached);
     r.prepare_vertex_terms_ms = ms_since(t);
     std::vector<double> vframes;
     RenderResult vlast;
     for (int i = 0; i < std::max(1, o.repeats / 2); ++i) {
-        vlast = shader.render(pa, pe, camera, ro, vt);
+        vlast = shader.render(pa, pe, camera, cached, vt);
         vframes.push_back(vlast.stats.total_ms);
     }
     r.vertex_cache_frame_ms = median(vframes);
@@ -210,6 +217,7 @@ nlohmann::json to_json(const RuntimeBenchResult& r) {
             {"head_build_ms", r.head_build_ms},
             {"prepare_asset_ms", r.prepare_asset_ms},
             {"prepare_environment_ms", r.prepare_environment_ms},
+            {"prepare_vertex_lighting_ms", r.prepare_vertex_lighting_ms},
             {"prepare_vertex_terms_ms", r.prepare_vertex_terms_ms},
             {"frame_ms", r.frame_ms},
             {"frame_min_ms", r.frame_min_ms},
@@ -235,6 +243,8 @@ std::string to_text(const RuntimeBenchResult& r) {
                      r.prepare_asset_ms);
     s += fmt::format("  prepare environment      {:9.1f} ms (SkyDome + lighting codes)\n",
                      r.prepare_environment_ms);
+    s += fmt::format("  prepare vertex lighting  {:9.1f} ms (B, Delta of asset x environment)\n",
+                     r.prepare_vertex_lighting_ms);
     s += fmt::format(
         "  frame (median)           {:9.1f} ms  (min {:.1f}; target <= 100), {:.1f} ms CPU\n",
         r.frame_ms, r.frame_min_ms, r.frame_cpu_ms);

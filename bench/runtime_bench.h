@@ -47,6 +47,7 @@ struct RuntimeBenchResult {
     int64_t triangles = 0, vertices = 0;
     double head_build_ms = 0;
     double prepare_asset_ms = 0, prepare_environment_ms = 0, prepare_vertex_terms_ms = 0;
+    double prepare_vertex_lighting_ms = 0;  // B and Delta, once per (asset, environment)
     double frame_ms = 0, frame_min_ms = 0;
     double frame_cpu_ms = 0;  // median process CPU time of a render (all threads)
     double vertex_cache_frame_ms = 0, vertex_cache_psnr = 0;

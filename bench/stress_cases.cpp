@@ -291,7 +291,7 @@ RenderCheck path_tracer_check(const Asset& asset, const EnvMap& env, const Camer
     settings.progress = false;
     settings.aovs = true;
     const auto t0 = Clock::now();
-    const data::RenderResult r = data::render_reference(asset, env, camera, settings);
+    const data::PathTraceResult r = data::render_reference(asset, env, camera, settings);
     RenderCheck c;
     c.seconds = seconds_since(t0);
     measure(r.beauty, c);

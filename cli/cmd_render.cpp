@@ -92,11 +92,12 @@ int run(const Opts& o) {
     ro.antialias = o.antialias;
     ro.antialias_all_pixels = o.antialias_all;
     if (o.background == "env") ro.background = &env;
+    ro.vertex_cache = o.vertex_cache;
     std::optional<lsf::PreparedVertexTerms> vt;
     double prep_vt_ms = 0.0;
     if (o.vertex_cache) {
         t0 = std::chrono::steady_clock::now();
-        vt = shader.prepare(pa, pe);
+        vt = shader.prepare(pa, pe, ro);
         prep_vt_ms = ms_since(t0);
     }
     const lsf::RenderResult r = shader.render(pa, pe, camera, ro, vt ? &*vt : nullptr);

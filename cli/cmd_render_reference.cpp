@@ -70,7 +70,7 @@ int run(Opts o) {
     o.settings.channel_split = o.channel_split;
     o.settings.diffuse_boundary = !o.glossy_boundary;
     o.settings.interreflection = !o.no_interreflection;
-    const lsf::data::RenderResult r = lsf::data::render_reference(scene, o.settings);
+    const lsf::data::PathTraceResult r = lsf::data::render_reference(scene, o.settings);
 
     if (!out.parent_path().empty()) fs::create_directories(out.parent_path());
     lsf::write_exr(out, o.aov ? with_aovs(r.beauty, r.aovs) : r.beauty);

@@ -117,7 +117,11 @@ Asset load_asset(const fs::path& path) {
     return asset;
 }
 
-void finalize_mesh(Mesh& mesh, AssetReport& report, const std::string& where) {
+namespace {
+
+// Structure: counts per vertex, and indices in range. A bad index means the file is broken, not
+// just a bad value: an error naming the triangle, since a user must find it in the file.
+void check_mesh_structure(const Mesh& mesh, const std::string& where) {
     const size_t n = mesh.positions.size();
     auto check_count = [&](size_t count, const char* name) {
         if (count != 0 && count != n)
@@ -129,15 +133,16 @@ void finalize_mesh(Mesh& mesh, AssetReport& report, const std::string& where) {
     if (n > size_t(std::numeric_limits<int>::max()))
         fail(where, "{} vertices exceed the 32-bit index range", n);
 
-    // Structure: a bad index means the file is broken, not just a bad value: an error naming
-    // the triangle, since a user must find it in the file.
     for (size_t t = 0; t < mesh.triangles.size(); ++t)
         for (int k = 0; k < 3; ++k) {
             const int idx = mesh.triangles[t][k];
             if (idx < 0 || size_t(idx) >= n)
                 fail(where, "triangle {}: index {} out of range ({} vertices)", t, idx, n);
         }
+}
 
+void remove_nonfinite(Mesh& mesh, AssetReport& report, const std::string& where) {
+    const size_t n = mesh.positions.size();
     // Non-finite values (scans and exporters produce a few): a vertex without a finite position
     // is removed with the triangles that use it (the mesh gets a hole, counted below as open
     // edges); a non-finite normal is regenerated, a non-finite UV becomes (0, 0), a non-finite
@@ -181,7 +186,6 @@ void finalize_mesh(Mesh& mesh, AssetReport& report, const std::string& where) {
                          "with the {} triangles that use them",
                          bad_positions, first_bad, nonfinite_word(p.x(), p.y(), p.z()), dropped));
     }
-    const size_t nv = mesh.positions.size();
     int64_t bad_uvs = 0, bad_tangents = 0;
     for (Vec3f& v : mesh.normals)  // regenerated below with the zero-length ones
         if (!v.allFinite()) v = Vec3f::Zero();
@@ -192,14 +196,19 @@ void finalize_mesh(Mesh& mesh, AssetReport& report, const std::string& where) {
     if (bad_uvs > 0) warn(report, where, fmt::format("{} non-finite UVs set to (0, 0)", bad_uvs));
     if (bad_tangents > 0)
         warn(report, where, fmt::format("{} non-finite tangents rebuilt", bad_tangents));
+}
 
+void drop_degenerate_triangles(Mesh& mesh, AssetReport& report, const std::string& where) {
     // Degenerate triangles carry no area and no normal: dropped, counted.
     const size_t before = mesh.triangles.size();
     std::erase_if(mesh.triangles, [&](const Vec3i& t) { return degenerate(mesh, t); });
     const int64_t dropped = int64_t(before - mesh.triangles.size());
     report.dropped_degenerate_triangles += dropped;
     if (dropped > 0) warn(report, where, fmt::format("dropped {} degenerate triangles", dropped));
+}
 
+// Fills report.open_boundary_edges and non_manifold_edges.
+void count_edge_topology(const Mesh& mesh, AssetReport& report, const std::string& where) {
     // Edge topology on welded positions: a UV or normal seam duplicates vertices but is not a
     // hole. Undirected edges are sorted so counting is a linear scan (and deterministic).
     const std::vector<int> welded = weld_positions(mesh.positions);
@@ -232,7 +241,10 @@ void finalize_mesh(Mesh& mesh, AssetReport& report, const std::string& where) {
         warn(
             report, where,
             fmt::format("{} non-manifold edges (shared by more than two triangles)", non_manifold));
+}
 
+void orient_outward(Mesh& mesh, AssetReport& report, const std::string& where) {
+    const int64_t open = report.open_boundary_edges, non_manifold = report.non_manifold_edges;
     // Orientation: the renderers take the outside as where the wound normals point (features,
     // the visibility cache, horizon culling). A closed mesh wound inside out (negative signed
     // volume; some exporters and scan tools do this) would see every light as occluded, so it
@@ -266,7 +278,11 @@ void finalize_mesh(Mesh& mesh, AssetReport& report, const std::string& where) {
                            : "closed mesh wound inside out: flipped its triangles");
         }
     }
+}
 
+// Normals, UVs and tangents: generated when absent, repaired when given.
+void complete_attributes(Mesh& mesh, AssetReport& report, const std::string& where) {
+    const size_t nv = mesh.positions.size();
     // Normals: generated when absent; given ones renormalised, zero-length ones regenerated.
     if (mesh.normals.empty()) {
         const int64_t fallback = detail::generate_normals(mesh);
@@ -327,6 +343,17 @@ void finalize_mesh(Mesh& mesh, AssetReport& report, const std::string& where) {
             mesh.tangents[i] = Vec4f(t.x(), t.y(), t.z(), w);
         }
     }
+}
+
+}  // namespace
+
+void finalize_mesh(Mesh& mesh, AssetReport& report, const std::string& where) {
+    check_mesh_structure(mesh, where);
+    remove_nonfinite(mesh, report, where);
+    drop_degenerate_triangles(mesh, report, where);
+    count_edge_topology(mesh, report, where);
+    orient_outward(mesh, report, where);
+    complete_attributes(mesh, report, where);
 }
 
 namespace detail {

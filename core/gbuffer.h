@@ -36,7 +36,7 @@ std::vector<GBufferSample> cast_primary(const Camera& camera, const RayScene& sc
 
 // Antialiased primary visibility. A path tracer averages each pixel's area, so a silhouette pixel
 // mixes the surface with the background and a depth-edge pixel mixes two surfaces; shading the
-// centre alone misses both (up to ~1 dB of a 96 x 96 face's PSNR). Edge pixels are those whose
+// centre alone misses both (bench/RESULTS.md, "Antialiasing"). Edge pixels are those whose
 // centre hit status differs from one of their 8 neighbours', or whose centre distance differs from
 // a neighbour's by more than kDepthEdgeRelative of it. Each is re-cast as n x n stratified
 // sub-pixel rays (offsets (i + 0.5) / n); every other pixel keeps its one centre ray.

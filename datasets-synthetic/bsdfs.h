@@ -270,9 +270,9 @@ struct RoughDielectricBsdf {
 //
 // Why not the rough dielectric from inside too: the walk arrives from a near-isotropic
 // direction, and its next-event estimate through a glossy GGX transmission lobe of a small
-// bright light (the sun, a softbox) is a rare, huge contribution: measured on a skin sphere in
-// a sun environment, 64-spp images held fireflies 25x the pixel mean and PSNR rose ~1 dB per
-// doubling of spp. Production random walks end the same way (a Lambertian exit; Cycles'
+// bright light (the sun, a softbox) is a rare, huge contribution: fireflies, and a PSNR that
+// rose far slower than 3 dB per doubling of spp (bench/RESULTS.md, "Reference path tracer").
+// Production random walks end the same way (a Lambertian exit; Cycles'
 // random walk, Chiang et al. 2016); the rough dielectric stays at the entry, where the
 // camera-side direction is not random and the specular reflection lives.
 struct DiffuseExitBsdf {

@@ -353,7 +353,7 @@ Dataset generate_dataset(const DatasetPreset& p, const fs::path& root,
                            mix_seed(uint64_t(job.hdri), uint64_t(job.view)));
         rs.aovs = need_gbuffer;
         rs.progress = false;
-        const RenderResult r =
+        const PathTraceResult r =
             render_reference(assets[job.asset], envs[job.hdri], d.views[job.view].camera, rs);
         const auto& ae = d.assets[job.asset];
         const auto& he = d.hdris[job.hdri];

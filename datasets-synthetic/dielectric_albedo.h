@@ -1,10 +1,10 @@
 // Energy compensation of the rough dielectric boundary (bsdfs.h RoughDielectricBsdf).
 //
 // A single-scattering microfacet BSDF loses the light that bounces more than once between
-// microfacets. For the rough dielectric this is large: measured with this code, the white
-// furnace of a non-absorbing sphere (ior 1.4) renders 0.985 L at roughness 0.2, 0.94 L at 0.3
-// and 0.86 L at 0.4 (skin's default), because light inside meets the boundary several times,
-// often at grazing angles where the loss is worst (up to 30% per interaction at alpha 0.3).
+// microfacets. For the rough dielectric this is large: the white furnace of a non-absorbing
+// sphere loses more of its light the rougher the boundary (bench/RESULTS.md, "Figures of the
+// header comments"), because light inside meets the boundary several times, often at grazing
+// angles where the loss is worst.
 // Real skin does not lose that light, and the ground truth must not either.
 //
 // Compensation [1]: scale the whole BSDF (reflection and refraction) at a vertex by

@@ -11,20 +11,12 @@
 #pragma once
 
 #include "core/math.h"
+#include "datasets-synthetic/sampler.h"  // mix64, the hash
 
 #include <cstdint>
 
 namespace lsf::data {
 
-// SplitMix64 finaliser: a bijective 64-bit mix with full avalanche.
-inline uint64_t mix64(uint64_t z) {
-    z += 0x9E3779B97F4A7C15ull;
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-}
-
-// Hash of a lattice point and a seed.
 // Hash of a lattice point and a seed: the coordinates are spread by distinct odd multipliers
 // (distinct points give distinct pre-images for |coordinates| < 2^21) and avalanched once.
 inline uint64_t hash3(int32_t x, int32_t y, int32_t z, uint64_t seed) {

@@ -477,14 +477,14 @@ Vec3f PathTracer::radiance(const Ray& ray, uint64_t seed, PathStats* stats) cons
     return L;
 }
 
-RenderResult PathTracer::render(const Camera& camera) const {
+PathTraceResult PathTracer::render(const Camera& camera) const {
     const SceneData& sc = impl_->scene;
     const RenderSettings& settings = sc.settings;
     const std::string& where = impl_->where;
     validate_camera(camera, where + " (render camera)");
 
     const int W = camera.width, H = camera.height;
-    RenderResult result;
+    PathTraceResult result;
     std::vector<double> sum(size_t(W) * H * 3, 0.0);
     std::atomic<int64_t> rays{0}, nonfinite{0}, truncated{0}, leaked{0};
     const CameraBasis basis = camera.basis();
@@ -555,12 +555,12 @@ RenderResult PathTracer::render(const Camera& camera) const {
     return result;
 }
 
-RenderResult render_reference(const Asset& asset, const EnvMap& env, const Camera& camera,
-                              const RenderSettings& settings) {
+PathTraceResult render_reference(const Asset& asset, const EnvMap& env, const Camera& camera,
+                                 const RenderSettings& settings) {
     return PathTracer(asset, env, settings).render(camera);
 }
 
-RenderResult render_reference(const SceneDesc& scene, const RenderSettings& settings) {
+PathTraceResult render_reference(const SceneDesc& scene, const RenderSettings& settings) {
     const Asset asset = load_scene_asset(scene);
     const EnvMap env = load_scene_environment(scene);
     return render_reference(asset, env, scene.camera, settings);

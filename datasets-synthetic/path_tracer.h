@@ -62,10 +62,9 @@
 // RenderSettings::channel_split instead traces each camera sample as three paths that start
 // with the throughput of a single channel (beta = e_c); the spectral MIS then reduces to an
 // exact grey walk per channel, and the three add up to the RGB sample (same expectation).
-// Measured (lsf bench path-tracer --width 64 --height 64 --reference-spp 1024 --convergence,
-// skin sphere, sun): split costs 2.6x the time per spp for 2.3x less variance, no better per
-// second, so it is off by default. The diffuse exit is what matters: with the glossy exit the
-// same bench reached 17.7 dB at 256 spp; with it, 32 dB (+3 dB per doubling, as it must).
+// It is no better per second than one spectral-MIS path (bench/RESULTS.md, "Reference path
+// tracer"), so it is off by default. The diffuse exit is what matters there: with the glossy
+// exit the convergence stalls; with it, PSNR rises ~3 dB per doubling of spp, as it must.
 //
 // Robustness. A sample with a non-finite value is dropped (counted in nonfinite_samples and
 // contributes 0); the output never holds NaN or Inf. Open meshes render with a warning that
@@ -118,14 +117,14 @@ struct RenderSettings {
     // interreflection adds is the default image minus this one (a diagnostic; the light inside
     // the medium, its internal reflections included, is unchanged).
     bool interreflection = true;
-    bool aovs = false;     // also produce RenderResult::aovs
+    bool aovs = false;     // also produce PathTraceResult::aovs
     bool progress = true;  // progress bar on stderr (lsf::Progress rules)
 };
 
 // Throws lsf::Error("render settings", ...) naming the bad field.
 void validate_settings(const RenderSettings& settings);
 
-struct RenderResult {
+struct PathTraceResult {
     Image beauty;  // RGB linear radiance, mean over spp_done samples per pixel
     Image aovs;    // named channels (see the header comment); empty unless settings.aovs
     int spp_done = 0;
@@ -139,7 +138,7 @@ struct RenderResult {
     double rays_per_second() const { return seconds > 0 ? double(rays) / seconds : 0.0; }
 };
 
-// Per-path event counts (summed over a render in RenderResult).
+// Per-path event counts (summed over a render in PathTraceResult).
 struct PathStats {
     int64_t rays = 0;
     int64_t truncated_walks = 0;
@@ -163,7 +162,7 @@ public:
     Vec3f radiance(const Ray& ray, uint64_t seed, PathStats* stats = nullptr) const;
 
     // The image through `camera` with the settings given at construction.
-    RenderResult render(const Camera& camera) const;
+    PathTraceResult render(const Camera& camera) const;
 
     const RenderSettings& settings() const;
 
@@ -173,10 +172,10 @@ private:
 };
 
 // Renders `asset` lit by `env` through `camera` (a PathTracer built and used once).
-RenderResult render_reference(const Asset& asset, const EnvMap& env, const Camera& camera,
-                              const RenderSettings& settings);
+PathTraceResult render_reference(const Asset& asset, const EnvMap& env, const Camera& camera,
+                                 const RenderSettings& settings);
 
 // Loads the scene's asset and environment (core/scene.h) and renders through its camera.
-RenderResult render_reference(const SceneDesc& scene, const RenderSettings& settings);
+PathTraceResult render_reference(const SceneDesc& scene, const RenderSettings& settings);
 
 }  // namespace lsf::data

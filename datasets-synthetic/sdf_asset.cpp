@@ -83,7 +83,7 @@ SdfAsset build_sdf_asset(const ScalarField& sdf, const SurfaceFields& fields,
     out.stats.overlapped_texels = coverage.overlapped;
     const bool with_roughness = fields.roughness != nullptr;
     const int channels = with_roughness ? 7 : 6;
-    Image baked = bake(mesh, coverage, channels, [&](const SurfaceSample& s, float* texel) {
+    Image baked = bake(mesh, coverage, channels, [&](const TexelSample& s, float* texel) {
         const Vec3f albedo = fields.albedo(s.position, s.normal, s.footprint);
         for (int c = 0; c < 3; ++c) texel[c] = std::clamp(albedo[c], 0.0f, 1.0f);
         Vec3f grad = Vec3f::Zero();

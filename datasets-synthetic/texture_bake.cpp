@@ -113,7 +113,7 @@ Image bake(const Mesh& mesh, const TexelCoverage& cov, int channels, const Texel
             if (t < 0) continue;
             const Vec3i& tri = mesh.triangles[t];
             const Vec3f& w = cov.bary[i];
-            SurfaceSample s;
+            TexelSample s;
             s.triangle = t;
             s.footprint = footprint[t];
             s.position = w[0] * mesh.positions[tri[0]] + w[1] * mesh.positions[tri[1]] +
@@ -191,7 +191,7 @@ void dilate_gutter(Image& image, const TexelCoverage& cov, int passes) {
         }
 }
 
-Vec3f encode_tangent_normal(const SurfaceSample& s, const Vec3f& grad_s) {
+Vec3f encode_tangent_normal(const TexelSample& s, const Vec3f& grad_s) {
     // Displacing P by h n tilts the normal to n - grad_s h (first order).
     const Vec3f perturbed = (s.normal - grad_s).normalized();
     const Vec3f ts(perturbed.dot(s.tangent), perturbed.dot(s.bitangent), perturbed.dot(s.normal));

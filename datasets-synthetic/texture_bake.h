@@ -33,7 +33,7 @@ struct TexelCoverage {
 };
 TexelCoverage rasterize_uvs(const Mesh& mesh, int size);
 
-struct SurfaceSample {
+struct TexelSample {
     Vec3f position;
     Vec3f normal;              // interpolated shading normal, unit
     Vec3f tangent, bitangent;  // orthonormal with `normal`, the frame a renderer rebuilds
@@ -42,7 +42,7 @@ struct SurfaceSample {
 };
 
 // fn(sample, out) writes `channels` floats for one texel; called in parallel.
-using TexelFn = std::function<void(const SurfaceSample&, float* out)>;
+using TexelFn = std::function<void(const TexelSample&, float* out)>;
 
 // Evaluates fn at every covered texel; gutter texels are left 0 (see dilate_gutter).
 Image bake(const Mesh& mesh, const TexelCoverage& coverage, int channels, const TexelFn& fn);
@@ -53,6 +53,6 @@ void dilate_gutter(Image& image, const TexelCoverage& coverage, int passes);
 
 // Tangent-space normal-map texel (RGB in [0, 1]) of the surface displaced by a height field
 // along n, given the height's surface gradient grad_s (meters per meter, in world space).
-Vec3f encode_tangent_normal(const SurfaceSample& s, const Vec3f& grad_s);
+Vec3f encode_tangent_normal(const TexelSample& s, const Vec3f& grad_s);
 
 }  // namespace lsf::data

@@ -1,6 +1,7 @@
 # lsf_model: the model, defined once (DESIGN.md section 1): its config and weights file, the
-# features, lighting, visibility, transmission and diffusion terms, the shading model and its
-# light sums. The trainer and the runtime both build on it. Headers are included as
+# preparation of an asset, the features, lighting, visibility, transmission and diffusion terms,
+# the network side of the forward pass (forward.h), the shading model and its light sums. The
+# trainer and the runtime both build on it. Headers are included as
 # "model/xxx.h". Depends on lsf_core only.
 lsf_add_library(lsf_model
   INCLUDE_DIRS $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>

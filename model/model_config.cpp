@@ -290,10 +290,13 @@ int ModelConfig::material_input_width() const {
     return network_feature_width() + (position_encoding.material ? position_encoding.width() : 0);
 }
 
-int ModelConfig::field_input_width() const {
-    const int codes = terms.transfer_field ? 0 : code_width + (terms.direct_code ? code_width : 0);
-    return network_feature_width() + (position_encoding.field ? position_encoding.width() : 0) +
-           (shell.samples > 1 ? 1 : 0) + codes;
+ModelConfig::FieldColumns ModelConfig::field_columns() const {
+    FieldColumns c;
+    c.features = network_feature_width();
+    c.encoding = position_encoding.field ? position_encoding.width() : 0;
+    c.depth = shell.samples > 1 ? 1 : 0;
+    c.codes = terms.transfer_field ? 0 : code_width + (terms.direct_code ? code_width : 0);
+    return c;
 }
 
 int ModelConfig::field_outputs() const {
@@ -324,33 +327,6 @@ bool ModelConfig::operator==(const ModelConfig& o) const {
            code_width == o.code_width && material == o.material && field == o.field &&
            position_encoding == o.position_encoding && shell == o.shell && heads == o.heads &&
            diffusion == o.diffusion;
-}
-
-// ---------------------------------------------------------------------------------------------
-// Pooling and encodings
-
-void pool_tokens(const float* emb, const float* weights, int count, int width, float* z) {
-    std::vector<double> acc(size_t(width), 0.0);
-    for (int t = 0; t < count; ++t) {
-        const double w = weights[t];
-        const float* e = emb + size_t(t) * width;
-        for (int d = 0; d < width; ++d) acc[size_t(d)] += w * e[d];
-    }
-    for (int d = 0; d < width; ++d) z[d] = float(acc[size_t(d)]);
-}
-
-void position_encode(const PositionEncodingConfig& cfg, const Vec3f& p, float* out) {
-    if (cfg.frequencies <= 0) return;
-    int i = 0;
-    if (cfg.include_input)
-        for (int d = 0; d < 3; ++d) out[i++] = p[d];
-    for (int k = 0; k < cfg.frequencies; ++k) {
-        const double w = std::ldexp(kPi, k);  // 2^k pi
-        for (int d = 0; d < 3; ++d) {
-            out[i++] = float(std::sin(w * p[d]));
-            out[i++] = float(std::cos(w * p[d]));
-        }
-    }
 }
 
 }  // namespace lsf

@@ -1,7 +1,8 @@
-// The lsf model's configuration and the parts of its forward pass that are not networks: input
-// assembly, output-head transforms, token pooling, position encoding and shell depths. The one
-// place these are defined, so the trainer (train/model.h, autodiff) and the frozen runtime
-// (core only) build the same function from a weights file's JSON header.
+// The lsf model's configuration, and the definition of the function it configures: the formulas
+// of its forward pass that are not networks (input assembly, output heads, token pooling,
+// position encoding, shell depths) are written below and implemented once, as templates, in
+// model/forward.h, so the trainer (train/model.h, autodiff) and the frozen runtime (core +
+// model) build the same function from a weights file's JSON header.
 //
 // Networks. Three MLPs, each a chain of Linear layers y = act(x W^T + b) with named tensors
 //   "<net>.<i>.weight" [out, in] row-major, "<net>.<i>.bias" [out], i = 0 .. layers - 1,
@@ -28,7 +29,7 @@
 // Transfer field (terms.transfer_field): the field sees no lighting code and predicts, per
 // sample, a 4 x 9 matrix t[kk * 9 + i] that maps the environment's order-2 SH (normalised by E,
 // PreparedLighting::env_sh[i * 3 + ch]) to the field's degree-1 SH:
-//   field_raw[kk * 3 + ch] = sum_i t[kk * 9 + i] env_sh[i * 3 + ch]    (apply_field_transfer)
+//   field_raw[kk * 3 + ch] = sum_i t[kk * 9 + i] env_sh[i * 3 + ch]  (field_head_coefficient)
 // then field = field_raw * E as above. Light transport (occlusion of the residual, bounces,
 // subsurface transport) is linear in the environment, and so is this field: the network learns
 // only how the local geometry and material transfer light, never a function of the lighting,
@@ -172,13 +173,13 @@ struct ShellConfig {
 };
 
 // The diffusion term's kernel (model/diffusion.h): widths width_scale x min(mfp, 4 mm) per
-// channel. Measured on 12 held-out demo images: 1 -> 32.69 dB, 1.5 -> 33.13, 2 -> 33.28 (the
-// random walk carries light further than one mean free path).
+// channel. The default 2 measured best of 1, 1.5 and 2 (the random walk carries light further
+// than one mean free path; bench/RESULTS.md, "The diffusion term").
 struct DiffusionConfig {
     float width_scale = 2.0f;
     // The widths also follow the asset's mean albedo (burley_width_factor, model/diffusion.h).
-    // Off by default: -0.07 dB on the demo's 12 held-out images, whose skin tones the model
-    // trained on, but +0.45 dB on darker ones (bench/RESULTS.md, "The effective albedo").
+    // Off by default: it lost a little on the demo's held-out images, whose skin tones the model
+    // trained on, and gained on darker ones (bench/RESULTS.md, "The effective albedo").
     bool albedo_width = false;
     bool operator==(const DiffusionConfig&) const = default;
 };
@@ -189,6 +190,10 @@ struct HeadConfig {
     float gain_log_range = 0.5f;       // gamma = exp(range tanh(x))
     bool operator==(const HeadConfig&) const = default;
 };
+
+// A transfer field's numbers per field sample: for each of its kFieldShCoeffs SH coefficients, a
+// row over the environment's 9 order-2 coefficients (model/forward.h field_head_coefficient).
+inline constexpr int kFieldTransferCount = kFieldShCoeffs * 9;
 
 struct ModelConfig {
     // 2: diffuse gain head, signed field, outer clamp; 3: the transfer field of the residual SH
@@ -231,97 +236,20 @@ struct ModelConfig {
     int feature_width() const { return feature_count(features); }
     int network_feature_width() const { return feature_network_count(features); }
     int material_input_width() const;
-    int field_input_width() const;
+    // The field input's columns in order (model/forward.h field_input_row): the network features,
+    // PE(p_hat_j), the shell depth, then the codes z (+ z_d).
+    struct FieldColumns {
+        int features = 0, encoding = 0, depth = 0, codes = 0;
+        int constant() const { return features + encoding + depth; }  // all but the codes
+        int total() const { return constant() + codes; }
+    };
+    FieldColumns field_columns() const;
+    int field_input_width() const { return field_columns().total(); }
     int field_outputs() const;  // per field sample: kFieldShCount, or kFieldTransferCount
     // The networks present, in the order encoder, material, field.
     std::vector<NetSpec> networks() const;
 
     bool operator==(const ModelConfig& o) const;
 };
-
-// ---- Transfer field (the header comment's "Transfer field") ---------------------------------
-
-inline constexpr int kFieldTransferCount = kFieldShCoeffs * 9;  // 36 numbers per field sample
-
-// The SH the transfer reads (the header comment's "Transfer field").
-inline const std::array<float, 27>& transfer_source(const ModelTerms& terms,
-                                                    const PreparedLighting& P) {
-    return terms.transfer_residual ? P.residual_sh : P.env_sh;
-}
-
-template <typename T>
-void apply_field_transfer(const T* t, const float* env_sh, T* field_raw) {
-    for (int kk = 0; kk < kFieldShCoeffs; ++kk)
-        for (int ch = 0; ch < 3; ++ch) {
-            T acc = T(0);
-            for (int i = 0; i < 9; ++i) acc += t[kk * 9 + i] * T(env_sh[i * 3 + ch]);
-            field_raw[kk * 3 + ch] = acc;
-        }
-}
-
-// ---- Heads (the header comment's table) -----------------------------------------------------
-
-template <typename T>
-struct MaterialValues {
-    T specular = T(1);
-    Vec3<T> sigma = Vec3<T>(T(0), T(0), T(0));
-    T roughness_factor = T(1);
-    Vec3<T> diffuse_gain = Vec3<T>(T(1), T(1), T(1));
-    Vec3<T> transmittance = Vec3<T>(T(0), T(0), T(0));
-    Vec3<T> diffusion_weight = Vec3<T>(T(0), T(0), T(0));
-};
-
-// raw: the material net's material_outputs() numbers (may be null when there are none).
-template <typename T>
-inline MaterialValues<T> material_heads(const ModelConfig& cfg, const T* raw) {
-    using std::exp;
-    using std::tanh;
-    MaterialValues<T> m;
-    int i = 0;
-    if (cfg.terms.learned_specular)
-        m.specular = T(cfg.heads.specular_max) * apply_activation(Activation::Sigmoid, raw[i++]);
-    if (cfg.terms.learned_scattering)
-        for (int c = 0; c < 3; ++c) m.sigma[c] = apply_activation(Activation::Softplus, raw[i++]);
-    if (cfg.terms.roughness_correction)
-        m.roughness_factor = exp(T(cfg.heads.roughness_log_range) * tanh(raw[i++]));
-    if (cfg.terms.learned_gain)
-        for (int c = 0; c < 3; ++c)
-            m.diffuse_gain[c] = exp(T(cfg.heads.gain_log_range) * tanh(raw[i++]));
-    if (cfg.terms.transmission)
-        for (int c = 0; c < 3; ++c)
-            m.transmittance[c] = apply_activation(Activation::Sigmoid, raw[i++]);
-    if (cfg.terms.diffusion)
-        for (int c = 0; c < 3; ++c)
-            m.diffusion_weight[c] = apply_activation(Activation::Sigmoid, raw[i++]);
-    return m;
-}
-
-// The heads' values into the equation's inputs (every learned input of model/shading_model.h), so
-// a new head cannot be forgotten by one caller.
-template <typename T>
-inline void set_material(ShadeInputs<T>& in, const MaterialValues<T>& m) {
-    in.specular = m.specular;
-    in.sigma = m.sigma;
-    in.roughness_factor = m.roughness_factor;
-    in.diffuse_gain = m.diffuse_gain;
-    in.transmittance = m.transmittance;
-    in.diffusion_weight = m.diffusion_weight;
-}
-
-// ---- Pooling, position encoding, shell --------------------------------------------------------
-
-// z[d] = sum_t weights[t] emb[t * width + d] (the lighting code), accumulated in double in token
-// order. count = 0 gives z = 0.
-void pool_tokens(const float* emb, const float* weights, int count, int width, float* z);
-
-// PE(p) into out[0 .. cfg.width()); see the header comment.
-void position_encode(const PositionEncodingConfig& cfg, const Vec3f& p_hat, float* out);
-
-// Depth (m) below the surface of field sample j < S, with jitter u in [0, 1) (0.5 at evaluation).
-inline float shell_depth_m(const ShellConfig& shell, int j, float u = 0.5f) {
-    if (j <= 0 || shell.samples <= 1) return 0.0f;
-    const float t = (float(j - 1) + u) / float(shell.samples - 1);
-    return shell.depth_mm * 1e-3f * t * t;
-}
 
 }  // namespace lsf

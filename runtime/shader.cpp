@@ -3,6 +3,8 @@
 #include "model/diffusion.h"
 #include "core/error.h"
 #include "model/features.h"
+#include "model/forward.h"
+#include "model/prepare.h"
 #include "core/gbuffer.h"
 #include "core/parallel.h"
 #include "core/raycast.h"
@@ -51,26 +53,7 @@ struct Shader::Impl {
 
 struct PreparedAsset::State {
     uint64_t shader_checksum = 0;
-    std::shared_ptr<const Asset> asset;
-    std::unique_ptr<RayScene> scene;
-    VisibilityCache cache;
-    AssetFeatures features;  // features.visibility points at `cache` (State never moves)
-    bool opaque = false;
-    VisibilityCache back;  // back-visibility cache of the transmission term (with the term only)
-    DiffusionKernel diffusion;  // the diffusion term's blur (with the term and subsurface only)
-    double scene_ms = 0, visibility_ms = 0, features_ms = 0, back_ms = 0, diffusion_ms = 0;
-
-    // The per-vertex terms that depend on the lighting but not on the camera (B, Delta), for the
-    // environments this asset was last rendered in, so that the next frame reuses them. render
-    // is const and may run concurrently: the list is guarded; entries are immutable.
-    struct Lit {
-        std::weak_ptr<const PreparedEnvironment::State> environment;
-        bool transmission = false, diffusion = false;
-        VertexLighting terms;
-    };
-    static constexpr size_t kLitCached = 4;
-    mutable std::mutex lit_mutex;
-    mutable std::vector<std::shared_ptr<const Lit>> lit;  // most recent last
+    std::shared_ptr<const ModelAsset> model;  // model/prepare.h, for this shader's config
 };
 
 struct PreparedEnvironment::State {
@@ -88,32 +71,37 @@ struct PreparedVertexTerms::State {
     uint64_t shader_checksum = 0;
     std::shared_ptr<const PreparedAsset::State> asset;
     std::shared_ptr<const PreparedEnvironment::State> environment;
-    int samples = 0;            // S field samples per vertex (0: no field)
+    bool opaque_skip = false;  // built with sigma = 0 / S = 1 (opaque material, option on)
+    // B and Delta of the transmission and diffusion terms (model/diffusion.h vertex_lighting),
+    // for the terms this (asset, environment, option) pair shades; exact, always built.
+    VertexLighting lighting;
+    double lighting_ms = 0;
+    // The approximate vertex cache (RenderOptions::vertex_cache; built only when it was on):
+    int samples = 0;            // S field samples per vertex (0: no field, or not built)
     std::vector<float> sh;      // [vertex][j][12], already times E
-    bool opaque_skip = false;   // built with sigma = 0 / S = 1 (opaque material, option on)
     std::vector<Vec3f> direct;  // per vertex sum_k V_k L_k g_sigma(n . w_k), or empty
     double ms = 0;
 };
 
-const Asset& PreparedAsset::asset() const { return *state().asset; }
-int PreparedAsset::vertex_count() const { return int(state().asset->mesh.vertex_count()); }
+const Asset& PreparedAsset::asset() const { return *state().model->asset; }
+int PreparedAsset::vertex_count() const { return int(state().model->asset->mesh.vertex_count()); }
 const PreparedAsset::State& PreparedAsset::state() const {
     if (!state_) fail("PreparedAsset", "empty (not prepared by Shader::prepare)");
     return *state_;
 }
 json PreparedAsset::stats() const {
-    const State& s = state();
-    return {{"vertices", s.asset->mesh.vertex_count()},
-            {"triangles", s.asset->mesh.triangle_count()},
-            {"material", s.asset->material.type},
-            {"opaque", s.opaque},
-            {"visibility_candidates", s.cache.candidates()},
-            {"scene_ms", s.scene_ms},
-            {"visibility_ms", s.visibility_ms},
-            {"back_visibility_ms", s.back_ms},
-            {"diffusion_kernel_ms", s.diffusion_ms},
-            {"diffusion_kernel_entries", s.diffusion.neighbours.size()},
-            {"features_ms", s.features_ms}};
+    const ModelAsset& a = *state().model;
+    return {{"vertices", a.asset->mesh.vertex_count()},
+            {"triangles", a.asset->mesh.triangle_count()},
+            {"material", a.asset->material.type},
+            {"opaque", a.opaque},
+            {"visibility_candidates", a.cache.candidates()},
+            {"scene_ms", a.ms.scene},
+            {"visibility_ms", a.ms.visibility},
+            {"back_visibility_ms", a.ms.back},
+            {"diffusion_kernel_ms", a.ms.diffusion},
+            {"diffusion_kernel_entries", a.diffusion.neighbours.size()},
+            {"features_ms", a.ms.features}};
 }
 
 const PreparedLighting& PreparedEnvironment::lighting() const { return state().lighting; }
@@ -139,8 +127,9 @@ const PreparedVertexTerms::State& PreparedVertexTerms::state() const {
 }
 json PreparedVertexTerms::stats() const {
     const State& s = state();
-    return {{"vertices", s.asset->asset->mesh.vertex_count()},
+    return {{"vertices", s.asset->model->asset->mesh.vertex_count()},
             {"field_samples", s.samples},
+            {"vertex_lighting_ms", s.lighting_ms},
             {"ms", s.ms}};
 }
 
@@ -167,7 +156,7 @@ json RenderStats::to_json() const {
             {"material_network", material_network},
             {"field_network", field_network},
             {"vertex_cache", vertex_cache},
-            {"vertex_lighting_cached", vertex_lighting_cached},
+            {"vertex_lighting_prepared", vertex_lighting_prepared},
             {"skipped", skipped},
             {"network_flops", network_flops},
             {"threads", threads},
@@ -246,35 +235,10 @@ PreparedAsset Shader::prepare(const Asset& asset) const {
 }
 
 PreparedAsset Shader::prepare(std::shared_ptr<const Asset> asset) const {
-    if (!asset) fail("Shader::prepare", "null asset");
-    const std::string where = asset->source.empty() ? "asset" : asset->source.string();
-    if (asset->mesh.triangle_count() == 0) fail(where, "the asset has no triangles");
     auto s = std::make_shared<PreparedAsset::State>();
     s->shader_checksum = checksum();
-    s->asset = std::move(asset);
-    s->opaque = !s->asset->material.has_subsurface();
-    auto t = Clock::now();
-    s->scene = std::make_unique<RayScene>(s->asset->mesh);
-    s->scene_ms = ms_since(t);
-    t = Clock::now();
-    s->cache = build_visibility_cache(*s->scene, s->asset->mesh, impl_->config.skydome.candidates);
-    s->visibility_ms = ms_since(t);
-    t = Clock::now();
-    s->features = prepare_asset_features(*s->asset, *s->scene, s->cache, impl_->config.features);
-    s->features_ms = ms_since(t);
-    if (impl_->config.terms.transmission) {
-        t = Clock::now();
-        s->back = build_back_visibility_cache(*s->scene, s->asset->mesh,
-                                              impl_->config.skydome.candidates);
-        s->back_ms = ms_since(t);
-    }
-    if (impl_->config.terms.diffusion) {
-        t = Clock::now();
-        const DiffusionConfig& dc = impl_->config.diffusion;
-        s->diffusion = build_diffusion_kernel(
-            s->asset->mesh, asset_diffusion_widths_m(*s->asset, dc.width_scale, dc.albedo_width));
-        s->diffusion_ms = ms_since(t);
-    }
+    s->model =
+        prepare_model_asset(std::move(asset), AssetPrepareSettings::for_model(impl_->config));
     PreparedAsset out;
     out.state_ = std::move(s);
     return out;
@@ -345,29 +309,6 @@ void check_same_shader(uint64_t expected, uint64_t got, const char* what) {
              what, got, expected);
 }
 
-// Field inputs of one tile: features[0, Fn) | PE(p_hat_j) | depth_j, for field sample j. Writes
-// rows x width floats; width = Fn + PE + depth columns (the codes are folded into the bias).
-void field_inputs(const ModelConfig& cfg, const FeatureLayout& L, const float* feat, int rows,
-                  int j, int width, float* out) {
-    const PositionEncodingConfig& pe = cfg.position_encoding;
-    const bool need_pe = pe.field && pe.frequencies > 0;
-    const float d = shell_depth_m(cfg.shell, j);
-    for (int r = 0; r < rows; ++r) {
-        const float* row = feat + int64_t(r) * L.count;
-        float* o = out + int64_t(r) * width;
-        std::copy(row, row + L.network_count, o);
-        o += L.network_count;
-        if (need_pe) {
-            Vec3f p;
-            for (int c = 0; c < 3; ++c)
-                p[c] = row[L.position + c] - d * row[L.inv_half_extent] * row[L.n_geometric + c];
-            position_encode(pe, p, o);
-            o += pe.width();
-        }
-        if (cfg.shell.samples > 1) *o++ = d / (cfg.shell.depth_mm * 1e-3f);
-    }
-}
-
 // Runs the material net over a tile (raw outputs [rows][material_outputs()]); no-op without it.
 void eval_material_tile(const Shader::Impl& I, const float* feat, int rows,
                         std::vector<float>& in_buf, std::vector<float>& scratch,
@@ -375,86 +316,66 @@ void eval_material_tile(const Shader::Impl& I, const float* feat, int rows,
     if (I.material.empty()) return;
     const ModelConfig& cfg = I.config;
     const FeatureLayout& L = I.layout;
-    const int mo = cfg.material_outputs();
-    raw.resize(size_t(rows) * size_t(mo));
-    const PositionEncodingConfig& pe = cfg.position_encoding;
-    if (pe.material && pe.frequencies > 0) {
-        const int w = L.network_count + pe.width();
-        in_buf.resize(size_t(rows) * size_t(w));
-        for (int i = 0; i < rows; ++i) {
-            const float* row = feat + size_t(i) * L.count;
-            float* o = in_buf.data() + size_t(i) * w;
-            std::copy(row, row + L.network_count, o);
-            position_encode(pe, Vec3f(row[L.position], row[L.position + 1], row[L.position + 2]),
-                            o + L.network_count);
-        }
-        I.material.forward(in_buf.data(), rows, w, raw.data(), scratch);
-    } else {
+    raw.resize(size_t(rows) * size_t(cfg.material_outputs()));
+    const int w = cfg.material_input_width();
+    if (w == L.network_count) {  // no PE: the feature rows are the input
         I.material.forward(feat, rows, L.count, raw.data(), scratch);
+        return;
     }
+    in_buf.resize(size_t(rows) * size_t(w));
+    for (int i = 0; i < rows; ++i)
+        material_input_row(cfg, L, feat + size_t(i) * L.count, in_buf.data() + size_t(i) * w);
+    I.material.forward(in_buf.data(), rows, w, raw.data(), scratch);
 }
 
-int field_gemm_input_width(const ModelConfig& cfg) {
-    const PositionEncodingConfig& pe = cfg.position_encoding;
-    return cfg.network_feature_width() + (pe.field && pe.frequencies > 0 ? pe.width() : 0) +
-           (cfg.shell.samples > 1 ? 1 : 0);
-}
-
-// Runs the field over a tile for samples j < S, writing field_sh [rows][S][12] times E (a
-// transfer field's 36 outputs first through apply_field_transfer with the environment's SH).
+// Runs the field over a tile for samples j < S, writing field_sh [rows][S][12] (field_head: a
+// transfer field's numbers through the environment's SH, times E). The codes are folded into
+// the first layer's bias (E.field_bias0), so the GEMM reads the constant columns only.
 void eval_field_tile(const Shader::Impl& I, const PreparedEnvironment::State& E, const float* feat,
                      int rows, int S, std::vector<float>& in_buf, std::vector<float>& out_buf,
                      std::vector<float>& scratch, float* field_sh) {
     const FeatureLayout& L = I.layout;
-    const int width = field_gemm_input_width(I.config);
-    const float scale = E.lighting.field_scale();
-    const bool transfer = I.config.terms.transfer_field;
+    const int width = I.config.field_columns().constant();
     const int outs = I.config.field_outputs();
     out_buf.resize(size_t(rows) * size_t(outs));
     for (int j = 0; j < S; ++j) {
-        const float* X;
-        int stride;
-        if (width == L.network_count) {  // no PE, no shell: the feature rows are the input
-            X = feat;
-            stride = L.count;
-        } else {
+        const float* X = feat;  // no PE, no shell: the feature rows are the input
+        int stride = L.count;
+        if (width != L.network_count) {
             in_buf.resize(size_t(rows) * size_t(width));
-            field_inputs(I.config, L, feat, rows, j, width, in_buf.data());
+            for (int r = 0; r < rows; ++r)
+                field_input_row(I.config, L, feat + int64_t(r) * L.count, j, 0.5f,
+                                in_buf.data() + int64_t(r) * width);
             X = in_buf.data();
             stride = width;
         }
         I.field.forward(X, rows, stride, out_buf.data(), scratch,
                         E.field_bias0.empty() ? nullptr : E.field_bias0.data());
-        for (int r = 0; r < rows; ++r) {
-            float* o = field_sh + (int64_t(r) * S + j) * kFieldShCount;
-            const float* raw = out_buf.data() + size_t(r) * size_t(outs);
-            float t[kFieldShCount];
-            if (transfer) {
-                apply_field_transfer(raw, transfer_source(I.config.terms, E.lighting).data(), t);
-                raw = t;
-            }
-            for (int k = 0; k < kFieldShCount; ++k) o[k] = raw[k] * scale;
-        }
+        for (int r = 0; r < rows; ++r)
+            field_head(I.config.terms, out_buf.data() + size_t(r) * size_t(outs), E.lighting,
+                       field_sh + (int64_t(r) * S + j) * kFieldShCount);
     }
 }
 
 }  // namespace
 
-PreparedVertexTerms Shader::prepare(const PreparedAsset& asset,
-                                    const PreparedEnvironment& environment,
-                                    const RenderOptions& options) const {
-    const PreparedAsset::State& A = asset.state();
-    const PreparedEnvironment::State& E = environment.state();
-    check_same_shader(checksum(), A.shader_checksum, "asset");
-    check_same_shader(checksum(), E.shader_checksum, "environment");
-    const Impl& I = *impl_;
+namespace {
+
+// The lighting terms a frame of this asset shades (model/transmission.h, model/diffusion.h):
+// opaque materials transmit nothing and have no diffusion kernel.
+struct LitTerms {
+    bool transmission = false, diffusion = false;
+};
+LitTerms lit_terms(const ModelConfig& cfg, const ModelAsset& A, bool opaque_skip) {
+    return {.transmission = cfg.terms.transmission && !opaque_skip,
+            .diffusion = cfg.terms.diffusion && !opaque_skip && !A.diffusion.empty()};
+}
+
+// The approximate per-vertex cache of RenderOptions::vertex_cache into s: the field SH and the
+// direct subsurface irradiance of every vertex, seen along its normal (cos_o = 1).
+void build_vertex_cache(const Shader::Impl& I, const ModelAsset& A,
+                        const PreparedEnvironment::State& E, PreparedVertexTerms::State* s) {
     const ModelConfig& cfg = I.config;
-    auto s = std::make_shared<PreparedVertexTerms::State>();
-    s->shader_checksum = checksum();
-    s->asset = asset.state_;
-    s->environment = environment.state_;
-    s->opaque_skip = A.opaque && options.opaque_skips_subsurface;
-    const auto t = Clock::now();
     const Mesh& mesh = A.asset->mesh;
     const int V = int(mesh.vertex_count());
     const bool has_field = !I.field.empty();
@@ -516,46 +437,367 @@ PreparedVertexTerms Shader::prepare(const PreparedAsset& asset,
             s->direct[size_t(v)] = D;
         }
     });
-    s->ms = ms_since(t);
+}
+
+}  // namespace
+
+PreparedVertexTerms Shader::prepare(const PreparedAsset& asset,
+                                    const PreparedEnvironment& environment,
+                                    const RenderOptions& options) const {
+    const PreparedAsset::State& AS = asset.state();
+    const PreparedEnvironment::State& E = environment.state();
+    check_same_shader(checksum(), AS.shader_checksum, "asset");
+    check_same_shader(checksum(), E.shader_checksum, "environment");
+    const ModelAsset& A = *AS.model;
+    auto s = std::make_shared<PreparedVertexTerms::State>();
+    s->shader_checksum = checksum();
+    s->asset = asset.state_;
+    s->environment = environment.state_;
+    s->opaque_skip = A.opaque && options.opaque_skips_subsurface;
+    auto t = Clock::now();
+    const LitTerms lit = lit_terms(impl_->config, A, s->opaque_skip);
+    if (lit.transmission || lit.diffusion)
+        s->lighting = A.lighting(E.lighting.lights, lit.transmission, lit.diffusion);
+    s->lighting_ms = ms_since(t);
+    if (options.vertex_cache) {
+        t = Clock::now();
+        build_vertex_cache(*impl_, A, E, s.get());
+        s->ms = ms_since(t);
+    }
     PreparedVertexTerms out;
     out.state_ = std::move(s);
     return out;
 }
 
 // ---- render -------------------------------------------------------------------------------------
+//
+// Shader::render runs five phases: primary rays, light bits, the skip list, shade_tile over the
+// parallel tiles (features, networks, light sums), and resolve into the image.
 
 namespace {
 
-const std::vector<Vec3f> kNoVertexTerms;
+// What every tile of one frame reads.
+struct Frame {
+    const Shader::Impl& I;
+    const ModelAsset& A;
+    const PreparedEnvironment::State& E;
+    const RenderOptions& options;
+    const PrimarySamples& primary;
+    const PreparedVertexTerms::State* cache = nullptr;  // the vertex cache, when used
+    bool opaque_skip = false;
+    LitTerms lit;
+    const VertexLighting* lighting = nullptr;  // B, Delta; null when neither term is shaded
+    int S = 0;                                 // field samples (0: no field)
+    bool cached_field = false, cached_direct = false;
+    // Light bits: per visible vertex (vertex_slot) its cache bits in the lights' order.
+    std::vector<int32_t> vertex_slot;
+    std::vector<uint8_t> light_bits;
+    int bit_bytes = 0;
+};
 
-// B and Delta of (asset, environment) from the asset's small cache, computed for every vertex on
-// a miss (so any later camera finds them). Computed outside the lock: two concurrent first frames
-// may both compute, and the results are identical.
-std::shared_ptr<const PreparedAsset::State::Lit> lit_vertex_terms(
-    const PreparedAsset::State& A, const std::shared_ptr<const PreparedEnvironment::State>& E,
-    bool transmission, bool diffusion, bool* cached) {
-    using Lit = PreparedAsset::State::Lit;
-    {
-        std::lock_guard<std::mutex> lock(A.lit_mutex);
-        for (const auto& l : A.lit)
-            if (l->environment.lock() == E && l->transmission == transmission &&
-                l->diffusion == diffusion) {
-                *cached = true;
-                return l;
-            }
+// Per tile, summed once after the tile loop.
+struct TileCounters {
+    int64_t backfacing = 0, nonfinite = 0, evaluations = 0, lanes = 0, below = 0, occluded = 0,
+            rays = 0, flops = 0;
+    int64_t features_ns = 0, material_ns = 0, field_ns = 0, shading_ns = 0;
+    TileCounters& operator+=(const TileCounters& o) {
+        backfacing += o.backfacing, nonfinite += o.nonfinite, evaluations += o.evaluations;
+        lanes += o.lanes, below += o.below, occluded += o.occluded, rays += o.rays;
+        flops += o.flops, features_ns += o.features_ns, material_ns += o.material_ns;
+        field_ns += o.field_ns, shading_ns += o.shading_ns;
+        return *this;
     }
-    auto l = std::make_shared<Lit>();
-    l->environment = E;
-    l->transmission = transmission;
-    l->diffusion = diffusion;
-    l->terms = vertex_lighting(A.cache, transmission ? &A.back : nullptr,
-                               diffusion ? &A.diffusion : nullptr, E->lighting.lights);
-    std::lock_guard<std::mutex> lock(A.lit_mutex);
-    std::erase_if(A.lit, [](const auto& x) { return x->environment.expired(); });
-    if (A.lit.size() >= PreparedAsset::State::kLitCached) A.lit.erase(A.lit.begin());
-    A.lit.push_back(l);
-    *cached = false;
-    return l;
+    void write(RenderStats& st) const {
+        st.samples_backfacing = backfacing;
+        st.nonfinite_samples = nonfinite;
+        st.light_evaluations = evaluations;
+        st.light_lanes = lanes;
+        st.lights_below_horizon = below;
+        st.lights_occluded = occluded;
+        st.shadow_rays = rays;
+        st.network_flops = flops;
+        st.features_cpu_ms = double(features_ns) * 1e-6;
+        st.material_cpu_ms = double(material_ns) * 1e-6;
+        st.field_cpu_ms = double(field_ns) * 1e-6;
+        st.shading_cpu_ms = double(shading_ns) * 1e-6;
+    }
+};
+
+void validate_render_options(const RenderOptions& options) {
+    if (options.tile_rows < 1)
+        fail("Shader::render", "options.tile_rows: expected >= 1, got {}", options.tile_rows);
+    if (options.antialias < 1 || options.antialias > 16)
+        fail("Shader::render",
+             "options.antialias: expected 1 to 16 sub-pixel rays per axis, got {}",
+             options.antialias);
+}
+
+// Phase 2: the visible vertices' visibility-cache bits in the lights' order (a byte per block of
+// eight lights), so the light-sum kernel interpolates V without gathering cache bits.
+void build_light_bits(Frame& f) {
+    const Mesh& mesh = f.A.asset->mesh;
+    f.bit_bytes = light_bit_bytes(f.E.soa);
+    f.vertex_slot.assign(mesh.vertex_count(), -1);
+    std::vector<int32_t> verts;
+    for (const GBufferSample& g : f.primary.hits)
+        for (int c = 0; c < 3; ++c) {
+            const int v = mesh.triangles[size_t(g.tri)][c];
+            if (f.vertex_slot[size_t(v)] < 0) {
+                f.vertex_slot[size_t(v)] = int32_t(verts.size());
+                verts.push_back(v);
+            }
+        }
+    f.light_bits.resize(verts.size() * size_t(f.bit_bytes));
+    parallel_chunks(int64_t(verts.size()), 2048, [&](int64_t, int64_t b, int64_t e) {
+        for (int64_t i = b; i < e; ++i)
+            light_visibility_bits(f.E.soa, f.A.cache.vertex_words(verts[size_t(i)]).data(),
+                                  f.light_bits.data() + i * f.bit_bytes);
+    });
+}
+
+// Phase 3: what this frame does not evaluate, in words (RenderStats::skipped).
+std::vector<std::string> skip_list(const Frame& f, const RenderStats& st) {
+    std::vector<std::string> out;
+    const ModelConfig& cfg = f.I.config;
+    const ModelTerms& terms = cfg.terms;
+    if (st.pixels_skipped > 0) out.push_back("unmasked pixels");
+    if (!terms.surface) out.push_back("surface term (not in the model)");
+    if (!terms.subsurface) out.push_back("direct subsurface term (not in the model)");
+    if (!terms.residual) out.push_back("residual SH (not in the model)");
+    if (!terms.field) out.push_back("light sampling field and encoder (not in the model)");
+    if (cfg.material_outputs() == 0) out.push_back("material network (not in the model)");
+    if (!terms.transmission) out.push_back("transmission term (not in the model)");
+    if (!terms.diffusion) out.push_back("diffusion term (not in the model)");
+    if (f.opaque_skip) {
+        out.push_back("subsurface scattering width (opaque material: sigma = 0)");
+        if (terms.transmission) out.push_back("transmission (opaque material)");
+        if (terms.diffusion) out.push_back("diffusion (opaque material)");
+        if (cfg.shell.samples > 1 && !f.I.field.empty())
+            out.push_back("shell field samples (opaque material)");
+    }
+    if (f.cached_field) out.push_back("per-sample field network (per-vertex cache)");
+    if (f.cached_direct) out.push_back("per-sample direct subsurface light sum (per-vertex cache)");
+    if (f.options.cull_lights) out.push_back("lights below the horizon or occluded");
+    return out;
+}
+
+// The field SH of a tile's samples: per sample through the network, or interpolated from the
+// vertex cache.
+void tile_field(const Frame& f, int64_t b, int n, const std::vector<float>& feat,
+                std::vector<float>& field_sh, TileCounters& tc) {
+    const int S = f.S;
+    field_sh.resize(size_t(n) * size_t(S) * kFieldShCount);
+    if (!f.cached_field) {
+        std::vector<float> in_buf, out_buf, scratch;
+        eval_field_tile(f.I, f.E, feat.data(), n, S, in_buf, out_buf, scratch, field_sh.data());
+        tc.flops += int64_t(S) * f.I.field.flops(n);
+        return;
+    }
+    const int VS = f.cache->samples;
+    const Mesh& mesh = f.A.asset->mesh;
+    for (int i = 0; i < n; ++i) {
+        const GBufferSample& g = f.primary.hits[size_t(b + i)];
+        const Vec3i tri = mesh.triangles[size_t(g.tri)];
+        float* o = field_sh.data() + size_t(i) * S * kFieldShCount;
+        for (int k = 0; k < S * kFieldShCount; ++k) {
+            float a = 0.0f;
+            for (int c = 0; c < 3; ++c)
+                a += g.bary[c] * f.cache->sh[size_t(tri[c]) * VS * kFieldShCount + k];
+            o[k] = a;
+        }
+    }
+}
+
+// Scratch of the per-sample light sums, per tile.
+struct LightScratch {
+    std::vector<float> V;
+    std::vector<int> candidates;
+    std::vector<Ray> shadow;
+    std::vector<uint8_t> blocked;
+    explicit LightScratch(int K)
+        : V(size_t(K)), candidates(size_t(K)), shadow(size_t(K)), blocked(size_t(K)) {}
+};
+
+// The SIMD light sums (model/shading_light_sums.h) of one sample, which cull whole blocks of
+// lights below the horizon or occluded; the visibility from shadow rays (exact_visibility), the
+// light bits (the default) or every light's cache visibility (no culling: the reference).
+LightSums<float> sample_light_sums(const Frame& f, const ShadeInputs<float>& si,
+                                   const detail::ShadeCommon<float>& c, const GBufferSample& g,
+                                   const Vec3i& tri, const Vec3f& ng, LightScratch& ls,
+                                   LightSumCounts* counts, TileCounters& tc) {
+    const LightsSoA& soa = f.E.soa;
+    const int K = int(f.E.lighting.lights.size());
+    LightVisibility vis;
+    if (f.options.exact_visibility) {
+        // A shadow ray per light above the horizon (every light without culling); the others
+        // keep V = 0, which the kernel culls anyway.
+        int m = K;
+        if (f.options.cull_lights) {
+            m = lights_above_horizon(si, c, soa, ls.candidates.data());
+        } else {
+            for (int k = 0; k < K; ++k) ls.candidates[size_t(k)] = k;
+        }
+        for (int q = 0; q < m; ++q) {
+            const size_t k = size_t(ls.candidates[size_t(q)]);  // SoA order
+            const Vec3f w(soa.dx[k], soa.dy[k], soa.dz[k]);
+            ls.shadow[size_t(q)] = Ray{offset_ray_origin(g.position, ng, w), w};
+        }
+        f.A.scene->occluded_serial(std::span<const Ray>(ls.shadow.data(), size_t(m)),
+                                   std::span<uint8_t>(ls.blocked.data(), size_t(m)));
+        tc.rays += m;
+        std::fill(ls.V.begin(), ls.V.end(), 0.0f);
+        for (int q = 0; q < m; ++q)
+            ls.V[size_t(ls.candidates[size_t(q)])] = ls.blocked[size_t(q)] ? 0.0f : 1.0f;
+        vis.dense = ls.V.data();
+        return shade_light_sums_simd(si, c, soa, vis, f.options.cull_lights, counts);
+    }
+    if (f.options.cull_lights) {
+        // VisibilityCache::interpolated inside the kernel, for the blocks it evaluates.
+        for (int v = 0; v < 3; ++v) {
+            vis.light_bits[v] =
+                f.light_bits.data() + size_t(f.vertex_slot[size_t(tri[v])]) * f.bit_bytes;
+            vis.bary[v] = g.bary[v];
+        }
+        return shade_light_sums_simd(si, c, soa, vis, true, counts);
+    }
+    sample_light_visibility(f.A.cache, tri, g.bary,
+                            std::span<const int>(soa.candidate.data(), size_t(K)), ls.V.data());
+    vis.dense = ls.V.data();
+    return shade_light_sums_simd(si, c, soa, vis, false, counts);
+}
+
+// One sample's radiance: the equation's inputs from its feature row, the heads and the field,
+// then the light sums and the light-independent terms.
+Vec3f shade_one(const Frame& f, const GBufferSample& g, const float* row, const float* raw,
+                const float* field_sh, LightScratch& ls, TileCounters& tc) {
+    const ModelConfig& cfg = f.I.config;
+    const FeatureLayout& L = f.I.layout;
+    const ShadeGeometry<float> geo = shade_geometry_from_row(L, row, cfg.terms.effective_albedo);
+    ShadeInputs<float> si;
+    si.n = geo.n;
+    si.wo = geo.wo;
+    si.albedo = geo.albedo;
+    si.roughness = geo.roughness;
+    si.eta = geo.ior;
+    set_material(si, material_heads(cfg, raw));
+    if (f.opaque_skip) si.sigma = Vec3f::Zero();
+    const Vec3i tri = f.A.asset->mesh.triangles[size_t(g.tri)];
+    if (f.lit.transmission) si.back = interpolate_vertex(f.lighting->back, tri, g.bary);
+    if (f.lit.diffusion) si.diffusion = interpolate_vertex(f.lighting->delta, tri, g.bary);
+    si.field_sh = field_sh;
+    si.field_samples = std::max(f.S, 1);
+    si.residual = &f.E.lighting.lights.residual;
+    si.terms = cfg.terms.shade_terms();
+    si.terms.transmission = f.lit.transmission;
+    si.terms.diffusion = f.lit.diffusion;
+    if (f.cached_direct) si.terms.subsurface = false;  // the kernel sums the surface term only
+    const detail::ShadeCommon<float> c = detail::shade_common(si);
+    if (!(c.cos_o > 0.0f)) {
+        ++tc.backfacing;  // Lo = 0 by the equation
+        return Vec3f::Zero();
+    }
+    const Vec3f ng(row[L.n_geometric], row[L.n_geometric + 1], row[L.n_geometric + 2]);
+    LightSumCounts counts;
+    LightSums<float> sums = sample_light_sums(f, si, c, g, tri, ng, ls, &counts, tc);
+    tc.lanes += counts.lanes;
+    if (f.options.cull_lights) {
+        tc.evaluations += counts.contributing;
+        tc.below += counts.below_horizon;
+        tc.occluded += counts.occluded;
+    } else {
+        tc.evaluations += int64_t(f.E.lighting.lights.size());
+    }
+    if (f.cached_direct) {  // the vertex-cached direct subsurface irradiance
+        sums.subsurface = Vec3f::Zero();
+        for (int k = 0; k < 3; ++k) sums.subsurface += g.bary[k] * f.cache->direct[size_t(tri[k])];
+        si.terms.subsurface = cfg.terms.subsurface;
+    }
+    const Vec3f Lo = shade_compose(si, c, sums);
+    if (!std::isfinite(Lo[0]) || !std::isfinite(Lo[1]) || !std::isfinite(Lo[2])) {
+        ++tc.nonfinite;
+        return Vec3f::Zero();
+    }
+    return Lo;
+}
+
+// Phase 4: samples [b, e) of the frame into shaded[b, e).
+TileCounters shade_tile(const Frame& f, int64_t b, int64_t e, Vec3f* shaded) {
+    TileCounters tc;
+    const int n = int(e - b);
+    const FeatureLayout& L = f.I.layout;
+    auto t = Clock::now();
+    std::vector<float> feat(size_t(n) * size_t(L.count));
+    for (int i = 0; i < n; ++i) {
+        const GBufferSample& g = f.primary.hits[size_t(b + i)];
+        sample_features(f.A.features, *f.A.asset, g.tri, g.bary, g.wo,
+                        feat.data() + size_t(i) * L.count, g.footprint_m);
+    }
+    tc.features_ns = ns_since(t);
+
+    t = Clock::now();
+    std::vector<float> raw, in_buf, scratch;
+    eval_material_tile(f.I, feat.data(), n, in_buf, scratch, raw);
+    if (!f.I.material.empty()) tc.flops += f.I.material.flops(n);
+    tc.material_ns = ns_since(t);
+
+    t = Clock::now();
+    std::vector<float> field_sh;
+    if (f.S > 0) tile_field(f, b, n, feat, field_sh, tc);
+    tc.field_ns = ns_since(t);
+
+    t = Clock::now();
+    const int mo = f.I.config.material_outputs();
+    LightScratch ls(int(f.E.lighting.lights.size()));
+    for (int i = 0; i < n; ++i)
+        shaded[b + i] = shade_one(
+            f, f.primary.hits[size_t(b + i)], feat.data() + size_t(i) * L.count,
+            raw.empty() ? nullptr : raw.data() + size_t(i) * mo,
+            f.S > 0 ? field_sh.data() + size_t(i) * f.S * kFieldShCount : nullptr, ls, tc);
+    tc.shading_ns = ns_since(t);
+    return tc;
+}
+
+// Phase 5: each pixel is the weighted sum of its samples (one, or the sub-pixel ones) and of its
+// rays' background; alpha is the covered share.
+Image resolve(const Camera& camera, const PrimarySamples& primary, const std::vector<Vec3f>& shaded,
+              const EnvMap* background) {
+    Image img(camera.width, camera.height, 4, 0.0f);
+    img.channel_names = {"R", "G", "B", "A"};
+    const int64_t pixels = int64_t(camera.width) * camera.height;
+    if (background) {
+        // A pixel with samples or sub-pixel misses gets its background from those misses; every
+        // other pixel shows the map through its centre.
+        std::vector<uint8_t> sampled(size_t(pixels), 0);
+        for (const GBufferSample& g : primary.hits) sampled[size_t(g.pixel)] = 1;
+        for (const PrimarySamples::Miss& m : primary.misses) sampled[size_t(m.pixel)] = 1;
+        const CameraBasis basis = camera.basis();
+        parallel_chunks(pixels, 4096, [&](int64_t, int64_t b, int64_t e) {
+            for (int64_t q = b; q < e; ++q) {
+                if (sampled[size_t(q)]) continue;
+                const Ray r = camera.generate_ray(basis, float(q % camera.width) + 0.5f,
+                                                  float(q / camera.width) + 0.5f);
+                const Vec3f Le = background->eval(r.d);
+                float* p = img.pixels.data() + q * 4;
+                for (int c = 0; c < 3; ++c) p[c] = Le[c];
+            }
+        });
+        for (const PrimarySamples::Miss& m : primary.misses) {
+            const Vec3f Le = background->eval(m.direction);
+            float* p = img.pixels.data() + int64_t(m.pixel) * 4;
+            for (int c = 0; c < 3; ++c) p[c] += m.weight * Le[c];
+        }
+    }
+    for (size_t i = 0; i < primary.hits.size(); ++i) {
+        const float w = primary.weight[i];
+        float* p = img.pixels.data() + int64_t(primary.hits[i].pixel) * 4;
+        for (int c = 0; c < 3; ++c) p[c] += w * shaded[i][c];
+        p[3] += w;
+    }
+    for (int64_t q = 0; q < pixels; ++q) {
+        float& a = img.pixels[size_t(q) * 4 + 3];
+        a = std::min(a, 1.0f);  // the sub-pixel weights sum to 1 up to rounding
+    }
+    return img;
 }
 
 }  // namespace
@@ -565,30 +807,19 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
                             const PreparedVertexTerms* vertex_terms) const {
     const auto t_start = Clock::now();
     validate_camera(camera, "Shader::render", "camera");
-    if (options.tile_rows < 1)
-        fail("Shader::render", "options.tile_rows: expected >= 1, got {}", options.tile_rows);
-    if (options.antialias < 1 || options.antialias > 16)
-        fail("Shader::render",
-             "options.antialias: expected 1 to 16 sub-pixel rays per axis, got {}",
-             options.antialias);
-    const Impl& I = *impl_;
-    const ModelConfig& cfg = I.config;
-    const FeatureLayout& L = I.layout;
-    const PreparedAsset::State& A = asset.state();
+    validate_render_options(options);
+    const PreparedAsset::State& AS = asset.state();
     const PreparedEnvironment::State& E = environment.state();
-    check_same_shader(checksum(), A.shader_checksum, "asset");
+    check_same_shader(checksum(), AS.shader_checksum, "asset");
     check_same_shader(checksum(), E.shader_checksum, "environment");
-    const PreparedVertexTerms::State* VT = nullptr;
-    if (vertex_terms && options.vertex_cache) {
-        VT = &vertex_terms->state();
-        if (VT->asset.get() != &A || VT->environment.get() != &E)
-            fail("Shader::render",
-                 "the vertex terms were prepared for another asset or environment");
-        if (VT->opaque_skip != (A.opaque && options.opaque_skips_subsurface))
-            fail("Shader::render",
-                 "the vertex terms were prepared with another "
-                 "opaque_skips_subsurface option");
-    }
+    const ModelAsset& A = *AS.model;
+    const bool opaque_skip = A.opaque && options.opaque_skips_subsurface;
+    const PreparedVertexTerms::State* VT = vertex_terms ? &vertex_terms->state() : nullptr;
+    if (VT && (VT->asset.get() != &AS || VT->environment.get() != &E))
+        fail("Shader::render", "the vertex terms were prepared for another asset or environment");
+    if (VT && VT->opaque_skip != opaque_skip)
+        fail("Shader::render",
+             "the vertex terms were prepared with another opaque_skips_subsurface option");
 
     RenderStats st;
     st.width = camera.width;
@@ -598,314 +829,71 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
     st.threads = tbb::this_task_arena::max_concurrency();
     st.simd = simd_isa_name(SimdIsa::Best);
 
-    // Primary visibility: only pixels a ray hits are shaded; edge pixels at sub-pixel points.
+    // Phase 1: primary visibility; only pixels a ray hits are shaded, edge pixels at sub-pixel
+    // points.
     auto t = Clock::now();
     const PrimarySamples primary =
         cast_primary_antialiased(camera, *A.scene, options.antialias, options.antialias_all_pixels);
-    const std::vector<GBufferSample>& px = primary.hits;
     st.primary_ms = ms_since(t);
-    const int64_t N = int64_t(px.size());
+    const int64_t N = int64_t(primary.hits.size());
     st.samples_shaded = N;
     st.masked_pixels = primary.masked_pixels;
     st.edge_pixels = primary.edge_pixels;
     int64_t covered = 0;
     for (int64_t i = 0; i < N; ++i)
-        if (i == 0 || px[size_t(i)].pixel != px[size_t(i - 1)].pixel) ++covered;
+        if (i == 0 || primary.hits[size_t(i)].pixel != primary.hits[size_t(i - 1)].pixel) ++covered;
     st.pixels_skipped = st.pixels - covered;
-    std::vector<Vec3f> shaded(size_t(N), Vec3f::Zero());
 
-    // The visible vertices' visibility-cache bits in the lights' order (a byte per block of
-    // eight lights), so the light-sum kernel interpolates V without gathering cache bits.
-    t = Clock::now();
-    const bool cache_bits = options.cull_lights && !options.exact_visibility;
-    const int bit_bytes = light_bit_bytes(E.soa);
-    std::vector<int32_t> vertex_slot;
-    std::vector<uint8_t> light_bits;
-    if (cache_bits) {
-        vertex_slot.assign(A.asset->mesh.vertex_count(), -1);
-        std::vector<int32_t> verts;
-        for (const GBufferSample& g : px)
-            for (int c = 0; c < 3; ++c) {
-                const int v = A.asset->mesh.triangles[size_t(g.tri)][c];
-                if (vertex_slot[size_t(v)] < 0) {
-                    vertex_slot[size_t(v)] = int32_t(verts.size());
-                    verts.push_back(v);
-                }
-            }
-        light_bits.resize(verts.size() * size_t(bit_bytes));
-        parallel_chunks(int64_t(verts.size()), 2048, [&](int64_t, int64_t b, int64_t e) {
-            for (int64_t i = b; i < e; ++i)
-                light_visibility_bits(E.soa, A.cache.vertex_words(verts[size_t(i)]).data(),
-                                      light_bits.data() + i * bit_bytes);
-        });
+    Frame f{.I = *impl_, .A = A, .E = E, .options = options, .primary = primary};
+    f.opaque_skip = opaque_skip;
+    f.lit = lit_terms(impl_->config, A, opaque_skip);
+    f.S = impl_->field.empty() ? 0 : (opaque_skip ? 1 : impl_->config.shell.samples);
+    if (VT && options.vertex_cache) {
+        f.cache = VT;
+        f.cached_field = VT->samples > 0;
+        f.cached_direct = !VT->direct.empty();
     }
+    // B and Delta: the prepared vertex terms', or this frame's own.
+    t = Clock::now();
+    VertexLighting frame_lighting;
+    if (f.lit.transmission || f.lit.diffusion) {
+        if (VT) {
+            f.lighting = &VT->lighting;
+            st.vertex_lighting_prepared = true;
+        } else {
+            frame_lighting = A.lighting(E.lighting.lights, f.lit.transmission, f.lit.diffusion);
+            f.lighting = &frame_lighting;
+        }
+    }
+    st.vertex_lighting_ms = ms_since(t);
+
+    // Phase 2.
+    t = Clock::now();
+    if (options.cull_lights && !options.exact_visibility) build_light_bits(f);
     st.light_bits_ms = ms_since(t);
 
-    const bool opaque_skip = A.opaque && options.opaque_skips_subsurface;
-    // The transmission term's per-vertex back irradiance for this environment (thin vertices
-    // only; model/transmission.h). Opaque materials transmit nothing.
-    const bool transmission = cfg.terms.transmission && !opaque_skip;
-    // The diffusion term's per-vertex Delta (model/diffusion.h); opaque materials have no kernel.
-    const bool diffusion = cfg.terms.diffusion && !opaque_skip && !A.diffusion.empty();
+    // Phase 3.
+    st.field_samples = f.S;
+    st.material_network = !impl_->material.empty();
+    st.field_network = f.S > 0 && !f.cached_field;
+    st.vertex_cache = f.cache != nullptr;
+    st.skipped = skip_list(f, st);
+
+    // Phase 4: the tiles, each counting into its own TileCounters, summed once in tile order.
     t = Clock::now();
-    const std::shared_ptr<const PreparedAsset::State::Lit> lit =
-        transmission || diffusion ? lit_vertex_terms(A, environment.state_, transmission, diffusion,
-                                                     &st.vertex_lighting_cached)
-                                  : nullptr;
-    st.vertex_lighting_ms = ms_since(t);
-    const std::vector<Vec3f>& back = lit ? lit->terms.back : kNoVertexTerms;
-    const std::vector<Vec3f>& delta = lit ? lit->terms.delta : kNoVertexTerms;
-    const bool has_field = !I.field.empty();
-    const int S = has_field ? (opaque_skip ? 1 : cfg.shell.samples) : 0;
-    const int mo = cfg.material_outputs();
-    st.field_samples = S;
-    st.material_network = !I.material.empty();
-    const bool vt_field = VT && VT->samples > 0;
-    const bool vt_direct = VT && !VT->direct.empty();
-    st.field_network = has_field && !vt_field;
-    st.vertex_cache = VT != nullptr;
-    if (st.pixels_skipped > 0) st.skipped.push_back("unmasked pixels");
-    const ModelTerms& terms = cfg.terms;
-    if (!terms.surface) st.skipped.push_back("surface term (not in the model)");
-    if (!terms.subsurface) st.skipped.push_back("direct subsurface term (not in the model)");
-    if (!terms.residual) st.skipped.push_back("residual SH (not in the model)");
-    if (!terms.field) st.skipped.push_back("light sampling field and encoder (not in the model)");
-    if (mo == 0) st.skipped.push_back("material network (not in the model)");
-    if (!terms.transmission) st.skipped.push_back("transmission term (not in the model)");
-    if (!terms.diffusion) st.skipped.push_back("diffusion term (not in the model)");
-    if (opaque_skip) {
-        st.skipped.push_back("subsurface scattering width (opaque material: sigma = 0)");
-        if (terms.transmission) st.skipped.push_back("transmission (opaque material)");
-        if (terms.diffusion) st.skipped.push_back("diffusion (opaque material)");
-        if (cfg.shell.samples > 1 && has_field)
-            st.skipped.push_back("shell field samples (opaque material)");
-    }
-    if (vt_field) st.skipped.push_back("per-sample field network (per-vertex cache)");
-    if (vt_direct)
-        st.skipped.push_back("per-sample direct subsurface light sum (per-vertex cache)");
-    if (options.cull_lights) st.skipped.push_back("lights below the horizon or occluded");
-
-    Image img(camera.width, camera.height, 4, 0.0f);
-    img.channel_names = {"R", "G", "B", "A"};
-
-    const LightSet& lights = E.lighting.lights;
-    const int K = int(lights.size());
-    const ShadeTerms shade_terms = terms.shade_terms();
-    const Mesh& mesh = A.asset->mesh;
-
-    std::atomic<int64_t> n_backfacing{0}, n_nonfinite{0}, n_eval{0}, n_lanes{0}, n_below{0},
-        n_occluded{0}, n_rays{0}, n_flops{0};
-    std::atomic<int64_t> ns_features{0}, ns_material{0}, ns_field{0}, ns_shading{0};
-
-    t = Clock::now();
-    parallel_chunks(N, options.tile_rows, [&](int64_t, int64_t b, int64_t e) {
-        const int n = int(e - b);
-        int64_t backfacing = 0, nonfinite = 0, evals = 0, lanes = 0, below = 0, occluded = 0,
-                rays = 0, flops = 0;
-        // 1. Feature rows.
-        auto tp = Clock::now();
-        std::vector<float> feat(size_t(n) * size_t(L.count));
-        for (int i = 0; i < n; ++i) {
-            const GBufferSample& g = px[size_t(b + i)];
-            sample_features(A.features, *A.asset, g.tri, g.bary, g.wo,
-                            feat.data() + size_t(i) * L.count, g.footprint_m);
-        }
-        ns_features += ns_since(tp);
-
-        // 2. Material network.
-        tp = Clock::now();
-        std::vector<float> raw, in_buf, out_buf, scratch;
-        eval_material_tile(I, feat.data(), n, in_buf, scratch, raw);
-        if (!I.material.empty()) flops += I.material.flops(n);
-        ns_material += ns_since(tp);
-
-        // 3. Field: per sample through the network, or interpolated from the vertex cache.
-        tp = Clock::now();
-        std::vector<float> field_sh;
-        if (has_field) {
-            field_sh.resize(size_t(n) * size_t(S) * kFieldShCount);
-            if (VT && VT->samples > 0) {
-                const int VS = VT->samples;
-                for (int i = 0; i < n; ++i) {
-                    const GBufferSample& g = px[size_t(b + i)];
-                    const Vec3i tri = mesh.triangles[size_t(g.tri)];
-                    float* o = field_sh.data() + size_t(i) * S * kFieldShCount;
-                    for (int k = 0; k < S * kFieldShCount; ++k) {
-                        float a = 0.0f;
-                        for (int c = 0; c < 3; ++c)
-                            a += g.bary[c] * VT->sh[size_t(tri[c]) * VS * kFieldShCount + k];
-                        o[k] = a;
-                    }
-                }
-            } else {
-                eval_field_tile(I, E, feat.data(), n, S, in_buf, out_buf, scratch, field_sh.data());
-                flops += int64_t(S) * I.field.flops(n);
-            }
-        }
-        ns_field += ns_since(tp);
-
-        // 4. Shading: the SIMD light sums (model/shading_light_sums.h), which cull whole blocks
-        // of lights below the horizon or occluded, then the light-independent terms.
-        tp = Clock::now();
-        std::vector<float> all_V(static_cast<size_t>(K));
-        std::vector<int> cand(static_cast<size_t>(K));
-        std::vector<Ray> shadow(static_cast<size_t>(K));
-        std::vector<uint8_t> blocked(static_cast<size_t>(K));
-        for (int i = 0; i < n; ++i) {
-            const GBufferSample& g = px[size_t(b + i)];
-            const float* row = feat.data() + size_t(i) * L.count;
-            const ShadeGeometry<float> geo =
-                shade_geometry_from_row(L, row, terms.effective_albedo);
-            ShadeInputs<float> si;
-            si.n = geo.n;
-            si.wo = geo.wo;
-            si.albedo = geo.albedo;
-            si.roughness = geo.roughness;
-            si.eta = geo.ior;
-            const MaterialValues<float> mv =
-                material_heads(cfg, raw.empty() ? nullptr : raw.data() + size_t(i) * mo);
-            set_material(si, mv);
-            if (opaque_skip) si.sigma = Vec3f::Zero();
-            const Vec3i tri = mesh.triangles[size_t(g.tri)];
-            if (transmission) si.back = interpolate_vertex(back, tri, g.bary);
-            if (diffusion) si.diffusion = interpolate_vertex(delta, tri, g.bary);
-            si.field_sh = has_field ? field_sh.data() + size_t(i) * S * kFieldShCount : nullptr;
-            si.field_samples = std::max(S, 1);
-            si.residual = &lights.residual;
-            si.terms = shade_terms;
-            si.terms.transmission = transmission;
-            si.terms.diffusion = diffusion;
-            Vec3f D = Vec3f::Zero();  // the vertex-cached direct subsurface irradiance
-            if (vt_direct) {
-                si.terms.subsurface = false;  // the kernel sums the surface term only
-                for (int k = 0; k < 3; ++k) D += g.bary[k] * VT->direct[size_t(tri[k])];
-            }
-            LightSums<float> sums;
-            const detail::ShadeCommon<float> c = detail::shade_common(si);
-            Vec3f Lo = Vec3f::Zero();
-            const Vec3f ng(row[L.n_geometric], row[L.n_geometric + 1], row[L.n_geometric + 2]);
-            LightVisibility vis;
-            LightSumCounts counts;
-            if (!(c.cos_o > 0.0f)) {
-                ++backfacing;  // Lo = 0 by the equation
-            } else if (options.exact_visibility) {
-                // A shadow ray per light above the horizon (every light without culling); the
-                // others keep V = 0, which the kernel culls anyway.
-                int m = K;
-                if (options.cull_lights) {
-                    m = lights_above_horizon(si, c, E.soa, cand.data());
-                } else {
-                    for (int k = 0; k < K; ++k) cand[size_t(k)] = k;
-                }
-                for (int q = 0; q < m; ++q) {
-                    const size_t k = size_t(cand[size_t(q)]);  // SoA order
-                    const Vec3f w(E.soa.dx[k], E.soa.dy[k], E.soa.dz[k]);
-                    shadow[size_t(q)] = Ray{offset_ray_origin(g.position, ng, w), w};
-                }
-                A.scene->occluded_serial(std::span<const Ray>(shadow.data(), size_t(m)),
-                                         std::span<uint8_t>(blocked.data(), size_t(m)));
-                rays += m;
-                std::fill(all_V.begin(), all_V.end(), 0.0f);
-                for (int q = 0; q < m; ++q)
-                    all_V[size_t(cand[size_t(q)])] = blocked[size_t(q)] ? 0.0f : 1.0f;
-                vis.dense = all_V.data();
-                sums = shade_light_sums_simd(si, c, E.soa, vis, options.cull_lights, &counts);
-            } else if (options.cull_lights) {
-                // VisibilityCache::interpolated inside the kernel, for the blocks it evaluates.
-                for (int v = 0; v < 3; ++v) {
-                    vis.light_bits[v] =
-                        light_bits.data() + size_t(vertex_slot[size_t(tri[v])]) * bit_bytes;
-                    vis.bary[v] = g.bary[v];
-                }
-                sums = shade_light_sums_simd(si, c, E.soa, vis, true, &counts);
-            } else {
-                // Reference: every light's visibility, every light evaluated.
-                sample_light_visibility(A.cache, tri, g.bary,
-                                        std::span<const int>(E.soa.candidate.data(), size_t(K)),
-                                        all_V.data());
-                vis.dense = all_V.data();
-                sums = shade_light_sums_simd(si, c, E.soa, vis, false, &counts);
-            }
-            if (c.cos_o > 0.0f) {
-                lanes += counts.lanes;
-                if (options.cull_lights) {
-                    evals += counts.contributing;
-                    below += counts.below_horizon;
-                    occluded += counts.occluded;
-                } else {
-                    evals += K;
-                }
-            }
-            if (vt_direct) {
-                sums.subsurface = D;
-                si.terms.subsurface = shade_terms.subsurface;
-            }
-            Lo = shade_compose(si, c, sums);
-            if (!std::isfinite(Lo[0]) || !std::isfinite(Lo[1]) || !std::isfinite(Lo[2])) {
-                ++nonfinite;
-                Lo = Vec3f::Zero();
-            }
-            shaded[size_t(b + i)] = Lo;
-        }
-        ns_shading += ns_since(tp);
-        n_backfacing += backfacing;
-        n_nonfinite += nonfinite;
-        n_eval += evals;
-        n_lanes += lanes;
-        n_below += below;
-        n_occluded += occluded;
-        n_rays += rays;
-        n_flops += flops;
+    std::vector<Vec3f> shaded(size_t(N), Vec3f::Zero());
+    const int64_t tiles = (N + options.tile_rows - 1) / options.tile_rows;
+    std::vector<TileCounters> counters(static_cast<size_t>(tiles));
+    parallel_chunks(N, options.tile_rows, [&](int64_t tile, int64_t b, int64_t e) {
+        counters[size_t(tile)] = shade_tile(f, b, e, shaded.data());
     });
     st.tiles_ms = ms_since(t);
+    TileCounters total;
+    for (const TileCounters& c : counters) total += c;
+    total.write(st);
 
-    // Resolve: each pixel is the weighted sum of its samples (one, or the sub-pixel ones) and of
-    // its rays' background; alpha is the covered share.
-    if (options.background) {
-        // A pixel with samples or sub-pixel misses gets its background from those misses; every
-        // other pixel shows the map through its centre.
-        std::vector<uint8_t> sampled(size_t(st.pixels), 0);
-        for (const GBufferSample& g : px) sampled[size_t(g.pixel)] = 1;
-        for (const PrimarySamples::Miss& m : primary.misses) sampled[size_t(m.pixel)] = 1;
-        const CameraBasis basis = camera.basis();
-        parallel_chunks(st.pixels, 4096, [&](int64_t, int64_t b, int64_t e) {
-            for (int64_t q = b; q < e; ++q) {
-                if (sampled[size_t(q)]) continue;
-                const Ray r = camera.generate_ray(basis, float(q % camera.width) + 0.5f,
-                                                  float(q / camera.width) + 0.5f);
-                const Vec3f Le = options.background->eval(r.d);
-                float* p = img.pixels.data() + q * 4;
-                for (int c = 0; c < 3; ++c) p[c] = Le[c];
-            }
-        });
-        for (const PrimarySamples::Miss& m : primary.misses) {
-            const Vec3f Le = options.background->eval(m.direction);
-            float* p = img.pixels.data() + int64_t(m.pixel) * 4;
-            for (int c = 0; c < 3; ++c) p[c] += m.weight * Le[c];
-        }
-    }
-    for (int64_t i = 0; i < N; ++i) {
-        const float w = primary.weight[size_t(i)];
-        float* p = img.pixels.data() + int64_t(px[size_t(i)].pixel) * 4;
-        for (int c = 0; c < 3; ++c) p[c] += w * shaded[size_t(i)][c];
-        p[3] += w;
-    }
-    for (int64_t q = 0; q < st.pixels; ++q) {
-        float& a = img.pixels[size_t(q) * 4 + 3];
-        a = std::min(a, 1.0f);  // the sub-pixel weights sum to 1 up to rounding
-    }
-    st.samples_backfacing = n_backfacing;
-    st.nonfinite_samples = n_nonfinite;
-    st.light_evaluations = n_eval;
-    st.light_lanes = n_lanes;
-    st.lights_below_horizon = n_below;
-    st.lights_occluded = n_occluded;
-    st.shadow_rays = n_rays;
-    st.network_flops = n_flops;
-    st.features_cpu_ms = double(ns_features.load()) * 1e-6;
-    st.material_cpu_ms = double(ns_material.load()) * 1e-6;
-    st.field_cpu_ms = double(ns_field.load()) * 1e-6;
-    st.shading_cpu_ms = double(ns_shading.load()) * 1e-6;
+    // Phase 5.
+    Image img = resolve(camera, primary, shaded, options.background);
     if (st.nonfinite_samples > 0)
         spdlog::warn("render: {} non-finite samples written as 0", st.nonfinite_samples);
     st.total_ms = ms_since(t_start);

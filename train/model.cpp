@@ -2,7 +2,9 @@
 
 #include "autodiff/ops.h"
 #include "core/error.h"
+#include "model/forward.h"
 #include "model/transmission.h"
+#include "train/network_ops.h"
 #include "train/shading_op.h"
 
 #include <algorithm>
@@ -154,7 +156,6 @@ ModelOutputs Model::forward_all(const Batch& batch, ad::Tape& tape) const {
     const FeatureLayout& L = layout_;
     const int S = config_.shell.samples;
     const ModelTerms& terms = config_.terms;
-    const PositionEncodingConfig& pe = config_.position_encoding;
     if (!batch.features.defined() || batch.features.rank() != 2 || batch.features.dim(1) != L.count)
         fail("Model::forward", "batch features are {}; expected [N, {}]",
              batch.features.defined() ? batch.features.shape().str() : "undefined", L.count);
@@ -172,53 +173,29 @@ ModelOutputs Model::forward_all(const Batch& batch, ad::Tape& tape) const {
     ModelOutputs out;
     const ad::Tensor X = tape.constant(batch.features);
     const ad::Tensor X_net = ad::slice(X, 1, 0, L.network_count);
-    const ad::Tensor P_hat = ad::slice(X, 1, L.position, L.position + 3);
+    // A constant input [N, width] of model/forward.h rows (fill(feature row, out row)), or the
+    // network features themselves when the row adds nothing to them.
+    auto input_rows = [&](int width, auto fill) {
+        if (width == L.network_count) return X_net;
+        ad::Tensor t = ad::Tensor::empty(ad::Shape{N, width}, dtype_);
+        ad::dispatch(dtype_, [&](auto tag) {
+            using T = decltype(tag);
+            const T* x = batch.features.data<T>();
+            T* o = t.data<T>();
+            for (int64_t r = 0; r < N; ++r) fill(r, x + r * L.count, o + r * width);
+        });
+        return tape.constant(t);
+    };
 
     // Material network and its heads -> [N, 14] (s, sigma RGB, rf, gamma RGB, tau RGB, beta RGB).
-    {
-        ad::Tensor s, sigma, rf, gain, tau, beta;
-        if (material_) {
-            ad::Tensor in = X_net;
-            if (pe.material && pe.frequencies > 0)
-                in = ad::concat(
-                    {X_net, ad::fourier_features(P_hat, pe.frequencies, pe.include_input)}, 1);
-            const ad::Tensor raw = material_->forward(tape, in);
-            int i = 0;
-            if (terms.learned_specular) {
-                s = ad::sigmoid(ad::slice(raw, 1, i, i + 1)) * double(config_.heads.specular_max);
-                i += 1;
-            }
-            if (terms.learned_scattering) {
-                sigma = ad::softplus(ad::slice(raw, 1, i, i + 3));
-                i += 3;
-            }
-            if (terms.roughness_correction) {
-                rf = ad::exp(ad::tanh(ad::slice(raw, 1, i, i + 1)) *
-                             double(config_.heads.roughness_log_range));
-                i += 1;
-            }
-            if (terms.learned_gain) {
-                gain = ad::exp(ad::tanh(ad::slice(raw, 1, i, i + 3)) *
-                               double(config_.heads.gain_log_range));
-                i += 3;
-            }
-            if (terms.transmission) {
-                tau = ad::sigmoid(ad::slice(raw, 1, i, i + 3));
-                i += 3;
-            }
-            if (terms.diffusion) {
-                beta = ad::sigmoid(ad::slice(raw, 1, i, i + 3));
-                i += 3;
-            }
-        }
-        if (!s.defined()) s = tape.full(ad::Shape{N, 1}, 1.0, dtype_);
-        if (!sigma.defined()) sigma = tape.zeros(ad::Shape{N, 3}, dtype_);
-        if (!rf.defined()) rf = tape.full(ad::Shape{N, 1}, 1.0, dtype_);
-        if (!gain.defined()) gain = tape.full(ad::Shape{N, 3}, 1.0, dtype_);
-        if (!tau.defined()) tau = tape.zeros(ad::Shape{N, 3}, dtype_);
-        if (!beta.defined()) beta = tape.zeros(ad::Shape{N, 3}, dtype_);
-        out.material = ad::concat({s, sigma, rf, gain, tau, beta}, 1);
-    }
+    ad::Tensor raw_material;
+    if (material_)
+        raw_material = material_->forward(
+            tape,
+            input_rows(config_.material_input_width(), [&](int64_t, const auto* row, auto* o) {
+                material_input_row(config_, L, row, o);
+            }));
+    out.material = material_values(config_, raw_material, N, dtype_, tape);
 
     // Lighting codes, one row per lighting, gathered per batch row.
     const int field_samples = field_ ? S : 1;
@@ -226,15 +203,13 @@ ModelOutputs Model::forward_all(const Batch& batch, ad::Tape& tape) const {
         const int D = config_.code_width;
         const bool transfer = terms.transfer_field;
         const std::vector<int64_t> index(batch.lighting.begin(), batch.lighting.end());
-        ad::Tensor z_rows, zd_rows, env_rows;
+        ad::Tensor z_rows, zd_rows;
         if (!transfer) {  // a transfer field sees no code: no encoder
             auto encode = [&](const std::vector<float>& tokens, const std::vector<float>& weights) {
                 const int64_t T = int64_t(weights.size());
                 if (T == 0) return tape.zeros(ad::Shape{1, D}, dtype_);
                 const ad::Tensor tok = heap_from_floats(tokens.data(), T, kTokenWidth, dtype_);
-                const ad::Tensor w = heap_from_floats(weights.data(), T, 1, dtype_);
-                const ad::Tensor emb = encoder_->forward(tape, tape.constant(tok));
-                return ad::sum(emb * tape.constant(w), {0}, /*keepdim=*/true);  // [1, D]
+                return pool_tokens(encoder_->forward(tape, tape.constant(tok)), weights);
             };
             std::vector<ad::Tensor> z, zd;
             for (const auto& P : batch.lightings) {
@@ -245,66 +220,24 @@ ModelOutputs Model::forward_all(const Batch& batch, ad::Tape& tape) const {
             if (terms.direct_code) out.direct_code = ad::concat(std::span<const ad::Tensor>(zd), 0);
             z_rows = ad::gather(out.lighting_code, 0, index);
             if (terms.direct_code) zd_rows = ad::gather(out.direct_code, 0, index);
-        } else {
-            // The environments' normalised SH per batch row, [N, 27] as [channel * 9 + i].
-            std::vector<float> env(batch.lightings.size() * 27);
-            for (size_t h = 0; h < batch.lightings.size(); ++h)
-                for (int i = 0; i < 9; ++i)
-                    for (int ch = 0; ch < 3; ++ch)
-                        env[h * 27 + size_t(ch * 9 + i)] =
-                            transfer_source(terms, *batch.lightings[h])[size_t(i * 3 + ch)];
-            env_rows = ad::gather(tape.constant(heap_from_floats(
-                                      env.data(), int64_t(batch.lightings.size()), 27, dtype_)),
-                                  0, index);
         }
-        // apply_field_transfer (model/model_config.h) on tape tensors: [N, 36] -> [N, 12].
-        auto apply_transfer = [&](const ad::Tensor& t) {
-            std::vector<ad::Tensor> cols;
-            for (int kk = 0; kk < kFieldShCoeffs; ++kk)
-                for (int ch = 0; ch < 3; ++ch)
-                    cols.push_back(ad::sum(ad::slice(t, 1, kk * 9, kk * 9 + 9) *
-                                               ad::slice(env_rows, 1, ch * 9, ch * 9 + 9),
-                                           {1}, /*keepdim=*/true));
-            return ad::concat(std::span<const ad::Tensor>(cols), 1);
-        };
 
         // Field samples: j = 0 the surface, j >= 1 the shell below it along -n_geometric.
+        const double* jitter =
+            batch.shell_jitter.defined() ? batch.shell_jitter.data<double>() : nullptr;
         std::vector<ad::Tensor> field_out, transfer_out;
         for (int j = 0; j < S; ++j) {
-            std::vector<ad::Tensor> parts{X_net};
-            const bool need_pe = pe.field && pe.frequencies > 0;
-            if (need_pe || S > 1) {
-                ad::Tensor p_j = ad::Tensor::empty(ad::Shape{N, 3}, dtype_);
-                ad::Tensor depth = ad::Tensor::empty(ad::Shape{N, 1}, dtype_);
-                ad::dispatch(dtype_, [&](auto tag) {
-                    using T = decltype(tag);
-                    const T* x = batch.features.data<T>();
-                    const double* u =
-                        batch.shell_jitter.defined() ? batch.shell_jitter.data<double>() : nullptr;
-                    T* pj = p_j.data<T>();
-                    T* dj = depth.data<T>();
-                    for (int64_t r = 0; r < N; ++r) {
-                        const T* row = x + r * L.count;
-                        const float uj = (u && j > 0) ? float(u[r * (S - 1) + (j - 1)]) : 0.5f;
-                        const T d = T(shell_depth_m(config_.shell, j, uj));
-                        for (int c = 0; c < 3; ++c)
-                            pj[r * 3 + c] = row[L.position + c] -
-                                            d * row[L.inv_half_extent] * row[L.n_geometric + c];
-                        dj[r] = d / T(config_.shell.depth_mm * 1e-3);
-                    }
-                });
-                if (need_pe)
-                    parts.push_back(
-                        ad::fourier_features(tape.constant(p_j), pe.frequencies, pe.include_input));
-                if (S > 1) parts.push_back(tape.constant(depth));
-            }
-            if (!transfer) {
-                parts.push_back(z_rows);
-                if (terms.direct_code) parts.push_back(zd_rows);
-            }
-            const ad::Tensor raw =
-                field_->forward(tape, ad::concat(std::span<const ad::Tensor>(parts), 1));
-            field_out.push_back(transfer ? apply_transfer(raw) : raw);
+            std::vector<ad::Tensor> parts{input_rows(
+                config_.field_columns().constant(), [&](int64_t r, const auto* row, auto* o) {
+                    const float u = (jitter && j > 0) ? float(jitter[r * (S - 1) + (j - 1)]) : 0.5f;
+                    field_input_row(config_, L, row, j, u, o);
+                })};
+            if (z_rows.defined()) parts.push_back(z_rows);  // the codes close the field input
+            if (zd_rows.defined()) parts.push_back(zd_rows);
+            const ad::Tensor raw = field_->forward(
+                tape,
+                parts.size() == 1 ? parts[0] : ad::concat(std::span<const ad::Tensor>(parts), 1));
+            field_out.push_back(field_sh(terms, raw, batch.lightings, batch.lighting));
             if (transfer) transfer_out.push_back(raw);
         }
         out.field = field_out.size() == 1 ? field_out[0]

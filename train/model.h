@@ -1,7 +1,8 @@
 // The lsf model for training: lighting encoder, material network and light sampling field as
-// lsf::ad MLPs, their heads, and the fused shading op (train/shading_op.h), built from a
-// ModelConfig (model/model_config.h, which documents the function precisely; the runtime rebuilds
-// it from the same config + state_dict without any train/ code).
+// lsf::ad MLPs; the input rows, heads, field head and pooling of model/forward.h as fused ops
+// (train/network_ops.h); and the fused shading op (train/shading_op.h). Built from a ModelConfig
+// (model/model_config.h, which documents the function precisely; the runtime rebuilds it from the
+// same config + state_dict and the same model/ templates, without any train/ code).
 //
 // Data flow of forward(batch):
 //   per lighting l of the batch:  z_l = sum_t w_t encoder(env token t),  z_d,l = same over lights
@@ -10,13 +11,12 @@
 //                rgb_r = shade(m_r, f_r * E_l, row geometry, visibility_r, lights_l)   [N, 3]
 //
 // How a trainer uses it (one image = one (asset, view); HDRIs are mixed per batch):
-//   once per asset:  RayScene scene(asset.mesh); VisibilityCache cache =
-//   build_visibility_cache(..);
-//                    AssetFeatures af = prepare_asset_features(asset, scene, cache, cfg.features);
+//   once per asset:  auto A = prepare_model_asset(asset, AssetPrepareSettings::for_model(cfg));
+//                    (model/prepare.h: scene, visibility cache, features, back cache, kernel)
 //   once per HDRI:   auto L = std::make_shared<PreparedLighting>(
 //                        prepare_lighting(env, cfg.skydome, cfg.lighting));
-//   once per view:   auto px = cast_primary(camera, scene);            // masked pixels
-//                    rows[i] = sample_features(af, asset, px[i].tri, px[i].bary, px[i].wo)
+//   once per view:   auto px = cast_primary(camera, *A->scene);        // masked pixels
+//                    rows[i] = sample_features(A->features, *A->asset, px[i].tri, ..)
 //                    (cache these rows; F = cfg.feature_width() floats each)
 //   per step:        pick random (image, pixel) pairs -> SampleRow {row pointer, &cache,
 //                    mesh.triangles[tri], bary, lighting index}; make_batch(..);
@@ -93,11 +93,11 @@ void fill_shell_jitter(Batch& batch, const ModelConfig& config, ad::Rng& rng);
 
 // Everything forward computes, for tests, AOVs and debugging (tape tensors of the step).
 struct ModelOutputs {
-    ad::Tensor rgb;            // [N, 3]
-    ad::Tensor material;       // [N, 14] s, sigma RGB, rf, gamma RGB, tau RGB, beta RGB
-                               // (constants where disabled)
-    ad::Tensor field;          // [N, S * 12] raw field SH (before the E scale); zeros if off
-    ad::Tensor transfer;       // [N, S * 36] a transfer field's outputs t; undefined otherwise
+    ad::Tensor rgb;       // [N, 3]
+    ad::Tensor material;  // [N, 14] s, sigma RGB, rf, gamma RGB, tau RGB, beta RGB
+                          // (constants where disabled)
+    ad::Tensor field;     // [N, S * 12] field SH (times E, as the equation reads it); zeros if off
+    ad::Tensor transfer;  // [N, S * 36] a transfer field's outputs t; undefined otherwise
     ad::Tensor lighting_code;  // [L, code_width] or undefined without the field
     ad::Tensor direct_code;    // [L, code_width] or undefined
 };

@@ -19,8 +19,6 @@ template <typename T>
 struct RowView {
     ShadeInputs<T> in;
     LightsView lights;
-    T E;
-    std::array<T, kMaxFieldSamples * kFieldShCount> field_scaled;
 };
 
 template <typename T>
@@ -36,21 +34,12 @@ void load_row(const ShadingOpConfig& cfg, int64_t r, const T* material, const T*
     v.in.albedo = g.albedo;
     v.in.roughness = g.roughness;
     v.in.eta = g.ior;
-    const T* m = material + r * kMaterialValues;
-    v.in.specular = m[0];
-    v.in.sigma = Vec3<T>(m[1], m[2], m[3]);
-    v.in.roughness_factor = m[4];
-    v.in.diffuse_gain = Vec3<T>(m[5], m[6], m[7]);
-    v.in.transmittance = Vec3<T>(m[8], m[9], m[10]);
+    set_material(v.in, MaterialValues<T>::read(material + r * kMaterialValues));
     v.in.back = cfg.row_back.empty() ? Vec3<T>(T(0), T(0), T(0))
                                      : cfg.row_back[size_t(r)].template cast<T>();
-    v.in.diffusion_weight = Vec3<T>(m[11], m[12], m[13]);
     v.in.diffusion = cfg.row_diffusion.empty() ? Vec3<T>(T(0), T(0), T(0))
                                                : cfg.row_diffusion[size_t(r)].template cast<T>();
-    v.E = T(P.field_scale());
-    const T* f = field + r * S * kFieldShCount;
-    for (int i = 0; i < S * kFieldShCount; ++i) v.field_scaled[size_t(i)] = f[i] * v.E;
-    v.in.field_sh = v.field_scaled.data();
+    v.in.field_sh = field + r * S * kFieldShCount;
     v.in.field_samples = S;
     v.in.visibility = visibility + r * K;
     v.in.residual = &P.lights.residual;
@@ -162,20 +151,20 @@ void ShadingOp::vjp(ad::BackwardContext& ctx) const {
                 }
                 shade_sample_vjp(v.in, v.lights, dLo, &g);
                 if (gmat) {
-                    T* gm = gmat + r * kMaterialValues;
-                    gm[0] += g.specular;
-                    gm[1] += g.sigma[0];
-                    gm[2] += g.sigma[1];
-                    gm[3] += g.sigma[2];
-                    gm[4] += g.roughness_factor;
-                    for (int c = 0; c < 3; ++c) gm[5 + c] += g.diffuse_gain[c];
-                    for (int c = 0; c < 3; ++c) gm[8 + c] += g.transmittance[c];
-                    for (int c = 0; c < 3; ++c) gm[11 + c] += g.diffusion_weight[c];
+                    T gm[kMaterialValues];
+                    MaterialValues<T>{.specular = g.specular,
+                                      .sigma = g.sigma,
+                                      .roughness_factor = g.roughness_factor,
+                                      .diffuse_gain = g.diffuse_gain,
+                                      .transmittance = g.transmittance,
+                                      .diffusion_weight = g.diffusion_weight}
+                        .write(gm);
+                    for (int k = 0; k < kMaterialValues; ++k)
+                        gmat[r * kMaterialValues + k] += gm[k];
                 }
                 if (gfield) {
-                    // field_scaled = raw * E: d raw = d scaled * E.
                     T* gr = gfield + r * S * kFieldShCount;
-                    for (int i = 0; i < S * kFieldShCount; ++i) gr[i] += gf[size_t(i)] * v.E;
+                    for (int i = 0; i < S * kFieldShCount; ++i) gr[i] += gf[size_t(i)];
                 }
             }
         });

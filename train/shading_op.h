@@ -1,13 +1,13 @@
 // The differentiable shading op: the section 5 equation (model/shading_model.h shade_sample) over
 // a batch of rows as one fused autodiff op (autodiff/custom_op.h). Its forward calls the same
-// core code the runtime calls; its VJP calls shade_sample_vjp. Rows run in parallel over fixed
+// model/ code the runtime calls; its VJP calls shade_sample_vjp. Rows run in parallel over fixed
 // chunks (lsf::ad::parallel_chunks), so results are bit-identical for any thread count.
 //
 // Inputs (N rows; F = layout.count; S = field_samples; K >= the largest light count):
-//   0 material    [N, 14]     s, sigma RGB, rf, gamma RGB, tau RGB, beta RGB (after the heads,
-//                             model/model_config.h); tracked or constant, f32 or f64
-//   1 field       [N, S * 12] raw field SH (layout of model/shading_model.h), NOT yet scaled:
-//                             the op multiplies row r by E of its lighting; same dtype as 0
+//   0 material    [N, 14]     the material values (model/forward.h MaterialValues, after the
+//                             heads); tracked or constant, f32 or f64
+//   1 field       [N, S * 12] field SH as the equation reads them (model/forward.h field_head:
+//                             after the transfer, times E); same dtype as 0
 //   2 features    [N, F]      feature rows (model/features.h); n, wo, albedo, roughness, ior are
 //                             read by the layout; constant (no gradient); same dtype as 0
 //   3 visibility  [N, K]      f32, per-light visibility of row r for its lighting's lights
@@ -21,6 +21,7 @@
 #include "autodiff/custom_op.h"
 #include "autodiff/tensor.h"
 #include "model/features.h"
+#include "model/forward.h"
 #include "model/lighting.h"
 #include "model/shading_model.h"
 
@@ -29,8 +30,6 @@
 #include <vector>
 
 namespace lsf::train {
-
-inline constexpr int kMaterialValues = 14;  // s, sigma RGB, rf, gamma RGB, tau RGB, beta RGB
 
 struct ShadingOpConfig {
     FeatureLayout layout;

@@ -3,7 +3,6 @@
 #include "autodiff/ops.h"
 #include "autodiff/serialize.h"
 #include "core/asset.h"
-#include "model/diffusion.h"
 #include "core/envmap.h"
 #include "core/error.h"
 #include "core/fs.h"
@@ -11,8 +10,7 @@
 #include "core/log.h"
 #include "core/metrics.h"
 #include "core/raycast.h"
-#include "model/transmission.h"
-#include "model/visibility.h"
+#include "model/prepare.h"
 #include "datasets-synthetic/dataset.h"
 #include "train/checkpoint.h"
 
@@ -171,14 +169,8 @@ ad::Tensor hdr_loss(const std::string& name, const ad::Tensor& pred, const ad::T
 
 namespace {
 
-struct AssetData {
-    Asset asset;
-    std::unique_ptr<RayScene> scene;
-    VisibilityCache cache;
-    VisibilityCache back;       // back-visibility cache (model/transmission.h), with the term only
-    DiffusionKernel diffusion;  // model/diffusion.h, with the term and a subsurface material only
-    AssetFeatures features;
-};
+// One asset as the model reads it (model/prepare.h).
+using AssetData = ModelAsset;
 
 struct ViewData {  // one (asset, view)
     int asset = 0;
@@ -249,7 +241,7 @@ struct Trainer::Impl {
     int64_t loss_count = 0;
     std::vector<MetricsRow> rows;
 
-    std::vector<std::unique_ptr<AssetData>> assets;
+    std::vector<std::shared_ptr<const AssetData>> assets;
     std::vector<std::shared_ptr<const PreparedLighting>> lightings;
     std::vector<ViewData> views;
     std::vector<ImageData> train, val;
@@ -281,21 +273,9 @@ struct Trainer::Impl {
 
     int get_asset(const std::string& id) {
         if (auto it = asset_index.find(id); it != asset_index.end()) return it->second;
-        auto a = std::make_unique<AssetData>();
-        a->asset = load_asset(dataset.resolve(dataset.asset(id).path));
-        a->scene = std::make_unique<RayScene>(a->asset.mesh);
-        a->cache =
-            build_visibility_cache(*a->scene, a->asset.mesh, config.model.skydome.candidates);
-        if (config.model.terms.transmission)
-            a->back = build_back_visibility_cache(*a->scene, a->asset.mesh,
-                                                  config.model.skydome.candidates);
-        if (config.model.terms.diffusion)
-            a->diffusion = build_diffusion_kernel(
-                a->asset.mesh,
-                asset_diffusion_widths_m(a->asset, config.model.diffusion.width_scale,
-                                         config.model.diffusion.albedo_width));
-        a->features = prepare_asset_features(a->asset, *a->scene, a->cache, config.model.features);
-        assets.push_back(std::move(a));
+        assets.push_back(prepare_model_asset(
+            std::make_shared<const Asset>(load_asset(dataset.resolve(dataset.asset(id).path))),
+            AssetPrepareSettings::for_model(config.model)));
         return asset_index[id] = int(assets.size() - 1);
     }
 
@@ -319,7 +299,7 @@ struct Trainer::Impl {
         v.rows.resize(v.pixels.size() * F);
         v.mask.assign(size_t(v.camera.width) * size_t(v.camera.height), 0);
         for (size_t i = 0; i < v.pixels.size(); ++i) {
-            sample_features(a.features, a.asset, v.pixels[i].tri, v.pixels[i].bary, v.pixels[i].wo,
+            sample_features(a.features, *a.asset, v.pixels[i].tri, v.pixels[i].bary, v.pixels[i].wo,
                             v.rows.data() + i * F, v.pixels[i].footprint_m);
             v.mask[size_t(v.pixels[i].pixel)] = 1;
         }
@@ -348,10 +328,8 @@ struct Trainer::Impl {
             auto it = lit.find(key);
             if (it == lit.end()) {
                 const AssetData& a = *assets[size_t(asset)];
-                it = lit.emplace(key,
-                                 vertex_lighting(a.cache, terms.transmission ? &a.back : nullptr,
-                                                 terms.diffusion ? &a.diffusion : nullptr,
-                                                 lightings[size_t(d.lighting)]->lights))
+                it = lit.emplace(key, a.lighting(lightings[size_t(d.lighting)]->lights,
+                                                 terms.transmission, terms.diffusion))
                          .first;
             }
             if (!it->second.back.empty()) d.back = &it->second.back;
@@ -378,7 +356,7 @@ struct Trainer::Impl {
         const GBufferSample& g = v.pixels[pixel];
         return {v.rows.data() + pixel * size_t(a.features.layout.count),
                 &a.cache,
-                a.asset.mesh.triangles[size_t(g.tri)],
+                a.asset->mesh.triangles[size_t(g.tri)],
                 g.bary,
                 im.lighting,
                 im.back,

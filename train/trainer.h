@@ -52,7 +52,8 @@ struct TrainConfig {
     uint64_t seed = 1;                 // batch sampling (the model's init seed is model.seed)
     std::string loss = "relative_l2";  // relative_l2 | log_l2 | l2
     double loss_eps = 1e-2;            // relative_l2 guard
-    ad::OptimizerConfig optimizer{"adam", 5e-3, 0.9, 0.99, 1e-8, 0.9, false, 0.0, 1.0};
+    ad::OptimizerConfig optimizer{
+        .type = "adam", .lr = 5e-3, .beta1 = 0.9, .beta2 = 0.99, .eps = 1e-8, .clip_norm = 1.0};
     std::string schedule = "cosine";  // constant | cosine | step
     double min_lr = 5e-5;             // cosine
     int64_t warmup_steps = 50;
@@ -70,7 +71,7 @@ struct TrainConfig {
     // Leave silhouette pixels (a neighbour's centre ray misses) out of the training batches:
     // their reference averages the surface with the background, which a pixel-centre sample
     // cannot explain (the runtime antialiases them, RenderOptions::antialias). Off by default:
-    // on the demo dataset it lost 0.03-0.24 dB (bench/RESULTS.md, "Antialiasing").
+    // it lost PSNR on the demo dataset (bench/RESULTS.md, "Antialiasing").
     bool skip_silhouettes = false;
     ModelConfig model;
 

@@ -118,13 +118,13 @@ TEST(LambertSh, MatchesClosedFormIrradianceOfALinearSky) {
         sd);
     const Camera cam = sphere_camera(-35, 25);
     const BaselineRender r = render_lambert_sh(A, E, cam);
-    const std::vector<GBufferSample> px = cast_primary(cam, *A.scene);
+    const std::vector<GBufferSample> px = cast_primary(cam, *A.prepared->scene);
     ASSERT_EQ(int64_t(px.size()), r.samples);
     // The map holds pixel-centre values of L; the midpoint rule costs ~1e-4 relative.
     constexpr double kTol = 1e-3;
     int checked = 0;
     for (const GBufferSample& g : px) {
-        const Vec3f n = sample_normal(A.asset->mesh, g);
+        const Vec3f n = sample_normal(A.prepared->asset->mesh, g);
         if (n.dot(g.wo) < 0.05f) continue;  // where sample_features may bend n towards wo
         const float* v = r.image.pixels.data() + int64_t(g.pixel) * 4;
         for (int c = 0; c < 3; ++c) {
@@ -262,8 +262,8 @@ TEST(Analytic, KeepsEnergyUnderUniformLight) {
     const BaselineRender r = render_analytic(A, E, cam, p);
     constexpr double kTol = 0.01;  // 800-light quadrature of a smooth D
     int checked = 0;
-    for (const GBufferSample& g : cast_primary(cam, *A.scene)) {
-        const Vec3f n = sample_normal(A.asset->mesh, g);
+    for (const GBufferSample& g : cast_primary(cam, *A.prepared->scene)) {
+        const Vec3f n = sample_normal(A.prepared->asset->mesh, g);
         const float cos_o = n.dot(g.wo);
         if (cos_o < 0.05f) continue;
         const double T = 1.0 - shading::fresnel_dielectric(cos_o, 1.4f);

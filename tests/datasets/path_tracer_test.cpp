@@ -66,7 +66,7 @@ EnvMap env_from_function(int W, int H, F&& f) {
 }
 
 // Mean of the beauty over pixels whose AOV mask is set.
-Vec3d masked_mean(const RenderResult& r) {
+Vec3d masked_mean(const PathTraceResult& r) {
     const int mask = r.aovs.channel_index("mask.Y");
     EXPECT_GE(mask, 0);
     Vec3d sum = Vec3d::Zero();
@@ -232,7 +232,7 @@ TEST(PathTracer, WhiteFurnaceLambertSphere) {
     const EnvMap env = EnvMap::constant(L);
     RenderSettings s = quiet_settings(16);
     s.aovs = true;
-    const RenderResult r = render_reference(sphere, env, front_camera(32), s);
+    const PathTraceResult r = render_reference(sphere, env, front_camera(32), s);
     const Vec3d mean = masked_mean(r);
     for (int k = 0; k < 3; ++k) EXPECT_NEAR(mean[k] / L[k], 1.0, kFurnaceTol) << "channel " << k;
     EXPECT_EQ(r.nonfinite_samples, 0);
@@ -252,7 +252,7 @@ Vec3d medium_furnace(float roughness, const Vec3f& mfp_mm, bool compensation, in
     s.energy_compensation = compensation;
     s.diffuse_boundary = diffuse_boundary;
     s.channel_split = channel_split;
-    const RenderResult r =
+    const PathTraceResult r =
         render_reference(sphere, EnvMap::constant(Vec3f::Ones()), front_camera(24), s);
     EXPECT_EQ(r.truncated_walks, 0);
     EXPECT_EQ(r.leaked_walks, 0);
@@ -385,7 +385,7 @@ TEST(PathTracer, LambertSphereUnderSmallDiskMatchesClosedForm) {
     RenderSettings s = quiet_settings(32);
     s.aovs = true;
     const Camera cam = front_camera(40);
-    const RenderResult r = render_reference(sphere, env, cam, s);
+    const PathTraceResult r = render_reference(sphere, env, cam, s);
 
     // Eligible pixels: the disk (plus half a pixel of bilinear fringe) fully above the
     // horizon, and not near the silhouette (where a pixel's footprint spans very different
@@ -447,11 +447,11 @@ TEST(PathTracer, RmseFallsAsInverseSqrtSpp) {
     const Asset sphere = sphere_asset("lambert", Vec3f(0.8f, 0.6f, 0.4f));
     const Camera cam = front_camera(16, 28.0f);
     RenderSettings ref_s = quiet_settings(2048, 999);
-    const RenderResult ref = PathTracer(sphere, env, ref_s).render(cam);
+    const PathTraceResult ref = PathTracer(sphere, env, ref_s).render(cam);
     const int spps[] = {4, 8, 16, 32, 64};
     std::vector<double> xs, ys;
     for (int spp : spps) {
-        const RenderResult r = PathTracer(sphere, env, quiet_settings(spp, 7 + spp)).render(cam);
+        const PathTraceResult r = PathTracer(sphere, env, quiet_settings(spp, 7 + spp)).render(cam);
         double se = 0.0;
         for (size_t i = 0; i < r.beauty.pixels.size(); ++i) {
             const double d = double(r.beauty.pixels[i]) - ref.beauty.pixels[i];
@@ -482,7 +482,7 @@ TEST(PathTracer, SameSeedSameImageAtAnyThreadCount) {
     });
     const Camera cam = front_camera(20, 20.0f, 0.3f);
     const RenderSettings s = quiet_settings(3, 1234);
-    RenderResult one, two;
+    PathTraceResult one, two;
     {
         ThreadLimit limit(1);
         one = render_reference(sphere, env, cam, s);
@@ -496,7 +496,7 @@ TEST(PathTracer, SameSeedSameImageAtAnyThreadCount) {
                              one.beauty.pixels.size() * sizeof(float)));
     EXPECT_EQ(one.rays, two.rays);
     // And the seed matters.
-    const RenderResult other = render_reference(sphere, env, cam, quiet_settings(3, 4321));
+    const PathTraceResult other = render_reference(sphere, env, cam, quiet_settings(3, 4321));
     EXPECT_NE(0, std::memcmp(one.beauty.pixels.data(), other.beauty.pixels.data(),
                              one.beauty.pixels.size() * sizeof(float)));
 }
@@ -507,12 +507,12 @@ TEST(PathTracer, TimeLimitStopsAtAWholePass) {
     RenderSettings s = quiet_settings(1000000, 5);
     s.time_limit_s = 0.05;
     const Camera cam = front_camera(8);
-    const RenderResult r = render_reference(sphere, env, cam, s);
+    const PathTraceResult r = render_reference(sphere, env, cam, s);
     EXPECT_GE(r.spp_done, 1);
     EXPECT_LT(r.spp_done, s.spp);
     EXPECT_EQ(r.paths, int64_t(64) * r.spp_done);
     // Unbiased for the spp reached: identical to a render asked for exactly that many.
-    const RenderResult exact = render_reference(sphere, env, cam, quiet_settings(r.spp_done, 5));
+    const PathTraceResult exact = render_reference(sphere, env, cam, quiet_settings(r.spp_done, 5));
     EXPECT_EQ(0, std::memcmp(r.beauty.pixels.data(), exact.beauty.pixels.data(),
                              r.beauty.pixels.size() * sizeof(float)));
 }
@@ -790,8 +790,8 @@ TEST(PathTracer, WithoutInterreflectionConvexIsUnchangedAndACornerIsDarker) {
     // A convex body cannot see itself: the same image, sample for sample, for every material.
     for (const char* type : {"lambert", "skin"}) {
         const Asset sphere = sphere_asset(type, Vec3f(0.8f, 0.6f, 0.5f));
-        const RenderResult a = render_reference(sphere, env, front_camera(12), s);
-        const RenderResult b = render_reference(sphere, env, front_camera(12), off);
+        const PathTraceResult a = render_reference(sphere, env, front_camera(12), s);
+        const PathTraceResult b = render_reference(sphere, env, front_camera(12), off);
         EXPECT_EQ(0, std::memcmp(a.beauty.pixels.data(), b.beauty.pixels.data(),
                                  a.beauty.pixels.size() * sizeof(float)))
             << type;
@@ -835,7 +835,7 @@ TEST(PathTracer, AovsDescribeTheVisibleSurface) {
     RenderSettings s = quiet_settings(1);
     s.aovs = true;
     const Camera cam = front_camera(16);
-    const RenderResult r = render_reference(sphere, EnvMap::constant(Vec3f::Ones()), cam, s);
+    const PathTraceResult r = render_reference(sphere, EnvMap::constant(Vec3f::Ones()), cam, s);
     ASSERT_EQ(r.aovs.width, 16);
     const int pos = r.aovs.channel_index("position.X"), ng = r.aovs.channel_index("normal_geo.X");
     const int alb = r.aovs.channel_index("albedo.R"), mask = r.aovs.channel_index("mask.Y");
@@ -881,7 +881,7 @@ TEST(PathTracer, OpenMeshWalksLeakAndStayFinite) {
     cam.position = Vec3f(0.0f, 0.4f, 0.2f);
     cam.look_at = Vec3f::Zero();
     cam.width = cam.height = 8;
-    const RenderResult r =
+    const PathTraceResult r =
         render_reference(plane, EnvMap::constant(Vec3f::Ones()), cam, quiet_settings(4));
     EXPECT_GT(r.leaked_walks, 0);
     for (float v : r.beauty.pixels) ASSERT_TRUE(std::isfinite(v));

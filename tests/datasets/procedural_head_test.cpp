@@ -436,7 +436,7 @@ TEST(ProceduralHead, ForeheadWrinklesAreHorizontalAndBandLimited) {
 }
 
 TEST(TextureBake, TangentNormalEncodingFollowsTheHeightSlope) {
-    SurfaceSample s;
+    TexelSample s;
     s.normal = Vec3f(0, 0, 1);
     s.tangent = Vec3f(1, 0, 0);
     s.bitangent = Vec3f(0, 1, 0);

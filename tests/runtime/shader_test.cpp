@@ -263,24 +263,27 @@ TEST(Shader, NewCameraReusesPreparedStateWithoutChangingIt) {
     EXPECT_GT(b.stats.samples_shaded, 0);
 }
 
-TEST(Shader, LightingDependentVertexTermsAreCachedPerAssetAndEnvironment) {
-    // B and Delta depend on the lighting, not on the camera: the second frame reuses them.
+TEST(Shader, LightingDependentVertexTermsAreHeldByThePreparedVertexTerms) {
+    // B and Delta depend on the lighting, not on the camera: a frame computes its own, or reads
+    // them from the PreparedVertexTerms passed, with the same image. No state hides in the
+    // const PreparedAsset: the same frame twice computes them twice.
     Rig rig(test::tiny_config());
-    const RenderResult first = rig.render();
-    EXPECT_FALSE(first.stats.vertex_lighting_cached);
-    const RenderResult again = rig.render();
-    EXPECT_TRUE(again.stats.vertex_lighting_cached);
-    expect_identical(first.image, again.image, "cached vertex lighting");
-    // Another environment is another entry; the first one stays cached.
+    RenderOptions exact;
+    exact.vertex_cache = false;  // B and Delta only: the field stays per sample
+    const RenderResult own = rig.shader.render(rig.asset, rig.env, test::fixture_camera(16), exact);
+    EXPECT_FALSE(own.stats.vertex_lighting_prepared);
+    EXPECT_FALSE(rig.shader.render(rig.asset, rig.env, test::fixture_camera(16), exact)
+                     .stats.vertex_lighting_prepared);
+    const PreparedVertexTerms vt = rig.shader.prepare(rig.asset, rig.env, exact);
+    EXPECT_EQ(vt.stats()["field_samples"], 0);  // no vertex cache was asked for
+    const RenderResult read =
+        rig.shader.render(rig.asset, rig.env, test::fixture_camera(16), exact, vt);
+    EXPECT_TRUE(read.stats.vertex_lighting_prepared);
+    EXPECT_FALSE(read.stats.vertex_cache);
+    expect_identical(own.image, read.image, "prepared vertex lighting");
+    // Terms of another environment are refused, not silently used.
     const PreparedEnvironment other = rig.shader.prepare(test::fixture_env(2.0f, 90.0f));
-    EXPECT_FALSE(
-        rig.shader.render(rig.asset, other, test::fixture_camera(16)).stats.vertex_lighting_cached);
-    EXPECT_TRUE(rig.render().stats.vertex_lighting_cached);
-    // The same map prepared again is a new environment (the cache keys on the prepared state).
-    const PreparedEnvironment same = rig.shader.prepare(test::fixture_env());
-    const RenderResult fresh = rig.shader.render(rig.asset, same, test::fixture_camera(16));
-    EXPECT_FALSE(fresh.stats.vertex_lighting_cached);
-    expect_identical(first.image, fresh.image, "recomputed vertex lighting");
+    EXPECT_THROW(rig.shader.render(rig.asset, other, test::fixture_camera(16), exact, vt), Error);
 }
 
 TEST(Shader, ConcurrentRendersEqualSerialOnes) {

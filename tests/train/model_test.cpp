@@ -300,10 +300,14 @@ void check_core_only_reference(bool transfer) {
             in.insert(in.end(), z.begin(), z.end());
             in.insert(in.end(), zd.begin(), zd.end());
             std::vector<float> raw_field = mlp_ref(nets.at("field"), sd, in);
-            if (transfer) {
-                std::vector<float> sh(kFieldShCount);
-                apply_field_transfer(raw_field.data(), transfer_source(cfg.terms, P).data(),
-                                     sh.data());
+            if (transfer) {  // model/model_config.h's formula, spelled out independently
+                const std::array<float, 27>& env = P.residual_sh;  // transfer_residual default
+                std::vector<float> sh(kFieldShCount, 0.0f);
+                for (int kk = 0; kk < kFieldShCoeffs; ++kk)
+                    for (int ch = 0; ch < 3; ++ch)
+                        for (int i = 0; i < 9; ++i)
+                            sh[size_t(kk * 3 + ch)] +=
+                                raw_field[size_t(kk * 9 + i)] * env[size_t(i * 3 + ch)];
                 raw_field = sh;
             }
             for (float v : raw_field) field.push_back(v * P.field_scale());

@@ -1,5 +1,6 @@
 // The fused shading op (train/shading_op.h): autodiff gradcheck in float64, equality with the
-// core equation it wraps, determinism across thread counts, the E scale, and shape checks.
+// model/ equation it wraps, determinism across thread counts, and shape checks (the E scale
+// is the field head's: tests/train/network_ops_test.cpp).
 #include "train/shading_op.h"
 
 #include "autodiff/gradcheck.h"
@@ -64,9 +65,12 @@ struct OpFixture {
                 Vec3f(float(rng.uniform(-0.3, 0.6)), float(rng.uniform(-0.2, 0.3)), 0.05f));
             row_back.push_back(r % 3 == 0 ? Vec3f(float(rng.uniform(0.5, 2.0)), 0.6f, 0.2f)
                                           : Vec3f::Zero());
+            // As the field head hands them over: raw SH times the lighting's E.
+            const double E = lightings[size_t(l)]->field_scale();
             for (int i = 0; i < S * kFieldShCount; ++i)
                 field.data<double>()[r * S * kFieldShCount + i] =
-                    (i % kFieldShCount) < 3 ? rng.uniform(0.05, 0.1) : rng.uniform(-0.02, 0.02);
+                    E *
+                    ((i % kFieldShCount) < 3 ? rng.uniform(0.05, 0.1) : rng.uniform(-0.02, 0.02));
         }
     }
 
@@ -138,10 +142,7 @@ TEST(ShadingOp, ForwardIsTheCoreEquation) {
                 remapped += (g.albedo - A).norm() > 1e-3;
             }
             const double* m = f.material.data<double>() + r * kMaterialValues;
-            std::vector<double> field(static_cast<size_t>(f.S * kFieldShCount));
-            for (size_t i = 0; i < field.size(); ++i)
-                field[i] = f.field.data<double>()[r * f.S * kFieldShCount + int64_t(i)] *
-                           double(P.field_scale());
+            const double* field = f.field.data<double>() + r * f.S * kFieldShCount;
             ShadeInputs<double> in;
             in.n = g.n;
             in.wo = g.wo;
@@ -156,7 +157,7 @@ TEST(ShadingOp, ForwardIsTheCoreEquation) {
             in.back = f.row_back[size_t(r)].cast<double>();
             in.diffusion_weight = Vec3d(m[11], m[12], m[13]);
             in.diffusion = f.row_diffusion[size_t(r)].cast<double>();
-            in.field_sh = field.data();
+            in.field_sh = field;
             in.field_samples = f.S;
             in.visibility = f.visibility.data<float>() + r * K;
             in.residual = &P.lights.residual;
@@ -188,24 +189,6 @@ TEST(ShadingOp, BitIdenticalForAnyThreadCount) {
         return out;
     };
     EXPECT_EQ(run(1), run(2));
-}
-
-TEST(ShadingOp, FieldIsScaledByTheLightingEnergy) {
-    OpFixture f;
-    ShadingOpConfig cfg = f.op_config();
-    cfg.terms = ShadeTerms{false, false, false, true};
-    cfg.terms.transmission = cfg.terms.diffusion = false;  // the field alone
-    const Tensor y1 = shade(cfg, f.material, f.field, f.features, f.visibility);
-    // The same env at 4 x the scale: E is 4 x, so the same raw field gives 4 x the light.
-    f.lightings[0] = std::make_shared<PreparedLighting>(
-        prepare_lighting(test::fixture_env(4.0f), f.cfg.skydome, f.cfg.lighting));
-    f.lightings[1] = std::make_shared<PreparedLighting>(
-        prepare_lighting(test::fixture_env(2.0f, 120.0f), f.cfg.skydome, f.cfg.lighting));
-    ShadingOpConfig cfg4 = f.op_config();
-    cfg4.terms = cfg.terms;
-    const Tensor y = shade(cfg4, f.material, f.field, f.features, f.visibility);
-    for (int64_t i = 0; i < y.numel(); ++i)
-        EXPECT_NEAR(y.at(i), 4.0 * y1.at(i), 1e-6 * std::abs(4.0 * y1.at(i))) << i;
 }
 
 TEST(ShadingOp, RejectsBadShapes) {

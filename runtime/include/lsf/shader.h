@@ -17,9 +17,12 @@
 // the model's SkyDome candidates) and the per-vertex features; prepare(environment) builds the
 // SkyDome LightSet, the lighting codes z / z_d through the frozen encoder, and the field's
 // first-layer bias with the codes folded in (lsf/frozen_network.h). Both are immutable and
-// shared (cheap to copy); a new camera reuses them. prepare(asset, environment) optionally
-// caches the view-independent terms per vertex (field SH, direct subsurface irradiance; see
-// RenderOptions::vertex_cache), reused across frames.
+// shared (cheap to copy); a new camera reuses them. prepare(asset, environment) builds what
+// depends on both: the per-vertex lighting of the transmission and diffusion terms (B, Delta;
+// exact), and with RenderOptions::vertex_cache the approximate per-vertex cache of the
+// view-independent terms (field SH, direct subsurface irradiance). Pass it to every frame of
+// that pair; a frame without it computes B and Delta itself (RenderStats::vertex_lighting_ms).
+// Nothing is cached behind the caller's back: prepared state is immutable.
 //
 // Skips (reported in RenderStats::skipped), each exact unless marked:
 //   - only pixels a primary ray hits are shaded; the rest stay (0, 0, 0, 0), or show
@@ -70,8 +73,9 @@ struct RenderOptions {
     bool cull_lights = true;
     // sigma = 0 and no shell samples for opaque materials (see the header comment).
     bool opaque_skips_subsurface = true;
-    // Use the PreparedVertexTerms passed to render (ignored when none is passed): the terms that
-    // do not depend on the viewer are read from a per-vertex cache and interpolated
+    // Build (prepare) and use (render) the approximate vertex cache of the PreparedVertexTerms
+    // passed (ignored when none is passed; their B and Delta are used either way): the terms
+    // that do not depend on the viewer are read from a per-vertex cache and interpolated
     // barycentrically instead of being evaluated per sample:
     //   - the light sampling field's SH (the field is evaluated at the vertices seen along their
     //     normal, cos_o = 1);
@@ -89,7 +93,7 @@ struct RenderOptions {
     int antialias = 3;
     // Split every masked pixel into antialias x antialias rays, not only the edges: full
     // supersampling, which also averages the shading variation inside a pixel as the path
-    // tracer does (on the 96 x 96 demo: +0.56 dB against 1024 spp at ~3x the frame time).
+    // tracer does (slower; bench/RESULTS.md, "Figures of the header comments").
     bool antialias_all_pixels = false;
     // What the rays that hit nothing see: null = nothing (RGB 0; alpha is the pixel's coverage),
     // or this map (the HDRI the frame is lit by, as the path tracer shows it): unmasked pixels
@@ -120,7 +124,7 @@ struct RenderStats {
     int field_samples = 0;        // S used (0: no field)
     bool material_network = false;
     bool field_network = false;  // evaluated per sample (false: absent, or the vertex cache)
-    bool vertex_cache = false;   // view-independent terms read from PreparedVertexTerms
+    bool vertex_cache = false;   // view-independent terms read from the PreparedVertexTerms cache
     std::vector<std::string> skipped;
     int64_t network_flops = 0;  // GEMM flops of the frame's material + field inference
     int threads = 0;            // worker threads available
@@ -129,9 +133,9 @@ struct RenderStats {
     double primary_ms = 0.0;     // wall: primary rays (G-buffer)
     double light_bits_ms = 0.0;  // wall: the visible vertices' cache bits in the lights' order
     // wall: the per-vertex lighting of the transmission and diffusion terms (B, Delta) for this
-    // environment; ~0 when an earlier frame of the same asset and environment left them cached.
+    // environment; ~0 when read from the PreparedVertexTerms passed (vertex_lighting_prepared).
     double vertex_lighting_ms = 0.0;
-    bool vertex_lighting_cached = false;
+    bool vertex_lighting_prepared = false;
     double tiles_ms = 0.0;  // wall: the parallel tile loop (features, networks, shading)
     double total_ms = 0.0;  // wall: the whole render call
     double features_cpu_ms = 0.0;
@@ -189,8 +193,8 @@ private:
     std::shared_ptr<const State> state_;
 };
 
-// The view-independent terms per vertex for one (asset, environment) pair, reused across
-// cameras (RenderOptions::vertex_cache).
+// The per-vertex terms of one (asset, environment) pair, reused across cameras: B and Delta
+// (exact), and the approximate cache of RenderOptions::vertex_cache when it was on.
 class PreparedVertexTerms {
 public:
     PreparedVertexTerms() = default;
@@ -229,8 +233,8 @@ public:
     // intensity mode). The candidates N must stay the model's: the visibility cache has one bit
     // per candidate. Throws lsf::Error for invalid settings or another N.
     PreparedEnvironment prepare(const EnvMap& environment, const SkyDomeSettings& skydome) const;
-    // Per-vertex view-independent terms (RenderOptions::vertex_cache), for the given options'
-    // opaque_skips_subsurface (render checks they match).
+    // The per-vertex terms of (asset, environment) for the given options' vertex_cache and
+    // opaque_skips_subsurface (render checks the latter matches).
     PreparedVertexTerms prepare(const PreparedAsset& asset, const PreparedEnvironment& environment,
                                 const RenderOptions& options = {}) const;
 
