@@ -9,7 +9,7 @@
 //     EXR is complete; another spp or seed renders again), with a PNG preview exposed like the
 //     metrics (masked median luminance -> 0.18). The dataset's own test references
 //     (128 spp in the demo preset) are too noisy to score a model that is closer to the
-//     converged image than they are (bench/RESULTS.md, "Figures of the header comments");
+//     converged image than they are (bench/RESULTS.md, the trained model row);
 //   - metrics: core/metrics.h compare_images (tone-mapped, masked by the dataset G-buffer),
 //     averaged per split and over all images; ms per frame is the frame's wall time without
 //     the per-asset / per-HDRI preparation, for every method alike (the path tracer's is its

@@ -93,7 +93,7 @@ struct RenderOptions {
     int antialias = 3;
     // Split every masked pixel into antialias x antialias rays, not only the edges: full
     // supersampling, which also averages the shading variation inside a pixel as the path
-    // tracer does (slower; bench/RESULTS.md, "Figures of the header comments").
+    // tracer does (slower; bench/RESULTS.md, the ablations row).
     bool antialias_all_pixels = false;
     // What the rays that hit nothing see: null = nothing (RGB 0; alpha is the pixel's coverage),
     // or this map (the HDRI the frame is lit by, as the path tracer shows it): unmasked pixels
