@@ -1,5 +1,7 @@
 #include "core/skydome.h"
 
+#include "core/json.h"
+
 #include "core/error.h"
 #include "core/fibonacci.h"
 #include "core/parallel.h"
@@ -379,16 +381,15 @@ SkyDomeCells skydome_cells(const EnvMap& env, int candidates, int min_samples_pe
 // Settings
 
 void SkyDomeSettings::validate(const std::string& where) const {
-    if (candidates < 1 || candidates > (1 << 20))
-        fail(where, "candidates is {}; expected 1 .. {}", candidates, 1 << 20);
-    if (!std::isfinite(tau_I)) fail(where, "tau_I is {}; expected a finite number", tau_I);
-    if (!(tau_w >= 0.0f && tau_w <= 1.0f))
-        fail(where, "tau_w is {}; expected a share in [0, 1]", tau_w);
-    if (K_max < 0) fail(where, "K_max is {}; expected >= 0", K_max);
-    if (!(min_energy_in_lights >= 0.0f && min_energy_in_lights <= 1.0f))
-        fail(where, "min_energy_in_lights is {}; expected a share in [0, 1]", min_energy_in_lights);
-    if (min_samples_per_cell < 1 || min_samples_per_cell > 4096)
-        fail(where, "min_samples_per_cell is {}; expected 1 .. 4096", min_samples_per_cell);
+    require_field(candidates >= 1 && candidates <= (1 << 20), where, "candidates", "1 .. 1048576",
+                  candidates);
+    require_field(std::isfinite(tau_I), where, "tau_I", "a finite number", tau_I);
+    require_field(tau_w >= 0.0f && tau_w <= 1.0f, where, "tau_w", "a share in [0, 1]", tau_w);
+    require_field(K_max >= 0, where, "K_max", ">= 0", K_max);
+    require_field(min_energy_in_lights >= 0.0f && min_energy_in_lights <= 1.0f, where,
+                  "min_energy_in_lights", "a share in [0, 1]", min_energy_in_lights);
+    require_field(min_samples_per_cell >= 1 && min_samples_per_cell <= 4096, where,
+                  "min_samples_per_cell", "1 .. 4096", min_samples_per_cell);
 }
 
 nlohmann::json SkyDomeSettings::to_json() const {
@@ -402,45 +403,18 @@ nlohmann::json SkyDomeSettings::to_json() const {
 }
 
 SkyDomeSettings SkyDomeSettings::from_json(const nlohmann::json& j, const std::string& where) {
-    if (!j.is_object()) fail(where, "expected a JSON object of SkyDome settings");
+    JsonObject r(j, where, "a JSON object of SkyDome settings");
     SkyDomeSettings s;
-    for (const auto& [key, value] : j.items()) {
-        const std::string field = where + ":" + key;
-        auto number = [&]() {
-            if (!value.is_number()) fail(field, "expected a number, got {}", value.dump());
-            return value.get<double>();
-        };
-        auto integer = [&]() {
-            if (!value.is_number_integer())
-                fail(field, "expected an integer, got {}", value.dump());
-            return value.get<int>();
-        };
-        if (key == "candidates")
-            s.candidates = integer();
-        else if (key == "tau_I")
-            s.tau_I = float(number());
-        else if (key == "tau_w")
-            s.tau_w = float(number());
-        else if (key == "K_max")
-            s.K_max = integer();
-        else if (key == "min_energy_in_lights")
-            s.min_energy_in_lights = float(number());
-        else if (key == "min_samples_per_cell")
-            s.min_samples_per_cell = integer();
-        else if (key == "intensity_mode") {
-            const std::string mode = value.is_string() ? value.get<std::string>() : "";
-            if (mode == "energy_keeping")
-                s.intensity_mode = IntensityMode::EnergyKeeping;
-            else if (mode == "paper_clip")
-                s.intensity_mode = IntensityMode::PaperClip;
-            else
-                fail(field, "expected \"energy_keeping\" or \"paper_clip\", got {}", value.dump());
-        } else {
-            fail(field,
-                 "unknown SkyDome setting (expected candidates, intensity_mode, tau_I, "
-                 "tau_w, K_max, min_energy_in_lights, min_samples_per_cell)");
-        }
-    }
+    r.integer("candidates", s.candidates);
+    r.choice("intensity_mode", s.intensity_mode,
+             {{"energy_keeping", IntensityMode::EnergyKeeping},
+              {"paper_clip", IntensityMode::PaperClip}});
+    r.number("tau_I", s.tau_I);
+    r.number("tau_w", s.tau_w);
+    r.integer("K_max", s.K_max);
+    r.number("min_energy_in_lights", s.min_energy_in_lights);
+    r.integer("min_samples_per_cell", s.min_samples_per_cell);
+    r.finish();
     s.validate(where);
     return s;
 }

@@ -1,5 +1,7 @@
 #include "model/features.h"
 
+#include "core/json.h"
+
 #include "core/error.h"
 #include "core/fibonacci.h"
 #include "core/parallel.h"
@@ -18,14 +20,12 @@ namespace lsf {
 // Settings and layout
 
 void FeatureSettings::validate(const std::string& where) const {
-    if (!(thickness_max_mm > 0.0f && std::isfinite(thickness_max_mm)))
-        fail(where, "thickness_max_mm is {}; expected a positive number of millimetres",
-             thickness_max_mm);
-    if (!(curvature_scale_m > 0.0f && std::isfinite(curvature_scale_m)))
-        fail(where, "curvature_scale_m is {}; expected a positive length in metres",
-             curvature_scale_m);
-    if (vis_sh_order < 0 || vis_sh_order > 2)
-        fail(where, "vis_sh_order is {}; expected 0, 1 or 2", vis_sh_order);
+    require_field(thickness_max_mm > 0.0f && std::isfinite(thickness_max_mm), where,
+                  "thickness_max_mm", "a positive number of millimetres", thickness_max_mm);
+    require_field(curvature_scale_m > 0.0f && std::isfinite(curvature_scale_m), where,
+                  "curvature_scale_m", "a positive length in metres", curvature_scale_m);
+    require_field(vis_sh_order >= 0 && vis_sh_order <= 2, where, "vis_sh_order", "0, 1 or 2",
+                  vis_sh_order);
 }
 
 nlohmann::json FeatureSettings::to_json() const {
@@ -44,38 +44,16 @@ FeatureSettings FeatureSettings::from_json(const nlohmann::json& j, const std::s
 
 FeatureSettings FeatureSettings::from_json(const nlohmann::json& j, const std::string& where,
                                            const FeatureSettings& defaults) {
-    if (!j.is_object()) fail(where, "expected a JSON object of feature settings, got {}", j.dump());
+    JsonObject r(j, where, "a JSON object of feature settings");
     FeatureSettings s = defaults;
-    for (const auto& [key, value] : j.items()) {
-        const std::string field = where + "." + key;
-        auto number = [&]() {
-            if (!value.is_number()) fail(field, "expected a number, got {}", value.dump());
-            return value.get<double>();
-        };
-        auto boolean = [&]() {
-            if (!value.is_boolean()) fail(field, "expected true or false, got {}", value.dump());
-            return value.get<bool>();
-        };
-        if (key == "thickness_max_mm")
-            s.thickness_max_mm = float(number());
-        else if (key == "curvature_scale_m")
-            s.curvature_scale_m = float(number());
-        else if (key == "curvature")
-            s.curvature = boolean();
-        else if (key == "thickness")
-            s.thickness = boolean();
-        else if (key == "visibility")
-            s.visibility = boolean();
-        else if (key == "texture_filtering")
-            s.texture_filtering = boolean();
-        else if (key == "vis_sh_order") {
-            if (!value.is_number_integer()) fail(field, "expected 0, 1 or 2, got {}", value.dump());
-            s.vis_sh_order = value.get<int>();
-        } else
-            fail(field,
-                 "unknown field (expected thickness_max_mm, curvature_scale_m, curvature, "
-                 "thickness, visibility, vis_sh_order, texture_filtering)");
-    }
+    r.number("thickness_max_mm", s.thickness_max_mm);
+    r.number("curvature_scale_m", s.curvature_scale_m);
+    r.boolean("curvature", s.curvature);
+    r.boolean("thickness", s.thickness);
+    r.boolean("visibility", s.visibility);
+    r.integer("vis_sh_order", s.vis_sh_order);
+    r.boolean("texture_filtering", s.texture_filtering);
+    r.finish();
     s.validate(where);
     return s;
 }

@@ -1,5 +1,7 @@
 #include "model/lighting.h"
 
+#include "core/json.h"
+
 #include "core/sh.h"
 
 #include "core/error.h"
@@ -12,10 +14,10 @@
 namespace lsf {
 
 void LightingSettings::validate(const std::string& where) const {
-    if (token_height < 1 || token_height > 4096)
-        fail(where, "token_height is {}; expected 1 .. 4096", token_height);
-    if (token_width < 1 || token_width > 8192)
-        fail(where, "token_width is {}; expected 1 .. 8192", token_width);
+    require_field(token_height >= 1 && token_height <= 4096, where, "token_height", "1 .. 4096",
+                  token_height);
+    require_field(token_width >= 1 && token_width <= 8192, where, "token_width", "1 .. 8192",
+                  token_width);
 }
 
 nlohmann::json LightingSettings::to_json() const {
@@ -25,27 +27,13 @@ nlohmann::json LightingSettings::to_json() const {
 }
 
 LightingSettings LightingSettings::from_json(const nlohmann::json& j, const std::string& where) {
-    if (!j.is_object())
-        fail(where, "expected a JSON object of lighting settings, got {}", j.dump());
+    JsonObject r(j, where, "a JSON object of lighting settings");
     LightingSettings s;
-    for (const auto& [key, value] : j.items()) {
-        const std::string field = where + "." + key;
-        if (key == "token_height" || key == "token_width") {
-            if (!value.is_number_integer())
-                fail(field, "expected an integer, got {}", value.dump());
-            (key == "token_height" ? s.token_height : s.token_width) = value.get<int>();
-        } else if (key == "colour_encoding") {
-            const std::string e = value.is_string() ? value.get<std::string>() : "";
-            if (e == "log1p")
-                s.colour_encoding = ColourEncoding::Log1p;
-            else if (e == "linear")
-                s.colour_encoding = ColourEncoding::Linear;
-            else
-                fail(field, "expected \"log1p\" or \"linear\", got {}", value.dump());
-        } else {
-            fail(field, "unknown field (expected token_height, token_width, colour_encoding)");
-        }
-    }
+    r.integer("token_height", s.token_height);
+    r.integer("token_width", s.token_width);
+    r.choice("colour_encoding", s.colour_encoding,
+             {{"log1p", ColourEncoding::Log1p}, {"linear", ColourEncoding::Linear}});
+    r.finish();
     s.validate(where);
     return s;
 }

@@ -1,5 +1,7 @@
 #include "model/model_config.h"
 
+#include "core/json.h"
+
 #include "core/error.h"
 
 #include <nlohmann/json.hpp>
@@ -44,86 +46,37 @@ namespace {
 
 using json = nlohmann::json;
 
-// Reads the fields of one JSON object: each key must be handled, else "unknown field".
-class ObjectReader {
-public:
-    ObjectReader(const json& j, std::string where) : j_(j), where_(std::move(where)) {
-        if (!j.is_object()) fail(where_, "expected a JSON object, got {}", j.dump());
-    }
-    std::string field(const std::string& key) const { return where_ + "." + key; }
-    const json* get(const std::string& key) {
-        seen_.push_back(key);
-        auto it = j_.find(key);
-        return it == j_.end() ? nullptr : &*it;
-    }
-    void boolean(const std::string& key, bool& out) {
-        if (const json* v = get(key)) {
-            if (!v->is_boolean()) fail(field(key), "expected true or false, got {}", v->dump());
-            out = v->get<bool>();
-        }
-    }
-    void integer(const std::string& key, int& out, int lo, int hi) {
-        if (const json* v = get(key)) {
-            if (!v->is_number_integer() || v->get<int64_t>() < lo || v->get<int64_t>() > hi)
-                fail(field(key), "expected an integer in [{}, {}], got {}", lo, hi, v->dump());
-            out = v->get<int>();
-        }
-    }
-    void number(const std::string& key, float& out) {
-        if (const json* v = get(key)) {
-            if (!v->is_number() || !std::isfinite(v->get<double>()))
-                fail(field(key), "expected a finite number, got {}", v->dump());
-            out = v->get<float>();
-        }
-    }
-    void activation(const std::string& key, Activation& out) {
-        if (const json* v = get(key)) {
-            if (!v->is_string()) fail(field(key), "expected an activation name, got {}", v->dump());
-            out = parse_activation(v->get<std::string>(), field(key));
-        }
-    }
-    void finish() const {
-        for (const auto& [key, value] : j_.items()) {
-            bool known = false;
-            for (const std::string& s : seen_) known = known || s == key;
-            if (!known) {
-                std::string expected;
-                for (const std::string& s : seen_) expected += (expected.empty() ? "" : ", ") + s;
-                fail(field(key), "unknown field (expected one of: {})", expected);
-            }
-        }
-    }
-
-private:
-    const json& j_;
-    std::string where_;
-    std::vector<std::string> seen_;
-};
-
 json net_to_json(const NetConfig& n) {
     return {{"hidden", n.hidden},
             {"activation", activation_name(n.activation)},
             {"output_activation", activation_name(n.output_activation)}};
 }
 
-NetConfig net_from_json(const json& j, const std::string& where, NetConfig n,
-                        int* code_width = nullptr) {
-    ObjectReader r(j, where);
+void activation(JsonObject& r, std::string_view key, Activation& out) {
+    if (const json* v = r.get(key)) {
+        if (!v->is_string())
+            fail(r.field(key), "expected an activation name, got {}", json_excerpt(*v));
+        out = parse_activation(v->get<std::string>(), r.field(key));
+    }
+}
+
+NetConfig net_from_json(JsonObject r, NetConfig n, int* code_width = nullptr) {
     if (const json* h = r.get("hidden")) {
         if (!h->is_array())
-            fail(r.field("hidden"), "expected an array of widths, got {}", h->dump());
+            fail(r.field("hidden"), "expected an array of widths, got {}", json_excerpt(*h));
         n.hidden.clear();
         for (size_t i = 0; i < h->size(); ++i) {
             const json& w = (*h)[i];
-            if (!w.is_number_integer() || w.get<int64_t>() < 1 || w.get<int64_t>() > 4096)
-                fail(fmt::format("{}[{}]", r.field("hidden"), i),
-                     "expected a width in [1, 4096], got {}", w.dump());
-            n.hidden.push_back(w.get<int>());
+            if (!w.is_number_integer() || w.get<int64_t>() < std::numeric_limits<int>::min() ||
+                w.get<int64_t>() > std::numeric_limits<int>::max())
+                fail(fmt::format("{}[{}]", r.field("hidden"), i), "expected a width, got {}",
+                     json_excerpt(w));
+            n.hidden.push_back(w.get<int>());  // its range: ModelConfig::validate
         }
     }
-    r.activation("activation", n.activation);
-    r.activation("output_activation", n.output_activation);
-    if (code_width) r.integer("code_width", *code_width, 1, 1024);
+    activation(r, "activation", n.activation);
+    activation(r, "output_activation", n.output_activation);
+    if (code_width) r.integer("code_width", *code_width);
     r.finish();
     return n;
 }
@@ -173,85 +126,73 @@ json ModelConfig::to_json() const {
 
 ModelConfig ModelConfig::from_json(const json& j, const std::string& where) {
     ModelConfig c;
-    ObjectReader r(j, where);
-    if (const json* v = r.get("version")) {
-        if (!v->is_number_integer() || v->get<int64_t>() < 2 || v->get<int64_t>() > kVersion)
-            fail(r.field("version"), "expected model config version 2 .. {}, got {}", kVersion,
-                 v->dump());
-        // Version 2 had no transfer field: its files mean the code field.
-        if (v->get<int64_t>() < 3) c.terms.transfer_field = c.terms.transfer_residual = false;
-        // Version 3 had no transmission term.
-        if (v->get<int64_t>() < 4) c.terms.transmission = false;
-        // Version 4 had no diffusion term.
-        if (v->get<int64_t>() < 5) c.terms.diffusion = false;
-        // Version 6 shaded the effective albedo (5 and 7 the map's).
-        if (v->get<int64_t>() == 6) c.terms.effective_albedo = true;
-        // Versions before 4 read their textures with one bilinear tap (a default: a file that
-        // says otherwise in its features block keeps what it says).
-        if (v->get<int64_t>() < 4) c.features.texture_filtering = false;
-    }
-    if (const json* v = r.get("seed")) {
-        if (!v->is_number_unsigned() && !(v->is_number_integer() && v->get<int64_t>() >= 0))
-            fail(r.field("seed"), "expected a non-negative integer, got {}", v->dump());
-        c.seed = v->get<uint64_t>();
-    }
+    JsonObject r(j, where, "a JSON object (the model config)");
+    int version = kVersion;
+    r.integer("version", version);
+    if (version < 2 || version > kVersion)
+        fail(r.field("version"), "expected model config version 2 .. {}, got {}", kVersion,
+             version);
+    // Version 2 had no transfer field: its files mean the code field.
+    if (version < 3) c.terms.transfer_field = c.terms.transfer_residual = false;
+    // Version 3 had no transmission term.
+    if (version < 4) c.terms.transmission = false;
+    // Version 4 had no diffusion term.
+    if (version < 5) c.terms.diffusion = false;
+    // Version 6 shaded the effective albedo (5 and 7 the map's).
+    if (version == 6) c.terms.effective_albedo = true;
+    // Versions before 4 read their textures with one bilinear tap (a default: a file that says
+    // otherwise in its features block keeps what it says).
+    if (version < 4) c.features.texture_filtering = false;
+    r.integer("seed", c.seed);
     if (const json* v = r.get("features"))
         c.features = FeatureSettings::from_json(*v, r.field("features"), c.features);
     if (const json* v = r.get("lighting"))
         c.lighting = LightingSettings::from_json(*v, r.field("lighting"));
-    if (const json* v = r.get("skydome")) {
+    if (const json* v = r.get("skydome"))
         c.skydome = SkyDomeSettings::from_json(*v, r.field("skydome"));
+    if (auto t = r.object("terms")) {
+        t->boolean("surface", c.terms.surface);
+        t->boolean("subsurface", c.terms.subsurface);
+        t->boolean("residual", c.terms.residual);
+        t->boolean("field", c.terms.field);
+        t->boolean("direct_code", c.terms.direct_code);
+        t->boolean("learned_specular", c.terms.learned_specular);
+        t->boolean("learned_scattering", c.terms.learned_scattering);
+        t->boolean("roughness_correction", c.terms.roughness_correction);
+        t->boolean("learned_gain", c.terms.learned_gain);
+        t->boolean("signed_field", c.terms.signed_field);
+        t->boolean("transfer_field", c.terms.transfer_field);
+        t->boolean("transfer_residual", c.terms.transfer_residual);
+        t->boolean("transmission", c.terms.transmission);
+        t->boolean("diffusion", c.terms.diffusion);
+        t->boolean("effective_albedo", c.terms.effective_albedo);
+        t->finish();
     }
-    if (const json* v = r.get("terms")) {
-        ObjectReader t(*v, r.field("terms"));
-        t.boolean("surface", c.terms.surface);
-        t.boolean("subsurface", c.terms.subsurface);
-        t.boolean("residual", c.terms.residual);
-        t.boolean("field", c.terms.field);
-        t.boolean("direct_code", c.terms.direct_code);
-        t.boolean("learned_specular", c.terms.learned_specular);
-        t.boolean("learned_scattering", c.terms.learned_scattering);
-        t.boolean("roughness_correction", c.terms.roughness_correction);
-        t.boolean("learned_gain", c.terms.learned_gain);
-        t.boolean("signed_field", c.terms.signed_field);
-        t.boolean("transfer_field", c.terms.transfer_field);
-        t.boolean("transfer_residual", c.terms.transfer_residual);
-        t.boolean("transmission", c.terms.transmission);
-        t.boolean("diffusion", c.terms.diffusion);
-        t.boolean("effective_albedo", c.terms.effective_albedo);
-        t.finish();
+    if (auto e = r.object("encoder")) c.encoder = net_from_json(*e, c.encoder, &c.code_width);
+    if (auto m = r.object("material")) c.material = net_from_json(*m, c.material);
+    if (auto f = r.object("field")) c.field = net_from_json(*f, c.field);
+    if (auto p = r.object("position_encoding")) {
+        p->integer("frequencies", c.position_encoding.frequencies);
+        p->boolean("include_input", c.position_encoding.include_input);
+        p->boolean("material", c.position_encoding.material);
+        p->boolean("field", c.position_encoding.field);
+        p->finish();
     }
-    if (const json* v = r.get("encoder"))
-        c.encoder = net_from_json(*v, r.field("encoder"), c.encoder, &c.code_width);
-    if (const json* v = r.get("material"))
-        c.material = net_from_json(*v, r.field("material"), c.material);
-    if (const json* v = r.get("field")) c.field = net_from_json(*v, r.field("field"), c.field);
-    if (const json* v = r.get("position_encoding")) {
-        ObjectReader p(*v, r.field("position_encoding"));
-        p.integer("frequencies", c.position_encoding.frequencies, 0, 16);
-        p.boolean("include_input", c.position_encoding.include_input);
-        p.boolean("material", c.position_encoding.material);
-        p.boolean("field", c.position_encoding.field);
-        p.finish();
+    if (auto sh = r.object("shell")) {
+        sh->integer("samples", c.shell.samples);
+        sh->number("depth_mm", c.shell.depth_mm);
+        sh->finish();
     }
-    if (const json* v = r.get("shell")) {
-        ObjectReader s(*v, r.field("shell"));
-        s.integer("samples", c.shell.samples, 1, 64);
-        s.number("depth_mm", c.shell.depth_mm);
-        s.finish();
+    if (auto h = r.object("heads")) {
+        h->number("specular_max", c.heads.specular_max);
+        h->number("roughness_log_range", c.heads.roughness_log_range);
+        h->number("gain_log_range", c.heads.gain_log_range);
+        h->finish();
     }
-    if (const json* v = r.get("heads")) {
-        ObjectReader h(*v, r.field("heads"));
-        h.number("specular_max", c.heads.specular_max);
-        h.number("roughness_log_range", c.heads.roughness_log_range);
-        h.number("gain_log_range", c.heads.gain_log_range);
-        h.finish();
-    }
-    if (const json* v = r.get("diffusion")) {
-        ObjectReader d(*v, r.field("diffusion"));
-        d.number("width_scale", c.diffusion.width_scale);
-        d.boolean("albedo_width", c.diffusion.albedo_width);
-        d.finish();
+    if (auto d = r.object("diffusion")) {
+        d->number("width_scale", c.diffusion.width_scale);
+        d->boolean("albedo_width", c.diffusion.albedo_width);
+        d->finish();
     }
     r.finish();
     c.validate(where);
@@ -259,31 +200,35 @@ ModelConfig ModelConfig::from_json(const json& j, const std::string& where) {
 }
 
 void ModelConfig::validate(const std::string& where) const {
-    features.validate(where + ":features");
-    lighting.validate(where + ":lighting");
-    skydome.validate(where + ":skydome");
-    if (code_width < 1 || code_width > 1024)
-        fail(where, "encoder.code_width is {}; expected 1 .. 1024", code_width);
-    for (const auto* n : {&encoder, &material, &field})
-        for (int w : n->hidden)
-            if (w < 1 || w > 4096) fail(where, "a hidden width is {}; expected 1 .. 4096", w);
-    if (position_encoding.frequencies < 0 || position_encoding.frequencies > 16)
-        fail(where, "position_encoding.frequencies is {}; expected 0 .. 16",
-             position_encoding.frequencies);
-    if (shell.samples < 1 || shell.samples > 64)
-        fail(where, "shell.samples is {}; expected 1 .. 64", shell.samples);
-    if (!(shell.depth_mm > 0.0f) || !std::isfinite(shell.depth_mm))
-        fail(where, "shell.depth_mm is {}; expected a positive depth", shell.depth_mm);
-    if (!(heads.specular_max > 0.0f) || !std::isfinite(heads.specular_max))
-        fail(where, "heads.specular_max is {}; expected > 0", heads.specular_max);
-    if (!(heads.roughness_log_range >= 0.0f) || !std::isfinite(heads.roughness_log_range))
-        fail(where, "heads.roughness_log_range is {}; expected >= 0", heads.roughness_log_range);
-    if (!(heads.gain_log_range >= 0.0f) || !std::isfinite(heads.gain_log_range))
-        fail(where, "heads.gain_log_range is {}; expected >= 0", heads.gain_log_range);
-    if (!(diffusion.width_scale > 0.0f) || !(diffusion.width_scale <= 10.0f))
-        fail(where, "diffusion.width_scale is {}; expected (0, 10]", diffusion.width_scale);
+    features.validate(where + ".features");
+    lighting.validate(where + ".lighting");
+    skydome.validate(where + ".skydome");
+    auto check = [&](bool ok, std::string_view path, std::string_view expected, auto value) {
+        require_field(ok, where, path, expected, value);
+    };
+    check(code_width >= 1 && code_width <= 1024, "encoder.code_width", "1 .. 1024", code_width);
+    for (const auto& [name, n] : {std::pair<const char*, const NetConfig*>{"encoder", &encoder},
+                                  {"material", &material},
+                                  {"field", &field}})
+        for (size_t i = 0; i < n->hidden.size(); ++i)
+            check(n->hidden[i] >= 1 && n->hidden[i] <= 4096, fmt::format("{}.hidden[{}]", name, i),
+                  "a width in [1, 4096]", n->hidden[i]);
+    check(position_encoding.frequencies >= 0 && position_encoding.frequencies <= 16,
+          "position_encoding.frequencies", "0 .. 16", position_encoding.frequencies);
+    check(shell.samples >= 1 && shell.samples <= 64, "shell.samples", "1 .. 64", shell.samples);
+    check(shell.depth_mm > 0.0f && std::isfinite(shell.depth_mm), "shell.depth_mm",
+          "a positive depth", shell.depth_mm);
+    check(heads.specular_max > 0.0f && std::isfinite(heads.specular_max), "heads.specular_max",
+          "> 0", heads.specular_max);
+    check(heads.roughness_log_range >= 0.0f && std::isfinite(heads.roughness_log_range),
+          "heads.roughness_log_range", ">= 0", heads.roughness_log_range);
+    check(heads.gain_log_range >= 0.0f && std::isfinite(heads.gain_log_range),
+          "heads.gain_log_range", ">= 0", heads.gain_log_range);
+    check(diffusion.width_scale > 0.0f && diffusion.width_scale <= 10.0f, "diffusion.width_scale",
+          "(0, 10]", diffusion.width_scale);
     if (!terms.surface && !terms.subsurface && !terms.residual && !terms.field)
-        fail(where, "terms: every term of the shading equation is off; the image would be black");
+        fail(where + ".terms",
+             "every term of the shading equation is off; the image would be black");
 }
 
 int ModelConfig::material_input_width() const {

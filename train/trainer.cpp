@@ -6,6 +6,7 @@
 #include "core/envmap.h"
 #include "core/error.h"
 #include "core/fs.h"
+#include "core/json.h"
 #include "core/gbuffer.h"
 #include "core/log.h"
 #include "core/metrics.h"
@@ -29,17 +30,20 @@ using json = nlohmann::json;
 // ---- TrainConfig -------------------------------------------------------------------------------
 
 void TrainConfig::validate(const std::string& where) const {
-    if (steps < 0) fail(where + ".steps", "must be >= 0, got {}", steps);
-    if (batch_rows <= 0) fail(where + ".batch_rows", "must be > 0, got {}", batch_rows);
-    if (loss != "relative_l2" && loss != "log_l2" && loss != "l2")
-        fail(where + ".loss", "expected relative_l2 | log_l2 | l2, got \"{}\"", loss);
-    if (!(loss_eps > 0)) fail(where + ".loss_eps", "must be > 0");
-    if (!(transfer_l2 >= 0) || !std::isfinite(transfer_l2))
-        fail(where + ".transfer_l2", "must be a finite number >= 0, got {}", transfer_l2);
-    if (!(optimizer.lr > 0)) fail(where + ".lr", "must be > 0");
-    if (optimizer.clip_norm < 0) fail(where + ".grad_clip", "must be >= 0");
-    if (val_interval < 0 || checkpoint_interval < 0 || preview_interval < 0)
-        fail(where, "intervals must be >= 0");
+    require_field(steps >= 0, where, "steps", ">= 0", steps);
+    require_field(batch_rows > 0, where, "batch_rows", "> 0", batch_rows);
+    require_field(loss == "relative_l2" || loss == "log_l2" || loss == "l2", where, "loss.type",
+                  "relative_l2 | log_l2 | l2", loss);
+    require_field(loss_eps > 0, where, "loss.eps", "> 0", loss_eps);
+    require_field(transfer_l2 >= 0 && std::isfinite(transfer_l2), where, "transfer_l2",
+                  "a finite number >= 0", transfer_l2);
+    require_field(optimizer.lr > 0, where, "optimizer.lr", "> 0", optimizer.lr);
+    require_field(optimizer.clip_norm >= 0, where, "optimizer.grad_clip", ">= 0",
+                  optimizer.clip_norm);
+    require_field(val_interval >= 0, where, "val_interval", ">= 0", val_interval);
+    require_field(checkpoint_interval >= 0, where, "checkpoint_interval", ">= 0",
+                  checkpoint_interval);
+    require_field(preview_interval >= 0, where, "preview_interval", ">= 0", preview_interval);
     make_schedule();  // throws for invalid schedule values
     model.validate(where + ".model");
 }
@@ -48,22 +52,23 @@ json TrainConfig::to_json() const {
     return {{"steps", steps},
             {"batch_rows", batch_rows},
             {"seed", seed},
-            {"loss", loss},
-            {"loss_eps", loss_eps},
+            {"loss", {{"type", loss}, {"eps", loss_eps}}},
             {"transfer_l2", transfer_l2},
             {"skip_silhouettes", skip_silhouettes},
-            {"optimizer", optimizer.type},
-            {"lr", optimizer.lr},
-            {"beta1", optimizer.beta1},
-            {"beta2", optimizer.beta2},
-            {"eps", optimizer.eps},
-            {"weight_decay", optimizer.weight_decay},
-            {"grad_clip", optimizer.clip_norm},
-            {"schedule", schedule},
-            {"min_lr", min_lr},
-            {"warmup_steps", warmup_steps},
-            {"step_size", step_size},
-            {"gamma", gamma},
+            {"optimizer",
+             {{"type", optimizer.type},
+              {"lr", optimizer.lr},
+              {"beta1", optimizer.beta1},
+              {"beta2", optimizer.beta2},
+              {"eps", optimizer.eps},
+              {"weight_decay", optimizer.weight_decay},
+              {"grad_clip", optimizer.clip_norm}}},
+            {"schedule",
+             {{"type", schedule},
+              {"min_lr", min_lr},
+              {"warmup_steps", warmup_steps},
+              {"step_size", step_size},
+              {"gamma", gamma}}},
             {"val_interval", val_interval},
             {"checkpoint_interval", checkpoint_interval},
             {"preview_interval", preview_interval},
@@ -71,70 +76,77 @@ json TrainConfig::to_json() const {
             {"model", model.to_json()}};
 }
 
+namespace {
+
+// The optimizer, schedule and loss each read their own object (the shape of tiny-cuda-nn's
+// create_optimizer(json)): {"type": ..., its parameters}. `r` is that object, or for the flat
+// form (run folders and weights files written before issue 17, and short --config strings
+// such as {"lr": 1e-3}) the config itself.
+void read_optimizer(JsonObject& r, ad::OptimizerConfig& o, bool flat) {
+    r.string(flat ? "optimizer" : "type", o.type);
+    r.number("lr", o.lr);
+    r.number("beta1", o.beta1);
+    r.number("beta2", o.beta2);
+    r.number("eps", o.eps);
+    r.number("weight_decay", o.weight_decay);
+    r.number("grad_clip", o.clip_norm);
+}
+
+void read_schedule(JsonObject& r, TrainConfig& c, bool flat) {
+    r.string(flat ? "schedule" : "type", c.schedule);
+    r.number("min_lr", c.min_lr);
+    r.integer("warmup_steps", c.warmup_steps);
+    r.integer("step_size", c.step_size);
+    r.number("gamma", c.gamma);
+}
+
+void read_loss(JsonObject& r, TrainConfig& c, bool flat) {
+    r.string(flat ? "loss" : "type", c.loss);
+    r.number(flat ? "loss_eps" : "eps", c.loss_eps);
+}
+
+}  // namespace
+
 TrainConfig TrainConfig::from_json(const json& j, const std::string& where) {
-    if (!j.is_object()) fail(where, "expected a JSON object");
+    JsonObject r(j, where, "a JSON object (the training config)");
     TrainConfig c;
-    auto get = [&](const char* key, auto& out) {
-        auto it = j.find(key);
-        if (it == j.end()) return;
-        try {
-            out = it->get<std::decay_t<decltype(out)>>();
-        } catch (const json::exception&) {
-            fail(where + "." + key, "wrong type: {}", it->dump());
-        }
+    r.integer("steps", c.steps);
+    r.integer("batch_rows", c.batch_rows);
+    r.integer("seed", c.seed);
+    r.number("transfer_l2", c.transfer_l2);
+    r.boolean("skip_silhouettes", c.skip_silhouettes);
+    r.integer("val_interval", c.val_interval);
+    r.integer("checkpoint_interval", c.checkpoint_interval);
+    r.integer("preview_interval", c.preview_interval);
+    r.integer("val_images", c.val_images);
+    // A part is in the flat form when its key holds the type's name, or one of its parameters
+    // sits at the top level.
+    auto flat = [&](const char* key, std::initializer_list<const char*> params) {
+        if (j.contains(key) && j[key].is_string()) return true;
+        for (const char* p : params)
+            if (j.contains(p)) return true;
+        return false;
     };
-    static const char* known[] = {"steps",
-                                  "batch_rows",
-                                  "seed",
-                                  "loss",
-                                  "loss_eps",
-                                  "transfer_l2",
-                                  "skip_silhouettes",
-                                  "optimizer",
-                                  "lr",
-                                  "beta1",
-                                  "beta2",
-                                  "eps",
-                                  "weight_decay",
-                                  "grad_clip",
-                                  "schedule",
-                                  "min_lr",
-                                  "warmup_steps",
-                                  "step_size",
-                                  "gamma",
-                                  "val_interval",
-                                  "checkpoint_interval",
-                                  "preview_interval",
-                                  "val_images",
-                                  "model"};
-    for (auto it = j.begin(); it != j.end(); ++it)
-        if (std::find_if(std::begin(known), std::end(known),
-                         [&](const char* k) { return it.key() == k; }) == std::end(known))
-            fail(where + "." + it.key(), "unknown field");
-    get("steps", c.steps);
-    get("batch_rows", c.batch_rows);
-    get("seed", c.seed);
-    get("loss", c.loss);
-    get("loss_eps", c.loss_eps);
-    get("transfer_l2", c.transfer_l2);
-    get("skip_silhouettes", c.skip_silhouettes);
-    get("optimizer", c.optimizer.type);
-    get("lr", c.optimizer.lr);
-    get("beta1", c.optimizer.beta1);
-    get("beta2", c.optimizer.beta2);
-    get("eps", c.optimizer.eps);
-    get("weight_decay", c.optimizer.weight_decay);
-    get("grad_clip", c.optimizer.clip_norm);
-    get("schedule", c.schedule);
-    get("min_lr", c.min_lr);
-    get("warmup_steps", c.warmup_steps);
-    get("step_size", c.step_size);
-    get("gamma", c.gamma);
-    get("val_interval", c.val_interval);
-    get("checkpoint_interval", c.checkpoint_interval);
-    get("preview_interval", c.preview_interval);
-    get("val_images", c.val_images);
-    if (j.contains("model")) c.model = ModelConfig::from_json(j["model"], where + ".model");
+    if (flat("optimizer", {"lr", "beta1", "beta2", "eps", "weight_decay", "grad_clip"})) {
+        read_optimizer(r, c.optimizer, true);
+    } else if (auto o = r.object("optimizer")) {
+        read_optimizer(*o, c.optimizer, false);
+        o->finish();
+    }
+    if (flat("schedule", {"min_lr", "warmup_steps", "step_size", "gamma"})) {
+        read_schedule(r, c, true);
+    } else if (auto sc = r.object("schedule")) {
+        read_schedule(*sc, c, false);
+        sc->finish();
+    }
+    if (flat("loss", {"loss_eps"})) {
+        read_loss(r, c, true);
+    } else if (auto l = r.object("loss")) {
+        read_loss(*l, c, false);
+        l->finish();
+    }
+    if (const json* m = r.get("model")) c.model = ModelConfig::from_json(*m, r.field("model"));
+    r.finish();
     c.validate(where);
     return c;
 }

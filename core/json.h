@@ -1,0 +1,102 @@
+// The one JSON reader of every config and file header (model config, features, lighting,
+// SkyDome, training config, ...). A JsonObject reads the fields of one object: each key must
+// be read by the caller or finish() fails with "unknown field (expected one of: ...)"; a value
+// of the wrong type fails naming the field and what was expected. Missing keys keep the
+// caller's value (the defaults).
+//
+// Paths: a field is "<where>.<key>", an array element "<where>.<key>[i]", so an error reads
+// "face.lsfw:model.field.hidden[1]: expected a width in [1, 4096], got 0". The caller's
+// `where` starts with the source (a file, or the API's name) and a ':' before the path inside.
+//
+// Ranges: the config's validate() checks each value's range, once, after reading; the reader
+// checks only what the JSON type can say (a boolean, an integer, a finite number, a string, one
+// of a set of names), so a range is never checked twice.
+#pragma once
+
+#include "core/error.h"
+
+#include <nlohmann/json.hpp>
+
+#include <cstdint>
+#include <initializer_list>
+#include <limits>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <type_traits>
+#include <utility>
+#include <vector>
+
+namespace lsf {
+
+class JsonObject {
+public:
+    // Throws lsf::Error(where, "expected <what>, got ...") unless j is an object.
+    JsonObject(const nlohmann::json& j, std::string where, std::string_view what = "a JSON object");
+
+    const std::string& where() const { return where_; }
+    std::string field(std::string_view key) const;  // "<where>.<key>"
+    // The value of `key` or null when absent; either way the key is known.
+    const nlohmann::json* get(std::string_view key);
+
+    void boolean(std::string_view key, bool& out);
+    void number(std::string_view key, double& out);  // finite
+    void number(std::string_view key, float& out);   // finite, and finite as a float
+    void string(std::string_view key, std::string& out);
+    // An integer of out's type (a JSON integer that fits it; 3.0 is not an integer).
+    template <typename Int>
+    void integer(std::string_view key, Int& out) {
+        const nlohmann::json* v = get(key);
+        if (!v) return;
+        if constexpr (std::is_same_v<Int, uint64_t>) {
+            out = checked_unsigned(key, *v);
+        } else {
+            static_assert(std::is_signed_v<Int> && sizeof(Int) <= sizeof(int64_t));
+            out = Int(checked_integer(key, *v, std::numeric_limits<Int>::lowest(),
+                                      std::numeric_limits<Int>::max()));
+        }
+    }
+    // One of `names` (their spelling is the JSON's): "expected \"a\" or \"b\", got ...".
+    template <typename E>
+    void choice(std::string_view key, E& out,
+                std::initializer_list<std::pair<std::string_view, E>> names) {
+        const nlohmann::json* v = get(key);
+        if (!v) return;
+        if (v->is_string())
+            for (const auto& [name, value] : names)
+                if (v->get<std::string>() == name) {
+                    out = value;
+                    return;
+                }
+        std::vector<std::string_view> spelled;
+        for (const auto& n : names) spelled.push_back(n.first);
+        fail_choice(key, *v, spelled);
+    }
+    // The sub-object at `key` (its own reader: finish() it), or nothing when absent.
+    std::optional<JsonObject> object(std::string_view key, std::string_view what = "a JSON object");
+    // Every key of the object must have been read (get or a typed reader).
+    void finish() const;
+
+private:
+    int64_t checked_integer(std::string_view key, const nlohmann::json& v, int64_t lo,
+                            int64_t hi) const;
+    uint64_t checked_unsigned(std::string_view key, const nlohmann::json& v) const;
+    [[noreturn]] void fail_choice(std::string_view key, const nlohmann::json& v,
+                                  const std::vector<std::string_view>& names) const;
+    const nlohmann::json* j_ = nullptr;
+    std::string where_;
+    std::vector<std::string> known_;
+};
+
+// A range check's one message: throws lsf::Error("<where>.<path>", "expected <expected>, got
+// <value>") unless ok. The validate() functions of the configs use it.
+template <typename V>
+void require_field(bool ok, const std::string& where, std::string_view path,
+                   std::string_view expected, const V& value) {
+    if (!ok) fail(fmt::format("{}.{}", where, path), "expected {}, got {}", expected, value);
+}
+
+// A value's dump shortened for a message.
+std::string json_excerpt(const nlohmann::json& v);
+
+}  // namespace lsf
