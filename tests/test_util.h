@@ -1,14 +1,28 @@
-// Shared test helpers: a fresh temporary folder per test, the lsf binary path, and running it.
+// Shared test helpers: a fresh temporary folder per test, the lsf binary path, running it, and
+// the message of a call that should fail.
 #pragma once
+
+#include "core/error.h"
 
 #include <gtest/gtest.h>
 
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <functional>
 #include <string>
 
 namespace lsf::test {
+
+// The lsf::Error message f throws, or "" when it does not throw.
+inline std::string error_of(const std::function<void()>& f) {
+    try {
+        f();
+    } catch (const Error& e) {
+        return e.what();
+    }
+    return "";
+}
 
 // A new empty folder under the build tree's test-tmp, named after the running test.
 inline std::filesystem::path temp_dir() {

@@ -30,14 +30,7 @@ void write_text(const fs::path& p, const std::string& s) {
     out << s;
 }
 
-std::string error_of(const std::function<void()>& f) {
-    try {
-        f();
-    } catch (const Error& e) {
-        return e.what();
-    }
-    return "";
-}
+using test::error_of;
 
 #define EXPECT_CONTAINS(haystack, needle)                            \
     EXPECT_NE(std::string(haystack).find(needle), std::string::npos) \

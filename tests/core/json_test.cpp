@@ -2,6 +2,8 @@
 // style ("<where>.<key>[i]"); ranges are left to the configs' validate().
 #include "core/json.h"
 
+#include "test_util.h"
+
 #include <gtest/gtest.h>
 
 namespace lsf {
@@ -9,14 +11,7 @@ namespace {
 
 using json = nlohmann::json;
 
-std::string error_of(const std::function<void()>& f) {
-    try {
-        f();
-    } catch (const Error& e) {
-        return e.what();
-    }
-    return "";
-}
+using test::error_of;
 
 enum class Mode { A, B };
 

@@ -15,14 +15,7 @@ const char* kScene = R"({
              "fov_y_deg": 30, "width": 64, "height": 48}
 })";
 
-std::string error_of(const std::function<void()>& f) {
-    try {
-        f();
-    } catch (const Error& e) {
-        return e.what();
-    }
-    return "";
-}
+using test::error_of;
 
 TEST(Scene, ParsesTheDesignSchema) {
     const auto dir = test::temp_dir();
