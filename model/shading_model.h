@@ -53,7 +53,7 @@
 // k max(0, x) for k > 0; scaling all three by k scales Lo by k.
 //
 // Templated on T (float, double, ceres::Jet) like the kernels it calls; header-only so the
-// runtime (core only) and the trainer's fused op (train/shading_op.h) share the one definition.
+// runtime (core + model) and the trainer's fused op (train/shading_op.h) share the one definition.
 #pragma once
 
 #include "core/math.h"

@@ -1,5 +1,5 @@
 // The .lsfw weights file (DESIGN.md section 8): a frozen model as config + tensors, written by
-// the trainer's export (train/export.h) and read by the runtime, which links core only.
+// the trainer's export (train/export.h) and read by the runtime, which links core and model only.
 //
 // Byte layout (all integers little-endian):
 //   offset 0   "LSFW"                      4-byte magic (kWeightsMagic)

@@ -1,5 +1,5 @@
-// lsf runtime: the frozen neural shader (DESIGN.md section 8). Links lsf_core only: no autodiff,
-// no trainer, no Ceres.
+// lsf runtime: the frozen neural shader (DESIGN.md section 8). Links lsf_core and lsf_model
+// only: no autodiff, no trainer, no Ceres.
 //
 //   lsf::Shader shader = lsf::Shader::load("face.lsfw");        // validated weights file
 //   lsf::PreparedAsset asset = shader.prepare(lsf::load_asset("face.glb"));   // once per asset
