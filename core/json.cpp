@@ -42,7 +42,11 @@ void JsonObject::number(std::string_view key, double& out) {
 }
 
 void JsonObject::number(std::string_view key, float& out) {
-    double d = out;
+    if (!j_->contains(key)) {
+        get(key);  // known, and the default stays
+        return;
+    }
+    double d = 0.0;
     number(key, d);
     if (!std::isfinite(float(d)))
         fail(field(key), "expected a finite number, got {} (beyond float range)", d);
