@@ -1,6 +1,9 @@
 // Asset dispatch, mesh validation / clean-up and the attribute generators.
 #include "core/asset.h"
 
+#include "core/json.h"
+#include "core/scene.h"
+
 #include "core/asset_internal.h"
 #include "core/error.h"
 
@@ -454,64 +457,25 @@ namespace {
 
 const char* const kMaterialTypes[] = {"skin", "jade", "lambert", "ggx"};
 
-float json_number(const nlohmann::json& v, const std::string& field, float lo, float hi,
-                  const char* expected) {
-    if (!v.is_number()) fail(field, "expected {}, got {}", expected, v.dump());
-    const double x = v.get<double>();
-    if (!std::isfinite(x) || x < lo || x > hi)
-        fail(field, "expected {}, got {}", expected, v.dump());
-    return float(x);
-}
-
-Vec3f json_vec3(const nlohmann::json& v, const std::string& field, float lo, float hi, bool open_lo,
-                const char* expected) {
-    if (!v.is_array() || v.size() != 3) fail(field, "expected {}, got {}", expected, v.dump());
-    Vec3f out;
-    for (int k = 0; k < 3; ++k) {
-        const auto& e = v[k];
-        const double x = e.is_number() ? e.get<double>() : std::nan("");
-        if (!std::isfinite(x) || x < lo || x > hi || (open_lo && x <= lo))
-            fail(field, "expected {}, got {}", expected, v.dump());
-        out[k] = float(x);
-    }
-    return out;
-}
-
 }  // namespace
 
 Material material_from_json(const nlohmann::json& j, const Material& base,
                             const std::string& where) {
-    if (!j.is_object())
-        fail(where, "expected an object of lsf material parameters, got {}", j.dump());
+    JsonObject r(j, where, "an object of lsf material parameters");
     Material m = base;
-    for (auto it = j.begin(); it != j.end(); ++it) {
-        const std::string& key = it.key();
-        const nlohmann::json& v = it.value();
-        const std::string field = where + "." + key;
-        if (key == "type") {
-            if (!v.is_string())
-                fail(field, "expected one of skin, jade, lambert, ggx, got {}", v.dump());
-            const std::string s = v.get<std::string>();
-            if (std::find(std::begin(kMaterialTypes), std::end(kMaterialTypes), s) ==
-                std::end(kMaterialTypes))
-                fail(field, "expected one of skin, jade, lambert, ggx, got '{}'", s);
-            m.type = s;
-        } else if (key == "albedo") {
-            m.albedo = json_vec3(v, field, 0.0f, 1.0f, false, "3 numbers in [0, 1]");
-        } else if (key == "roughness") {
-            m.roughness = json_number(v, field, 0.0f, 1.0f, "a number in [0, 1]");
-        } else if (key == "ior") {
-            m.ior = json_number(v, field, 1.0f, 3.0f, "a number in [1, 3]");
-        } else if (key == "mfp_mm") {
-            m.mfp_mm = json_vec3(v, field, 0.0f, std::numeric_limits<float>::max(), true,
-                                 "3 positive numbers (millimetres)");
-        } else if (key == "normal_map_directx") {
-            if (!v.is_boolean()) fail(field, "expected true or false, got {}", v.dump());
-            m.normal_map_directx = v.get<bool>();
-        } else {
-            spdlog::warn("{}: unknown lsf material parameter, ignored", field);
-        }
-    }
+    r.string("type", m.type);
+    if (std::find(std::begin(kMaterialTypes), std::end(kMaterialTypes), m.type) ==
+        std::end(kMaterialTypes))
+        fail(r.field("type"), "expected one of skin, jade, lambert, ggx, got '{}'", m.type);
+    r.vec3("albedo", m.albedo);
+    r.number("roughness", m.roughness);
+    r.number("ior", m.ior);
+    r.vec3("mfp_mm", m.mfp_mm);
+    r.boolean("normal_map_directx", m.normal_map_directx);
+    // Other tools put their own keys beside ours: warned, not fatal.
+    for (const std::string& key : r.unread())
+        spdlog::warn("{}: unknown lsf material parameter, ignored", r.field(key));
+    validate_material(m, where);
     return m;
 }
 

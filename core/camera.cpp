@@ -1,5 +1,7 @@
 #include "core/camera.h"
 
+#include "core/json.h"
+
 #include "core/error.h"
 
 #include <nlohmann/json.hpp>
@@ -18,38 +20,15 @@ constexpr int kMaxImageSide = 1 << 16;
 
 bool finite3(const Vec3f& v) { return v.allFinite(); }
 
-std::string describe(const nlohmann::json& v) {
-    std::string s = v.dump();
-    if (s.size() > 40) s = s.substr(0, 37) + "...";
-    return s;
-}
-
-Vec3f parse_vec3(const nlohmann::json& j, const std::string& where, const std::string& field) {
-    if (!j.is_array() || j.size() != 3)
-        fail(where, "{}: expected an array of 3 finite numbers, got {}", field, describe(j));
-    Vec3f v;
-    for (int k = 0; k < 3; ++k) {
-        if (!j[k].is_number() || !std::isfinite(j[k].get<double>()))
-            fail(where, "{}: expected an array of 3 finite numbers, got {}", field, describe(j));
-        v[k] = j[k].get<float>();
-    }
-    return v;
-}
-
-const nlohmann::json& require(const nlohmann::json& j, const char* key, const std::string& where,
-                              const std::string& prefix) {
-    auto it = j.find(key);
-    if (it == j.end()) fail(where, "{}.{}: missing (required field)", prefix, key);
-    return *it;
-}
-
-int parse_side(const nlohmann::json& v, const std::string& where, const std::string& field) {
+// An image side: an integer, or a number with no fraction (96.0); its range: validate_camera.
+int read_side(JsonObject& r, std::string_view key) {
+    const nlohmann::json& v = r.require(key);
     const bool integral =
         v.is_number_integer() || (v.is_number_float() && std::isfinite(v.get<double>()) &&
                                   std::floor(v.get<double>()) == v.get<double>());
-    if (!integral || v.get<double>() < 1 || v.get<double>() > kMaxImageSide)
-        fail(where, "{}: expected an integer in [1, {}], got {}", field, kMaxImageSide,
-             describe(v));
+    if (!integral || std::abs(v.get<double>()) > 1e9)
+        fail(r.field(key), "expected an integer in [1, {}], got {}", kMaxImageSide,
+             json_excerpt(v));
     return int(v.get<double>());
 }
 
@@ -98,46 +77,39 @@ bool Camera::project(const Vec3f& p, Vec2f* pixel) const {
 }
 
 void validate_camera(const Camera& c, const std::string& where, const std::string& prefix) {
-    if (!finite3(c.position)) fail(where, "{}.position: expected 3 finite numbers", prefix);
-    if (!finite3(c.look_at)) fail(where, "{}.look_at: expected 3 finite numbers", prefix);
-    if (!finite3(c.up)) fail(where, "{}.up: expected 3 finite numbers", prefix);
+    const std::string at = where + ":" + prefix;
+    require_field(finite3(c.position), at, "position", "3 finite numbers", "a non-finite value");
+    require_field(finite3(c.look_at), at, "look_at", "3 finite numbers", "a non-finite value");
+    require_field(finite3(c.up), at, "up", "3 finite numbers", "a non-finite value");
     const Vec3f view = c.look_at - c.position;
-    if (!(view.norm() > 0.0f))
-        fail(where, "{}.look_at: expected a point different from {}.position", prefix, prefix);
-    if (!(c.up.norm() > 0.0f) || !(view.normalized().cross(c.up.normalized()).norm() > kMinUpSine))
-        fail(where, "{}.up: expected a vector not parallel to look_at - position", prefix);
-    if (!(c.fov_y_deg > 0.0f && c.fov_y_deg < 180.0f))
-        fail(where, "{}.fov_y_deg: expected a number in (0, 180), got {}", prefix, c.fov_y_deg);
-    if (c.width < 1 || c.width > kMaxImageSide)
-        fail(where, "{}.width: expected an integer in [1, {}], got {}", prefix, kMaxImageSide,
-             c.width);
-    if (c.height < 1 || c.height > kMaxImageSide)
-        fail(where, "{}.height: expected an integer in [1, {}], got {}", prefix, kMaxImageSide,
-             c.height);
+    require_field(view.norm() > 0.0f, at, "look_at", "a point different from position",
+                  "the same point");
+    require_field(
+        c.up.norm() > 0.0f && view.normalized().cross(c.up.normalized()).norm() > kMinUpSine, at,
+        "up", "a vector not parallel to look_at - position", "a parallel or zero vector");
+    require_field(c.fov_y_deg > 0.0f && c.fov_y_deg < 180.0f, at, "fov_y_deg",
+                  "a number in (0, 180)", c.fov_y_deg);
+    require_field(c.width >= 1 && c.width <= kMaxImageSide, at, "width",
+                  fmt::format("an integer in [1, {}]", kMaxImageSide), c.width);
+    require_field(c.height >= 1 && c.height <= kMaxImageSide, at, "height",
+                  fmt::format("an integer in [1, {}]", kMaxImageSide), c.height);
 }
 
 Camera camera_from_json(const nlohmann::json& j, const std::string& where,
                         const std::string& prefix) {
-    if (!j.is_object()) fail(where, "{}: expected an object, got {}", prefix, describe(j));
-    static const char* kKeys[] = {"position", "look_at", "up", "fov_y_deg", "width", "height"};
-    for (auto it = j.begin(); it != j.end(); ++it) {
-        bool known = false;
-        for (const char* k : kKeys) known = known || it.key() == k;
-        if (!known)
-            fail(where,
-                 "{}.{}: unknown field (expected position, look_at, up, fov_y_deg, width, height)",
-                 prefix, it.key());
-    }
+    JsonObject r(j, where + ":" + prefix, "a camera object");
+    r.known_keys({"position", "look_at", "up", "fov_y_deg", "width", "height"});
     Camera c;
-    c.position = parse_vec3(require(j, "position", where, prefix), where, prefix + ".position");
-    c.look_at = parse_vec3(require(j, "look_at", where, prefix), where, prefix + ".look_at");
-    if (j.contains("up")) c.up = parse_vec3(j["up"], where, prefix + ".up");
-    const nlohmann::json& fov = require(j, "fov_y_deg", where, prefix);
-    if (!fov.is_number() || !(fov.get<double>() > 0.0 && fov.get<double>() < 180.0))
-        fail(where, "{}.fov_y_deg: expected a number in (0, 180), got {}", prefix, describe(fov));
-    c.fov_y_deg = fov.get<float>();
-    c.width = parse_side(require(j, "width", where, prefix), where, prefix + ".width");
-    c.height = parse_side(require(j, "height", where, prefix), where, prefix + ".height");
+    r.require("position");
+    r.vec3("position", c.position);
+    r.require("look_at");
+    r.vec3("look_at", c.look_at);
+    r.vec3("up", c.up);
+    r.require("fov_y_deg");
+    r.number("fov_y_deg", c.fov_y_deg);
+    c.width = read_side(r, "width");
+    c.height = read_side(r, "height");
+    r.finish();
     validate_camera(c, where, prefix);
     return c;
 }

@@ -13,11 +13,29 @@ std::string json_excerpt(const nlohmann::json& v) {
 
 JsonObject::JsonObject(const nlohmann::json& j, std::string where, std::string_view what)
     : j_(&j), where_(std::move(where)) {
-    if (!j.is_object()) fail(where_, "expected {}, got {}", what, json_excerpt(j));
+    if (!j.is_object())
+        fail(json_object_path(where_), "expected {}, got {}", what, json_excerpt(j));
 }
 
 std::string JsonObject::field(std::string_view key) const {
-    return where_ + "." + std::string(key);
+    return where_ + (where_.ends_with(':') ? "" : ".") + std::string(key);
+}
+
+const nlohmann::json& JsonObject::require(std::string_view key) {
+    const nlohmann::json* v = get(key);
+    if (!v) fail(field(key), "missing (required field)");
+    return *v;
+}
+
+void JsonObject::vec3(std::string_view key, Vec3f& out) {
+    const nlohmann::json* v = get(key);
+    if (!v) return;
+    bool ok = v->is_array() && v->size() == 3;
+    for (size_t k = 0; ok && k < 3; ++k)
+        ok = (*v)[k].is_number() && std::isfinite((*v)[k].get<double>()) &&
+             std::isfinite((*v)[k].get<float>());
+    if (!ok) fail(field(key), "expected an array of 3 finite numbers, got {}", json_excerpt(*v));
+    out = Vec3f((*v)[0].get<float>(), (*v)[1].get<float>(), (*v)[2].get<float>());
 }
 
 const nlohmann::json* JsonObject::get(std::string_view key) {
@@ -89,10 +107,34 @@ void JsonObject::fail_choice(std::string_view key, const nlohmann::json& v,
     fail(field(key), "expected {}, got {}", expected, json_excerpt(v));
 }
 
+std::vector<JsonObject> JsonObject::objects(std::string_view key, bool required,
+                                            std::string_view what) {
+    const nlohmann::json* v = required ? &require(key) : get(key);
+    std::vector<JsonObject> out;
+    if (!v) return out;
+    if (!v->is_array()) fail(field(key), "expected an array, got {}", json_excerpt(*v));
+    for (size_t i = 0; i < v->size(); ++i)
+        out.emplace_back((*v)[i], fmt::format("{}[{}]", field(key), i), what);
+    return out;
+}
+
 std::optional<JsonObject> JsonObject::object(std::string_view key, std::string_view what) {
     const nlohmann::json* v = get(key);
     if (!v) return std::nullopt;
     return JsonObject(*v, field(key), what);
+}
+
+void JsonObject::known_keys(std::initializer_list<std::string_view> keys) {
+    for (std::string_view k : keys)
+        if (std::find(known_.begin(), known_.end(), k) == known_.end()) known_.emplace_back(k);
+    finish();
+}
+
+std::vector<std::string> JsonObject::unread() const {
+    std::vector<std::string> out;
+    for (const auto& [key, value] : j_->items())
+        if (std::find(known_.begin(), known_.end(), key) == known_.end()) out.push_back(key);
+    return out;
 }
 
 void JsonObject::finish() const {

@@ -6,7 +6,8 @@
 //
 // Paths: a field is "<where>.<key>", an array element "<where>.<key>[i]", so an error reads
 // "face.lsfw:model.field.hidden[1]: expected a width in [1, 4096], got 0". The caller's
-// `where` starts with the source (a file, or the API's name) and a ':' before the path inside.
+// `where` starts with the source (a file, or the API's name) and a ':' before the path inside;
+// a file's top-level object is "<file>:" (its fields "<file>:key").
 //
 // Ranges: the config's validate() checks each value's range, once, after reading; the reader
 // checks only what the JSON type can say (a boolean, an integer, a finite number, a string, one
@@ -14,6 +15,7 @@
 #pragma once
 
 #include "core/error.h"
+#include "core/math.h"
 
 #include <nlohmann/json.hpp>
 
@@ -35,14 +37,18 @@ public:
     JsonObject(const nlohmann::json& j, std::string where, std::string_view what = "a JSON object");
 
     const std::string& where() const { return where_; }
-    std::string field(std::string_view key) const;  // "<where>.<key>"
+    std::string field(std::string_view key) const;  // "<where>.<key>" ("<file>:<key>" at the top)
     // The value of `key` or null when absent; either way the key is known.
     const nlohmann::json* get(std::string_view key);
+
+    // The value of a required key; throws "<field>: missing (required field)" when absent.
+    const nlohmann::json& require(std::string_view key);
 
     void boolean(std::string_view key, bool& out);
     void number(std::string_view key, double& out);  // finite
     void number(std::string_view key, float& out);   // finite, and finite as a float
     void string(std::string_view key, std::string& out);
+    void vec3(std::string_view key, Vec3f& out);  // [x, y, z], finite
     // An integer of out's type (a JSON integer that fits it; 3.0 is not an integer).
     template <typename Int>
     void integer(std::string_view key, Int& out) {
@@ -72,10 +78,19 @@ public:
         for (const auto& n : names) spelled.push_back(n.first);
         fail_choice(key, *v, spelled);
     }
+    // The elements of the array at `key`, each an object read by its own reader with the path
+    // "<field>[i]" (finish() each); empty when absent unless required.
+    std::vector<JsonObject> objects(std::string_view key, bool required = false,
+                                    std::string_view what = "a JSON object");
     // The sub-object at `key` (its own reader: finish() it), or nothing when absent.
     std::optional<JsonObject> object(std::string_view key, std::string_view what = "a JSON object");
     // Every key of the object must have been read (get or a typed reader).
     void finish() const;
+    // Declares the object's keys and fails on any other now, before a required key is found
+    // missing (a misspelt required key reads as "unknown field", not as "missing").
+    void known_keys(std::initializer_list<std::string_view> keys);
+    // The keys not read so far (for objects that warn instead, such as glTF extras).
+    std::vector<std::string> unread() const;
 
 private:
     int64_t checked_integer(std::string_view key, const nlohmann::json& v, int64_t lo,
@@ -94,6 +109,11 @@ template <typename V>
 void require_field(bool ok, const std::string& where, std::string_view path,
                    std::string_view expected, const V& value) {
     if (!ok) fail(fmt::format("{}.{}", where, path), "expected {}, got {}", expected, value);
+}
+
+// The path of an object's own errors: `where` without a top-level ':'.
+inline std::string json_object_path(const std::string& where) {
+    return where.ends_with(':') ? where.substr(0, where.size() - 1) : where;
 }
 
 // A value's dump shortened for a message.

@@ -3,89 +3,17 @@
 #include "core/envmap.h"
 #include "core/error.h"
 #include "core/fs.h"
+#include "core/json.h"
 #include "core/procedural_mesh.h"
 
 #include <set>
+#include <type_traits>
 
 namespace lsf {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-namespace json_field {
-
-std::string join(const std::string& where, const std::string& key) {
-    return (where.ends_with(": ") ? where : where + ".") + key;
-}
-
 namespace {
-const json* find(const json& j, const char* key) {
-    auto it = j.find(key);
-    return it == j.end() ? nullptr : &*it;
-}
-// `where` is "<file>: <field path>" or just "<file>: " at the top level.
-std::string field(const std::string& where, const char* key) { return join(where, key); }
-}  // namespace
-
-float number(const json& j, const char* key, const std::string& where) {
-    const json* v = find(j, key);
-    if (!v) fail(field(where, key), "missing; expected a number");
-    if (!v->is_number()) fail(field(where, key), "expected a number, got {}", v->dump());
-    const double d = v->get<double>();
-    if (!std::isfinite(d)) fail(field(where, key), "expected a finite number");
-    return float(d);
-}
-
-float number(const json& j, const char* key, const std::string& where, float def) {
-    return find(j, key) ? number(j, key, where) : def;
-}
-
-int integer(const json& j, const char* key, const std::string& where, int def) {
-    const json* v = find(j, key);
-    if (!v) return def;
-    if (!v->is_number_integer()) fail(field(where, key), "expected an integer, got {}", v->dump());
-    return v->get<int>();
-}
-
-Vec3f vec3(const json& j, const char* key, const std::string& where) {
-    const json* v = find(j, key);
-    if (!v) fail(field(where, key), "missing; expected [x, y, z]");
-    if (!v->is_array() || v->size() != 3)
-        fail(field(where, key), "expected an array of 3 numbers, got {}", v->dump());
-    Vec3f out;
-    for (int k = 0; k < 3; ++k) {
-        if (!(*v)[k].is_number() || !std::isfinite((*v)[k].get<double>()))
-            fail(field(where, key), "expected an array of 3 finite numbers, got {}", v->dump());
-        out[k] = (*v)[k].get<float>();
-    }
-    return out;
-}
-
-Vec3f vec3(const json& j, const char* key, const std::string& where, const Vec3f& def) {
-    return find(j, key) ? vec3(j, key, where) : def;
-}
-
-std::string string(const json& j, const char* key, const std::string& where,
-                   const std::string& def) {
-    const json* v = find(j, key);
-    if (!v) return def;
-    if (!v->is_string()) fail(field(where, key), "expected a string, got {}", v->dump());
-    return v->get<std::string>();
-}
-
-}  // namespace json_field
-
-namespace {
-
-void reject_unknown_keys(const json& j, const std::string& where,
-                         const std::set<std::string>& known) {
-    for (auto it = j.begin(); it != j.end(); ++it) {
-        if (!known.count(it.key())) {
-            std::string list;
-            for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;
-            fail(json_field::join(where, it.key()), "unknown field (expected one of: {})", list);
-        }
-    }
-}
 
 fs::path resolve(const fs::path& base, const std::string& p) {
     fs::path path(p);
@@ -98,21 +26,26 @@ AssetRef parse_asset(const json& j, const std::string& where, const fs::path& ba
         ref.path = resolve(base, j.get<std::string>());
         return ref;
     }
-    if (!j.is_object()) fail(where, "expected a file name or {{\"procedural\": ...}}");
-    reject_unknown_keys(j, where, {"procedural", "radius", "size", "path"});
-    if (j.contains("path")) {
-        ref.path = resolve(base, json_field::string(j, "path", where, ""));
+    JsonObject r(j, where, "a file name or {\"procedural\": ...}");
+    if (r.get("path")) {
+        std::string p;
+        r.string("path", p);
+        ref.path = resolve(base, p);
+        r.finish();
         return ref;
     }
-    ref.procedural = json_field::string(j, "procedural", where, "");
+    r.known_keys({"path", "procedural", "radius", "size"});
+    r.require("procedural");
+    r.string("procedural", ref.procedural);
     static const std::set<std::string> kKinds = {"sphere", "icosphere", "slab", "plane"};
-    if (!kKinds.count(ref.procedural))
-        fail(where + ".procedural", "expected sphere, icosphere, slab or plane, got \"{}\"",
-             ref.procedural);
-    ref.radius = json_field::number(j, "radius", where, ref.radius);
-    if (!(ref.radius > 0.0f)) fail(where + ".radius", "expected a positive number");
-    ref.size = json_field::vec3(j, "size", where, ref.size);
-    if (!(ref.size.minCoeff() > 0.0f)) fail(where + ".size", "expected positive extents");
+    require_field(kKinds.count(ref.procedural) > 0, where, "procedural",
+                  "sphere, icosphere, slab or plane", ref.procedural);
+    r.number("radius", ref.radius);
+    require_field(ref.radius > 0.0f, where, "radius", "a positive number", ref.radius);
+    r.vec3("size", ref.size);
+    require_field(ref.size.minCoeff() > 0.0f, where, "size", "positive extents",
+                  ref.size.minCoeff());
+    r.finish();
     return ref;
 }
 
@@ -122,35 +55,50 @@ HdriRef parse_hdri(const json& j, const std::string& where, const fs::path& base
         ref.path = resolve(base, j.get<std::string>());
         return ref;
     }
-    if (!j.is_object())
-        fail(where, "expected a file name, {{\"path\": ...}} or {{\"constant\": [r,g,b]}}");
-    reject_unknown_keys(j, where, {"path", "constant", "rotation_deg", "scale"});
-    if (j.contains("constant")) {
-        ref.constant = json_field::vec3(j, "constant", where);
-        if (ref.constant->minCoeff() < 0.0f)
-            fail(where + ".constant", "expected non-negative radiance");
+    JsonObject r(j, where, "a file name, {\"path\": ...} or {\"constant\": [r,g,b]}");
+    if (r.get("constant")) {
+        Vec3f c = Vec3f::Zero();
+        r.vec3("constant", c);
+        require_field(c.minCoeff() >= 0.0f, where, "constant", "non-negative radiance",
+                      c.minCoeff());
+        ref.constant = c;
     } else {
-        const std::string p = json_field::string(j, "path", where, "");
-        if (p.empty()) fail(where, "needs \"path\" or \"constant\"");
+        std::string p;
+        r.string("path", p);
+        if (p.empty()) fail(json_object_path(where), "needs \"path\" or \"constant\"");
         ref.path = resolve(base, p);
     }
-    ref.rotation_deg = json_field::number(j, "rotation_deg", where, 0.0f);
-    ref.scale = json_field::number(j, "scale", where, 1.0f);
-    if (!(ref.scale >= 0.0f)) fail(where + ".scale", "expected a non-negative number");
+    r.number("rotation_deg", ref.rotation_deg);
+    r.number("scale", ref.scale);
+    require_field(ref.scale >= 0.0f, where, "scale", "a non-negative number", ref.scale);
+    r.finish();
     return ref;
+}
+
+template <typename T>
+void optional_field(JsonObject& r, std::string_view key, std::optional<T>& out) {
+    if (!r.get(key)) return;
+    T v{};
+    if constexpr (std::is_same_v<T, Vec3f>)
+        r.vec3(key, v);
+    else if constexpr (std::is_same_v<T, std::string>)
+        r.string(key, v);
+    else
+        r.number(key, v);
+    out = v;
 }
 
 }  // namespace
 
 MaterialOverride parse_material_override(const json& j, const std::string& where) {
     MaterialOverride o;
-    if (!j.is_object()) fail(where, "expected an object");
-    reject_unknown_keys(j, where, {"type", "albedo", "roughness", "ior", "mfp_mm"});
-    if (j.contains("type")) o.type = json_field::string(j, "type", where, "");
-    if (j.contains("albedo")) o.albedo = json_field::vec3(j, "albedo", where);
-    if (j.contains("roughness")) o.roughness = json_field::number(j, "roughness", where);
-    if (j.contains("ior")) o.ior = json_field::number(j, "ior", where);
-    if (j.contains("mfp_mm")) o.mfp_mm = json_field::vec3(j, "mfp_mm", where);
+    JsonObject r(j, where, "an object of material parameters");
+    optional_field(r, "type", o.type);
+    optional_field(r, "albedo", o.albedo);
+    optional_field(r, "roughness", o.roughness);
+    optional_field(r, "ior", o.ior);
+    optional_field(r, "mfp_mm", o.mfp_mm);
+    r.finish();
     return o;
 }
 
@@ -164,30 +112,29 @@ void apply_material_override(Material& m, const MaterialOverride& o) {
 
 void validate_material(const Material& m, const std::string& where) {
     static const std::set<std::string> kTypes = {"skin", "jade", "lambert", "ggx"};
-    if (!kTypes.count(m.type))
-        fail(where + ".type", "expected skin, jade, lambert or ggx, got \"{}\"", m.type);
-    if (!(m.albedo.minCoeff() >= 0.0f && m.albedo.maxCoeff() <= 1.0f))
-        fail(where + ".albedo", "expected values in [0, 1]");
-    if (!(m.roughness >= 0.0f && m.roughness <= 1.0f))
-        fail(where + ".roughness", "expected a value in [0, 1], got {}", m.roughness);
-    if (!(m.ior >= 1.0f && m.ior <= 3.0f))
-        fail(where + ".ior", "expected a value in [1, 3], got {}", m.ior);
-    if (!(m.mfp_mm.minCoeff() > 0.0f && m.mfp_mm.maxCoeff() < 1e4f))
-        fail(where + ".mfp_mm", "expected positive mean free paths in millimetres");
+    require_field(kTypes.count(m.type) > 0, where, "type", "skin, jade, lambert or ggx", m.type);
+    require_field(m.albedo.minCoeff() >= 0.0f && m.albedo.maxCoeff() <= 1.0f, where, "albedo",
+                  "values in [0, 1]",
+                  fmt::format("[{}, {}, {}]", m.albedo.x(), m.albedo.y(), m.albedo.z()));
+    require_field(m.roughness >= 0.0f && m.roughness <= 1.0f, where, "roughness",
+                  "a value in [0, 1]", m.roughness);
+    require_field(m.ior >= 1.0f && m.ior <= 3.0f, where, "ior", "a value in [1, 3]", m.ior);
+    require_field(m.mfp_mm.minCoeff() > 0.0f && m.mfp_mm.maxCoeff() < 1e4f, where, "mfp_mm",
+                  "positive mean free paths in millimetres (below 10 m)",
+                  fmt::format("[{}, {}, {}]", m.mfp_mm.x(), m.mfp_mm.y(), m.mfp_mm.z()));
 }
 
 SceneDesc parse_scene(const json& j, const std::string& where, const fs::path& base_dir) {
-    if (!j.is_object()) fail(where, "expected a JSON object");
-    const std::string top = where + ": ";
-    reject_unknown_keys(j, top, {"asset", "material", "hdri", "camera"});
+    const std::string top = where + ":";
+    JsonObject r(j, top, "a JSON object (a scene)");
+    r.known_keys({"asset", "material", "hdri", "camera"});
     SceneDesc s;
-    for (const char* key : {"asset", "hdri", "camera"})
-        if (!j.contains(key)) fail(top + key, "missing (required)");
-    s.asset = parse_asset(j["asset"], top + "asset", base_dir);
-    if (j.contains("material"))
-        s.material = parse_material_override(j["material"], top + "material");
-    s.hdri = parse_hdri(j["hdri"], top + "hdri", base_dir);
-    s.camera = camera_from_json(j["camera"], where, "camera");
+    s.asset = parse_asset(r.require("asset"), r.field("asset"), base_dir);
+    if (const json* m = r.get("material"))
+        s.material = parse_material_override(*m, r.field("material"));
+    s.hdri = parse_hdri(r.require("hdri"), r.field("hdri"), base_dir);
+    s.camera = camera_from_json(r.require("camera"), where, "camera");
+    r.finish();
     return s;
 }
 

@@ -77,17 +77,4 @@ Asset load_scene_asset(const SceneDesc& scene);
 // Loads the HDRI (or a constant map) with the scene's rotation and scale.
 EnvMap load_scene_environment(const SceneDesc& scene, bool strict = false);
 
-// JSON field helpers that name the field on error ("scene.json: camera.width: expected ...").
-namespace json_field {
-// "<file>: a.b" + "c" -> "<file>: a.b.c"; "<file>: " + "c" -> "<file>: c".
-std::string join(const std::string& where, const std::string& key);
-float number(const nlohmann::json& j, const char* key, const std::string& where, float def);
-float number(const nlohmann::json& j, const char* key, const std::string& where);
-int integer(const nlohmann::json& j, const char* key, const std::string& where, int def);
-Vec3f vec3(const nlohmann::json& j, const char* key, const std::string& where);
-Vec3f vec3(const nlohmann::json& j, const char* key, const std::string& where, const Vec3f& def);
-std::string string(const nlohmann::json& j, const char* key, const std::string& where,
-                   const std::string& def);
-}  // namespace json_field
-
 }  // namespace lsf

@@ -1,5 +1,7 @@
 #include "datasets-synthetic/dataset.h"
 
+#include "core/json.h"
+
 #include "core/envmap.h"
 #include "core/error.h"
 #include "core/fs.h"
@@ -413,84 +415,84 @@ Dataset load_dataset(const fs::path& root) {
     } catch (const json::parse_error& e) {
         fail(where, "invalid JSON: {}", e.what());
     }
-    auto req = [&](const json& o, const char* key, const std::string& field) -> const json& {
-        if (!o.is_object() || !o.contains(key)) fail(where, "{}.{}: missing", field, key);
-        return o[key];
-    };
-    auto str = [&](const json& o, const char* key, const std::string& field) {
-        const json& v = req(o, key, field);
-        if (!v.is_string()) fail(where, "{}.{}: expected a string", field, key);
-        return v.get<std::string>();
-    };
-    if (j.value("format", "") != "lsf-dataset") fail(where, "format: expected \"lsf-dataset\"");
-    if (!j.contains("version") || !j["version"].is_number_integer())
-        fail(where, "version: missing");
-    if (j["version"].get<int>() != kDatasetFormatVersion)
-        fail(where, "version: {} is not supported (this lsf reads version {})",
-             j["version"].get<int>(), kDatasetFormatVersion);
+    JsonObject r(j, where + ":", "a JSON object (the dataset manifest)");
+    std::string format;
+    r.string("format", format);
+    if (format != "lsf-dataset")
+        fail(r.field("format"), "expected \"lsf-dataset\", got \"{}\"", format);
+    r.require("version");
+    int version = 0;
+    r.integer("version", version);
+    if (version != kDatasetFormatVersion)
+        fail(r.field("version"), "{} is not supported (this lsf reads version {})", version,
+             kDatasetFormatVersion);
     Dataset d;
     d.root = root;
-    d.preset = j.value("preset", "");
-    d.renderer = j.value("renderer", json::object());
-    d.total_render_seconds = j.value("total_render_seconds", 0.0);
-    auto check_file = [&](const fs::path& rel, const std::string& field) {
+    r.string("preset", d.preset);
+    d.renderer = json::object();
+    if (const json* v = r.get("renderer")) d.renderer = *v;  // free-form: the renderer's settings
+    r.number("total_render_seconds", d.total_render_seconds);
+    auto check_file = [&](const JsonObject& o, const fs::path& rel) {
         if (rel.is_absolute() || rel.string().find("..") != std::string::npos)
-            fail(where, "{}: path '{}' must be relative to the dataset folder", field,
-                 rel.string());
-        if (!fs::exists(root / rel)) fail(where, "{}: file '{}' is missing", field, rel.string());
+            fail(o.field("path"), "'{}' must be relative to the dataset folder", rel.string());
+        if (!fs::exists(root / rel)) fail(o.field("path"), "file '{}' is missing", rel.string());
     };
-    std::set<std::string> ids;
-    for (size_t i = 0; i < req(j, "assets", "manifest").size(); ++i) {
-        const json& a = j["assets"][i];
-        const std::string f = fmt::format("assets[{}]", i);
-        DatasetAssetEntry e{str(a, "id", f), str(a, "path", f), a.value("kind", "external"),
-                            a.value("seed", uint64_t(0)), str(a, "split", f)};
-        check_file(e.path, f + ".path");
+    auto text = [](JsonObject& o, std::string_view key) {
+        std::string v;
+        o.require(key);
+        o.string(key, v);
+        return v;
+    };
+    for (JsonObject& a : r.objects("assets", true)) {
+        DatasetAssetEntry e{.id = text(a, "id"), .path = text(a, "path"), .kind = "external"};
+        a.string("kind", e.kind);
+        a.integer("seed", e.seed);
+        e.split = text(a, "split");
+        a.finish();
+        check_file(a, e.path);
         d.assets.push_back(e);
     }
-    for (size_t i = 0; i < req(j, "hdris", "manifest").size(); ++i) {
-        const json& h = j["hdris"][i];
-        const std::string f = fmt::format("hdris[{}]", i);
-        DatasetHdriEntry e{str(h, "id", f),
-                           str(h, "path", f),
-                           h.value("kind", "external"),
-                           h.value("seed", uint64_t(0)),
-                           h.value("rotation_deg", 0.0f),
-                           str(h, "split", f)};
-        check_file(e.path, f + ".path");
+    for (JsonObject& h : r.objects("hdris", true)) {
+        DatasetHdriEntry e{.id = text(h, "id"), .path = text(h, "path"), .kind = "external"};
+        h.string("kind", e.kind);
+        h.integer("seed", e.seed);
+        h.number("rotation_deg", e.rotation_deg);
+        e.split = text(h, "split");
+        h.finish();
+        check_file(h, e.path);
         d.hdris.push_back(e);
     }
-    for (size_t i = 0; i < req(j, "views", "manifest").size(); ++i) {
-        const json& v = j["views"][i];
-        const std::string f = fmt::format("views[{}]", i);
+    size_t index = 0;
+    for (JsonObject& v : r.objects("views", true)) {
         DatasetView e;
-        e.id = str(v, "id", f);
-        e.split = str(v, "split", f);
-        e.camera = camera_from_json(req(v, "camera", f), where, f + ".camera");
+        e.id = text(v, "id");
+        e.split = text(v, "split");
+        e.camera =
+            camera_from_json(v.require("camera"), where, fmt::format("views[{}].camera", index++));
+        v.finish();
         d.views.push_back(e);
     }
-    if (j.contains("gbuffers"))
-        for (size_t i = 0; i < j["gbuffers"].size(); ++i) {
-            const json& g = j["gbuffers"][i];
-            const std::string f = fmt::format("gbuffers[{}]", i);
-            DatasetGBuffer e{str(g, "asset", f), str(g, "view", f), str(g, "path", f)};
-            check_file(e.path, f + ".path");
-            d.gbuffers.push_back(e);
-        }
-    for (size_t i = 0; i < req(j, "images", "manifest").size(); ++i) {
-        const json& im = j["images"][i];
-        const std::string f = fmt::format("images[{}]", i);
+    for (JsonObject& g : r.objects("gbuffers")) {
+        DatasetGBuffer e{
+            .asset = text(g, "asset"), .view = text(g, "view"), .path = text(g, "path")};
+        g.finish();
+        check_file(g, e.path);
+        d.gbuffers.push_back(e);
+    }
+    for (JsonObject& im : r.objects("images", true)) {
         DatasetImage e;
-        e.asset = str(im, "asset", f), e.hdri = str(im, "hdri", f), e.view = str(im, "view", f);
-        e.path = str(im, "path", f);
-        e.split = str(im, "split", f);
-        e.spp = im.value("spp", 0);
-        e.seed = im.value("seed", uint64_t(0));
-        e.render_seconds = im.value("render_seconds", 0.0);
-        check_file(e.path, f + ".path");
+        e.asset = text(im, "asset"), e.hdri = text(im, "hdri"), e.view = text(im, "view");
+        e.path = text(im, "path");
+        e.split = text(im, "split");
+        im.integer("spp", e.spp);
+        im.integer("seed", e.seed);
+        im.number("render_seconds", e.render_seconds);
+        im.finish();
+        check_file(im, e.path);
         d.asset(e.asset), d.hdri(e.hdri), d.view(e.view);  // ids must resolve
         d.images.push_back(e);
     }
+    r.finish();
     return d;
 }
 

@@ -446,7 +446,7 @@ std::string asset_name(const Asset& asset) {
 const Asset& checked_asset(const Asset& asset, const EnvMap& env, const RenderSettings& settings) {
     validate_settings(settings);
     const std::string where = asset_name(asset);
-    validate_material(asset.material, where + ": material");
+    validate_material(asset.material, where + ":material");
     if (asset.mesh.triangles.empty()) fail(where, "mesh: expected at least one triangle, got 0");
     if (env.empty()) fail("environment", "expected a non-empty environment map");
     return asset;

@@ -111,9 +111,9 @@ TEST(Camera, BadJsonFieldsAreRejectedWithTheFieldName) {
         const char* expected;
     };
     const Case cases[] = {
-        {R"({"fov_y_deg": 200})", "scene.json: camera.fov_y_deg: expected a number in (0, 180)"},
+        {R"({"fov_y_deg": 200})", "scene.json:camera.fov_y_deg: expected a number in (0, 180)"},
         {R"({"fov_y_deg": 0})", "camera.fov_y_deg: expected a number in (0, 180)"},
-        {R"({"fov_y_deg": "wide"})", "camera.fov_y_deg: expected a number"},
+        {R"({"fov_y_deg": "wide"})", "camera.fov_y_deg: expected a finite number"},
         {R"({"width": 0})", "camera.width: expected an integer in [1, 65536]"},
         {R"({"width": 12.5})", "camera.width: expected an integer"},
         {R"({"height": -4})", "camera.height: expected an integer"},
@@ -134,7 +134,8 @@ TEST(Camera, BadJsonFieldsAreRejectedWithTheFieldName) {
         } catch (const Error& e) {
             EXPECT_NE(std::string(e.what()).find(c.expected), std::string::npos)
                 << "patch " << c.patch << " gave: " << e.what();
-            EXPECT_EQ(e.where(), "scene.json");
+            // One path style (core/json.h): the file, then the field path inside it.
+            EXPECT_EQ(e.where().rfind("scene.json:camera", 0), 0u) << e.where();
         }
     }
     EXPECT_THROW(camera_from_json(nlohmann::json::array({1, 2}), "scene.json"), Error);
@@ -149,7 +150,7 @@ TEST(Camera, BadJsonFieldsAreRejectedWithTheFieldName) {
         camera_from_json(bad, "manifest.json", "views[3].camera");
         ADD_FAILURE();
     } catch (const Error& e) {
-        EXPECT_NE(std::string(e.what()).find("manifest.json: views[3].camera.width"),
+        EXPECT_NE(std::string(e.what()).find("manifest.json:views[3].camera.width"),
                   std::string::npos)
             << e.what();
     }
