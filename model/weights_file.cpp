@@ -1,5 +1,7 @@
 #include "model/weights_file.h"
 
+#include "core/json.h"
+
 #include "core/error.h"
 #include "core/fs.h"
 
@@ -49,15 +51,6 @@ std::string shape_str(const std::vector<int64_t>& s) {
     std::string r = "[";
     for (size_t i = 0; i < s.size(); ++i) r += (i ? ", " : "") + std::to_string(s[i]);
     return r + "]";
-}
-
-// header[key] as an unsigned integer, or a named error.
-uint64_t get_uint(const json& j, const char* key, const std::string& where) {
-    auto it = j.find(key);
-    if (it == j.end()) fail(where, "missing field \"{}\"", key);
-    if (!it->is_number_unsigned() && !(it->is_number_integer() && it->get<int64_t>() >= 0))
-        fail(where + "." + key, "expected a non-negative integer, got {}", it->dump());
-    return it->get<uint64_t>();
 }
 
 WeightsFile decode_checked(std::span<const uint8_t> bytes, const std::string& source,
@@ -217,47 +210,52 @@ WeightsFile decode_checked(std::span<const uint8_t> bytes, const std::string& so
     const char* htext = reinterpret_cast<const char*>(bytes.data() + kWeightsPreambleBytes);
     wf.header = json::parse(htext, htext + header_length, nullptr, /*allow_exceptions=*/false);
     if (wf.header.is_discarded()) fail(source + ":header", "header is not valid JSON");
-    const json& h = wf.header;
-    if (!h.is_object()) fail(source + ":header", "expected a JSON object");
-    if (h.value("format", json()) != "lsfw") fail(source + ":header.format", "expected \"lsfw\"");
-    if (!h.contains("model")) fail(source + ":header", "missing field \"model\"");
-    wf.config = ModelConfig::from_json(h["model"], source + ":model");
-    wf.config.validate(source + ":model");
+    JsonObject h(wf.header, source + ":header", "a JSON object (the header)");
+    // The header's keys; "normalisation" and "producer" are descriptive, read by `lsf info`.
+    h.known_keys(
+        {"format", "version", "model", "normalisation", "data_bytes", "tensors", "producer"});
+    std::string format;
+    h.string("format", format);
+    if (format != "lsfw") fail(h.field("format"), "expected \"lsfw\", got \"{}\"", format);
+    wf.config = ModelConfig::from_json(h.require("model"), source + ":model");
 
     const uint64_t data_offset = align_up(kWeightsPreambleBytes + header_length, kWeightsAlignment);
-    const uint64_t data_bytes = get_uint(h, "data_bytes", source + ":header");
+    uint64_t data_bytes = 0;
+    h.require("data_bytes");
+    h.integer("data_bytes", data_bytes);
     if (data_offset > size - 8 || data_bytes != size - 8 - data_offset)
-        fail(source + ":header.data_bytes",
+        fail(h.field("data_bytes"),
              "{} data bytes at offset {} do not match the file size {} (truncated?)", data_bytes,
              data_offset, size);
 
-    auto tit = h.find("tensors");
-    if (tit == h.end() || !tit->is_array()) fail(source + ":header.tensors", "expected an array");
     const auto expected = expected_shapes(wf.config);
     std::set<std::string> seen;
     std::vector<std::pair<uint64_t, uint64_t>> ranges;
-    for (size_t i = 0; i < tit->size(); ++i) {
-        const json& e = (*tit)[i];
-        const std::string w = fmt::format("{}:header.tensors[{}]", source, i);
-        if (!e.is_object()) fail(w, "expected an object");
-        if (!e.contains("name") || !e["name"].is_string()) fail(w + ".name", "expected a string");
+    for (JsonObject& e : h.objects("tensors", true, "a tensor entry")) {
         WeightsTensor t;
-        t.name = e["name"].get<std::string>();
-        const std::string wn = w + " (" + t.name + ")";
-        if (e.value("dtype", json()) != "f32") fail(wn + ".dtype", "expected \"f32\"");
-        if (!e.contains("shape") || !e["shape"].is_array() || e["shape"].empty() ||
-            e["shape"].size() > 4)
-            fail(wn + ".shape", "expected an array of 1 to 4 dims");
+        e.require("name");
+        e.string("name", t.name);
+        std::string dtype;
+        e.string("dtype", dtype);
+        const std::string wn = e.where() + " (" + t.name + ")";
+        if (dtype != "f32") fail(wn + ".dtype", "expected \"f32\", got \"{}\"", dtype);
+        const json& shape = e.require("shape");
+        if (!shape.is_array() || shape.empty() || shape.size() > 4)
+            fail(wn + ".shape", "expected an array of 1 to 4 dims, got {}", json_excerpt(shape));
         uint64_t numel = 1;
-        for (const json& d : e["shape"]) {
+        for (const json& d : shape) {
             if (!d.is_number_integer() || d.get<int64_t>() <= 0 || d.get<int64_t>() > (1 << 24))
-                fail(wn + ".shape", "expected positive integer dims, got {}", e["shape"].dump());
+                fail(wn + ".shape", "expected positive integer dims, got {}", json_excerpt(shape));
             t.shape.push_back(d.get<int64_t>());
             numel *= uint64_t(d.get<int64_t>());
             if (numel > (uint64_t(1) << 32)) fail(wn + ".shape", "tensor too large");
         }
-        const uint64_t offset = get_uint(e, "offset", wn);
-        const uint64_t nbytes = get_uint(e, "bytes", wn);
+        uint64_t offset = 0, nbytes = 0;
+        e.require("offset");
+        e.integer("offset", offset);
+        e.require("bytes");
+        e.integer("bytes", nbytes);
+        e.finish();
         if (nbytes != numel * 4)
             fail(wn + ".bytes", "{} bytes for shape {} of f32 (expected {})", nbytes,
                  shape_str(t.shape), numel * 4);

@@ -1,5 +1,7 @@
 #include "train/checkpoint.h"
 
+#include "core/json.h"
+
 #include "autodiff/serialize.h"
 #include "core/error.h"
 #include "core/fs.h"
@@ -104,20 +106,20 @@ TrainCheckpoint decode_train_checkpoint(std::string_view b, const std::string& s
 
     TrainCheckpoint c;
     json meta = json::parse(b.substr(20, meta_len), nullptr, false);
-    if (meta.is_discarded() || !meta.is_object()) fail(source + ":meta", "not a JSON object");
-    try {
-        c.train_config = meta.at("train_config");
-        c.step = meta.at("step").get<int64_t>();
-        if (c.step < 0) fail(source + ":meta.step", "negative step {}", c.step);
-        const json& r = meta.at("rng");
-        if (!r.is_array() || r.size() != 4) fail(source + ":meta.rng", "expected 4 words");
-        for (int i = 0; i < 4; ++i) c.rng[size_t(i)] = from_hex(r[size_t(i)], source + ":meta.rng");
-        const uint64_t e = from_hex(meta.at("elapsed_seconds"), source + ":meta.elapsed_seconds");
-        std::memcpy(&c.elapsed_seconds, &e, 8);
-        c.extra = meta.value("extra", json());
-    } catch (const json::exception& e) {
-        fail(source + ":meta", "malformed: {}", e.what());
-    }
+    if (meta.is_discarded()) fail(source + ":meta", "not valid JSON");
+    JsonObject r(meta, source + ":meta", "a JSON object (the checkpoint's meta)");
+    c.train_config = r.require("train_config");  // TrainConfig::from_json reads it
+    r.require("step");
+    r.integer("step", c.step);
+    require_field(c.step >= 0, r.where(), "step", ">= 0", c.step);
+    const json& rng = r.require("rng");
+    if (!rng.is_array() || rng.size() != 4)
+        fail(r.field("rng"), "expected 4 words, got {}", json_excerpt(rng));
+    for (int i = 0; i < 4; ++i) c.rng[size_t(i)] = from_hex(rng[size_t(i)], r.field("rng"));
+    const uint64_t e = from_hex(r.require("elapsed_seconds"), r.field("elapsed_seconds"));
+    std::memcpy(&c.elapsed_seconds, &e, 8);
+    if (const json* x = r.get("extra")) c.extra = *x;
+    r.finish();
     c.state = std::string(b.substr(20 + meta_len + 8, state_len));
     return c;
 }
