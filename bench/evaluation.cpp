@@ -193,7 +193,7 @@ fs::path trained_variant(const fs::path& data_dir, const fs::path& model_path, c
     if (base.header.contains("producer") && base.header["producer"].is_object() &&
         base.header["producer"].contains("train_config"))
         cfg = train::TrainConfig::from_json(base.header["producer"]["train_config"],
-                                            model_path.string() + ": producer.train_config");
+                                            model_path.string() + ":header.producer.train_config");
     cfg.model = base.config;
     edit(cfg.model);
     if (steps > 0) cfg.steps = steps;

@@ -21,7 +21,7 @@ int run(const Options& o) {
     if (!o.config.empty()) {
         const auto j = nlohmann::json::parse(read_file_text(o.config), nullptr, false);
         if (j.is_discarded()) fail(o.config, "not valid JSON");
-        cfg = train::TrainConfig::from_json(j, o.config);
+        cfg = train::TrainConfig::from_json(j, o.config + ":");
     }
     if (o.steps > 0) cfg.steps = o.steps;
     train::TrainOptions opts;

@@ -17,9 +17,7 @@ JsonObject::JsonObject(const nlohmann::json& j, std::string where, std::string_v
         fail(json_object_path(where_), "expected {}, got {}", what, json_excerpt(j));
 }
 
-std::string JsonObject::field(std::string_view key) const {
-    return where_ + (where_.ends_with(':') ? "" : ".") + std::string(key);
-}
+std::string JsonObject::field(std::string_view key) const { return json_join(where_, key); }
 
 const nlohmann::json& JsonObject::require(std::string_view key) {
     const nlohmann::json* v = get(key);

@@ -105,10 +105,15 @@ private:
 
 // A range check's one message: throws lsf::Error("<where>.<path>", "expected <expected>, got
 // <value>") unless ok. The validate() functions of the configs use it.
+// "<where>.<path>", or "<file>:<path>" when `where` is a file's top level ("<file>:").
+inline std::string json_join(const std::string& where, std::string_view path) {
+    return where + (where.ends_with(':') ? "" : ".") + std::string(path);
+}
+
 template <typename V>
 void require_field(bool ok, const std::string& where, std::string_view path,
                    std::string_view expected, const V& value) {
-    if (!ok) fail(fmt::format("{}.{}", where, path), "expected {}, got {}", expected, value);
+    if (!ok) fail(json_join(where, path), "expected {}, got {}", expected, value);
 }
 
 // The path of an object's own errors: `where` without a top-level ':'.

@@ -200,9 +200,9 @@ ModelConfig ModelConfig::from_json(const json& j, const std::string& where) {
 }
 
 void ModelConfig::validate(const std::string& where) const {
-    features.validate(where + ".features");
-    lighting.validate(where + ".lighting");
-    skydome.validate(where + ".skydome");
+    features.validate(json_join(where, "features"));
+    lighting.validate(json_join(where, "lighting"));
+    skydome.validate(json_join(where, "skydome"));
     auto check = [&](bool ok, std::string_view path, std::string_view expected, auto value) {
         require_field(ok, where, path, expected, value);
     };
@@ -227,7 +227,7 @@ void ModelConfig::validate(const std::string& where) const {
     check(diffusion.width_scale > 0.0f && diffusion.width_scale <= 10.0f, "diffusion.width_scale",
           "(0, 10]", diffusion.width_scale);
     if (!terms.surface && !terms.subsurface && !terms.residual && !terms.field)
-        fail(where + ".terms",
+        fail(json_join(where, "terms"),
              "every term of the shading equation is off; the image would be black");
 }
 

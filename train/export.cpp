@@ -39,7 +39,7 @@ void export_model(const Model& model, const std::filesystem::path& out, const js
 json export_run(const std::filesystem::path& run_dir, const std::filesystem::path& out) {
     const TrainCheckpoint ckpt = load_latest_checkpoint(run_dir);
     const TrainConfig cfg = TrainConfig::from_json(
-        ckpt.train_config, (run_dir / kCheckpointName).string() + ":train_config");
+        ckpt.train_config, (run_dir / kCheckpointName).string() + ":meta.train_config");
     Model model(cfg.model);
     ad::load_checkpoint(ckpt.state, model.parameters(), nullptr,
                         (run_dir / kCheckpointName).string());

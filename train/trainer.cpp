@@ -45,7 +45,7 @@ void TrainConfig::validate(const std::string& where) const {
                   checkpoint_interval);
     require_field(preview_interval >= 0, where, "preview_interval", ">= 0", preview_interval);
     make_schedule();  // throws for invalid schedule values
-    model.validate(where + ".model");
+    model.validate(json_join(where, "model"));
 }
 
 json TrainConfig::to_json() const {
@@ -109,6 +109,32 @@ void read_loss(JsonObject& r, TrainConfig& c, bool flat) {
 
 TrainConfig TrainConfig::from_json(const json& j, const std::string& where) {
     JsonObject r(j, where, "a JSON object (the training config)");
+    // Both forms' keys (the flat one keeps the parameters at the top level), so a misspelt key
+    // is named before any value is checked.
+    r.known_keys({"steps",
+                  "batch_rows",
+                  "seed",
+                  "transfer_l2",
+                  "skip_silhouettes",
+                  "val_interval",
+                  "checkpoint_interval",
+                  "preview_interval",
+                  "val_images",
+                  "optimizer",
+                  "lr",
+                  "beta1",
+                  "beta2",
+                  "eps",
+                  "weight_decay",
+                  "grad_clip",
+                  "schedule",
+                  "min_lr",
+                  "warmup_steps",
+                  "step_size",
+                  "gamma",
+                  "loss",
+                  "loss_eps",
+                  "model"});
     TrainConfig c;
     r.integer("steps", c.steps);
     r.integer("batch_rows", c.batch_rows);
@@ -619,7 +645,8 @@ void run_training(const fs::path& data_dir, const TrainConfig& config,
     TrainConfig cfg = config;
     if (options.resume) {
         const TrainCheckpoint c = load_latest_checkpoint(options.run_dir);
-        cfg = TrainConfig::from_json(c.train_config, (options.run_dir / kCheckpointName).string());
+        cfg = TrainConfig::from_json(
+            c.train_config, (options.run_dir / kCheckpointName).string() + ":meta.train_config");
         cfg.steps = std::max(cfg.steps, config.steps);  // --steps may extend a resumed run
     }
     Trainer trainer(dataset, cfg);
