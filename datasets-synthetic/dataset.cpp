@@ -444,7 +444,10 @@ Dataset load_dataset(const fs::path& root) {
         return v;
     };
     for (JsonObject& a : r.objects("assets", true)) {
-        DatasetAssetEntry e{.id = text(a, "id"), .path = text(a, "path"), .kind = "external"};
+        DatasetAssetEntry e;
+        e.id = text(a, "id");
+        e.path = text(a, "path");
+        e.kind = "external";
         a.string("kind", e.kind);
         a.integer("seed", e.seed);
         e.split = text(a, "split");
@@ -453,7 +456,10 @@ Dataset load_dataset(const fs::path& root) {
         d.assets.push_back(e);
     }
     for (JsonObject& h : r.objects("hdris", true)) {
-        DatasetHdriEntry e{.id = text(h, "id"), .path = text(h, "path"), .kind = "external"};
+        DatasetHdriEntry e;
+        e.id = text(h, "id");
+        e.path = text(h, "path");
+        e.kind = "external";
         h.string("kind", e.kind);
         h.integer("seed", e.seed);
         h.number("rotation_deg", e.rotation_deg);
