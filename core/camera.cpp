@@ -100,13 +100,10 @@ Camera camera_from_json(const nlohmann::json& j, const std::string& where,
     JsonObject r(j, where + ":" + prefix, "a camera object");
     r.known_keys({"position", "look_at", "up", "fov_y_deg", "width", "height"});
     Camera c;
-    r.require("position");
-    r.vec3("position", c.position);
-    r.require("look_at");
-    r.vec3("look_at", c.look_at);
+    r.vec3("position", c.position, kRequired);
+    r.vec3("look_at", c.look_at, kRequired);
     r.vec3("up", c.up);
-    r.require("fov_y_deg");
-    r.number("fov_y_deg", c.fov_y_deg);
+    r.number("fov_y_deg", c.fov_y_deg, kRequired);
     c.width = read_side(r, "width");
     c.height = read_side(r, "height");
     r.finish();

@@ -19,49 +19,35 @@ JsonObject::JsonObject(const nlohmann::json& j, std::string where, std::string_v
 
 std::string JsonObject::field(std::string_view key) const { return json_join(where_, key); }
 
-const nlohmann::json& JsonObject::require(std::string_view key) {
-    const nlohmann::json* v = get(key);
-    if (!v) fail(field(key), "missing (required field)");
-    return *v;
-}
-
-void JsonObject::vec3(std::string_view key, Vec3f& out) {
-    const nlohmann::json* v = get(key);
-    if (!v) return;
-    bool ok = v->is_array() && v->size() == 3;
-    for (size_t k = 0; ok && k < 3; ++k)
-        ok = (*v)[k].is_number() && std::isfinite((*v)[k].get<double>()) &&
-             std::isfinite((*v)[k].get<float>());
-    if (!ok) fail(field(key), "expected an array of 3 finite numbers, got {}", json_excerpt(*v));
-    out = Vec3f((*v)[0].get<float>(), (*v)[1].get<float>(), (*v)[2].get<float>());
-}
-
 const nlohmann::json* JsonObject::get(std::string_view key) {
     if (std::find(known_.begin(), known_.end(), key) == known_.end()) known_.emplace_back(key);
     auto it = j_->find(key);
     return it == j_->end() ? nullptr : &*it;
 }
 
-void JsonObject::boolean(std::string_view key, bool& out) {
-    if (const nlohmann::json* v = get(key)) {
+const nlohmann::json& JsonObject::require(std::string_view key) {
+    const nlohmann::json* v = get(key);
+    if (!v) fail(field(key), "missing (required field)");
+    return *v;
+}
+
+void JsonObject::boolean(std::string_view key, bool& out, bool required) {
+    if (const nlohmann::json* v = find(key, required)) {
         if (!v->is_boolean()) fail(field(key), "expected true or false, got {}", json_excerpt(*v));
         out = v->get<bool>();
     }
 }
 
-void JsonObject::number(std::string_view key, double& out) {
-    if (const nlohmann::json* v = get(key)) {
+void JsonObject::number(std::string_view key, double& out, bool required) {
+    if (const nlohmann::json* v = find(key, required)) {
         if (!v->is_number() || !std::isfinite(v->get<double>()))
             fail(field(key), "expected a finite number, got {}", json_excerpt(*v));
         out = v->get<double>();
     }
 }
 
-void JsonObject::number(std::string_view key, float& out) {
-    if (!j_->contains(key)) {
-        get(key);  // known, and the default stays
-        return;
-    }
+void JsonObject::number(std::string_view key, float& out, bool required) {
+    if (!find(key, required)) return;  // the default stays
     double d = 0.0;
     number(key, d);
     if (!std::isfinite(float(d)))
@@ -69,11 +55,22 @@ void JsonObject::number(std::string_view key, float& out) {
     out = float(d);
 }
 
-void JsonObject::string(std::string_view key, std::string& out) {
-    if (const nlohmann::json* v = get(key)) {
+void JsonObject::string(std::string_view key, std::string& out, bool required) {
+    if (const nlohmann::json* v = find(key, required)) {
         if (!v->is_string()) fail(field(key), "expected a string, got {}", json_excerpt(*v));
         out = v->get<std::string>();
     }
+}
+
+void JsonObject::vec3(std::string_view key, Vec3f& out, bool required) {
+    const nlohmann::json* v = find(key, required);
+    if (!v) return;
+    bool ok = v->is_array() && v->size() == 3;
+    for (size_t k = 0; ok && k < 3; ++k)
+        ok = (*v)[k].is_number() && std::isfinite((*v)[k].get<double>()) &&
+             std::isfinite((*v)[k].get<float>());
+    if (!ok) fail(field(key), "expected an array of 3 finite numbers, got {}", json_excerpt(*v));
+    out = Vec3f((*v)[0].get<float>(), (*v)[1].get<float>(), (*v)[2].get<float>());
 }
 
 int64_t JsonObject::checked_integer(std::string_view key, const nlohmann::json& v, int64_t lo,
@@ -107,7 +104,7 @@ void JsonObject::fail_choice(std::string_view key, const nlohmann::json& v,
 
 std::vector<JsonObject> JsonObject::objects(std::string_view key, bool required,
                                             std::string_view what) {
-    const nlohmann::json* v = required ? &require(key) : get(key);
+    const nlohmann::json* v = find(key, required);
     std::vector<JsonObject> out;
     if (!v) return out;
     if (!v->is_array()) fail(field(key), "expected an array, got {}", json_excerpt(*v));
@@ -122,10 +119,17 @@ std::optional<JsonObject> JsonObject::object(std::string_view key, std::string_v
     return JsonObject(*v, field(key), what);
 }
 
-void JsonObject::known_keys(std::initializer_list<std::string_view> keys) {
-    for (std::string_view k : keys)
-        if (std::find(known_.begin(), known_.end(), k) == known_.end()) known_.emplace_back(k);
-    finish();
+void JsonObject::fail_unknown(const std::string& key,
+                              const std::vector<std::string>& expected) const {
+    std::string list;
+    for (const std::string& s : expected) list += (list.empty() ? "" : ", ") + s;
+    fail(field(key), "unknown field (expected one of: {})", list);
+}
+
+void JsonObject::known_keys(std::initializer_list<std::string_view> keys) const {
+    for (const auto& [key, value] : j_->items())
+        if (std::find(keys.begin(), keys.end(), key) == keys.end())
+            fail_unknown(key, std::vector<std::string>(keys.begin(), keys.end()));
 }
 
 std::vector<std::string> JsonObject::unread() const {
@@ -136,12 +140,8 @@ std::vector<std::string> JsonObject::unread() const {
 }
 
 void JsonObject::finish() const {
-    for (const auto& [key, value] : j_->items()) {
-        if (std::find(known_.begin(), known_.end(), key) != known_.end()) continue;
-        std::string expected;
-        for (const std::string& s : known_) expected += (expected.empty() ? "" : ", ") + s;
-        fail(field(key), "unknown field (expected one of: {})", expected);
-    }
+    const std::vector<std::string> left = unread();
+    if (!left.empty()) fail_unknown(left.front(), known_);
 }
 
 }  // namespace lsf

@@ -31,6 +31,9 @@
 
 namespace lsf {
 
+// Pass as `required` to a typed reader: an absent key is "<field>: missing (required field)".
+inline constexpr bool kRequired = true;
+
 class JsonObject {
 public:
     // Throws lsf::Error(where, "expected <what>, got ...") unless j is an object.
@@ -40,19 +43,19 @@ public:
     std::string field(std::string_view key) const;  // "<where>.<key>" ("<file>:<key>" at the top)
     // The value of `key` or null when absent; either way the key is known.
     const nlohmann::json* get(std::string_view key);
-
     // The value of a required key; throws "<field>: missing (required field)" when absent.
     const nlohmann::json& require(std::string_view key);
 
-    void boolean(std::string_view key, bool& out);
-    void number(std::string_view key, double& out);  // finite
-    void number(std::string_view key, float& out);   // finite, and finite as a float
-    void string(std::string_view key, std::string& out);
-    void vec3(std::string_view key, Vec3f& out);  // [x, y, z], finite
+    // Typed readers: an absent key keeps `out` (the default) unless `required`.
+    void boolean(std::string_view key, bool& out, bool required = false);
+    void number(std::string_view key, double& out, bool required = false);  // finite
+    void number(std::string_view key, float& out, bool required = false);   // finite as a float
+    void string(std::string_view key, std::string& out, bool required = false);
+    void vec3(std::string_view key, Vec3f& out, bool required = false);  // [x, y, z], finite
     // An integer of out's type (a JSON integer that fits it; 3.0 is not an integer).
     template <typename Int>
-    void integer(std::string_view key, Int& out) {
-        const nlohmann::json* v = get(key);
+    void integer(std::string_view key, Int& out, bool required = false) {
+        const nlohmann::json* v = find(key, required);
         if (!v) return;
         if constexpr (std::is_same_v<Int, uint64_t>) {
             out = checked_unsigned(key, *v);
@@ -86,16 +89,22 @@ public:
     std::optional<JsonObject> object(std::string_view key, std::string_view what = "a JSON object");
     // Every key of the object must have been read (get or a typed reader).
     void finish() const;
-    // Declares the object's keys and fails on any other now, before a required key is found
-    // missing (a misspelt required key reads as "unknown field", not as "missing").
-    void known_keys(std::initializer_list<std::string_view> keys);
+    // Fails now on a key outside `keys`, before a required key is found missing (so a misspelt
+    // required key reads as "unknown field", not as "missing"). Reads nothing: finish() still
+    // wants each key read.
+    void known_keys(std::initializer_list<std::string_view> keys) const;
     // The keys not read so far (for objects that warn instead, such as glTF extras).
     std::vector<std::string> unread() const;
 
 private:
+    const nlohmann::json* find(std::string_view key, bool required) {
+        return required ? &require(key) : get(key);
+    }
     int64_t checked_integer(std::string_view key, const nlohmann::json& v, int64_t lo,
                             int64_t hi) const;
     uint64_t checked_unsigned(std::string_view key, const nlohmann::json& v) const;
+    [[noreturn]] void fail_unknown(const std::string& key,
+                                   const std::vector<std::string>& expected) const;
     [[noreturn]] void fail_choice(std::string_view key, const nlohmann::json& v,
                                   const std::vector<std::string_view>& names) const;
     const nlohmann::json* j_ = nullptr;
@@ -103,13 +112,13 @@ private:
     std::vector<std::string> known_;
 };
 
-// A range check's one message: throws lsf::Error("<where>.<path>", "expected <expected>, got
-// <value>") unless ok. The validate() functions of the configs use it.
 // "<where>.<path>", or "<file>:<path>" when `where` is a file's top level ("<file>:").
 inline std::string json_join(const std::string& where, std::string_view path) {
     return where + (where.ends_with(':') ? "" : ".") + std::string(path);
 }
 
+// A range check's one message: throws lsf::Error(json_join(where, path), "expected <expected>,
+// got <value>") unless ok. The validate() functions of the configs use it.
 template <typename V>
 void require_field(bool ok, const std::string& where, std::string_view path,
                    std::string_view expected, const V& value) {

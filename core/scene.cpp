@@ -35,8 +35,7 @@ AssetRef parse_asset(const json& j, const std::string& where, const fs::path& ba
         return ref;
     }
     r.known_keys({"path", "procedural", "radius", "size"});
-    r.require("procedural");
-    r.string("procedural", ref.procedural);
+    r.string("procedural", ref.procedural, kRequired);
     static const std::set<std::string> kKinds = {"sphere", "icosphere", "slab", "plane"};
     require_field(kKinds.count(ref.procedural) > 0, where, "procedural",
                   "sphere, icosphere, slab or plane", ref.procedural);

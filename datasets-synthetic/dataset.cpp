@@ -420,9 +420,8 @@ Dataset load_dataset(const fs::path& root) {
     r.string("format", format);
     if (format != "lsf-dataset")
         fail(r.field("format"), "expected \"lsf-dataset\", got \"{}\"", format);
-    r.require("version");
     int version = 0;
-    r.integer("version", version);
+    r.integer("version", version, kRequired);
     if (version != kDatasetFormatVersion)
         fail(r.field("version"), "{} is not supported (this lsf reads version {})", version,
              kDatasetFormatVersion);
@@ -439,37 +438,35 @@ Dataset load_dataset(const fs::path& root) {
     };
     auto text = [](JsonObject& o, std::string_view key) {
         std::string v;
-        o.require(key);
-        o.string(key, v);
+        o.string(key, v, kRequired);
         return v;
     };
-    for (JsonObject& a : r.objects("assets", true)) {
-        DatasetAssetEntry e;
-        e.id = text(a, "id");
-        e.path = text(a, "path");
+    // The fields an asset and an HDRI entry share: id, path (a file that must exist), kind,
+    // seed, split.
+    auto read_source = [&](JsonObject& o, auto& e) {
+        e.id = text(o, "id");
+        e.path = text(o, "path");
         e.kind = "external";
-        a.string("kind", e.kind);
-        a.integer("seed", e.seed);
-        e.split = text(a, "split");
+        o.string("kind", e.kind);
+        o.integer("seed", e.seed);
+        e.split = text(o, "split");
+        check_file(o, e.path);
+    };
+    for (JsonObject& a : r.objects("assets", kRequired)) {
+        DatasetAssetEntry e;
+        read_source(a, e);
         a.finish();
-        check_file(a, e.path);
         d.assets.push_back(e);
     }
-    for (JsonObject& h : r.objects("hdris", true)) {
+    for (JsonObject& h : r.objects("hdris", kRequired)) {
         DatasetHdriEntry e;
-        e.id = text(h, "id");
-        e.path = text(h, "path");
-        e.kind = "external";
-        h.string("kind", e.kind);
-        h.integer("seed", e.seed);
+        read_source(h, e);
         h.number("rotation_deg", e.rotation_deg);
-        e.split = text(h, "split");
         h.finish();
-        check_file(h, e.path);
         d.hdris.push_back(e);
     }
     size_t index = 0;
-    for (JsonObject& v : r.objects("views", true)) {
+    for (JsonObject& v : r.objects("views", kRequired)) {
         DatasetView e;
         e.id = text(v, "id");
         e.split = text(v, "split");
@@ -485,7 +482,7 @@ Dataset load_dataset(const fs::path& root) {
         check_file(g, e.path);
         d.gbuffers.push_back(e);
     }
-    for (JsonObject& im : r.objects("images", true)) {
+    for (JsonObject& im : r.objects("images", kRequired)) {
         DatasetImage e;
         e.asset = text(im, "asset"), e.hdri = text(im, "hdri"), e.view = text(im, "view");
         e.path = text(im, "path");

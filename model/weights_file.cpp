@@ -221,8 +221,7 @@ WeightsFile decode_checked(std::span<const uint8_t> bytes, const std::string& so
 
     const uint64_t data_offset = align_up(kWeightsPreambleBytes + header_length, kWeightsAlignment);
     uint64_t data_bytes = 0;
-    h.require("data_bytes");
-    h.integer("data_bytes", data_bytes);
+    h.integer("data_bytes", data_bytes, kRequired);
     if (data_offset > size - 8 || data_bytes != size - 8 - data_offset)
         fail(h.field("data_bytes"),
              "{} data bytes at offset {} do not match the file size {} (truncated?)", data_bytes,
@@ -231,10 +230,9 @@ WeightsFile decode_checked(std::span<const uint8_t> bytes, const std::string& so
     const auto expected = expected_shapes(wf.config);
     std::set<std::string> seen;
     std::vector<std::pair<uint64_t, uint64_t>> ranges;
-    for (JsonObject& e : h.objects("tensors", true, "a tensor entry")) {
+    for (JsonObject& e : h.objects("tensors", kRequired, "a tensor entry")) {
         WeightsTensor t;
-        e.require("name");
-        e.string("name", t.name);
+        e.string("name", t.name, kRequired);
         std::string dtype;
         e.string("dtype", dtype);
         const std::string wn = e.where() + " (" + t.name + ")";
@@ -251,10 +249,8 @@ WeightsFile decode_checked(std::span<const uint8_t> bytes, const std::string& so
             if (numel > (uint64_t(1) << 32)) fail(wn + ".shape", "tensor too large");
         }
         uint64_t offset = 0, nbytes = 0;
-        e.require("offset");
-        e.integer("offset", offset);
-        e.require("bytes");
-        e.integer("bytes", nbytes);
+        e.integer("offset", offset, kRequired);
+        e.integer("bytes", nbytes, kRequired);
         e.finish();
         if (nbytes != numel * 4)
             fail(wn + ".bytes", "{} bytes for shape {} of f32 (expected {})", nbytes,

@@ -109,8 +109,7 @@ TrainCheckpoint decode_train_checkpoint(std::string_view b, const std::string& s
     if (meta.is_discarded()) fail(source + ":meta", "not valid JSON");
     JsonObject r(meta, source + ":meta", "a JSON object (the checkpoint's meta)");
     c.train_config = r.require("train_config");  // TrainConfig::from_json reads it
-    r.require("step");
-    r.integer("step", c.step);
+    r.integer("step", c.step, kRequired);
     require_field(c.step >= 0, r.where(), "step", ">= 0", c.step);
     const json& rng = r.require("rng");
     if (!rng.is_array() || rng.size() != 4)

@@ -109,32 +109,6 @@ void read_loss(JsonObject& r, TrainConfig& c, bool flat) {
 
 TrainConfig TrainConfig::from_json(const json& j, const std::string& where) {
     JsonObject r(j, where, "a JSON object (the training config)");
-    // Both forms' keys (the flat one keeps the parameters at the top level), so a misspelt key
-    // is named before any value is checked.
-    r.known_keys({"steps",
-                  "batch_rows",
-                  "seed",
-                  "transfer_l2",
-                  "skip_silhouettes",
-                  "val_interval",
-                  "checkpoint_interval",
-                  "preview_interval",
-                  "val_images",
-                  "optimizer",
-                  "lr",
-                  "beta1",
-                  "beta2",
-                  "eps",
-                  "weight_decay",
-                  "grad_clip",
-                  "schedule",
-                  "min_lr",
-                  "warmup_steps",
-                  "step_size",
-                  "gamma",
-                  "loss",
-                  "loss_eps",
-                  "model"});
     TrainConfig c;
     r.integer("steps", c.steps);
     r.integer("batch_rows", c.batch_rows);
@@ -145,34 +119,25 @@ TrainConfig TrainConfig::from_json(const json& j, const std::string& where) {
     r.integer("checkpoint_interval", c.checkpoint_interval);
     r.integer("preview_interval", c.preview_interval);
     r.integer("val_images", c.val_images);
-    // A part is in the flat form when its key holds the type's name, or one of its parameters
-    // sits at the top level.
-    auto flat = [&](const char* key, std::initializer_list<const char*> params) {
-        if (j.contains(key) && j[key].is_string()) return true;
-        for (const char* p : params)
-            if (j.contains(p)) return true;
-        return false;
+    // A part holding an object is read from it; otherwise (its type's name, or absent) from the
+    // top level, the flat form. A flat parameter beside an object is left unread: finish() names
+    // it.
+    auto part = [&](const char* key, auto read) {
+        if (j.contains(key) && j[key].is_object()) {
+            JsonObject o = *r.object(key);
+            read(o, false);
+            o.finish();
+        } else {
+            read(r, true);
+        }
     };
-    if (flat("optimizer", {"lr", "beta1", "beta2", "eps", "weight_decay", "grad_clip"})) {
-        read_optimizer(r, c.optimizer, true);
-    } else if (auto o = r.object("optimizer")) {
-        read_optimizer(*o, c.optimizer, false);
-        o->finish();
-    }
-    if (flat("schedule", {"min_lr", "warmup_steps", "step_size", "gamma"})) {
-        read_schedule(r, c, true);
-    } else if (auto sc = r.object("schedule")) {
-        read_schedule(*sc, c, false);
-        sc->finish();
-    }
-    if (flat("loss", {"loss_eps"})) {
-        read_loss(r, c, true);
-    } else if (auto l = r.object("loss")) {
-        read_loss(*l, c, false);
-        l->finish();
-    }
-    if (const json* m = r.get("model")) c.model = ModelConfig::from_json(*m, r.field("model"));
+    part("optimizer", [&](JsonObject& o, bool flat) { read_optimizer(o, c.optimizer, flat); });
+    part("schedule", [&](JsonObject& o, bool flat) { read_schedule(o, c, flat); });
+    part("loss", [&](JsonObject& o, bool flat) { read_loss(o, c, flat); });
+    // The model last, after finish(): a misspelt key is named before the model is checked.
+    const json* model = r.get("model");
     r.finish();
+    if (model) c.model = ModelConfig::from_json(*model, r.field("model"));
     c.validate(where);
     return c;
 }

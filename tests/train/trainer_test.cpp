@@ -133,6 +133,10 @@ TEST(TrainConfigJson, OptimizerScheduleAndLossReadTheirOwnObjects) {
               std::string::npos);
     EXPECT_NE(message({{"loss", {{"type", "l1"}}}}).find("t.json:train.loss.type"),
               std::string::npos);
+    // A flat parameter beside its part's object is not silently dropped.
+    EXPECT_NE(message({{"optimizer", {{"type", "adam"}}}, {"lr", 1.0}})
+                  .find("t.json:train.lr: unknown field"),
+              std::string::npos);
     EXPECT_NE(message({{"model", {{"shell", {{"samples", 0}}}}}})
                   .find("t.json:train.model.shell.samples: expected 1 .. 64, got 0"),
               std::string::npos);
