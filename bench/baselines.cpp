@@ -1,5 +1,6 @@
 #include "bench/baselines.h"
 
+#include "core/clock.h"
 #include "core/error.h"
 #include "core/gbuffer.h"
 #include "core/metrics.h"
@@ -22,11 +23,6 @@ namespace lsf::bench {
 using json = nlohmann::json;
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t0) {
-    return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
 
 constexpr int kRows = BurleyDiffusionTable::kRows;
 constexpr int kCols = BurleyDiffusionTable::kCols;

@@ -1,5 +1,6 @@
 #include "bench/runtime_bench.h"
 
+#include "core/clock.h"
 #include "core/camera.h"
 #include "core/envmap.h"
 #include "core/metrics.h"
@@ -24,12 +25,7 @@ namespace lsf::bench {
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
 using RowMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-
-double ms_since(Clock::time_point t0) {
-    return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
 
 // CPU time of the whole process (every thread), ms: on a shared machine it moves far less with
 // the load than wall time does.

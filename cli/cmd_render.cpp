@@ -9,6 +9,7 @@
 // stats) on stdout.
 #include "cli/command.h"
 #include "core/camera.h"
+#include "core/clock.h"
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/image.h"
@@ -29,6 +30,7 @@
 namespace {
 
 namespace fs = std::filesystem;
+using lsf::ms_since;
 
 struct Opts {
     std::string model, scene, asset, hdri, camera, out;
@@ -42,10 +44,6 @@ struct Opts {
     std::string background = "env";
 };
 
-double ms_since(std::chrono::steady_clock::time_point t0) {
-    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
-
 int run(const Opts& o) {
     const fs::path out = o.out;
     const std::string ext = out.extension().string();
@@ -57,7 +55,7 @@ int run(const Opts& o) {
         (have_parts && (o.asset.empty() || o.hdri.empty() || o.camera.empty())))
         lsf::fail("lsf render", "give either --scene, or all of --asset, --hdri and --camera");
 
-    auto t0 = std::chrono::steady_clock::now();
+    auto t0 = lsf::Clock::now();
     const lsf::Shader shader = lsf::Shader::load(o.model);
     const double load_ms = ms_since(t0);
 
@@ -78,11 +76,11 @@ int run(const Opts& o) {
         camera = lsf::camera_from_json(cj.contains("camera") ? cj["camera"] : cj, o.camera);
     }
 
-    t0 = std::chrono::steady_clock::now();
+    t0 = lsf::Clock::now();
     const lsf::PreparedAsset pa =
         shader.prepare(std::make_shared<const lsf::Asset>(std::move(asset)));
     const double prep_asset_ms = ms_since(t0);
-    t0 = std::chrono::steady_clock::now();
+    t0 = lsf::Clock::now();
     const lsf::PreparedEnvironment pe = shader.prepare(env);
     const double prep_env_ms = ms_since(t0);
     lsf::RenderOptions ro;
@@ -96,7 +94,7 @@ int run(const Opts& o) {
     std::optional<lsf::PreparedVertexTerms> vt;
     double prep_vt_ms = 0.0;
     if (o.vertex_cache) {
-        t0 = std::chrono::steady_clock::now();
+        t0 = lsf::Clock::now();
         vt = shader.prepare(pa, pe, ro);
         prep_vt_ms = ms_since(t0);
     }

@@ -62,14 +62,14 @@ void material_input_row(const ModelConfig& cfg, const FeatureLayout& L, const T*
 }
 
 // The field's input for one feature row and field sample j with jitter u, without the codes:
-// field_columns().constant() numbers. Sample j sits shell_depth_m below the surface point along
-// -n_geometric, in p_hat units (inv_half_extent per metre).
+// cols.constant() numbers, cols = cfg.field_columns() (computed once by the caller, not per
+// row). Sample j sits shell_depth_m below the surface point along -n_geometric, in p_hat units
+// (inv_half_extent per metre).
 template <typename T>
-void field_input_row(const ModelConfig& cfg, const FeatureLayout& L, const T* row, int j, float u,
-                     T* out) {
+void field_input_row(const ModelConfig& cfg, const ModelConfig::FieldColumns& cols,
+                     const FeatureLayout& L, const T* row, int j, float u, T* out) {
     for (int i = 0; i < L.network_count; ++i) out[i] = row[i];
     out += L.network_count;
-    const ModelConfig::FieldColumns cols = cfg.field_columns();
     const T d = T(shell_depth_m(cfg.shell, j, u));
     if (cols.encoding > 0) {
         Vec3<T> p;

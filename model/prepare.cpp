@@ -1,20 +1,12 @@
 #include "model/prepare.h"
 
+#include "core/clock.h"
 #include "core/error.h"
 #include "model/transmission.h"
 
 #include <chrono>
 
 namespace lsf {
-
-namespace {
-
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t0) {
-    return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
-
-}  // namespace
 
 AssetPrepareSettings AssetPrepareSettings::for_model(const ModelConfig& config) {
     AssetPrepareSettings s;

@@ -1,5 +1,6 @@
 #include "lsf/shader.h"
 
+#include "core/clock.h"
 #include "model/diffusion.h"
 #include "core/error.h"
 #include "model/features.h"
@@ -27,14 +28,6 @@ namespace lsf {
 using json = nlohmann::json;
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t0) {
-    return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
-int64_t ns_since(Clock::time_point t0) {
-    return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - t0).count();
-}
 
 // Encoder tokens per inference tile in prepare(environment).
 constexpr int kTokenTile = 1024;
@@ -335,7 +328,8 @@ void eval_field_tile(const Shader::Impl& I, const PreparedEnvironment::State& E,
                      int rows, int S, std::vector<float>& in_buf, std::vector<float>& out_buf,
                      std::vector<float>& scratch, float* field_sh) {
     const FeatureLayout& L = I.layout;
-    const int width = I.config.field_columns().constant();
+    const ModelConfig::FieldColumns cols = I.config.field_columns();
+    const int width = cols.constant();
     const int outs = I.config.field_outputs();
     out_buf.resize(size_t(rows) * size_t(outs));
     for (int j = 0; j < S; ++j) {
@@ -344,7 +338,7 @@ void eval_field_tile(const Shader::Impl& I, const PreparedEnvironment::State& E,
         if (width != L.network_count) {
             in_buf.resize(size_t(rows) * size_t(width));
             for (int r = 0; r < rows; ++r)
-                field_input_row(I.config, L, feat + int64_t(r) * L.count, j, 0.5f,
+                field_input_row(I.config, cols, L, feat + int64_t(r) * L.count, j, 0.5f,
                                 in_buf.data() + int64_t(r) * width);
             X = in_buf.data();
             stride = width;

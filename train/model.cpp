@@ -225,12 +225,13 @@ ModelOutputs Model::forward_all(const Batch& batch, ad::Tape& tape) const {
         // Field samples: j = 0 the surface, j >= 1 the shell below it along -n_geometric.
         const double* jitter =
             batch.shell_jitter.defined() ? batch.shell_jitter.data<double>() : nullptr;
+        const ModelConfig::FieldColumns cols = config_.field_columns();
         std::vector<ad::Tensor> field_out, transfer_out;
         for (int j = 0; j < S; ++j) {
-            std::vector<ad::Tensor> parts{input_rows(
-                config_.field_columns().constant(), [&](int64_t r, const auto* row, auto* o) {
+            std::vector<ad::Tensor> parts{
+                input_rows(cols.constant(), [&](int64_t r, const auto* row, auto* o) {
                     const float u = (jitter && j > 0) ? float(jitter[r * (S - 1) + (j - 1)]) : 0.5f;
-                    field_input_row(config_, L, row, j, u, o);
+                    field_input_row(config_, cols, L, row, j, u, o);
                 })};
             if (z_rows.defined()) parts.push_back(z_rows);  // the codes close the field input
             if (zd_rows.defined()) parts.push_back(zd_rows);
