@@ -577,13 +577,17 @@ std::vector<std::string> skip_list(const Frame& f, const RenderStats& st) {
 
 // The field SH of a tile's samples: per sample through the network, or interpolated from the
 // vertex cache.
-void tile_field(const Frame& f, int64_t b, int n, const std::vector<float>& feat,
+// The network buffers of one tile, reused by its material and field passes.
+struct TileBuffers {
+    std::vector<float> in, out, scratch;
+};
+
+void tile_field(const Frame& f, int64_t b, int n, const std::vector<float>& feat, TileBuffers& buf,
                 std::vector<float>& field_sh, TileCounters& tc) {
     const int S = f.S;
     field_sh.resize(size_t(n) * size_t(S) * kFieldShCount);
     if (!f.cached_field) {
-        std::vector<float> in_buf, out_buf, scratch;
-        eval_field_tile(f.I, f.E, feat.data(), n, S, in_buf, out_buf, scratch, field_sh.data());
+        eval_field_tile(f.I, f.E, feat.data(), n, S, buf.in, buf.out, buf.scratch, field_sh.data());
         tc.flops += int64_t(S) * f.I.field.flops(n);
         return;
     }
@@ -729,14 +733,15 @@ TileCounters shade_tile(const Frame& f, int64_t b, int64_t e, Vec3f* shaded) {
     tc.features_ns = ns_since(t);
 
     t = Clock::now();
-    std::vector<float> raw, in_buf, scratch;
-    eval_material_tile(f.I, feat.data(), n, in_buf, scratch, raw);
+    TileBuffers buf;
+    std::vector<float> raw;
+    eval_material_tile(f.I, feat.data(), n, buf.in, buf.scratch, raw);
     if (!f.I.material.empty()) tc.flops += f.I.material.flops(n);
     tc.material_ns = ns_since(t);
 
     t = Clock::now();
     std::vector<float> field_sh;
-    if (f.S > 0) tile_field(f, b, n, feat, field_sh, tc);
+    if (f.S > 0) tile_field(f, b, n, feat, buf, field_sh, tc);
     tc.field_ns = ns_since(t);
 
     t = Clock::now();

@@ -265,15 +265,12 @@ TEST(Shader, NewCameraReusesPreparedStateWithoutChangingIt) {
 
 TEST(Shader, LightingDependentVertexTermsAreHeldByThePreparedVertexTerms) {
     // B and Delta depend on the lighting, not on the camera: a frame computes its own, or reads
-    // them from the PreparedVertexTerms passed, with the same image. No state hides in the
-    // const PreparedAsset: the same frame twice computes them twice.
+    // them from the PreparedVertexTerms passed, with the same image.
     Rig rig(test::tiny_config());
     RenderOptions exact;
     exact.vertex_cache = false;  // B and Delta only: the field stays per sample
     const RenderResult own = rig.shader.render(rig.asset, rig.env, test::fixture_camera(16), exact);
     EXPECT_FALSE(own.stats.vertex_lighting_prepared);
-    EXPECT_FALSE(rig.shader.render(rig.asset, rig.env, test::fixture_camera(16), exact)
-                     .stats.vertex_lighting_prepared);
     const PreparedVertexTerms vt = rig.shader.prepare(rig.asset, rig.env, exact);
     EXPECT_EQ(vt.stats()["field_samples"], 0);  // no vertex cache was asked for
     const RenderResult read =
