@@ -59,29 +59,9 @@ int run(const Options& o) {
                  im.path.stem().string(), pred.width, pred.height, ref.width, ref.height, W, H);
         const std::vector<uint8_t> mask = mask_of(d, im, W, H);
         const ImageMetrics m = compare_images(pred, ref, mask);
-        const Image tp = tonemap_for_metrics(pred, m.exposure);
-        const Image tr = tonemap_for_metrics(ref, m.exposure);
-        const int y0 = int(r) * H;
+        const Image strip = comparison_strip(pred, ref, mask, m.exposure);
         for (int y = 0; y < H; ++y)
-            for (int x = 0; x < W; ++x) {
-                // The sheet is written as sRGB already: decode so write_png's encode restores it.
-                auto lin = [](const Vec3f& c) {
-                    Vec3f o;
-                    for (int k = 0; k < 3; ++k)
-                        o[k] = c[k] <= 0.04045f ? c[k] / 12.92f
-                                                : std::pow((c[k] + 0.055f) / 1.055f, 2.4f);
-                    return o;
-                };
-                const Vec3f p = tp.rgb_at(x, y), t = tr.rgb_at(x, y);
-                sheet.set_rgb(x, y0 + y, lin(p));
-                sheet.set_rgb(W + x, y0 + y, lin(t));
-                if (!mask[size_t(y) * W + x]) continue;
-                // |error| of the tone-mapped pixel, 0 .. 0.25 mapped blue -> green -> red.
-                const float e = std::min(1.0f, (p - t).cwiseAbs().maxCoeff() / 0.25f);
-                const Vec3f c =
-                    e < 0.5f ? Vec3f(0, 2 * e, 1 - 2 * e) : Vec3f(2 * e - 1, 2 - 2 * e, 0);
-                sheet.set_rgb(2 * W + x, y0 + y, lin(c));
-            }
+            for (int x = 0; x < 3 * W; ++x) sheet.set_rgb(x, int(r) * H + y, strip.rgb_at(x, y));
         spdlog::info("{}: PSNR {:.2f} dB, SSIM {:.4f}", im.path.stem().string(), m.psnr, m.ssim);
     }
     write_png(o.out, sheet);

@@ -13,14 +13,14 @@ struct Options {
     std::string out;
     bool overwrite = false;
     bool json = false;
-    uint64_t seed = 1;
+    uint64_t seed = 0;  // 0: the preset's
     int train_spp = 0, test_spp = 0, size = 0;
     int train_hdris = 0, test_hdris = 0;
 };
 
 int run(const Options& o) {
     data::DatasetPreset p = data::dataset_preset(o.preset);
-    p.seed = o.seed;
+    if (o.seed != 0) p.seed = o.seed;
     if (o.train_spp > 0) p.train_spp = o.train_spp;
     if (o.test_spp > 0) p.test_spp = o.test_spp;
     if (o.size > 0) p.width = p.height = o.size;
@@ -33,28 +33,30 @@ int run(const Options& o) {
     return 0;
 }
 
-Registrar reg("datagen dataset", "Generate a synthetic dataset (assets, HDRIs, path-traced images)",
-              [](CLI::App& app) {
-                  auto o = std::make_shared<Options>();
-                  app.add_option("--preset", o->preset, "tiny (< 1 min), demo (< 10 min) or full")
-                      ->check(CLI::IsMember({"tiny", "demo", "full"}));
-                  app.add_option("--out", o->out, "Dataset folder")->required();
-                  app.add_option("--seed", o->seed, "Dataset seed");
-                  app.add_option("--train-spp", o->train_spp, "Override the preset's training spp");
-                  app.add_option("--test-spp", o->test_spp, "Override the preset's test spp");
-                  app.add_option(
-                         "--train-hdris", o->train_hdris,
-                         "Override the preset's training HDRIs (cycled sky / studio / random)")
-                      ->check(CLI::PositiveNumber);
-                  app.add_option("--test-hdris", o->test_hdris,
-                                 "Override the preset's held-out HDRIs")
-                      ->check(CLI::PositiveNumber);
-                  app.add_option("--size", o->size, "Override the image size (square, pixels)")
-                      ->check(CLI::Range(8, 4096));
-                  app.add_flag("--overwrite", o->overwrite, "Replace an existing dataset");
-                  app.add_flag("--json", o->json, "Print the dataset summary as JSON");
-                  return [o]() { return run(*o); };
-              });
+Registrar reg(
+    "datagen dataset", "Generate a synthetic dataset (assets, HDRIs, path-traced images)",
+    [](CLI::App& app) {
+        auto o = std::make_shared<Options>();
+        app.add_option(
+               "--preset", o->preset,
+               "tiny (< 1 min), demo (< 10 min), general (the general model's, ~20 min) or full")
+            ->check(CLI::IsMember({"tiny", "demo", "general", "full"}));
+        app.add_option("--out", o->out, "Dataset folder")->required();
+        app.add_option("--seed", o->seed,
+                       "Dataset seed (default: the preset's; 1 but for general)");
+        app.add_option("--train-spp", o->train_spp, "Override the preset's training spp");
+        app.add_option("--test-spp", o->test_spp, "Override the preset's test spp");
+        app.add_option("--train-hdris", o->train_hdris,
+                       "Override the preset's training HDRIs (cycled sky / studio / random)")
+            ->check(CLI::PositiveNumber);
+        app.add_option("--test-hdris", o->test_hdris, "Override the preset's held-out HDRIs")
+            ->check(CLI::PositiveNumber);
+        app.add_option("--size", o->size, "Override the image size (square, pixels)")
+            ->check(CLI::Range(8, 4096));
+        app.add_flag("--overwrite", o->overwrite, "Replace an existing dataset");
+        app.add_flag("--json", o->json, "Print the dataset summary as JSON");
+        return [o]() { return run(*o); };
+    });
 
 }  // namespace
 }  // namespace lsf::cli

@@ -1,11 +1,12 @@
-// `lsf render --model M.lsfw (--scene scene.json | --asset A --hdri H --camera C.json)
+// `lsf render [--model M.lsfw] (--scene scene.json | --asset A --hdri H --camera C.json)
 //             --out img.exr|img.png [--exposure E] [--stats] [--json]
 //             [--exact-visibility] [--vertex-cache] [--no-cull] [--keep-opaque-subsurface]`
 //
-// Renders with the neural runtime (runtime/include/lsf/shader.h). An .exr output is linear RGBA
-// (A = the mask); a .png is exposed by 2^E (--exposure, stops) or, without it, by the DESIGN.md
-// rule (masked median luminance -> 0.18), then clamped and sRGB-encoded. Outputs are written
-// atomically. --stats logs the render stats; --json prints one object (prepare and render
+// Renders with the neural runtime (runtime/include/lsf/shader.h), with the built-in general
+// model (Shader::general, models/general.lsfw) unless --model is given. An .exr output is linear
+// RGBA (A = the mask); a .png is exposed by 2^E (--exposure, stops) or, without it, by the
+// DESIGN.md rule (masked median luminance -> 0.18), then clamped and sRGB-encoded. Outputs are
+// written atomically. --stats logs the render stats; --json prints one object (prepare and render
 // stats) on stdout.
 #include "cli/command.h"
 #include "core/camera.h"
@@ -57,7 +58,10 @@ int run(const Opts& o) {
         lsf::fail("lsf render", "give either --scene, or all of --asset, --hdri and --camera");
 
     auto t0 = lsf::Clock::now();
-    const lsf::Shader shader = lsf::Shader::load(o.model);
+    const lsf::Shader shader =
+        o.model.empty() ? lsf::Shader::general() : lsf::Shader::load(o.model);
+    spdlog::info("render: model {}",
+                 o.model.empty() ? "built-in general (models/general.lsfw)" : o.model);
     const double load_ms = ms_since(t0);
 
     lsf::Asset asset;
@@ -129,7 +133,7 @@ int run(const Opts& o) {
                               {"asset", pa.stats()},
                               {"environment", pe.stats()}};
     if (o.json) {
-        nlohmann::json j = {{"model", o.model},
+        nlohmann::json j = {{"model", o.model.empty() ? std::string("built-in general") : o.model},
                             {"out", out.string()},
                             {"prepare", prepare},
                             {"render", r.stats.to_json()}};
@@ -150,10 +154,12 @@ int run(const Opts& o) {
 }
 
 lsf::cli::Registrar reg(
-    "render", "Render with the neural runtime (a .lsfw weights file)", [](CLI::App& app) {
+    "render", "Render with the neural runtime (the built-in general model or a .lsfw weights file)",
+    [](CLI::App& app) {
         auto o = std::make_shared<Opts>();
-        app.add_option("--model", o->model, "Weights file (.lsfw, from `lsf export`)")
-            ->required()
+        app.add_option("--model", o->model,
+                       "Weights file (.lsfw, from `lsf export`; default: the built-in general "
+                       "model, models/general.lsfw)")
             ->check(CLI::ExistingFile);
         app.add_option("--scene", o->scene, "Scene file (JSON, DESIGN.md section 3)")
             ->check(CLI::ExistingFile);

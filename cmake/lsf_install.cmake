@@ -30,3 +30,5 @@ write_basic_package_version_file(${PROJECT_BINARY_DIR}/lsfConfigVersion.cmake
   VERSION ${PROJECT_VERSION} COMPATIBILITY SameMinorVersion)
 install(FILES ${PROJECT_BINARY_DIR}/lsfConfig.cmake ${PROJECT_BINARY_DIR}/lsfConfigVersion.cmake
   DESTINATION ${LSF_CMAKE_INSTALL_DIR})
+# The general model is compiled into lsf_runtime; the file goes along for other tools.
+install(FILES ${PROJECT_SOURCE_DIR}/models/general.lsfw DESTINATION ${CMAKE_INSTALL_DATADIR}/lsf/models)

@@ -230,6 +230,36 @@ Image tonemap_for_metrics(const Image& image, double exposure) {
     return out;
 }
 
+Image comparison_strip(const Image& test, const Image& reference, const std::vector<uint8_t>& mask,
+                       double exposure) {
+    if (test.width != reference.width || test.height != reference.height)
+        fail("comparison_strip", "test is {} x {}, reference {} x {}: expected the same size",
+             test.width, test.height, reference.width, reference.height);
+    const int W = test.width, H = test.height;
+    const std::vector<uint8_t> m = resolve_mask(mask, W, H);
+    const Image tp = tonemap_for_metrics(test, exposure);
+    const Image tr = tonemap_for_metrics(reference, exposure);
+    // The strip is tone-mapped (sRGB) already: decode so write_png's encode restores it.
+    auto lin = [](const Vec3f& c) {
+        Vec3f o;
+        for (int k = 0; k < 3; ++k)
+            o[k] = c[k] <= 0.04045f ? c[k] / 12.92f : std::pow((c[k] + 0.055f) / 1.055f, 2.4f);
+        return o;
+    };
+    Image strip = Image::rgb(3 * W, H);
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            const Vec3f p = tp.rgb_at(x, y), t = tr.rgb_at(x, y);
+            strip.set_rgb(x, y, lin(p));
+            strip.set_rgb(W + x, y, lin(t));
+            if (!m[size_t(y) * W + x]) continue;
+            const float e = std::min(1.0f, (p - t).cwiseAbs().maxCoeff() / 0.25f);
+            const Vec3f c = e < 0.5f ? Vec3f(0, 2 * e, 1 - 2 * e) : Vec3f(2 * e - 1, 2 - 2 * e, 0);
+            strip.set_rgb(2 * W + x, y, lin(c));
+        }
+    return strip;
+}
+
 double masked_ssim(const Image& a, const Image& b, const std::vector<uint8_t>& mask) {
     check_image(a, "a");
     check_image(b, "b");

@@ -65,6 +65,13 @@ double metrics_exposure(const Image& reference, const std::vector<uint8_t>& mask
 // k x, clamped to [0, 1], sRGB-encoded; RGB out. Non-finite pixels become 0.
 Image tonemap_for_metrics(const Image& image, double exposure);
 
+// One contact-sheet row, test | reference | error heatmap (3W x H, RGB), both images exposed by
+// `exposure` and tone-mapped as the metrics are, so the halves compare directly; the error is
+// the tone-mapped |difference| (max channel) over the mask, 0 .. 0.25 blue -> green -> red.
+// Linear values: write_png's sRGB encode gives back the tone-mapped pixels.
+Image comparison_strip(const Image& test, const Image& reference, const std::vector<uint8_t>& mask,
+                       double exposure);
+
 // SSIM of two tone-mapped RGB images over the mask, as described above (no exposure applied).
 double masked_ssim(const Image& a, const Image& b, const std::vector<uint8_t>& mask);
 

@@ -143,6 +143,21 @@ DatasetPreset dataset_preset(const std::string& name) {
         p.texture_size = 512;
         p.head_triangles = 30000;
         p.head_cell_mm = 2.0f;
+    } else if (name == "general") {
+        // The general model's world (models/general.json): many tones, shapes, densities and
+        // lights at demo image size. Its own test splits are a check; the held-out evaluation
+        // with 1024-spp references is `lsf bench generalization`.
+        p.train_assets = 6, p.test_assets = 2, p.jade_assets = 2;
+        p.train_hdris = 10, p.test_hdris = 3;
+        p.train_views = 4, p.val_views = 1, p.test_views = 1;
+        p.width = p.height = 96;
+        p.train_spp = 16, p.test_spp = 64;
+        p.hdri_width = 512;
+        p.texture_size = 512;
+        p.head_triangles = 30000;
+        p.head_cell_mm = 2.0f;
+        p.vary_density = true;
+        p.seed = 18;
     } else if (name == "full") {
         p.train_assets = 6, p.test_assets = 2, p.jade_assets = 1;
         p.train_hdris = 9, p.test_hdris = 3;
@@ -155,7 +170,8 @@ DatasetPreset dataset_preset(const std::string& name) {
         p.head_cell_mm = 1.5f;
     } else {
         fail("--preset",
-             "unknown dataset preset '{}' (expected tiny, demo or full; micro for tests)", name);
+             "unknown dataset preset '{}' (expected tiny, demo, general or full; micro for tests)",
+             name);
     }
     return p;
 }
@@ -273,7 +289,10 @@ Dataset generate_dataset(const DatasetPreset& p, const fs::path& root,
             HeadOptions ho;
             ho.seed = e.seed;
             ho.texture_size = p.texture_size;
-            ho.target_triangles = p.head_triangles;
+            static constexpr double kDensity[3] = {0.25, 1.0, 2.0};
+            ho.target_triangles = p.vary_density
+                                      ? int64_t(double(p.head_triangles) * kDensity[i % 3])
+                                      : p.head_triangles;
             ho.cell_mm = p.head_cell_mm;
             ho.monk_level = tones[size_t(i)];
             asset = make_procedural_head(ho).asset;

@@ -104,15 +104,19 @@ struct DatasetPreset {
     int texture_size = 256;
     int64_t head_triangles = 20000;
     float head_cell_mm = 2.0f;
+    // Head i is simplified to head_triangles x {1/4, 1, 2}[i % 3] (general), so the training
+    // world holds coarse meshes (triangles wider than the mean free path) and dense ones.
+    bool vary_density = false;
     // Seeded HDRI rotations (demo, full). The test presets keep their maps unrotated: the
     // trainer's acceptance figure (5x lower validation loss in a minute) was set on them.
     bool rotate_hdris = true;
     uint64_t seed = 1;
 };
 
-// "tiny" (tests: under a minute), "demo" (under 10 minutes), "full" (hours); "micro" (seconds:
-// the trainer tests and the stress bench, which check weights, not quality). Throws lsf::Error
-// for an unknown name.
+// "tiny" (tests: under a minute), "demo" (under 10 minutes), "general" (the committed general
+// model's, models/general.json: ~20 minutes), "full" (hours); "micro" (seconds: the trainer
+// tests and the stress bench, which check weights, not quality). Throws lsf::Error for an
+// unknown name.
 DatasetPreset dataset_preset(const std::string& name);
 
 // The Monk Skin Tone levels of a preset's heads, train heads first: spread evenly over MST 1-10,

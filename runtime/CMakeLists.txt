@@ -53,3 +53,15 @@ check_cxx_compiler_flag("-mavx2 -mfma" LSF_RUNTIME_CXX_HAS_AVX2_FMA)
 if(LSF_RUNTIME_CXX_HAS_AVX2_FMA AND CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64|i.86)$")
   set_source_files_properties(frozen_network_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")
 endif()
+
+# The built-in general model (README "The general model"): models/general.lsfw compiled into the
+# runtime, regenerated when the file changes. Shader::general() decodes it.
+set(_lsf_general_model ${PROJECT_SOURCE_DIR}/models/general.lsfw)
+set(_lsf_general_cpp ${CMAKE_CURRENT_BINARY_DIR}/general_model_data.cpp)
+add_custom_command(
+  OUTPUT ${_lsf_general_cpp}
+  COMMAND ${CMAKE_COMMAND} -DINPUT=${_lsf_general_model} -DOUTPUT=${_lsf_general_cpp}
+          -DSYMBOL=lsf_general_model -P ${PROJECT_SOURCE_DIR}/cmake/embed_file.cmake
+  DEPENDS ${_lsf_general_model} ${PROJECT_SOURCE_DIR}/cmake/embed_file.cmake
+  COMMENT "Embedding models/general.lsfw")
+target_sources(lsf_runtime PRIVATE ${_lsf_general_cpp})

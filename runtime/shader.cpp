@@ -23,6 +23,10 @@
 #include <cmath>
 #include <mutex>
 
+// The embedded models/general.lsfw (cmake/embed_file.cmake).
+extern const unsigned char lsf_general_model[];
+extern const std::size_t lsf_general_model_size;
+
 namespace lsf {
 
 using json = nlohmann::json;
@@ -178,6 +182,11 @@ Shader Shader::load(const std::filesystem::path& path) {
 
 Shader Shader::from_bytes(std::span<const uint8_t> bytes, const std::string& source) {
     return from_weights(decode_weights_file(bytes, source));
+}
+
+Shader Shader::general() {
+    return from_bytes(std::span<const uint8_t>(lsf_general_model, lsf_general_model_size),
+                      "built-in general model (models/general.lsfw)");
 }
 
 Shader Shader::from_weights(const WeightsFile& file) {

@@ -7,7 +7,10 @@
 #   4. exports the weights file and describes it,
 #   5. evaluates it with the runtime on the held-out HDRIs, views and asset (eval.json),
 #   6. renders every held-out-HDRI image with the runtime (renders/*.exr + .png) and writes a
-#      contact sheet, prediction | reference | error (contact_sheet.png).
+#      contact sheet, prediction | reference | error (contact_sheet.png),
+#   7. renders an asset no dataset holds (a dark-skinned head of an unused seed, under an
+#      interior HDRI at night or day) with the built-in general model (no --model) at 256^2,
+#      beside the path tracer at 256 spp, and compares them (unseen/).
 # Everything goes under out/ (override with OUT=...). About 7 minutes on 2 cores once lsf is
 # built (measured 2026-12-18; README.md has the figures).
 set -euo pipefail
@@ -59,3 +62,24 @@ $LSF contact-sheet --data "$DATA" --renders "$OUT/renders" --split test_hdri \
   --out "$OUT/contact_sheet.png"
 echo "main: dataset $DATA, run $RUN, model $OUT/model.lsfw, eval $OUT/eval.json,"
 echo "      renders in $OUT/renders/, contact sheet $OUT/contact_sheet.png"
+
+# 7. The built-in general model (models/general.lsfw) on an asset it never saw.
+UNSEEN="$OUT/unseen"
+mkdir -p "$UNSEEN"
+$LSF -q datagen asset --seed 9001 --monk 8 --texture-size 512 --out "$UNSEEN/head.glb"
+$LSF -q datagen hdri --kind interior --seed 9002 --width 1024 --out "$UNSEEN/interior.exr"
+cat > "$UNSEEN/scene.json" <<'JSON'
+{
+  "asset": "head.glb",
+  "hdri": {"path": "interior.exr", "rotation_deg": 40},
+  "camera": {"position": [0.33, 0.06, 0.52], "look_at": [0.0, 0.01, 0.0], "up": [0, 1, 0],
+             "fov_y_deg": 30, "width": 256, "height": 256}
+}
+JSON
+$LSF -q render --scene "$UNSEEN/scene.json" --out "$UNSEEN/general.exr"
+$LSF -q render --scene "$UNSEEN/scene.json" --out "$UNSEEN/general.png"
+$LSF -q render-reference --scene "$UNSEEN/scene.json" --spp 256 --aov --out "$UNSEEN/reference.exr"
+$LSF compare --test "$UNSEEN/general.exr" --reference "$UNSEEN/reference.exr" \
+  --mask "$UNSEEN/reference.exr" --json > "$UNSEEN/compare.json"
+echo "main: unseen asset with the built-in general model: $UNSEEN/general.png beside" \
+  "$UNSEEN/reference.png ($(python3 -c "import json; print('%.2f dB' % json.load(open('$UNSEEN/compare.json'))['psnr'])"))"

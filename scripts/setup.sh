@@ -15,6 +15,7 @@ PACKAGES=(
   libtbb-dev
   libcli11-dev nlohmann-json3-dev
   fonts-dejavu-core
+  assimp-testmodels  # lsf bench generalization: a mesh from outside the generator
 )
 
 missing=()

@@ -269,5 +269,29 @@ TEST(Metrics, RejectsBadInput) {
     expect_error([&] { compare_images(Image(), ref); }, "test image");
 }
 
+// The contact-sheet row: test | reference | error. Equal halves show the same tone-mapped
+// pixels; the error is blue where they agree, red where they differ by 0.25 or more, and black
+// outside the mask.
+TEST(Metrics, ComparisonStripShowsBothHalvesAndTheError) {
+    Image ref = Image::rgb(4, 2), test = Image::rgb(4, 2);
+    for (int y = 0; y < 2; ++y)
+        for (int x = 0; x < 4; ++x) {
+            ref.set_rgb(x, y, Vec3f(0.1f * float(x + 1), 0.2f, 0.05f));
+            test.set_rgb(x, y, ref.rgb_at(x, y));
+        }
+    test.set_rgb(1, 1, Vec3f(10.0f, 10.0f, 10.0f));  // far off: saturated red error
+    std::vector<uint8_t> mask(8, 1);
+    mask[3] = 0;  // (3, 0) outside
+    const Image s = comparison_strip(test, ref, mask, 1.0);
+    ASSERT_EQ(s.width, 12);
+    ASSERT_EQ(s.height, 2);
+    for (int x = 0; x < 4; ++x) EXPECT_EQ(s.rgb_at(x, 0), s.rgb_at(4 + x, 0));
+    EXPECT_GT(s.rgb_at(4 + 3, 0)[0], 0.0f);         // the reference half is not masked
+    EXPECT_EQ(s.rgb_at(8, 0), Vec3f(0, 0, 1));      // agreement: blue
+    EXPECT_EQ(s.rgb_at(8 + 1, 1), Vec3f(1, 0, 0));  // far off: red
+    EXPECT_EQ(s.rgb_at(8 + 3, 0), Vec3f(0, 0, 0));  // outside the mask
+    EXPECT_THROW(comparison_strip(Image::rgb(3, 2), ref, mask, 1.0), Error);
+}
+
 }  // namespace
 }  // namespace lsf

@@ -71,6 +71,31 @@ TEST(RuntimeCli, RenderSceneAndPartsGiveTheSameExr) {
     EXPECT_GT(sum, 0.0);
 }
 
+// Without --model, `lsf render` uses the built-in general model: the image is the one the
+// committed models/general.lsfw renders, and it is not the tiny model's.
+TEST(RuntimeCli, RenderWithoutModelUsesTheBuiltInGeneralModel) {
+    const Files f = make_files();
+    const fs::path file = fs::path(LSF_SOURCE_DIR) / "models" / "general.lsfw";
+    const auto a = test::run_lsf("--quiet render --scene " + q(f.scene) + " --out " +
+                                 q(f.dir / "builtin.exr"));
+    ASSERT_EQ(a.exit_code, 0) << a.output;
+    const auto b = test::run_lsf("--quiet render --model " + q(file) + " --scene " + q(f.scene) +
+                                 " --out " + q(f.dir / "file.exr"));
+    ASSERT_EQ(b.exit_code, 0) << b.output;
+    const auto c = test::run_lsf("--quiet render --model " + q(f.model) + " --scene " + q(f.scene) +
+                                 " --out " + q(f.dir / "tiny.exr"));
+    ASSERT_EQ(c.exit_code, 0) << c.output;
+    const Image builtin = load_image_channels(f.dir / "builtin.exr");
+    EXPECT_EQ(builtin.pixels, load_image_channels(f.dir / "file.exr").pixels);
+    EXPECT_NE(builtin.pixels, load_image_channels(f.dir / "tiny.exr").pixels);
+    double sum = 0;
+    for (float v : builtin.pixels) {
+        ASSERT_TRUE(std::isfinite(v));
+        sum += v;
+    }
+    EXPECT_GT(sum, 0.0);
+}
+
 TEST(RuntimeCli, RenderPngWithExposure) {
     const Files f = make_files();
     const auto r = test::run_lsf("--quiet render --model " + q(f.model) + " --scene " + q(f.scene) +

@@ -8,6 +8,7 @@
 #include "weights_fixtures.h"
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <cstring>
 
@@ -84,6 +85,27 @@ TEST(RuntimeWeights, MissingFileNamesIt) {
     } catch (const Error& e) {
         EXPECT_NE(std::string(e.what()).find("/nonexistent/model.lsfw"), std::string::npos);
     }
+}
+
+}  // namespace
+}  // namespace lsf
+
+namespace lsf {
+namespace {
+
+// The built-in general model is models/general.lsfw (same checksum and description), trained by
+// `lsf train` with the committed models/general.train.json.
+TEST(RuntimeWeights, BuiltInGeneralModelIsTheCommittedFile) {
+    const Shader builtin = Shader::general();
+    const Shader file = Shader::load(std::filesystem::path(LSF_SOURCE_DIR) / "models/general.lsfw");
+    EXPECT_EQ(builtin.checksum(), file.checksum());
+    EXPECT_EQ(builtin.describe().dump(), file.describe().dump());
+    const auto d = builtin.describe();
+    ASSERT_TRUE(d.contains("producer")) << d.dump();
+    EXPECT_EQ(d["producer"].value("producer", std::string()), "lsf train");
+    const auto committed = nlohmann::json::parse(
+        read_file_text(std::filesystem::path(LSF_SOURCE_DIR) / "models/general.train.json"));
+    EXPECT_EQ(d["producer"]["train_config"], committed);
 }
 
 }  // namespace

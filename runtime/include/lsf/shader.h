@@ -215,6 +215,10 @@ public:
     static Shader load(const std::filesystem::path& path);
     static Shader from_bytes(std::span<const uint8_t> bytes, const std::string& source = "weights");
     static Shader from_weights(const WeightsFile& file);
+    // The built-in general model: models/general.lsfw of the source tree, compiled into the
+    // runtime (trained on the `general` dataset preset, models/general.json; README "The general
+    // model"). What `lsf render` uses without --model.
+    static Shader general();
 
     Shader(Shader&&) noexcept;
     Shader& operator=(Shader&&) noexcept;
