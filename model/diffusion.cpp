@@ -45,17 +45,19 @@ Vec3f asset_mean_albedo(const Asset& asset) {
     return A;
 }
 
-Vec3f asset_diffusion_widths_m(const Asset& asset, float scale, bool albedo_width) {
-    if (!albedo_width) return diffusion_widths_m(asset.material, scale);
+Vec3f asset_diffusion_widths_m(const Asset& asset, float scale, bool albedo_width,
+                               float max_width_mm) {
+    if (!albedo_width) return diffusion_widths_m(asset.material, scale, nullptr, max_width_mm);
     const Vec3f A = asset_mean_albedo(asset);
-    return diffusion_widths_m(asset.material, scale, &A);
+    return diffusion_widths_m(asset.material, scale, &A, max_width_mm);
 }
 
-Vec3f diffusion_widths_m(const Material& material, float scale, const Vec3f* mean_albedo) {
+Vec3f diffusion_widths_m(const Material& material, float scale, const Vec3f* mean_albedo,
+                         float max_width_mm) {
     if (!material.has_subsurface()) return Vec3f::Zero();
     Vec3f s;
     for (int c = 0; c < 3; ++c) {
-        s[c] = scale * std::min(std::max(material.mfp_mm[c], 0.0f), kDiffusionMaxWidthMm) * 1e-3f;
+        s[c] = scale * std::min(std::max(material.mfp_mm[c], 0.0f), max_width_mm) * 1e-3f;
         if (mean_albedo) s[c] *= burley_width_factor((*mean_albedo)[c]);
     }
     return s;

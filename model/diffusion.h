@@ -35,12 +35,13 @@ struct LightSet;
 // centimetres) keeps a bounded neighbourhood: 3 x 4 mm covers ~100 vertices at 2 mm spacing.
 inline constexpr float kDiffusionMaxWidthMm = 4.0f;
 
-// s_c = scale x min(mfp_c, kDiffusionMaxWidthMm) in metres (ModelConfig::diffusion's
+// s_c = scale x min(mfp_c, max_width_mm) in metres (ModelConfig::diffusion's
 // width_scale); (0, 0, 0) for materials without subsurface. With `mean_albedo` (the asset's
 // mean albedo per channel, ModelConfig::diffusion's albedo_width) s_c is also multiplied by
 // burley_width_factor(A_c): the more the medium absorbs, the less far light travels.
 Vec3f diffusion_widths_m(const Material& material, float scale = 1.0f,
-                         const Vec3f* mean_albedo = nullptr);
+                         const Vec3f* mean_albedo = nullptr,
+                         float max_width_mm = kDiffusionMaxWidthMm);
 
 // Christensen and Burley's normalized diffusion [1]: the profile's width is d = mfp / s(A), with
 // their searchlight fit s(A) = 1.85 - A + 7 |A - 0.8|^3 of the random walk. The factor is
@@ -51,7 +52,8 @@ float burley_width_factor(float albedo);
 
 // The widths of an asset's kernel, the trainer's and the runtime's: diffusion_widths_m of its
 // material, with its mean albedo when `albedo_width`.
-Vec3f asset_diffusion_widths_m(const Asset& asset, float scale, bool albedo_width);
+Vec3f asset_diffusion_widths_m(const Asset& asset, float scale, bool albedo_width,
+                               float max_width_mm = kDiffusionMaxWidthMm);
 
 // The mean albedo per channel of an asset: material.albedo x the mean of its albedo map's texels
 // (the material's alone without a map), clamped to [0, 1].

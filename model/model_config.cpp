@@ -121,7 +121,9 @@ json ModelConfig::to_json() const {
               {"roughness_log_range", heads.roughness_log_range},
               {"gain_log_range", heads.gain_log_range}}},
             {"diffusion",
-             {{"width_scale", diffusion.width_scale}, {"albedo_width", diffusion.albedo_width}}}};
+             {{"width_scale", diffusion.width_scale},
+              {"max_width_mm", diffusion.max_width_mm},
+              {"albedo_width", diffusion.albedo_width}}}};
 }
 
 ModelConfig ModelConfig::from_json(const json& j, const std::string& where) {
@@ -191,6 +193,7 @@ ModelConfig ModelConfig::from_json(const json& j, const std::string& where) {
     }
     if (auto d = r.object("diffusion")) {
         d->number("width_scale", c.diffusion.width_scale);
+        d->number("max_width_mm", c.diffusion.max_width_mm);
         d->boolean("albedo_width", c.diffusion.albedo_width);
         d->finish();
     }
@@ -226,6 +229,8 @@ void ModelConfig::validate(const std::string& where) const {
           "heads.gain_log_range", ">= 0", heads.gain_log_range);
     check(diffusion.width_scale > 0.0f && diffusion.width_scale <= 10.0f, "diffusion.width_scale",
           "(0, 10]", diffusion.width_scale);
+    check(diffusion.max_width_mm > 0.0f && diffusion.max_width_mm <= 50.0f,
+          "diffusion.max_width_mm", "(0, 50]", diffusion.max_width_mm);
     if (!terms.surface && !terms.subsurface && !terms.residual && !terms.field)
         fail(json_join(where, "terms"),
              "every term of the shading equation is off; the image would be black");

@@ -172,11 +172,15 @@ struct ShellConfig {
     bool operator==(const ShellConfig&) const = default;
 };
 
-// The diffusion term's kernel (model/diffusion.h): widths width_scale x min(mfp, 4 mm) per
-// channel. The default 2 measured best of 1, 1.5 and 2 (the random walk carries light further
+// The diffusion term's kernel (model/diffusion.h): widths width_scale x min(mfp, max_width_mm)
+// per channel. The default 2 measured best of 1, 1.5 and 2 (the random walk carries light further
 // than one mean free path; bench/RESULTS.md, "The diffusion term").
 struct DiffusionConfig {
     float width_scale = 2.0f;
+    // The cap on the mean free path that sets a width (kDiffusionMaxWidthMm, 4 mm, unless a
+    // config says otherwise: jade's mean free paths are 5-15 mm; bench/RESULTS.md,
+    // "Generalization").
+    float max_width_mm = 4.0f;
     // The widths also follow the asset's mean albedo (burley_width_factor, model/diffusion.h).
     // Off by default: it lost a little on the demo's held-out images, whose skin tones the model
     // trained on, and gained on darker ones (bench/RESULTS.md, "The effective albedo").

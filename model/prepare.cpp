@@ -53,7 +53,8 @@ std::shared_ptr<const ModelAsset> prepare_model_asset(std::shared_ptr<const Asse
         t = Clock::now();
         a->diffusion = build_diffusion_kernel(
             mesh, asset_diffusion_widths_m(*a->asset, settings.diffusion->width_scale,
-                                           settings.diffusion->albedo_width));
+                                           settings.diffusion->albedo_width,
+                                           settings.diffusion->max_width_mm));
         a->ms.diffusion = ms_since(t);
     }
     return a;

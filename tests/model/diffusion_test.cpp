@@ -50,6 +50,12 @@ TEST(Diffusion, WidthsFollowTheMeanFreePathCappedAndOnlyForSubsurface) {
     jade.type = "jade";
     jade.mfp_mm = Vec3f(20.0f, 12.0f, 9.0f);
     EXPECT_FLOAT_EQ(diffusion_widths_m(jade).maxCoeff(), kDiffusionMaxWidthMm * 1e-3f);
+    // A config's own cap (DiffusionConfig::max_width_mm; the general model's is 24 mm).
+    const Vec3f wide = diffusion_widths_m(jade, 2.0f, nullptr, 24.0f);
+    EXPECT_FLOAT_EQ(wide[0], 2.0f * 20.0f * 1e-3f);
+    EXPECT_FLOAT_EQ(wide[2], 2.0f * 9.0f * 1e-3f);
+    EXPECT_FLOAT_EQ(diffusion_widths_m(jade, 2.0f, nullptr, 10.0f)[1], 2.0f * 10.0f * 1e-3f);
+    EXPECT_EQ(diffusion_widths_m(skin, 2.0f, nullptr, 24.0f), diffusion_widths_m(skin, 2.0f));
     Material lambert = skin;
     lambert.type = "lambert";
     EXPECT_EQ(diffusion_widths_m(lambert), Vec3f::Zero());

@@ -48,11 +48,12 @@ void check_parity(const ModelConfig& cfg, const EnvMap& env, const std::string& 
     }
     std::vector<Vec3f> delta;  // the diffusion term's Delta, as the trainer computes it
     if (cfg.terms.diffusion)
-        delta = diffusion_delta(
-            build_diffusion_kernel(
-                scene->asset.mesh,
-                diffusion_widths_m(scene->asset.material, cfg.diffusion.width_scale)),
-            cache_irradiance(scene->cache, lighting->lights));
+        delta =
+            diffusion_delta(build_diffusion_kernel(
+                                scene->asset.mesh,
+                                diffusion_widths_m(scene->asset.material, cfg.diffusion.width_scale,
+                                                   nullptr, cfg.diffusion.max_width_mm)),
+                            cache_irradiance(scene->cache, lighting->lights));
     double max_delta = 0.0;
     for (const Vec3f& d : delta) max_delta = std::max(max_delta, double(d.cwiseAbs().maxCoeff()));
     // The slab's faces are millimetres apart, so its lit back bleeds into the front; the sphere's

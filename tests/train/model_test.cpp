@@ -628,6 +628,9 @@ TEST(ModelConfig, RejectsBadFieldsNamingThem) {
     EXPECT_NE(message({{"diffusion", {{"width_scale", 0}}}}).find("diffusion.width_scale"),
               std::string::npos);
     EXPECT_NE(message({{"diffusion", {{"width", 1}}}}).find("width"), std::string::npos);
+    EXPECT_NE(message({{"diffusion", {{"max_width_mm", 0}}}}).find("diffusion.max_width_mm"),
+              std::string::npos);
+    EXPECT_NE(message({{"diffusion", {{"max_width_mm", 80}}}}).find("(0, 50]"), std::string::npos);
     EXPECT_NE(
         message(
             {{"terms",
