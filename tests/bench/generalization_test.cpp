@@ -78,7 +78,8 @@ TEST(Generalization, PixelChecksRejectMismatchedSizes) {
     EXPECT_THROW(pixel_checks(s.ref, s.ref, std::vector<uint8_t>(10, 1)), Error);
 }
 
-TEST(Generalization, ToyRunReportsEveryBinAndTargetAndReusesItsReferences) {
+// "Slow": out of the ASan run (scripts/test.sh), which would spend minutes generating the heads.
+TEST(Generalization, SlowToyRunReportsEveryBinAndTargetAndReusesItsReferences) {
     const fs::path dir = test::temp_dir();
     const test::ExportedModel em = test::export_tiny_model(test::tiny_config());
     const fs::path model = dir / "model.lsfw";
