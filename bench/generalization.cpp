@@ -72,14 +72,15 @@ std::vector<HeldOutAsset> held_out_assets(const GeneralizationOptions& o) {
     std::vector<HeldOutAsset> out;
     for (int i = 0; i < 3; ++i) {
         data::HeadOptions ho;
-        ho.seed = data::mix64(o.seed ^ uint64_t(100 + i));
+        const int shape = o.same_head_shape ? 0 : i;
+        ho.seed = data::mix64(o.seed ^ uint64_t(100 + shape));
         ho.texture_size = o.head_texture;
         ho.cell_mm = 2.0f;
-        ho.target_triangles = kHeadTriangles[i];
+        ho.target_triangles = kHeadTriangles[shape];
         ho.monk_level = kHeadTones[i];
         out.push_back({fmt::format("head_mst{:g}", kHeadTones[i]), data::monk_bin(kHeadTones[i]),
                        fmt::format("procedural head, MST {:g}, {}K triangles", kHeadTones[i],
-                                   kHeadTriangles[i] / 1000),
+                                   kHeadTriangles[shape] / 1000),
                        std::make_shared<const Asset>(data::make_procedural_head(ho).asset)});
     }
     data::JadeOptions jo;
@@ -416,9 +417,13 @@ GeneralizationResult run_generalization(const GeneralizationOptions& o) {
     json report;
     report["model"] = o.model.empty() ? "built-in general" : o.model.string();
     report["model_checksum"] = fmt::format("{:016x}", shader.checksum());
-    report["settings"] = {
-        {"sizes", o.sizes},         {"spp", o.spp},   {"sheet_size", o.sheet_size},
-        {"sheet_spp", o.sheet_spp}, {"seed", o.seed}, {"external_mesh", o.external_mesh.string()}};
+    report["settings"] = {{"sizes", o.sizes},
+                          {"spp", o.spp},
+                          {"sheet_size", o.sheet_size},
+                          {"sheet_spp", o.sheet_spp},
+                          {"seed", o.seed},
+                          {"same_head_shape", o.same_head_shape},
+                          {"external_mesh", o.external_mesh.string()}};
     json assets_json = json::array();
     for (const auto& a : assets)
         assets_json.push_back({{"id", a.id},

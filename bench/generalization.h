@@ -54,6 +54,9 @@ struct GeneralizationOptions {
     int sheet_images = 3;
     int head_texture = 512;
     std::filesystem::path external_mesh = "/usr/share/assimp/models/OBJ/WusonOBJ.obj";
+    // The three skin heads share the first one's shape and mesh (15K triangles), so that the
+    // skin-tone bins differ in tone alone (a control for the tone bins' gap).
+    bool same_head_shape = false;
     uint64_t seed = 0x9e4e7a11;  // the held-out world's
     bool progress = true;
 };

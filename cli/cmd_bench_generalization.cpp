@@ -64,6 +64,9 @@ lsf::cli::Registrar reg(
         app.add_option("--head-texture", opts->bench.head_texture,
                        "Texture size of the held-out heads")
             ->check(CLI::Range(64, 8192));
+        app.add_flag("--same-head-shape", opts->bench.same_head_shape,
+                     "The three skin heads share one shape and mesh: the tone bins differ in tone "
+                     "alone");
         app.add_flag("--json", opts->json, "Print the report as one JSON object on stdout");
         return [opts]() { return run(*opts); };
     });

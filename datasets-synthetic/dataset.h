@@ -107,7 +107,7 @@ struct DatasetPreset {
     // Head i is simplified to head_triangles x {1/4, 1, 2}[i % 3] (general), so the training
     // world holds coarse meshes (triangles wider than the mean free path) and dense ones.
     bool vary_density = false;
-    // Seeded HDRI rotations (demo, full). The test presets keep their maps unrotated: the
+    // Seeded HDRI rotations (demo, general, full). The test presets keep their maps unrotated: the
     // trainer's acceptance figure (5x lower validation loss in a minute) was set on them.
     bool rotate_hdris = true;
     uint64_t seed = 1;

@@ -133,6 +133,19 @@ TEST(Generalization, SlowToyRunReportsEveryBinAndTargetAndReusesItsReferences) {
         EXPECT_DOUBLE_EQ(again["images"][i]["psnr_db"].get<double>(),
                          r["images"][i]["psnr_db"].get<double>());
     }
+
+    // The tone control: the three heads are the first one (shape and mesh) at three tones.
+    o.same_head_shape = true;
+    o.out = dir / "same";
+    o.sizes = {12};
+    o.sheet_size = 0;
+    const nlohmann::json same = bench::run_generalization(o).report;
+    for (int h = 0; h < 3; ++h)
+        EXPECT_EQ(same["assets"][h]["triangles"], r["assets"][0]["triangles"]) << h;
+    EXPECT_NE(r["assets"][1]["triangles"], r["assets"][0]["triangles"]);
+    for (int k = 0; k < 5; ++k)  // the first head's images are the same images
+        EXPECT_DOUBLE_EQ(same["images"][k]["psnr_db"].get<double>(),
+                         r["images"][k]["psnr_db"].get<double>());
 }
 
 TEST(Generalization, BadOptionsAndAMissingMeshAreClearErrors) {
