@@ -2,7 +2,7 @@
 # Trains the built-in general model, models/general.lsfw (README "The general model"), from
 # nothing: the `general` dataset preset at the committed seed (models/README.md), the committed
 # training config (models/general.train.json), export over models/general.lsfw. Rebuild lsf
-# afterwards to compile the new weights into the runtime. About an hour on 2 cores.
+# afterwards to compile the new weights into the runtime. About 40 minutes on 2 cores.
 # Resumes: a finished dataset is reused, an interrupted run continues from its checkpoint.
 set -euo pipefail
 cd "$(dirname "$0")/.."
