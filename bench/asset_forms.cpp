@@ -218,22 +218,11 @@ FormComparison compare_renders(const Image& test, const Image& reference) {
     LSF_CHECK(test.width == reference.width && test.height == reference.height);
     LSF_CHECK(test.channels == 4 && reference.channels >= 3);
     std::vector<uint8_t> mask(size_t(test.width) * test.height, 0);
-    Vec3d sum_t = Vec3d::Zero(), sum_r = Vec3d::Zero();
-    FormComparison out;
-    for (size_t i = 0; i < mask.size(); ++i) {
-        const size_t rc = size_t(reference.channels);
-        if (!(test.pixels[i * 4 + 3] > 0.5f && (rc < 4 || reference.pixels[i * rc + 3] > 0.5f)))
-            continue;
-        mask[i] = 1;
-        ++out.pixels;
-        for (int c = 0; c < 3; ++c) {
-            sum_t[c] += test.pixels[i * 4 + c];
-            sum_r[c] += reference.pixels[i * size_t(reference.channels) + c];
-        }
-    }
-    out.psnr_db = compare_images(test, reference, mask).psnr;
-    for (int c = 0; c < 3; ++c) out.mean_ratio[c] = sum_r[c] > 0.0 ? sum_t[c] / sum_r[c] : 1.0;
-    return out;
+    const size_t rc = size_t(reference.channels);
+    for (size_t i = 0; i < mask.size(); ++i)
+        mask[i] = test.pixels[i * 4 + 3] > 0.5f && (rc < 4 || reference.pixels[i * rc + 3] > 0.5f);
+    const ImageMetrics m = compare_images(test, reference, mask);
+    return {m.psnr, m.mean_ratio, m.pixels};
 }
 
 }  // namespace lsf::stress

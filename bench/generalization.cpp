@@ -115,81 +115,66 @@ std::vector<HeldOutHdri> held_out_hdris(const GeneralizationOptions& o) {
     return out;
 }
 
-float luminance(const float* p) { return 0.2126f * p[0] + 0.7152f * p[1] + 0.0722f * p[2]; }
+// One separable pass of the blur: along x (stride 1) or y (stride W).
+std::vector<float> gaussian_pass(const std::vector<float>& v, int W, int H, bool along_y) {
+    constexpr int R = 4;  // sigma 1.5 px
+    float w[2 * R + 1];
+    for (int k = -R; k <= R; ++k) w[k + R] = std::exp(-0.5f * float(k * k) / (1.5f * 1.5f));
+    std::vector<float> out(v.size(), 0.0f);
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            float s = 0;
+            for (int k = -R; k <= R; ++k) {
+                const int xx = along_y ? x : std::clamp(x + k, 0, W - 1);
+                const int yy = along_y ? std::clamp(y + k, 0, H - 1) : y;
+                s += w[k + R] * v[size_t(yy) * W + xx];
+            }
+            out[size_t(y) * W + x] = s;
+        }
+    return out;
+}
 
 }  // namespace
 
-PixelChecks pixel_checks(const Image& test, const Image& ref, const std::vector<uint8_t>& mask) {
+OutlierPixels outlier_pixels(const Image& test, const Image& ref,
+                             const std::vector<uint8_t>& mask) {
     if (test.width != ref.width || test.height != ref.height || test.channels < 3 ||
         ref.channels < 3 || mask.size() != size_t(ref.width) * size_t(ref.height))
-        fail("pixel_checks",
+        fail("outlier_pixels",
              "test {} x {} x {}, reference {} x {} x {}, mask {}: expected one size", test.width,
              test.height, test.channels, ref.width, ref.height, ref.channels, mask.size());
     const int W = ref.width, H = ref.height;
     const size_t n = size_t(W) * H;
-    PixelChecks pc;
-    Vec3d st = Vec3d::Zero(), sr = Vec3d::Zero();
-    std::vector<float> lum(n, 0.0f), m(n, 0.0f);
-    for (size_t i = 0; i < n; ++i) {
-        if (!mask[i]) continue;
-        const float* t = &test.pixels[i * size_t(test.channels)];
-        const float* r = &ref.pixels[i * size_t(ref.channels)];
-        for (int c = 0; c < 3; ++c) st[c] += t[c], sr[c] += r[c];
-        lum[i] = luminance(r);
-        m[i] = 1.0f;
-    }
-    for (int c = 0; c < 3; ++c) pc.ratio[c] = sr[c] > 0 ? st[c] / sr[c] : 1.0;
-    // Masked Gaussian blur of the reference's luminance (sigma 1.5 px), separable.
-    constexpr int R = 4;
-    float w[2 * R + 1];
-    for (int k = -R; k <= R; ++k) w[k + R] = std::exp(-0.5f * float(k * k) / (1.5f * 1.5f));
-    auto blur = [&](std::vector<float> v) {
-        std::vector<float> tmp(n, 0.0f);
-        for (int y = 0; y < H; ++y)
-            for (int x = 0; x < W; ++x) {
-                float s = 0;
-                for (int k = -R; k <= R; ++k) {
-                    const int xx = std::clamp(x + k, 0, W - 1);
-                    s += w[k + R] * v[size_t(y) * W + xx];
-                }
-                tmp[size_t(y) * W + x] = s;
-            }
-        for (int y = 0; y < H; ++y)
-            for (int x = 0; x < W; ++x) {
-                float s = 0;
-                for (int k = -R; k <= R; ++k) {
-                    const int yy = std::clamp(y + k, 0, H - 1);
-                    s += w[k + R] * tmp[size_t(yy) * W + x];
-                }
-                v[size_t(y) * W + x] = s;
-            }
-        return v;
+    auto lum = [](const Image& im, size_t i) {
+        const float* p = &im.pixels[i * size_t(im.channels)];
+        return luminance(Vec3f(p[0], p[1], p[2]));
     };
-    const std::vector<float> bl = blur(lum), bm = blur(m);
-    std::vector<float> masked;
+    std::vector<float> ref_lum(n, 0.0f), m(n, 0.0f);
     for (size_t i = 0; i < n; ++i)
-        if (mask[i]) masked.push_back(lum[i]);
-    if (masked.empty()) return pc;
-    std::nth_element(masked.begin(), masked.begin() + masked.size() / 2, masked.end());
-    const float floor = 1e-3f * masked[masked.size() / 2];
+        if (mask[i]) ref_lum[i] = lum(ref, i), m[i] = 1.0f;
+    auto blur = [&](const std::vector<float>& v) {
+        return gaussian_pass(gaussian_pass(v, W, H, false), W, H, true);
+    };
+    const std::vector<float> bl = blur(ref_lum), bm = blur(m);
+    OutlierPixels out;
+    if (std::find(mask.begin(), mask.end(), 1) == mask.end()) return out;
+    // The metrics' exposure is 0.18 / the masked median luminance.
+    const float floor = float(1e-3 * kMetricsMiddleGrey / metrics_exposure(ref, mask));
     for (int y = 2; y < H - 2; ++y)
         for (int x = 2; x < W - 2; ++x) {
             bool interior = true;
             for (int dy = -2; dy <= 2 && interior; ++dy)
-                for (int dx = -2; dx <= 2; ++dx)
-                    if (!mask[size_t(y + dy) * W + x + dx]) {
-                        interior = false;
-                        break;
-                    }
+                for (int dx = -2; dx <= 2 && interior; ++dx)
+                    interior = mask[size_t(y + dy) * W + x + dx] != 0;
             if (!interior) continue;
             const size_t i = size_t(y) * W + x;
             const float b = bl[i] / std::max(1e-12f, bm[i]);
             if (b <= floor) continue;
-            ++pc.checked;
-            const float t = luminance(&test.pixels[i * size_t(test.channels)]);
-            if (!(t >= 0.35f * b && t <= 3.0f * b)) ++pc.outliers;
+            ++out.checked;
+            const float t = lum(test, i);
+            if (!(t >= 0.35f * b && t <= 3.0f * b)) ++out.outliers;
         }
-    return pc;
+    return out;
 }
 
 namespace {
@@ -355,7 +340,7 @@ GeneralizationResult run_generalization(const GeneralizationOptions& o) {
             std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
                 .count();
         const ImageMetrics m = compare_images(rr.image, ref.beauty, ref.mask);
-        const PixelChecks pc = pixel_checks(rr.image, ref.beauty, ref.mask);
+        const OutlierPixels pc = outlier_pixels(rr.image, ref.beauty, ref.mask);
         write_png(o.out / "renders" / (name + ".png"), rr.image, float(std::log2(m.exposure)));
         write_png(o.out / "references" / (name + ".png"), ref.beauty, float(std::log2(m.exposure)));
         images.push_back({{"image", name},
@@ -368,14 +353,14 @@ GeneralizationResult run_generalization(const GeneralizationOptions& o) {
                           {"sheet", j.sheet},
                           {"psnr_db", m.psnr},
                           {"ssim", m.ssim},
-                          {"mean_ratio", vec_json(pc.ratio)},
+                          {"mean_ratio", vec_json(m.mean_ratio)},
                           {"outliers", pc.outliers},
                           {"checked_pixels", pc.checked},
                           {"runtime_ms", ms},
                           {"reference_seconds", ref.seconds},
                           {"reference_cached", ref.cached}});
         spdlog::info("{}: {:.2f} dB, ratio {:.3f} {:.3f} {:.3f}, {} outliers", name, m.psnr,
-                     pc.ratio[0], pc.ratio[1], pc.ratio[2], pc.outliers);
+                     m.mean_ratio[0], m.mean_ratio[1], m.mean_ratio[2], pc.outliers);
         if (j.sheet) {
             if (sheet.empty()) sheet = Image::rgb(3 * j.size, j.size * sheet_rows);
             const Image strip = comparison_strip(rr.image, ref.beauty, ref.mask, m.exposure);

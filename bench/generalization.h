@@ -18,14 +18,15 @@
 //
 // Per image, against the path tracer at `spp` (1024), masked by its hit mask:
 //   - PSNR (core/metrics.h compare_images: tone-mapped, the metrics' exposure);
-//   - the per-channel mean ratio, sum(runtime) / sum(reference) over the mask (a blue shift
-//     that tone-mapped PSNR hides shows here);
+//   - the per-channel mean ratio, sum(runtime) / sum(reference) over the mask
+//     (ImageMetrics::mean_ratio: a blue shift that tone-mapped PSNR hides shows here);
 //   - outlier pixels: runtime luminance below 0.35x or above 3x the reference's, blurred over
 //     the mask (Gaussian, sigma 1.5 px), counting only pixels whose 5 x 5 neighbourhood is all
 //     surface (silhouettes apart) and where the blurred reference is above 1e-3 of its masked
 //     median (a black shadow has no ratio).
 // Bins (skin tones, jade, heads, external mesh, HDRI kinds, sizes, sheet) take the mean and the
-// worst PSNR, the pooled channel ratio and the outliers; each target of the issue is checked.
+// worst PSNR, the mean of their images' channel ratios, and the outliers (total and the worst
+// image's); each target of the issue is checked.
 // References are cached in <out>/references (EXR + mask + JSON sidecar; another spp or seed
 // renders again).
 #pragma once
@@ -61,15 +62,14 @@ struct GeneralizationOptions {
     bool progress = true;
 };
 
-// One image's checks beyond PSNR (see the header comment): the pooled per-channel ratio
-// sum(test) / sum(reference) over the mask, and the outlier pixels among the `checked` ones
-// (interior, reference lit). `test` RGB or RGBA, `reference` RGB, same size.
-struct PixelChecks {
-    Vec3d ratio = Vec3d::Ones();
+// One image's outlier pixels (see the header comment) among the `checked` ones (interior,
+// reference lit). `test` RGB or RGBA, `reference` RGB, same size. (The per-channel mean ratio
+// is compare_images' ImageMetrics::mean_ratio.)
+struct OutlierPixels {
     int64_t outliers = 0, checked = 0;
 };
-PixelChecks pixel_checks(const Image& test, const Image& reference,
-                         const std::vector<uint8_t>& mask);
+OutlierPixels outlier_pixels(const Image& test, const Image& reference,
+                             const std::vector<uint8_t>& mask);
 
 struct GeneralizationResult {
     nlohmann::json report;  // images, bins, targets, worst bin, model, settings

@@ -47,11 +47,16 @@ int run(const Options& o) {
     }
     const ImageMetrics m = compare_images(test, reference, mask.empty() ? nullptr : &mask);
     if (o.json) {
-        nlohmann::json j = {{"test", o.test},        {"reference", o.reference},
-                            {"mask", o.mask},        {"psnr", m.psnr},
-                            {"ssim", m.ssim},        {"rel_mse", m.rel_mse},
-                            {"pixels", m.pixels},    {"nonfinite_pixels", m.nonfinite_pixels},
-                            {"exposure", m.exposure}};
+        nlohmann::json j = {{"test", o.test},
+                            {"reference", o.reference},
+                            {"mask", o.mask},
+                            {"psnr", m.psnr},
+                            {"ssim", m.ssim},
+                            {"rel_mse", m.rel_mse},
+                            {"pixels", m.pixels},
+                            {"nonfinite_pixels", m.nonfinite_pixels},
+                            {"exposure", m.exposure},
+                            {"mean_ratio", {m.mean_ratio[0], m.mean_ratio[1], m.mean_ratio[2]}}};
         std::cout << j.dump() << "\n";
     } else {
         std::cout << fmt::format("PSNR {:.2f} dB  SSIM {:.4f}  relMSE {:.4g}  ({} pixels{})\n",

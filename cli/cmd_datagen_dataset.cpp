@@ -39,7 +39,7 @@ Registrar reg(
         auto o = std::make_shared<Options>();
         app.add_option(
                "--preset", o->preset,
-               "tiny (< 1 min), demo (< 10 min), general (the general model's, ~20 min) or full")
+               "tiny (< 1 min), demo (< 10 min), general (the general model's, ~30 min) or full")
             ->check(CLI::IsMember({"tiny", "demo", "general", "full"}));
         app.add_option("--out", o->out, "Dataset folder")->required();
         app.add_option("--seed", o->seed,

@@ -185,12 +185,15 @@ ImageMetrics compare_impl(const Image& test, const Image& reference,
 
     std::vector<float> ref_tm(ref.size()), tst_tm(tst.size());
     double se = 0.0, rel = 0.0;
+    Vec3d sum_t = Vec3d::Zero(), sum_r = Vec3d::Zero();
     for (size_t i = 0; i < m.size(); ++i) {
         for (int c = 0; c < 3; ++c) {
             const size_t j = i * 3 + c;
             ref_tm[j] = tonemap_value(ref[j], k);
             tst_tm[j] = tonemap_value(tst[j], k);
             if (!m[i]) continue;
+            sum_t[c] += tst[j];
+            sum_r[c] += ref[j];
             const double d = double(tst_tm[j]) - double(ref_tm[j]);
             se += d * d;
             const double ky = k * double(ref[j]), kx = k * double(tst[j]);
@@ -201,6 +204,7 @@ ImageMetrics compare_impl(const Image& test, const Image& reference,
     const double mse = se / samples;
     out.psnr = mse > 0.0 ? std::min(kPsnrCapDb, -10.0 * std::log10(mse)) : kPsnrCapDb;
     out.rel_mse = rel / samples;
+    for (int c = 0; c < 3; ++c) out.mean_ratio[c] = sum_r[c] > 0.0 ? sum_t[c] / sum_r[c] : 1.0;
     out.ssim = ssim_rgb(tst_tm, ref_tm, m, w, h);
     return out;
 }

@@ -53,6 +53,9 @@ struct ImageMetrics {
     int64_t pixels = 0;            // masked pixels compared
     int64_t nonfinite_pixels = 0;  // masked test pixels that were NaN/Inf (taken as 0)
     double exposure = 1.0;         // factor k applied to both images
+    // Per channel sum(test) / sum(reference) over the mask, linear (1 where the reference's sum
+    // is 0): a colour shift that tone-mapped PSNR hides.
+    Vec3d mean_ratio = Vec3d::Ones();
 };
 
 ImageMetrics compare_images(const Image& test, const Image& reference, const Image* mask = nullptr);

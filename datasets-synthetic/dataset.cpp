@@ -144,7 +144,7 @@ DatasetPreset dataset_preset(const std::string& name) {
         p.head_triangles = 30000;
         p.head_cell_mm = 2.0f;
     } else if (name == "general") {
-        // The general model's world (models/general.json): many tones, shapes, densities and
+        // The general model's world (models/README.md): many tones, shapes, densities and
         // lights at demo image size. Its own test splits are a check; the held-out evaluation
         // with 1024-spp references is `lsf bench generalization`.
         p.train_assets = 6, p.test_assets = 2, p.jade_assets = 2;

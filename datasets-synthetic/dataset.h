@@ -114,7 +114,7 @@ struct DatasetPreset {
 };
 
 // "tiny" (tests: under a minute), "demo" (under 10 minutes), "general" (the committed general
-// model's, models/general.json: ~20 minutes), "full" (hours); "micro" (seconds: the trainer
+// model's, models/README.md: ~30 minutes), "full" (hours); "micro" (seconds: the trainer
 // tests and the stress bench, which check weights, not quality). Throws lsf::Error for an
 // unknown name.
 DatasetPreset dataset_preset(const std::string& name);

@@ -7,6 +7,7 @@
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/image.h"
+#include "core/metrics.h"
 #include "core/procedural_mesh.h"
 #include "runtime/runtime_fixtures.h"
 #include "test_util.h"
@@ -22,7 +23,7 @@ namespace lsf {
 namespace {
 
 namespace fs = std::filesystem;
-using bench::pixel_checks;
+using bench::outlier_pixels;
 
 // A 32 x 32 reference with a gradient over a centred 20 x 20 square (the mask).
 struct Scene {
@@ -37,45 +38,44 @@ struct Scene {
     }
 };
 
-TEST(Generalization, PixelChecksOfIdenticalAndScaledImages) {
+TEST(Generalization, OutliersOfIdenticalAndScaledImages) {
     const Scene s;
-    const auto same = pixel_checks(s.ref, s.ref, s.mask);
+    const auto same = outlier_pixels(s.ref, s.ref, s.mask);
     EXPECT_EQ(same.outliers, 0);
     EXPECT_EQ(same.checked, 16 * 16);  // the square less its 2-pixel silhouette band
-    for (int c = 0; c < 3; ++c) EXPECT_NEAR(same.ratio[c], 1.0, 1e-12);
 
     Image bright = s.ref;
     for (float& v : bright.pixels) v *= 4.0f;
-    const auto b = pixel_checks(bright, s.ref, s.mask);
+    const auto b = outlier_pixels(bright, s.ref, s.mask);
     EXPECT_EQ(b.outliers, b.checked);
-    for (int c = 0; c < 3; ++c) EXPECT_NEAR(b.ratio[c], 4.0, 1e-6);
+    EXPECT_NEAR(compare_images(bright, s.ref, s.mask).mean_ratio[1], 4.0, 1e-6);
 
-    Image blue = s.ref;  // a blue shift PSNR after tone mapping can hide
+    Image blue = s.ref;  // a blue shift PSNR after tone mapping can hide: no outlier, in the ratio
     for (int64_t p = 0; p < blue.pixel_count(); ++p) blue.pixels[size_t(p) * 3 + 2] *= 1.17f;
-    const auto sh = pixel_checks(blue, s.ref, s.mask);
-    EXPECT_NEAR(sh.ratio[0], 1.0, 1e-12);
-    EXPECT_NEAR(sh.ratio[2], 1.17, 1e-5);
-    EXPECT_EQ(sh.outliers, 0);
+    EXPECT_EQ(outlier_pixels(blue, s.ref, s.mask).outliers, 0);
+    const Vec3d ratio = compare_images(blue, s.ref, s.mask).mean_ratio;
+    EXPECT_NEAR(ratio[0], 1.0, 1e-12);
+    EXPECT_NEAR(ratio[2], 1.17, 1e-5);
 }
 
 TEST(Generalization, OneBlackPixelInsideIsAnOutlierOnTheSilhouetteItIsNot) {
     const Scene s;
     Image inside = s.ref;
     inside.set_rgb(15, 15, Vec3f::Zero());  // like the black pixels on an ear's back rim
-    EXPECT_EQ(pixel_checks(inside, s.ref, s.mask).outliers, 1);
+    EXPECT_EQ(outlier_pixels(inside, s.ref, s.mask).outliers, 1);
     Image spike = s.ref;
     spike.set_rgb(15, 15, s.ref.rgb_at(15, 15) * 5.0f);  // 3.9x its blurred neighbourhood
-    EXPECT_EQ(pixel_checks(spike, s.ref, s.mask).outliers, 1);
+    EXPECT_EQ(outlier_pixels(spike, s.ref, s.mask).outliers, 1);
     Image rim = s.ref;
     rim.set_rgb(6, 15, Vec3f::Zero());  // a silhouette pixel: averaged with the background
     rim.set_rgb(7, 15, Vec3f::Zero());
-    EXPECT_EQ(pixel_checks(rim, s.ref, s.mask).outliers, 0);
+    EXPECT_EQ(outlier_pixels(rim, s.ref, s.mask).outliers, 0);
 }
 
-TEST(Generalization, PixelChecksRejectMismatchedSizes) {
+TEST(Generalization, OutliersRejectMismatchedSizes) {
     const Scene s;
-    EXPECT_THROW(pixel_checks(Image::rgb(16, 16), s.ref, s.mask), Error);
-    EXPECT_THROW(pixel_checks(s.ref, s.ref, std::vector<uint8_t>(10, 1)), Error);
+    EXPECT_THROW(outlier_pixels(Image::rgb(16, 16), s.ref, s.mask), Error);
+    EXPECT_THROW(outlier_pixels(s.ref, s.ref, std::vector<uint8_t>(10, 1)), Error);
 }
 
 // "Slow": out of the ASan run (scripts/test.sh), which would spend minutes generating the heads.
@@ -116,7 +116,7 @@ TEST(Generalization, SlowToyRunReportsEveryBinAndTargetAndReusesItsReferences) {
         EXPECT_TRUE(bins.count(want)) << want;
     EXPECT_EQ(r["targets"].size(), 14u);
     EXPECT_TRUE(r["worst_bin"]["psnr_db"].is_number());
-    // The external mesh is scaled to a head's size whatever its unit.
+    // The external mesh is the given file (an icosphere in centimetres).
     for (const auto& a : r["assets"])
         if (a["id"] == "external") EXPECT_EQ(a["triangles"], ext.mesh.triangle_count());
     for (const char* f : {"generalization.json", "generalization.md", "generalization_sheet.png"})

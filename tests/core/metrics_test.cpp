@@ -269,6 +269,21 @@ TEST(Metrics, RejectsBadInput) {
     expect_error([&] { compare_images(Image(), ref); }, "test image");
 }
 
+// The per-channel mean ratio is over the mask only, linear, and 1 for a black channel.
+TEST(Metrics, MeanRatioIsPerChannelOverTheMask) {
+    Image ref = Image::rgb(2, 1), test = Image::rgb(2, 1);
+    ref.set_rgb(0, 0, Vec3f(0.2f, 0.4f, 0.0f));
+    test.set_rgb(0, 0, Vec3f(0.3f, 0.4f, 0.5f));
+    ref.set_rgb(1, 0, Vec3f(1.0f, 1.0f, 1.0f));
+    test.set_rgb(1, 0, Vec3f(9.0f, 9.0f, 9.0f));  // outside the mask
+    const Vec3d r = compare_images(test, ref, std::vector<uint8_t>{1, 0}).mean_ratio;
+    EXPECT_NEAR(r[0], 1.5, 1e-6);
+    EXPECT_NEAR(r[1], 1.0, 1e-6);
+    EXPECT_EQ(r[2], 1.0);
+    const Vec3d all = compare_images(test, ref, std::vector<uint8_t>{1, 1}).mean_ratio;
+    EXPECT_NEAR(all[1], 9.4 / 1.4, 1e-5);
+}
+
 // The contact-sheet row: test | reference | error. Equal halves show the same tone-mapped
 // pixels; the error is blue where they agree, red where they differ by 0.25 or more, and black
 // outside the mask.
