@@ -8,3 +8,19 @@ lsf_add_library(lsf_core
 
 target_compile_definitions(lsf_core PRIVATE
   TINYGLTF_ENABLE_DRACO TINYGLTF_NO_STB_IMAGE TINYGLTF_NO_STB_IMAGE_WRITE)
+
+# The GGX lobe table (core/shading/ggx_lobe.h) is computed at build time by its own quadrature.
+# The generator is a host tool: optimised and without the sanitizers, whatever the build.
+find_package(Threads REQUIRED)
+add_executable(lsf_ggx_lobe_table_gen ${PROJECT_SOURCE_DIR}/cmake/tools/ggx_lobe_table_gen.cpp)
+target_include_directories(lsf_ggx_lobe_table_gen PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(lsf_ggx_lobe_table_gen PRIVATE Eigen3::Eigen Threads::Threads)
+target_compile_options(lsf_ggx_lobe_table_gen PRIVATE -O2 -fno-sanitize=all)
+target_link_options(lsf_ggx_lobe_table_gen PRIVATE -fno-sanitize=all)
+set(_lsf_ggx_lobe_cpp ${CMAKE_CURRENT_BINARY_DIR}/ggx_lobe_table.cpp)
+add_custom_command(
+  OUTPUT ${_lsf_ggx_lobe_cpp}
+  COMMAND lsf_ggx_lobe_table_gen ${_lsf_ggx_lobe_cpp}
+  DEPENDS lsf_ggx_lobe_table_gen
+  COMMENT "Tabulating the GGX reflection lobe (core/shading/ggx_lobe.h)")
+target_sources(lsf_core PRIVATE ${_lsf_ggx_lobe_cpp})

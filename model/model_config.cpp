@@ -93,6 +93,7 @@ json ModelConfig::to_json() const {
             {"skydome", skydome.to_json()},
             {"terms",
              {{"surface", terms.surface},
+              {"residual_specular", terms.residual_specular},
               {"subsurface", terms.subsurface},
               {"residual", terms.residual},
               {"field", terms.field},
@@ -142,6 +143,8 @@ ModelConfig ModelConfig::from_json(const json& j, const std::string& where) {
     if (version < 5) c.terms.diffusion = false;
     // Version 6 shaded the effective albedo (5 and 7 the map's).
     if (version == 6) c.terms.effective_albedo = true;
+    // Version 7 and before reflected only the lights in the specular.
+    if (version < 8) c.terms.residual_specular = false;
     // Versions before 4 read their textures with one bilinear tap (a default: a file that says
     // otherwise in its features block keeps what it says).
     if (version < 4) c.features.texture_filtering = false;
@@ -154,6 +157,7 @@ ModelConfig ModelConfig::from_json(const json& j, const std::string& where) {
         c.skydome = SkyDomeSettings::from_json(*v, r.field("skydome"));
     if (auto t = r.object("terms")) {
         t->boolean("surface", c.terms.surface);
+        t->boolean("residual_specular", c.terms.residual_specular);
         t->boolean("subsurface", c.terms.subsurface);
         t->boolean("residual", c.terms.residual);
         t->boolean("field", c.terms.field);

@@ -125,7 +125,9 @@ struct NetSpec {
 
 // Component switches (ablations). Every one changes the graph; see the header comment.
 struct ModelTerms {
-    bool surface = true;               // direct specular term
+    bool surface = true;  // direct specular term
+    // The specular also reflects the residual SH (model/shading_model.h; version 8 on).
+    bool residual_specular = true;
     bool subsurface = true;            // direct diffuse / subsurface term
     bool residual = true;              // residual SH irradiance
     bool field = true;                 // light sampling field (needs the encoder)
@@ -153,7 +155,8 @@ struct ModelTerms {
     bool operator==(const ModelTerms&) const = default;
 
     ShadeTerms shade_terms() const {
-        return {surface, subsurface, residual, field, signed_field, transmission, diffusion};
+        return {surface,      subsurface,   residual,  field,
+                signed_field, transmission, diffusion, residual_specular};
     }
 };
 
@@ -205,8 +208,9 @@ struct ModelConfig {
     // term (a version-3 file reads without it); 5: the diffusion term (a version-4 file reads
     // without it); 6: the effective albedo of subsurface materials (a version-5 file shades the
     // map's albedo); 7: the map's albedo again, which the ground truth now shows (a version-6
-    // file keeps its effective albedo).
-    static constexpr int kVersion = 7;
+    // file keeps its effective albedo); 8: the specular reflects the residual SH too (a
+    // version-7 file reflects the lights only).
+    static constexpr int kVersion = 8;
     uint64_t seed = 1;  // weight initialisation
     FeatureSettings features;
     LightingSettings lighting;

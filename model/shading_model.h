@@ -1,6 +1,7 @@
 // The lsf shading model of one sample (DESIGN.md section 5) and its hand-written VJP.
 //
 //   Lo = max(0, sum_k V_k (L_k Omega_k) s f_GGX(w_k, wo; alpha) (n . w_k)+         surface, direct
+//      + s A(n . wo; alpha, eta) R_residual(r; alpha)                             surface, residual
 //      + T_o albedo gamma [ sum_k V_k (L_k Omega_k) g_sigma(n . w_k)             subsurface, direct
 //                          + E_residual(n) + E_field(n) ]                        residual, field
 //      + T_o albedo tau B                                                        transmission
@@ -11,6 +12,12 @@
 //   f_GGX       GGX + height-correlated Smith G2 + exact dielectric Fresnel (core/shading/ggx.h),
 //   g_sigma     the per-channel scattering cosine of width sigma_c (core/shading/scatter_cosine.h),
 //   E_residual  max(0, order-2 irradiance of the LightSet's residual SH)      (core/sh.h),
+//   A, R_residual  the specular lobe's directional albedo and the residual SH's radiance at the
+//               mirror direction r = 2 (n . wo) n - wo, its bands scaled by the lobe's spread
+//               b_l (core/shading/ggx_lobe.h), clamped >= 0 per channel. Without it the specular
+//               sees only the lights: under an overcast sky 38% of the light is in the residual,
+//               and on dark skin the specular is half of what the camera sees (bench/RESULTS.md,
+//               "Generalization").
 //   E_field     the mean over the S field samples (surface + shell, see model/model_config.h) of
 //               the degree-1 irradiance of the field's 12 SH numbers, per channel: signed by
 //               default (terms.signed_field), so the field corrects the physical terms both ways
@@ -48,7 +55,8 @@
 // relies on this to skip work.
 //
 // Known value (white furnace-like): albedo 1, uniform environment L (residual only: c_00 =
-// 2 sqrt(pi) L), specular off, sigma = 0, gamma = 1, no field: Lo = (1 - F(n . wo)) L.
+// 2 sqrt(pi) L), specular off, sigma = 0, gamma = 1, no field: Lo = (1 - F(n . wo)) L. With the
+// specular on and albedo 0 instead: Lo = s A(n . wo) L, the lobe's own furnace.
 // Scale equivariance: every term is linear in (L_Omega, residual, field_sh) and max(0, k x) =
 // k max(0, x) for k > 0; scaling all three by k scales Lo by k.
 //
@@ -58,9 +66,12 @@
 
 #include "core/math.h"
 #include "core/sh.h"
+#include "core/shading/ggx_lobe.h"
 #include "core/shading/shading.h"
 #include "core/skydome.h"
 
+#include <array>
+#include <cmath>
 #include <cstdint>
 
 namespace lsf {
@@ -74,6 +85,8 @@ struct ShadeTerms {
     bool signed_field = true;  // E_field unclamped (false: each field sample's E clamped >= 0)
     bool transmission = true;  // T_o albedo tau B (0 anyway while B = 0)
     bool diffusion = true;     // T_o albedo beta Delta (0 anyway while Delta = 0)
+    // s A R(r): the residual SH reflected by the specular lobe (with `surface` only).
+    bool residual_specular = true;
 };
 
 inline constexpr int kFieldShCoeffs = 4;                  // degree-1 SH
@@ -165,6 +178,41 @@ inline bool light_is_culled(const ShadeInputs<T>& in, const ShadeCommon<T>& c, f
     return surface_zero && subsurface_zero;
 }
 
+// The residual's specular reflection s A R(r) of the header and the pieces its VJP needs.
+template <typename T>
+struct ResidualSpecular {
+    Vec3<T> value = Vec3<T>(T(0), T(0), T(0));     // s A R, per channel
+    shading::GgxLobe<T> lobe, slope;               // slope: d / d rough of the lobe's numbers
+    std::array<Vec3<T>, 3> band;                   // sum_m c_lm Y_lm(r), bands 0, 1, 2
+    Vec3<T> radiance = Vec3<T>(T(0), T(0), T(0));  // R = max0(sum_l b_l band_l)
+};
+
+template <typename T>
+inline bool has_residual_specular(const ShadeInputs<T>& in) {
+    return in.terms.surface && in.terms.residual_specular && in.residual;
+}
+
+template <typename T>
+inline ResidualSpecular<T> residual_specular(const ShadeInputs<T>& in, const ShadeCommon<T>& c) {
+    using namespace shading;
+    ResidualSpecular<T> p;
+    // The lobe is tabulated over rough = sqrt(alpha); a clamped alpha is a constant rough.
+    const T rough = c.alpha_clamped ? T(std::sqrt(kMinAlpha)) : c.rough;
+    p.lobe = ggx_lobe_with_slope(scalar_value(c.cos_o), rough, scalar_value(in.eta), &p.slope);
+    const Vec3<T> r = in.n * (T(2) * c.cos_o) - in.wo;
+    const std::array<T, 9> Y = sh_basis<9>(r);
+    p.band.fill(Vec3<T>(T(0), T(0), T(0)));
+    for (size_t k = 0; k < 9; ++k)
+        for (int ch = 0; ch < 3; ++ch)
+            p.band[size_t(sh_band(k))][ch] += T((*in.residual)[k][ch]) * Y[k];
+    for (int ch = 0; ch < 3; ++ch) {
+        p.radiance[ch] =
+            max0(p.band[0][ch] + p.lobe.band1 * p.band[1][ch] + p.lobe.band2 * p.band[2][ch]);
+        p.value[ch] = in.specular * p.lobe.albedo * p.radiance[ch];
+    }
+    return p;
+}
+
 // Degree-1 irradiance of field sample j, channel-wise, unclamped.
 template <typename T>
 inline Vec3<T> field_irradiance(const T* sh, const std::array<T, 4>& Y) {
@@ -249,16 +297,19 @@ inline T transmission_and_diffusion(const ShadeInputs<T>& in, const detail::Shad
     return c.transmit * in.albedo[ch] * x;
 }
 
-// Lo from the light sums: max(0, S + T_o albedo gamma (D + E_residual + E_field) + T_o albedo
-// (tau B + beta Delta)). The runtime calls it directly when D comes from its per-vertex cache.
+// Lo from the light sums: max(0, S + s A R + T_o albedo gamma (D + E_residual + E_field) +
+// T_o albedo (tau B + beta Delta)). The runtime calls it directly when D comes from its per-vertex
+// cache.
 template <typename T>
 inline Vec3<T> shade_compose(const ShadeInputs<T>& in, const detail::ShadeCommon<T>& c,
                              const LightSums<T>& sums) {
     Vec3<T> Lo(T(0), T(0), T(0));
     if (!(c.cos_o > T(0))) return Lo;
     const Vec3<T> E = shade_ambient_irradiance(in);
+    Vec3<T> spec = sums.surface;
+    if (detail::has_residual_specular(in)) spec += detail::residual_specular(in, c).value;
     for (int ch = 0; ch < 3; ++ch)
-        Lo[ch] = shading::max0(sums.surface[ch] +
+        Lo[ch] = shading::max0(spec[ch] +
                                c.transmit * in.albedo[ch] * in.diffuse_gain[ch] *
                                    (sums.subsurface[ch] + E[ch]) +
                                transmission_and_diffusion(in, c, ch));
@@ -342,11 +393,16 @@ inline void shade_sample_vjp(const ShadeInputs<T>& in, const LightsView& lights,
         }
     }
     const Vec3<T> E = shade_ambient_irradiance(in);
+    const bool res_spec = detail::has_residual_specular(in);
+    detail::ResidualSpecular<T> rs;
+    if (res_spec) rs = detail::residual_specular(in, c);
+    // d rough / d rf of the lobe's lookup (a clamped alpha is a constant rough).
+    const T drough_drf = c.alpha_clamped ? T(0) : in.roughness;
     Vec3<T> m(T(0), T(0), T(0));  // dLo through the outer clamp
     for (int ch = 0; ch < 3; ++ch) {
         const T bracket = sums.subsurface[ch] + E[ch];
         const T k = c.transmit * in.albedo[ch];
-        if (!(sums.surface[ch] + k * in.diffuse_gain[ch] * bracket +
+        if (!(sums.surface[ch] + rs.value[ch] + k * in.diffuse_gain[ch] * bracket +
                   transmission_and_diffusion(in, c, ch) >
               T(0)))
             continue;
@@ -355,6 +411,14 @@ inline void shade_sample_vjp(const ShadeInputs<T>& in, const LightsView& lights,
         if (in.terms.diffusion) grads->diffusion_weight[ch] += m[ch] * k * in.diffusion[ch];
         grads->specular += m[ch] * d_s[ch];
         grads->roughness_factor += m[ch] * d_rf[ch];
+        if (res_spec) {
+            grads->specular += m[ch] * rs.lobe.albedo * rs.radiance[ch];
+            T dR = rs.slope.albedo * rs.radiance[ch];
+            if (rs.radiance[ch] > T(0))  // the clamped radiance passes no gradient
+                dR += rs.lobe.albedo *
+                      (rs.slope.band1 * rs.band[1][ch] + rs.slope.band2 * rs.band[2][ch]);
+            grads->roughness_factor += m[ch] * in.specular * dR * drough_drf;
+        }
         grads->sigma[ch] += m[ch] * k * in.diffuse_gain[ch] * d_sigma[ch];
         grads->diffuse_gain[ch] += m[ch] * k * bracket;
     }

@@ -2,12 +2,14 @@
 // points, energy (white furnace, albedo <= 1), and sampling against its pdf (chi-square).
 #include "core/shading/shading.h"
 #include "core/shading/effective_albedo.h"
+#include "core/shading/ggx_lobe.h"
 
 #include <ceres/jet.h>
 #include <gtest/gtest.h>
 
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <random>
 #include <tuple>
 #include <vector>
@@ -276,6 +278,114 @@ TEST(Ggx, VndfEstimatorMatchesQuadrature) {
         }
 }
 
+// The reflection lobe of core/shading/ggx_lobe.h by the independent microfacet quadrature:
+// A = integral f_GGX (n.wi) dwi with the dielectric Fresnel, and b_l its P_l(r.wi) moments / A.
+std::array<double, 3> lobe_by_microfacets(double cos_o, double alpha, double eta, int grid) {
+    const Vec3d n(0, 0, 1);
+    const Vec3d wo(std::sqrt(1 - cos_o * cos_o), 0, cos_o);
+    const Vec3d r(-wo.x(), 0, cos_o);
+    double A = 0, m1 = 0, m2 = 0;
+    microfacet_quadrature(alpha, grid, [&](const Vec3d& wm, double weight) {
+        const double wo_m = wo.dot(wm);
+        if (wo_m <= 0.0) return;
+        const Vec3d wi = reflect(wo, wm);
+        if (wi.z() <= 0.0) return;
+        const double w = weight * ggx_brdf_dielectric(wi, wo, n, alpha, eta) * wi.z() * 4 * wo_m;
+        const double x = r.dot(wi);
+        A += w;
+        m1 += w * x;
+        m2 += w * 0.5 * (3 * x * x - 1);
+    });
+    return {A, m1 / A, m2 / A};
+}
+
+// The table against that quadrature, between its nodes (cos_o, sqrt(alpha), eta all off-grid),
+// over skin and jade's range and beyond. Measured worst: 1.2e-3 in A and 3.1e-3 in b_l for
+// cos_o >= 0.2; at grazing (cos_o = 0.06, between the nodes at 0 and 1/31, where F and the
+// masking rise fastest) 4.3e-3 in A and 4.5e-3 in b_l. The limits leave a 2x margin.
+constexpr double kLobeAlbedoTol = 3e-3, kLobeAlbedoGrazingTol = 1e-2;
+constexpr double kLobeBandTol = 6e-3, kLobeBandGrazingTol = 1e-2;
+
+TEST(GgxLobe, TableMatchesAnIndependentQuadrature) {
+    double worst[2][2] = {{0, 0}, {0, 0}};  // [grazing][A, b]
+    for (double rough : {0.07, 0.31, 0.47, 0.66, 0.93})
+        for (double cos_o : {0.06, 0.23, 0.51, 0.78, 0.97})
+            for (double eta : {1.33, 1.4, 1.62, 2.4}) {
+                const double alpha = rough * rough;
+                const std::array<double, 3> q = lobe_by_microfacets(cos_o, alpha, eta, 512);
+                const GgxLobe<double> t = ggx_lobe_with_slope(cos_o, rough, eta);
+                const std::string at = "rough " + std::to_string(rough) + " cos_o " +
+                                       std::to_string(cos_o) + " eta " + std::to_string(eta);
+                const bool grazing = cos_o < 0.2;
+                const double tol_A = grazing ? kLobeAlbedoGrazingTol : kLobeAlbedoTol;
+                const double tol_b = grazing ? kLobeBandGrazingTol : kLobeBandTol;
+                EXPECT_NEAR(t.albedo, q[0], tol_A) << at;
+                EXPECT_NEAR(t.band1, q[1], tol_b) << at;
+                EXPECT_NEAR(t.band2, q[2], tol_b) << at;
+                double* w = worst[grazing ? 1 : 0];
+                w[0] = std::max(w[0], std::abs(t.albedo - q[0]));
+                w[1] = std::max({w[1], std::abs(t.band1 - q[1]), std::abs(t.band2 - q[2])});
+            }
+    std::printf("GgxLobe table vs quadrature, worst |dA| |db|: %.2e %.2e; grazing %.2e %.2e\n",
+                worst[0][0], worst[0][1], worst[1][0], worst[1][1]);
+}
+
+TEST(GgxLobe, TableHoldsItsDefinitionAtTheNodes) {
+    // The build-time table is ggx_lobe_quadrature at the nodes, to float rounding.
+    using T = GgxLobeTable;
+    const T& tab = ggx_lobe_table();
+    for (const auto& [e, r, c] : {std::tuple{0, 5, 9}, {2, 0, 31}, {3, 11, 20}, {8, 23, 1}}) {
+        const std::array<double, 3> q = ggx_lobe_quadrature(T::cos_of_node(c), T::alpha_of_node(r),
+                                                            T::eta_of_node(e), T::kStrata);
+        for (int k = 0; k < 3; ++k)
+            EXPECT_NEAR(tab.at(e, r, c)[size_t(k)], q[size_t(k)],
+                        1e-6 * std::max(1.0, q[size_t(k)]))
+                << e << " " << r << " " << c << " " << k;
+    }
+}
+
+TEST(GgxLobe, KnownValues) {
+    // A near-mirror at normal incidence reflects F(1) = ((eta - 1) / (eta + 1))^2 into r = n.
+    for (double eta : {1.4, 1.6}) {
+        const GgxLobe<double> t = ggx_lobe_with_slope(1.0, 0.0, eta);
+        EXPECT_NEAR(t.albedo, sqr((eta - 1) / (eta + 1)), 1e-4) << eta;
+        EXPECT_NEAR(t.band1, 1.0, 1e-3);
+        EXPECT_NEAR(t.band2, 1.0, 1e-3);
+    }
+    // eta = 1: no interface, nothing reflected.
+    EXPECT_EQ(ggx_lobe_with_slope(0.6, 0.5, 1.0).albedo, 0.0);
+    // Rougher lobes spread further: b_l falls with roughness; and nothing exceeds the F = 1
+    // directional albedo.
+    double prev1 = 2, prev2 = 2;
+    for (double rough = 0.05; rough <= 1.0; rough += 0.1) {
+        const GgxLobe<double> t = ggx_lobe_with_slope(0.8, rough, 1.4);
+        EXPECT_LT(t.band1, prev1) << rough;
+        EXPECT_LT(t.band2, prev2) << rough;
+        EXPECT_LE(t.albedo, ggx_albedo_quadrature(std::acos(0.8), rough * rough, 256)) << rough;
+        prev1 = t.band1;
+        prev2 = t.band2;
+    }
+}
+
+TEST(GgxLobe, SlopeIsTheJetDerivative) {
+    using J = ceres::Jet<double, 1>;
+    for (double rough : {0.12, 0.45, 0.8}) {
+        GgxLobe<double> slope;
+        const GgxLobe<double> v = ggx_lobe_with_slope(0.7, rough, 1.45, &slope);
+        const GgxLobe<J> j = ggx_lobe_with_slope(0.7, J(rough, 0), 1.45);
+        EXPECT_DOUBLE_EQ(j.albedo.a, v.albedo);
+        EXPECT_NEAR(j.albedo.v[0], slope.albedo, 1e-12);
+        EXPECT_NEAR(j.band1.v[0], slope.band1, 1e-12);
+        EXPECT_NEAR(j.band2.v[0], slope.band2, 1e-12);
+        // and a central difference inside the cell
+        const double h = 1e-7;
+        const double fd = (ggx_lobe_with_slope(0.7, rough + h, 1.45).band2 -
+                           ggx_lobe_with_slope(0.7, rough - h, 1.45).band2) /
+                          (2 * h);
+        EXPECT_NEAR(fd, slope.band2, 1e-6 * std::max(1.0, std::abs(fd)));
+    }
+}
+
 TEST(Ggx, VisibleNormalPdfIntegratesToOne) {
     // integral of D_wo(wm) dwm = 1: the visible microfacets project to the macro-surface.
     constexpr int kGrid = 256;
@@ -495,8 +605,9 @@ TEST(EffectiveAlbedo, KnownValuesAndShape) {
         const double A = i / 20.0, a = effective_albedo(A, F);
         EXPECT_GT(a, prev);
         EXPECT_LE(a, A + 1e-15);
-        if (i > 1 && i < 20)
+        if (i > 1 && i < 20) {
             EXPECT_LT(a, 0.5 * (effective_albedo(A - 0.05, F) + effective_albedo(A + 0.05, F)));
+        }
         prev = a;
     }
     // Skin's green 0.55 vs 0.65: 28% apart shaded, 18% apart on the map.

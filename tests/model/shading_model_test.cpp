@@ -10,6 +10,7 @@
 #include <ceres/jet.h>
 #include <gtest/gtest.h>
 
+#include <functional>
 #include <random>
 #include <vector>
 
@@ -204,6 +205,7 @@ TEST(ShadingModel, PerLightSumIsShadeSurfaceDirect) {
     std::vector<double> theta = default_theta(5);
     ShadeInputs<double> in = make_inputs(sc, theta);
     in.terms.residual = in.terms.field = in.terms.transmission = in.terms.diffusion = false;
+    in.terms.residual_specular = false;
     in.diffuse_gain = Vec3d(1, 1, 1);  // the kernel has no gain
     const Vec3d Lo = shade_sample(in, sc.view());
     shading::SurfaceSample<double> s{
@@ -295,6 +297,100 @@ TEST(ShadingModel, WhiteFurnaceLikeValue) {
             }
         }
     }
+}
+
+// The specular's own furnace: albedo 0, uniform environment L held in the residual (K_max = 0):
+// Lo = s A(n.wo) L, A the lobe's directional albedo. Against a brute-force Monte Carlo of the
+// kernel over the hemisphere (not the table's quadrature): 2e5 VNDF samples of a weight in
+// [0, F], standard error < 1e-4 A; the table's interpolation adds ~1e-3 (core shading test).
+constexpr double kSpecularFurnaceRelTol = 5e-3;
+
+double lobe_integral(const Vec3d& n, const Vec3d& wo, double alpha, double eta,
+                     const std::function<Vec3d(const Vec3d&)>& L, int c) {
+    std::mt19937_64 rng(3);
+    std::uniform_real_distribution<double> U(0.0, 1.0);
+    constexpr int kSamples = 200000;
+    double sum = 0;
+    for (int s = 0; s < kSamples; ++s) {
+        const auto smp = shading::ggx_sample_reflection(wo, n, alpha, U(rng), U(rng));
+        if (smp.pdf > 0.0)
+            sum += shading::ggx_brdf_dielectric(smp.wi, wo, n, alpha, eta) * smp.wi.dot(n) /
+                   smp.pdf * L(smp.wi)[c];
+    }
+    return sum / kSamples;
+}
+
+TEST(ShadingModel, ResidualSpecularIsTheLobesFurnace) {
+    const Vec3f L(0.7f, 1.3f, 2.0f);
+    SkyDomeSettings st;
+    st.K_max = 0;
+    const LightSet lights = build_skydome(EnvMap::constant(L), st);
+    for (double rough : {0.3, 0.55}) {
+        for (const Vec3d& wo_off : {Vec3d(0.1, 0.05, 0.0), Vec3d(0.9, -0.4, 0.2)}) {
+            ShadeInputs<double> in;
+            in.n = Vec3d(0.2, 0.9, -0.3).normalized();
+            in.wo = (in.n + wo_off).normalized();
+            in.albedo = Vec3d::Zero();
+            in.roughness = rough;
+            in.eta = 1.55;
+            in.specular = 1.3;
+            in.residual = &lights.residual;
+            in.terms.field = false;
+            const Vec3d Lo = shade_sample(in, lights_view(lights));
+            const double A = lobe_integral(
+                in.n, in.wo, rough * rough, 1.55, [](const Vec3d&) { return Vec3d(1, 1, 1); }, 0);
+            for (int c = 0; c < 3; ++c)
+                expect_close(1.3 * A * L[c], Lo[c], kSpecularFurnaceRelTol,
+                             "rough " + std::to_string(rough) + " channel " + std::to_string(c));
+            // Off, the specular sees no light at all here (there are no lights).
+            in.terms.residual_specular = false;
+            EXPECT_EQ(shade_sample(in, lights_view(lights)), Vec3d::Zero());
+        }
+    }
+}
+
+// A residual with direction: L(w) = a + b . w + (w_z^2 weighted), band-limited to order 2, so
+// the SH holds it exactly. At normal incidence the lobe is symmetric about r = n and the
+// Funk-Hecke reduction is exact; the tolerance is the table's (b_l to ~1e-2 of a band's share).
+constexpr double kResidualSpecularDirectionalTol = 1e-2;
+
+TEST(ShadingModel, ResidualSpecularFollowsTheResidualsDirection) {
+    auto radiance = [](const Vec3d& w) {
+        return Vec3d(1.0 + 0.8 * w.z(), 1.0 - 0.5 * w.x() + 0.6 * w.z() * w.z(),
+                     0.6 + 0.3 * w.y() + 0.4 * w.x() * w.z());
+    };
+    // Project it exactly (a fine Fibonacci quadrature of a degree-2 polynomial).
+    SH9d c = sh_zero<double, 9>();
+    constexpr int kQuad = 20000;
+    for (int i = 0; i < kQuad; ++i) {
+        const Vec3d w = fibonacci_direction(i, kQuad).cast<double>();
+        sh_accumulate<9>(c, radiance(w) * (4 * kPi / kQuad), w);
+    }
+    const SH9 residual = sh_cast<float>(c);
+    double err = 0, err_mirror = 0;
+    for (const Vec3d& n : {Vec3d(0, 0, 1), Vec3d(0.6, -0.3, 0.74).normalized()}) {
+        ShadeInputs<double> in;
+        in.n = n;
+        in.wo = n;
+        in.albedo = Vec3d::Zero();
+        in.roughness = 0.6;
+        in.eta = 1.4;
+        in.residual = &residual;
+        in.terms.field = false;
+        const Vec3d Lo = shade_sample(in, LightsView{});
+        const double A = lobe_integral(
+            n, n, 0.36, 1.4, [](const Vec3d&) { return Vec3d(1, 1, 1); }, 0);
+        for (int ch = 0; ch < 3; ++ch) {
+            const double ref = lobe_integral(n, n, 0.36, 1.4, radiance, ch);
+            expect_close(ref, Lo[ch], kResidualSpecularDirectionalTol,
+                         "channel " + std::to_string(ch));
+            err += std::abs(Lo[ch] - ref);
+            // The mirror direction's radiance alone (every b_l = 1).
+            err_mirror += std::abs(A * radiance(n)[ch] - ref);
+        }
+    }
+    // The lobe's spread matters at this roughness: the mirror radiance is 10x further off.
+    EXPECT_LT(10 * err, err_mirror);
 }
 
 // Float rounding of a few hundred terms: ~1e-7 relative per term, summed.
