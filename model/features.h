@@ -172,6 +172,11 @@ struct ShadeGeometry {
     Vec3<T> n, wo, albedo;
     T roughness, ior;
 };
+// The mirror direction r = 2 (n . wo) n - wo of a sample, where its specular looks (the
+// prefiltered map's lookup, and the visibility cache's mirror_visibility toward it).
+inline Vec3f mirror_direction(const Vec3f& n, const Vec3f& wo) {
+    return (n * (2.0f * n.dot(wo)) - wo).normalized();
+}
 template <typename T>
 inline ShadeGeometry<T> shade_geometry_from_row(const FeatureLayout& L, const T* row,
                                                 bool effective_albedo = false) {

@@ -56,7 +56,7 @@ void write_token(float* row, const Vec3f& dir, const Vec3d& L, double inv_energy
 }  // namespace
 
 PreparedLighting prepare_lighting(const EnvMap& env, const SkyDomeSettings& skydome,
-                                  const LightingSettings& settings) {
+                                  const LightingSettings& settings, bool specular_map) {
     skydome.validate("prepare_lighting:skydome");
     settings.validate("prepare_lighting:lighting");
     PreparedLighting P;
@@ -83,6 +83,7 @@ PreparedLighting prepare_lighting(const EnvMap& env, const SkyDomeSettings& skyd
                 P.env_weights[t] = float(omega / (4.0 * kPi));
             }
         }
+        if (specular_map) P.specular = SpecularMap::build(env);
         const SH9d sh = sh_project_double(small);
         for (int i = 0; i < 9; ++i)
             for (int c = 0; c < 3; ++c)

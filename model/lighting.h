@@ -25,6 +25,7 @@
 
 #include "core/envmap.h"
 #include "core/skydome.h"
+#include "core/specular_map.h"
 
 #include <nlohmann/json_fwd.hpp>
 
@@ -67,6 +68,8 @@ struct PreparedLighting {
     std::array<float, 27> env_sh{};
     // The same for the residual SH (LightSet::residual: the cells not kept as explicit lights).
     std::array<float, 27> residual_sh{};
+    // The environment prefiltered by the GGX lobe (ModelTerms::env_specular), or empty.
+    SpecularMap specular;
 
     int env_token_count() const { return int(env_weights.size()); }
     int light_token_count() const { return int(light_weights.size()); }
@@ -74,8 +77,10 @@ struct PreparedLighting {
     float field_scale() const { return float(energy); }
 };
 
-// Builds the LightSet (build_skydome) and the tokens. Throws lsf::Error for invalid settings.
+// Builds the LightSet (build_skydome) and the tokens, and with `specular_map` the prefiltered
+// environment (a model with terms.env_specular; ~0.3-0.9 s for a 1024-wide map, so only then).
+// Throws lsf::Error for invalid settings.
 PreparedLighting prepare_lighting(const EnvMap& env, const SkyDomeSettings& skydome = {},
-                                  const LightingSettings& settings = {});
+                                  const LightingSettings& settings = {}, bool specular_map = false);
 
 }  // namespace lsf

@@ -94,6 +94,7 @@ json ModelConfig::to_json() const {
             {"terms",
              {{"surface", terms.surface},
               {"residual_specular", terms.residual_specular},
+              {"env_specular", terms.env_specular},
               {"subsurface", terms.subsurface},
               {"residual", terms.residual},
               {"field", terms.field},
@@ -145,6 +146,8 @@ ModelConfig ModelConfig::from_json(const json& j, const std::string& where) {
     if (version == 6) c.terms.effective_albedo = true;
     // Version 7 and before reflected only the lights in the specular.
     if (version < 8) c.terms.residual_specular = false;
+    // Version 8 and before reflected the lights and the residual on every surface.
+    if (version < 9) c.terms.env_specular = false;
     // Versions before 4 read their textures with one bilinear tap (a default: a file that says
     // otherwise in its features block keeps what it says).
     if (version < 4) c.features.texture_filtering = false;
@@ -158,6 +161,7 @@ ModelConfig ModelConfig::from_json(const json& j, const std::string& where) {
     if (auto t = r.object("terms")) {
         t->boolean("surface", c.terms.surface);
         t->boolean("residual_specular", c.terms.residual_specular);
+        t->boolean("env_specular", c.terms.env_specular);
         t->boolean("subsurface", c.terms.subsurface);
         t->boolean("residual", c.terms.residual);
         t->boolean("field", c.terms.field);

@@ -128,6 +128,11 @@ struct ModelTerms {
     bool surface = true;  // direct specular term
     // The specular also reflects the residual SH (model/shading_model.h; version 8 on).
     bool residual_specular = true;
+    // A smooth surface's specular reflects the environment prefiltered by the GGX lobe at the
+    // mirror direction (core/specular_map.h), shadowed by the visibility cache toward it,
+    // instead of the explicit lights and the residual SH: it then mirrors the HDRI rather than
+    // 256 points (model/shading_model.h env_specular_weight; version 9 on).
+    bool env_specular = true;
     bool subsurface = true;            // direct diffuse / subsurface term
     bool residual = true;              // residual SH irradiance
     bool field = true;                 // light sampling field (needs the encoder)
@@ -155,8 +160,8 @@ struct ModelTerms {
     bool operator==(const ModelTerms&) const = default;
 
     ShadeTerms shade_terms() const {
-        return {surface,      subsurface,   residual,  field,
-                signed_field, transmission, diffusion, residual_specular};
+        return {surface,      subsurface, residual,          field,       signed_field,
+                transmission, diffusion,  residual_specular, env_specular};
     }
 };
 
@@ -209,8 +214,9 @@ struct ModelConfig {
     // without it); 6: the effective albedo of subsurface materials (a version-5 file shades the
     // map's albedo); 7: the map's albedo again, which the ground truth now shows (a version-6
     // file keeps its effective albedo); 8: the specular reflects the residual SH too (a
-    // version-7 file reflects the lights only).
-    static constexpr int kVersion = 8;
+    // version-7 file reflects the lights only); 9: smooth surfaces reflect the prefiltered
+    // environment (terms.env_specular; a version-8 file reflects the lights and the residual).
+    static constexpr int kVersion = 9;
     uint64_t seed = 1;  // weight initialisation
     FeatureSettings features;
     LightingSettings lighting;

@@ -18,6 +18,12 @@
 //               sees only the lights: under an overcast sky 38% of the light is in the residual,
 //               and on dark skin the specular is half of what the camera sees (bench/RESULTS.md,
 //               "Generalization").
+// With terms.env_specular (and a map) a smooth surface's specular is instead s A P(r; rough) V_r:
+// P the whole environment prefiltered by the lobe (core/specular_map.h), V_r the sample's
+// visibility toward r from the visibility cache (model/visibility.h mirror_visibility), and the
+// lights carry none of it; a rough one keeps the lights and the residual; the share w of the
+// map blends between (env_specular_weight). A smooth surface then mirrors the HDRI, where 256
+// point lights (13 degrees apart) give it specks.
 //   E_field     the mean over the S field samples (surface + shell, see model/model_config.h) of
 //               the degree-1 irradiance of the field's 12 SH numbers, per channel: signed by
 //               default (terms.signed_field), so the field corrects the physical terms both ways
@@ -69,7 +75,9 @@
 #include "core/shading/ggx_lobe.h"
 #include "core/shading/shading.h"
 #include "core/skydome.h"
+#include "core/specular_map.h"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -87,6 +95,9 @@ struct ShadeTerms {
     bool diffusion = true;     // T_o albedo beta Delta (0 anyway while Delta = 0)
     // s A R(r): the residual SH reflected by the specular lobe (with `surface` only).
     bool residual_specular = true;
+    // s A P(r) V: the specular reflects the prefiltered environment (ShadeInputs::specular_map)
+    // instead of the lights and the residual (with `surface` only; needs the map).
+    bool env_specular = false;
 };
 
 inline constexpr int kFieldShCoeffs = 4;                  // degree-1 SH
@@ -124,6 +135,10 @@ struct ShadeInputs {
     int field_samples = 1;
     const float* visibility = nullptr;  // K values in [0, 1]; null = every light visible
     const SH9* residual = nullptr;      // the LightSet's residual radiance SH; null = none
+    // The prefiltered environment (terms.env_specular) and the share of it the sample sees
+    // toward its mirror direction (specular_visibility, model/features.h).
+    const SpecularMap* specular_map = nullptr;
+    T specular_visibility = T(1);
     ShadeTerms terms;
 };
 
@@ -168,48 +183,99 @@ inline ShadeCommon<T> shade_common(const ShadeInputs<T>& in) {
     return c;
 }
 
+// Where the specular comes from. With env_specular (and a map) a smooth surface reflects the
+// prefiltered map; a rough one the explicit lights plus the residual SH, and between the two
+// the shares blend linearly in the asset's roughness (a constant of the op: no gradient). The
+// reason is sampling: 256 point lights stand ~13 degrees apart, and a lobe narrower than that
+// (rough <= 0.25: alpha 0.06, ~7 degrees) falls between them and shows specks, while the map
+// prefiltered for an isotropic lobe blurs a compact source's highlight that an exact GGX per
+// light draws right once the lobe spans the lights (rough >= 0.35: bench/RESULTS.md,
+// "Generalization").
+inline constexpr double kEnvSpecularFullRough = 0.25, kEnvSpecularNoneRough = 0.35;
+template <typename T>
+inline double env_specular_weight(const ShadeInputs<T>& in) {
+    if (!(in.terms.surface && in.terms.env_specular && in.specular_map)) return 0.0;
+    const double r = shading::scalar_value(in.roughness);
+    return std::clamp((kEnvSpecularNoneRough - r) / (kEnvSpecularNoneRough - kEnvSpecularFullRough),
+                      0.0, 1.0);
+}
+template <typename T>
+inline bool env_specular_on(const ShadeInputs<T>& in) {
+    return env_specular_weight(in) > 0.0;
+}
+template <typename T>
+inline bool light_specular_on(const ShadeInputs<T>& in) {
+    return in.terms.surface && env_specular_weight(in) < 1.0;
+}
+
 // True when light k contributes exactly 0 (see "Horizon culling").
 template <typename T>
 inline bool light_is_culled(const ShadeInputs<T>& in, const ShadeCommon<T>& c, float V,
                             const T& cos_i) {
     if (!(V > 0.0f)) return true;
-    const bool surface_zero = !in.terms.surface || !(cos_i > T(0));
+    const bool surface_zero = !light_specular_on(in) || !(cos_i > T(0));
     const bool subsurface_zero = !in.terms.subsurface || !(cos_i + c.max_width > T(0));
     return surface_zero && subsurface_zero;
 }
 
-// The residual's specular reflection s A R(r) of the header and the pieces its VJP needs.
+// The specular of the light the explicit lights do not carry, s A R, and the pieces its VJP
+// needs. R is the residual SH at the mirror direction (its bands scaled by the lobe's spread,
+// clamped >= 0) times 1 - w, plus, with env_specular's share w, the prefiltered map there
+// times the sample's visibility toward it; the lights' specular sum is scaled by 1 - w.
 template <typename T>
-struct ResidualSpecular {
-    Vec3<T> value = Vec3<T>(T(0), T(0), T(0));     // s A R, per channel
-    shading::GgxLobe<T> lobe, slope;               // slope: d / d rough of the lobe's numbers
-    std::array<Vec3<T>, 3> band;                   // sum_m c_lm Y_lm(r), bands 0, 1, 2
-    Vec3<T> radiance = Vec3<T>(T(0), T(0), T(0));  // R = max0(sum_l b_l band_l)
+struct AmbientSpecular {
+    Vec3<T> value = Vec3<T>(T(0), T(0), T(0));       // s A R, per channel
+    T albedo = T(0), d_albedo = T(0);                // A and dA / d rough
+    Vec3<T> radiance = Vec3<T>(T(0), T(0), T(0));    // R
+    Vec3<T> d_radiance = Vec3<T>(T(0), T(0), T(0));  // dR / d rough
 };
 
 template <typename T>
-inline bool has_residual_specular(const ShadeInputs<T>& in) {
-    return in.terms.surface && in.terms.residual_specular && in.residual;
+inline bool residual_specular_on(const ShadeInputs<T>& in) {
+    return light_specular_on(in) && in.terms.residual_specular && in.residual;
+}
+template <typename T>
+inline bool has_ambient_specular(const ShadeInputs<T>& in) {
+    return env_specular_on(in) || residual_specular_on(in);
 }
 
 template <typename T>
-inline ResidualSpecular<T> residual_specular(const ShadeInputs<T>& in, const ShadeCommon<T>& c) {
+inline AmbientSpecular<T> ambient_specular(const ShadeInputs<T>& in, const ShadeCommon<T>& c) {
     using namespace shading;
-    ResidualSpecular<T> p;
+    AmbientSpecular<T> p;
     // The lobe is tabulated over rough = sqrt(alpha); a clamped alpha is a constant rough.
     const T rough = c.alpha_clamped ? T(std::sqrt(kMinAlpha)) : c.rough;
-    p.lobe = ggx_lobe_with_slope(scalar_value(c.cos_o), rough, scalar_value(in.eta), &p.slope);
+    GgxLobe<T> slope;
+    const GgxLobe<T> lobe =
+        ggx_lobe_with_slope(scalar_value(c.cos_o), rough, scalar_value(in.eta), &slope);
+    p.albedo = lobe.albedo;
+    p.d_albedo = slope.albedo;
     const Vec3<T> r = in.n * (T(2) * c.cos_o) - in.wo;
-    const std::array<T, 9> Y = sh_basis<9>(r);
-    p.band.fill(Vec3<T>(T(0), T(0), T(0)));
-    for (size_t k = 0; k < 9; ++k)
-        for (int ch = 0; ch < 3; ++ch)
-            p.band[size_t(sh_band(k))][ch] += T((*in.residual)[k][ch]) * Y[k];
-    for (int ch = 0; ch < 3; ++ch) {
-        p.radiance[ch] =
-            max0(p.band[0][ch] + p.lobe.band1 * p.band[1][ch] + p.lobe.band2 * p.band[2][ch]);
-        p.value[ch] = in.specular * p.lobe.albedo * p.radiance[ch];
+    const double w = env_specular_weight(in);
+    if (w > 0.0) {
+        const Vec3f rf(float(scalar_value(r[0])), float(scalar_value(r[1])),
+                       float(scalar_value(r[2])));
+        Vec3<T> dP;
+        const Vec3<T> P = in.specular_map->eval(rf, rough, &dP);
+        p.radiance += P * (in.specular_visibility * T(w));
+        p.d_radiance += dP * (in.specular_visibility * T(w));
     }
+    if (residual_specular_on(in)) {
+        const std::array<T, 9> Y = sh_basis<9>(r);
+        std::array<Vec3<T>, 3> band;  // sum_m c_lm Y_lm(r), bands 0, 1, 2
+        band.fill(Vec3<T>(T(0), T(0), T(0)));
+        for (size_t k = 0; k < 9; ++k)
+            for (int ch = 0; ch < 3; ++ch)
+                band[size_t(sh_band(k))][ch] += T((*in.residual)[k][ch]) * Y[k];
+        for (int ch = 0; ch < 3; ++ch) {
+            const T R = band[0][ch] + lobe.band1 * band[1][ch] + lobe.band2 * band[2][ch];
+            if (!(R > T(0))) continue;  // clamped: no light, no gradient
+            p.radiance[ch] += R * T(1.0 - w);
+            p.d_radiance[ch] +=
+                (slope.band1 * band[1][ch] + slope.band2 * band[2][ch]) * T(1.0 - w);
+        }
+    }
+    for (int ch = 0; ch < 3; ++ch) p.value[ch] = in.specular * p.albedo * p.radiance[ch];
     return p;
 }
 
@@ -275,7 +341,7 @@ inline LightSums<T> shade_light_sums(const ShadeInputs<T>& in, const detail::Sha
         if (cull && detail::light_is_culled(in, c, Vf, cos_i)) continue;
         const T V = T(Vf);
         const Vec3<T> L = lights.L_Omega[k].template cast<T>();
-        if (in.terms.surface) {
+        if (detail::light_specular_on(in)) {
             const T spec =
                 in.specular * ggx_brdf_dielectric(wi, in.wo, in.n, c.alpha, in.eta) * max0(cos_i);
             for (int ch = 0; ch < 3; ++ch) sums.surface[ch] += V * L[ch] * spec;
@@ -306,8 +372,8 @@ inline Vec3<T> shade_compose(const ShadeInputs<T>& in, const detail::ShadeCommon
     Vec3<T> Lo(T(0), T(0), T(0));
     if (!(c.cos_o > T(0))) return Lo;
     const Vec3<T> E = shade_ambient_irradiance(in);
-    Vec3<T> spec = sums.surface;
-    if (detail::has_residual_specular(in)) spec += detail::residual_specular(in, c).value;
+    Vec3<T> spec = sums.surface * T(1.0 - detail::env_specular_weight(in));
+    if (detail::has_ambient_specular(in)) spec += detail::ambient_specular(in, c).value;
     for (int ch = 0; ch < 3; ++ch)
         Lo[ch] = shading::max0(spec[ch] +
                                c.transmit * in.albedo[ch] * in.diffuse_gain[ch] *
@@ -351,7 +417,7 @@ inline void shade_sample_vjp(const ShadeInputs<T>& in, const LightsView& lights,
         if (detail::light_is_culled(in, c, Vf, ci)) continue;
         const T V = T(Vf);
         const Vec3<T> L = lights.L_Omega[k].template cast<T>();
-        if (in.terms.surface && ci > T(0)) {
+        if (detail::light_specular_on(in) && ci > T(0)) {
             // f = D(n.h) Vis F with Vis = 1 / (2 (co Si + ci So)) (as in ggx_brdf).
             const Vec3<T> h = normalize(Vec3<T>(wi + in.wo));
             const T ch_ = dot(in.n, h);
@@ -393,30 +459,28 @@ inline void shade_sample_vjp(const ShadeInputs<T>& in, const LightsView& lights,
         }
     }
     const Vec3<T> E = shade_ambient_irradiance(in);
-    const bool res_spec = detail::has_residual_specular(in);
-    detail::ResidualSpecular<T> rs;
-    if (res_spec) rs = detail::residual_specular(in, c);
+    const bool amb_spec = detail::has_ambient_specular(in);
+    detail::AmbientSpecular<T> rs;
+    if (amb_spec) rs = detail::ambient_specular(in, c);
+    const T light_share = T(1.0 - detail::env_specular_weight(in));  // of the lights' specular
     // d rough / d rf of the lobe's lookup (a clamped alpha is a constant rough).
     const T drough_drf = c.alpha_clamped ? T(0) : in.roughness;
     Vec3<T> m(T(0), T(0), T(0));  // dLo through the outer clamp
     for (int ch = 0; ch < 3; ++ch) {
         const T bracket = sums.subsurface[ch] + E[ch];
         const T k = c.transmit * in.albedo[ch];
-        if (!(sums.surface[ch] + rs.value[ch] + k * in.diffuse_gain[ch] * bracket +
+        if (!(light_share * sums.surface[ch] + rs.value[ch] + k * in.diffuse_gain[ch] * bracket +
                   transmission_and_diffusion(in, c, ch) >
               T(0)))
             continue;
         m[ch] = dLo[ch];
         if (in.terms.transmission) grads->transmittance[ch] += m[ch] * k * in.back[ch];
         if (in.terms.diffusion) grads->diffusion_weight[ch] += m[ch] * k * in.diffusion[ch];
-        grads->specular += m[ch] * d_s[ch];
-        grads->roughness_factor += m[ch] * d_rf[ch];
-        if (res_spec) {
-            grads->specular += m[ch] * rs.lobe.albedo * rs.radiance[ch];
-            T dR = rs.slope.albedo * rs.radiance[ch];
-            if (rs.radiance[ch] > T(0))  // the clamped radiance passes no gradient
-                dR += rs.lobe.albedo *
-                      (rs.slope.band1 * rs.band[1][ch] + rs.slope.band2 * rs.band[2][ch]);
+        grads->specular += m[ch] * light_share * d_s[ch];
+        grads->roughness_factor += m[ch] * light_share * d_rf[ch];
+        if (amb_spec) {
+            grads->specular += m[ch] * rs.albedo * rs.radiance[ch];
+            const T dR = rs.d_albedo * rs.radiance[ch] + rs.albedo * rs.d_radiance[ch];
             grads->roughness_factor += m[ch] * in.specular * dR * drough_drf;
         }
         grads->sigma[ch] += m[ch] * k * in.diffuse_gain[ch] * d_sigma[ch];

@@ -6,7 +6,11 @@
 #include "core/parallel.h"
 #include "core/raycast.h"
 
+#include <algorithm>
 #include <bit>
+#include <map>
+#include <memory>
+#include <mutex>
 #include <optional>
 
 namespace lsf {
@@ -116,6 +120,73 @@ VisibilityCache build_visibility_cache(const RayScene& scene, const Mesh& mesh, 
     });
     if (progress) progress->finish();
     return VisibilityCache::from_words(mesh.normals, candidates, std::move(words));
+}
+
+MirrorLookup::MirrorLookup(int candidates) : directions_(fibonacci_sphere(candidates)) {
+    if (candidates < kNearest)
+        fail("MirrorLookup", "{} candidates; expected at least {}", candidates, kNearest);
+    const double s = std::sqrt(4.0 * kPi / candidates);
+    inv_two_s2_ = float(1.0 / (2.0 * s * s));
+    const int H = kGridHeight, W = 2 * H;
+    cells_.resize(size_t(W * H));
+    // Serial (~20 ms once per N): a caller inside a parallel loop would otherwise nest one under
+    // mirror_lookup's lock.
+    std::vector<std::pair<float, int>> by_dot(directions_.size());
+    for (int j = 0; j < H; ++j) {
+        for (int i = 0; i < W; ++i) {
+            const Vec3f c =
+                equirect_to_direction((i + 0.5f) / float(W), (float(j) + 0.5f) / float(H));
+            for (size_t k = 0; k < directions_.size(); ++k)
+                by_dot[k] = {-c.dot(directions_[k]), int(k)};
+            std::partial_sort(by_dot.begin(), by_dot.begin() + kNearest, by_dot.end());
+            for (int q = 0; q < kNearest; ++q)
+                cells_[size_t(j * W + i)][size_t(q)] = by_dot[size_t(q)].second;
+        }
+    }
+}
+
+void MirrorLookup::nearest(const Vec3f& d, int* index, float* weight) const {
+    const int H = kGridHeight, W = 2 * H;
+    const Vec2f uv = direction_to_equirect(d);
+    const int i = std::clamp(int(uv.x() * float(W)), 0, W - 1);
+    const int j = std::clamp(int(uv.y() * float(H)), 0, H - 1);
+    const std::array<int, kNearest>& cell = cells_[size_t(j * W + i)];
+    for (int q = 0; q < kNearest; ++q) {
+        const int c = cell[size_t(q)];
+        const float cos_t = std::clamp(d.dot(directions_[size_t(c)]), -1.0f, 1.0f);
+        const float theta = std::acos(cos_t);
+        index[q] = c;
+        weight[q] = std::exp(-theta * theta * inv_two_s2_);
+    }
+}
+
+const MirrorLookup& mirror_lookup(int candidates) {
+    static std::mutex mutex;
+    static std::map<int, std::unique_ptr<MirrorLookup>> lookups;
+    std::lock_guard<std::mutex> lock(mutex);
+    std::unique_ptr<MirrorLookup>& slot = lookups[candidates];
+    if (!slot) slot = std::make_unique<MirrorLookup>(candidates);
+    return *slot;
+}
+
+float mirror_visibility(const VisibilityCache& cache, const MirrorLookup& lookup, const Vec3i& tri,
+                        const Vec3f& bary, const Vec3f& d) {
+    LSF_DCHECK(lookup.candidates() == cache.candidates());
+    int idx[MirrorLookup::kNearest];
+    float w[MirrorLookup::kNearest];
+    lookup.nearest(d, idx, w);
+    float V = 0.0f;
+    for (int v = 0; v < 3; ++v) {
+        const Vec3f& n = cache.normals()[size_t(tri[v])];
+        float seen = 0.0f, open = 0.0f;
+        for (int q = 0; q < MirrorLookup::kNearest; ++q) {
+            if (!(n.dot(lookup.directions()[size_t(idx[q])]) > 0.0f)) continue;
+            open += w[q];
+            if (cache.visible(tri[v], idx[q])) seen += w[q];
+        }
+        if (open > 0.0f) V += bary[v] * (seen / open);
+    }
+    return std::clamp(V, 0.0f, 1.0f);
 }
 
 }  // namespace lsf

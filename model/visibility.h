@@ -19,6 +19,7 @@
 #include "core/error.h"
 #include "core/math.h"
 
+#include <array>
 #include <cstdint>
 #include <span>
 #include <string>
@@ -80,6 +81,32 @@ private:
     int candidates_ = 0;
     int words_per_vertex_ = 0;
 };
+
+// The visibility toward any direction d (a specular's mirror direction) from the cache: the
+// kNearest candidates nearest d, weighted by exp(-theta^2 / (2 s^2)) with s the candidates'
+// spacing sqrt(4 pi / N), and normalised by the same weights over the candidates above each
+// vertex's horizon, so that an open surface sees 1 up to its horizon (the below-horizon bits
+// are 0 by convention, not occlusion). Per vertex, then barycentric; in [0, 1]; 0 when d is
+// below all three vertices' horizons. The nearest candidates come from an equirect grid of
+// kGridHeight x 2 kGridHeight cells built once per N (mirror_lookup, thread-safe).
+class MirrorLookup {
+public:
+    static constexpr int kNearest = 4;
+    static constexpr int kGridHeight = 64;
+    explicit MirrorLookup(int candidates);
+    int candidates() const { return int(directions_.size()); }
+    const std::vector<Vec3f>& directions() const { return directions_; }
+    // The candidates nearest (unit) d and their weights (unnormalised).
+    void nearest(const Vec3f& d, int* index, float* weight) const;
+
+private:
+    std::vector<Vec3f> directions_;
+    std::vector<std::array<int, kNearest>> cells_;
+    float inv_two_s2_ = 0.0f;
+};
+const MirrorLookup& mirror_lookup(int candidates);
+float mirror_visibility(const VisibilityCache& cache, const MirrorLookup& lookup, const Vec3i& tri,
+                        const Vec3f& bary, const Vec3f& d);
 
 // Casts (n . d > 0 candidates) x (vertices) occlusion rays in parallel against `scene`, which
 // must have been built from `mesh`. Shows a progress bar for big meshes. `candidates` > 0.

@@ -280,7 +280,8 @@ PreparedEnvironment Shader::prepare(const EnvMap& environment,
     auto s = std::make_shared<PreparedEnvironment::State>();
     s->shader_checksum = checksum();
     auto t = Clock::now();
-    s->lighting = prepare_lighting(environment, skydome, impl_->config.lighting);
+    s->lighting = prepare_lighting(environment, skydome, impl_->config.lighting,
+                                   impl_->config.terms.surface && impl_->config.terms.env_specular);
     s->lighting_ms = ms_since(t);
     t = Clock::now();
     if (!impl_->field.empty() && !impl_->encoder.empty()) {  // a transfer field has no codes
@@ -496,6 +497,7 @@ struct Frame {
     std::vector<int32_t> vertex_slot;
     std::vector<uint8_t> light_bits;
     int bit_bytes = 0;
+    const MirrorLookup* mirror = nullptr;  // env_specular: the cache's visibility toward r
 };
 
 // Per tile, summed once after the tile loop.
@@ -694,6 +696,7 @@ Vec3f shade_one(const Frame& f, const GBufferSample& g, const float* row, const 
     si.field_sh = field_sh;
     si.field_samples = std::max(f.S, 1);
     si.residual = &f.E.lighting.lights.residual;
+    si.specular_map = &f.E.lighting.specular;
     si.terms = cfg.terms.shade_terms();
     si.terms.transmission = f.lit.transmission;
     si.terms.diffusion = f.lit.diffusion;
@@ -703,6 +706,9 @@ Vec3f shade_one(const Frame& f, const GBufferSample& g, const float* row, const 
         ++tc.backfacing;  // Lo = 0 by the equation
         return Vec3f::Zero();
     }
+    if (f.mirror && detail::env_specular_on(si))
+        si.specular_visibility =
+            mirror_visibility(f.A.cache, *f.mirror, tri, g.bary, mirror_direction(si.n, si.wo));
     const Vec3f ng(row[L.n_geometric], row[L.n_geometric + 1], row[L.n_geometric + 2]);
     LightSumCounts counts;
     LightSums<float> sums = sample_light_sums(f, si, c, g, tri, ng, ls, &counts, tc);
@@ -853,6 +859,8 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
     st.pixels_skipped = st.pixels - covered;
 
     Frame f{.I = *impl_, .A = A, .E = E, .options = options, .primary = primary};
+    if (impl_->config.terms.env_specular && A.cache.candidates() >= MirrorLookup::kNearest)
+        f.mirror = &mirror_lookup(A.cache.candidates());
     f.opaque_skip = opaque_skip;
     f.lit = lit_terms(impl_->config, A, opaque_skip);
     f.S = impl_->field.empty() ? 0 : (opaque_skip ? 1 : impl_->config.shell.samples);

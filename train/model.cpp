@@ -51,6 +51,8 @@ Batch make_batch(const ModelConfig& config, std::span<const SampleRow> rows,
     b.visibility = ad::Tensor::zeros(ad::Shape{N, int64_t(K)}, ad::DType::F32);
     b.lighting.resize(size_t(N));
     float* vis = b.visibility.data<float>();
+    const FeatureLayout layout = FeatureLayout::make(config.features);
+    const bool mirror = config.terms.surface && config.terms.env_specular;
     ad::dispatch(dtype, [&](auto tag) {
         using T = decltype(tag);
         T* feat = b.features.data<T>();
@@ -86,6 +88,16 @@ Batch make_batch(const ModelConfig& config, std::span<const SampleRow> rows,
                              r, c, s.visibility->candidates());
                 sample_light_visibility(*s.visibility, s.tri, s.bary, ls.candidate_index,
                                         vis + r * int64_t(K));
+            }
+            if (mirror && s.visibility && s.visibility->candidates() >= MirrorLookup::kNearest) {
+                if (b.mirror_visibility.empty()) b.mirror_visibility.assign(size_t(N), 1.0f);
+                const float* f = s.features;
+                const Vec3f n(f[layout.n_shading], f[layout.n_shading + 1],
+                              f[layout.n_shading + 2]);
+                const Vec3f wo(f[layout.wo], f[layout.wo + 1], f[layout.wo + 2]);
+                b.mirror_visibility[size_t(r)] =
+                    mirror_visibility(*s.visibility, mirror_lookup(s.visibility->candidates()),
+                                      s.tri, s.bary, mirror_direction(n, wo));
             }
         }
     });
@@ -263,6 +275,7 @@ ModelOutputs Model::forward_all(const Batch& batch, ad::Tape& tape) const {
     op.row_lighting = batch.lighting;
     if (terms.transmission) op.row_back = batch.back;
     if (terms.diffusion) op.row_diffusion = batch.diffusion;
+    if (terms.env_specular) op.row_mirror_visibility = batch.mirror_visibility;
     out.rgb = shade(std::move(op), out.material, out.field, X, tape.constant(batch.visibility));
     return out;
 }

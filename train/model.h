@@ -64,6 +64,8 @@ struct Batch {
     ad::Tensor shell_jitter;  // [N, S - 1] heap f64 in [0, 1), or undefined (u = 0.5)
     std::vector<Vec3f> back;  // [N] back-side irradiance B (model/transmission.h), or empty (0)
     std::vector<Vec3f> diffusion;  // [N] Delta (model/diffusion.h), or empty (0)
+    // [N] visibility toward the mirror direction (terms.env_specular), or empty (1).
+    std::vector<float> mirror_visibility;
 
     int64_t rows() const { return features.defined() ? features.dim(0) : 0; }
 };

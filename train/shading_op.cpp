@@ -43,6 +43,9 @@ void load_row(const ShadingOpConfig& cfg, int64_t r, const T* material, const T*
     v.in.field_samples = S;
     v.in.visibility = visibility + r * K;
     v.in.residual = &P.lights.residual;
+    v.in.specular_map = &P.specular;
+    v.in.specular_visibility =
+        cfg.row_mirror_visibility.empty() ? T(1) : T(cfg.row_mirror_visibility[size_t(r)]);
     v.in.terms = cfg.terms;
     v.lights = lights_view(P.lights);
 }
@@ -67,6 +70,10 @@ ShadingOp::ShadingOp(ShadingOpConfig config) : config_(std::move(config)) {
     if (!config_.row_diffusion.empty() &&
         config_.row_diffusion.size() != config_.row_lighting.size())
         fail("lsf_shade: ", config_.row_diffusion.size(), " diffusion deltas for ",
+             config_.row_lighting.size(), " rows");
+    if (!config_.row_mirror_visibility.empty() &&
+        config_.row_mirror_visibility.size() != config_.row_lighting.size())
+        fail("lsf_shade: ", config_.row_mirror_visibility.size(), " mirror visibilities for ",
              config_.row_lighting.size(), " rows");
     if (config_.layout.wo < 0 || config_.layout.roughness < 0 || config_.layout.ior < 0)
         fail("lsf_shade: the feature layout lacks wo / roughness / ior columns");

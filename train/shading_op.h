@@ -44,6 +44,8 @@ struct ShadingOpConfig {
     std::vector<Vec3f> row_back;
     // Per row, Delta of the diffusion term (model/diffusion.h); empty: 0 for every row.
     std::vector<Vec3f> row_diffusion;
+    // Per row, the visibility toward the mirror direction (env_specular), or empty: 1.
+    std::vector<float> row_mirror_visibility;
 };
 
 class ShadingOp final : public ad::CustomOp {

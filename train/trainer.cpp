@@ -287,7 +287,8 @@ struct Trainer::Impl {
         const auto& h = dataset.hdri(id);
         const EnvMap env = EnvMap::load(dataset.resolve(h.path), h.rotation_deg);
         lightings.push_back(std::make_shared<const PreparedLighting>(
-            prepare_lighting(env, config.model.skydome, config.model.lighting)));
+            prepare_lighting(env, config.model.skydome, config.model.lighting,
+                             config.model.terms.surface && config.model.terms.env_specular)));
         return hdri_index[id] = int(lightings.size() - 1);
     }
 

@@ -22,19 +22,9 @@
 
 #include <algorithm>
 #include <array>
-#include <type_traits>
 #include <vector>
 
 namespace lsf::shading {
-
-// The value part of a scalar (float, double, or a ceres::Jet's .a), for indexing tables.
-template <typename T>
-inline double scalar_value(const T& x) {
-    if constexpr (std::is_arithmetic_v<T>)
-        return double(x);
-    else
-        return x.a;
-}
 
 template <typename T>
 struct GgxLobe {

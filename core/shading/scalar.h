@@ -10,7 +10,18 @@
 
 #include "core/math.h"
 
+#include <type_traits>
+
 namespace lsf::shading {
+
+// The value part of a scalar (float, double, or a ceres::Jet's .a), for indexing tables.
+template <typename T>
+inline double scalar_value(const T& x) {
+    if constexpr (std::is_arithmetic_v<T>)
+        return double(x);
+    else
+        return x.a;
+}
 
 template <typename T>
 inline T select(bool condition, const T& a, const T& b) {

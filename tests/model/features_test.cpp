@@ -3,6 +3,7 @@
 
 #include "core/camera.h"
 #include "core/error.h"
+#include "core/fibonacci.h"
 #include "core/gbuffer.h"
 #include "core/procedural_mesh.h"
 #include "core/raycast.h"
@@ -12,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
+#include <random>
 #include <set>
 
 namespace lsf {
@@ -188,8 +190,9 @@ TEST(Features, VisibilityShOfAnUnoccludedConvexVertexIsTheHemisphere) {
     }
 }
 
-TEST(Features, OccludedVertexHasLessVisibility) {
-    // A plane with a second plane 1 cm above it: the lower plane's upper side is mostly covered.
+// A 10 cm plane (grid 5 x 5) with a 1 m cover 1 cm above it: the lower plane's upper side is
+// mostly covered.
+Mesh covered_plane() {
     Mesh low = make_plane(0.1f, 0.1f, 4);
     Mesh high = make_plane(1.0f, 1.0f, 1);
     Mesh m = low;
@@ -201,6 +204,12 @@ TEST(Features, OccludedVertexHasLessVisibility) {
         m.tangents.push_back(high.tangents[i]);
     }
     for (const Vec3i& t : high.triangles) m.triangles.push_back(t + Vec3i::Constant(n));
+    return m;
+}
+
+TEST(Features, OccludedVertexHasLessVisibility) {
+    // A plane with a second plane 1 cm above it: the lower plane's upper side is mostly covered.
+    Mesh m = covered_plane();
     auto p = prepare(std::move(m), 800);
     // The centre vertex of the low plane (grid 5 x 5, index 12).
     EXPECT_LT(p->features.ao[12], 0.05f);
@@ -242,6 +251,71 @@ TEST(Features, SampleFeaturesOnASphere) {
         EXPECT_NEAR(row[size_t(L.position + c)], x[c] / 0.1f, 1e-3f);
     }
     EXPECT_NEAR(row[size_t(L.inv_half_extent)], 10.0f, 1e-3f);
+}
+
+TEST(Features, MirrorVisibilityIsOneOnAnOpenSurfaceUpToItsHorizon) {
+    // A convex sphere: nothing blocks any mirror direction above the vertices' horizons, and the
+    // below-horizon bits (0 by convention) must not read as shadow near grazing.
+    auto p = prepare(make_icosphere(0.1f, 3), 800);
+    const MirrorLookup& lut = mirror_lookup(800);
+    const Mesh& m = p->asset.mesh;
+    for (int tri : {3, 17, 101}) {
+        const Vec3f bary(0.2f, 0.3f, 0.5f);
+        const Vec3i& t = m.triangles[size_t(tri)];
+        const Vec3f n =
+            (bary[0] * m.normals[t[0]] + bary[1] * m.normals[t[1]] + bary[2] * m.normals[t[2]])
+                .normalized();
+        Vec3f u, v;
+        orthonormal_basis(n, u, v);
+        for (float elev_deg : {90.0f, 45.0f, 15.0f, 6.0f}) {
+            const float e = elev_deg * float(kPi) / 180.0f;
+            const Vec3f r = (std::sin(e) * n + std::cos(e) * u).normalized();
+            EXPECT_NEAR(mirror_visibility(p->cache, lut, t, bary, r), 1.0f, 1e-6f)
+                << "triangle " << tri << " elevation " << elev_deg;
+        }
+        EXPECT_EQ(mirror_visibility(p->cache, lut, t, bary, -n), 0.0f);  // below every horizon
+    }
+}
+
+TEST(Features, MirrorLookupFindsTheNearestCandidates) {
+    const MirrorLookup& lut = mirror_lookup(800);
+    const std::vector<Vec3f> dirs = fibonacci_sphere(800);
+    std::mt19937 rng(5);
+    std::normal_distribution<float> g;
+    for (int k = 0; k < 200; ++k) {
+        const Vec3f d = Vec3f(g(rng), g(rng), g(rng)).normalized();
+        int idx[MirrorLookup::kNearest];
+        float w[MirrorLookup::kNearest];
+        lut.nearest(d, idx, w);
+        float best = -2.0f;
+        for (const Vec3f& c : dirs) best = std::max(best, c.dot(d));
+        // The grid cell's nearest hold the query's nearest candidate.
+        float got = -2.0f;
+        for (int q = 0; q < MirrorLookup::kNearest; ++q)
+            got = std::max(got, dirs[size_t(idx[q])].dot(d));
+        EXPECT_EQ(got, best) << k;
+        for (int q = 0; q < MirrorLookup::kNearest; ++q) {
+            EXPECT_GT(w[q], 0.0f);
+            EXPECT_LE(w[q], 1.0f);
+        }
+    }
+}
+
+TEST(Features, MirrorVisibilityFallsUnderACover) {
+    // The low plane under a cover 1 cm above: its mirror direction looks into the cover.
+    Mesh m = covered_plane();
+    auto p = prepare(std::move(m), 800);
+    // A triangle at the centre of the low plane, its mirror direction 60 degrees up.
+    int tri = -1;
+    for (size_t t = 0; t < p->asset.mesh.triangles.size() && tri < 0; ++t)
+        for (int k = 0; k < 3; ++k)
+            if (p->asset.mesh.triangles[t][k] == 12) tri = int(t);
+    ASSERT_GE(tri, 0);
+    const Vec3i t = p->asset.mesh.triangles[size_t(tri)];
+    const Vec3f bary(0.34f, 0.33f, 0.33f);
+    const Vec3f r = mirror_direction(Vec3f(0, 1, 0), Vec3f(-0.5f, 0.866f, 0.0f));
+    EXPECT_NEAR(r.dot(Vec3f(0.5f, 0.866f, 0.0f)), 1.0f, 1e-4f);
+    EXPECT_LT(mirror_visibility(p->cache, mirror_lookup(800), t, bary, r), 0.1f);
 }
 
 TEST(Features, NormalMapBendsTheShadingNormal) {

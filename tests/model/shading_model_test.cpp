@@ -349,6 +349,106 @@ TEST(ShadingModel, ResidualSpecularIsTheLobesFurnace) {
     }
 }
 
+TEST(ShadingModel, EnvSpecularIsTheLobesFurnaceAndReplacesTheLights) {
+    // With env_specular the specular reflects the prefiltered map instead of the lights and
+    // the residual: under a constant map, albedo 0, it is s A L V whatever the lights.
+    const Vec3f L(0.7f, 1.3f, 2.0f);
+    const EnvMap env = EnvMap::constant(L);
+    SkyDomeSettings st;
+    st.K_max = 800;
+    st.min_energy_in_lights = 1.0f;
+    st.tau_w = 0.0f;
+    const LightSet lights = build_skydome(env, st);  // every bit of the map in the lights
+    const SpecularMap map = SpecularMap::build(env);
+    ShadeInputs<double> in;
+    in.n = Vec3d(0.2, 0.9, -0.3).normalized();
+    in.wo = (in.n + Vec3d(0.5, -0.2, 0.1)).normalized();
+    in.albedo = Vec3d::Zero();
+    in.roughness = 0.2;  // smooth: all of the specular from the map
+    in.eta = 1.5;
+    in.specular = 1.2;
+    in.residual = &lights.residual;
+    in.specular_map = &map;
+    in.specular_visibility = 0.8;
+    in.terms.field = false;
+    in.terms.env_specular = true;
+    ASSERT_EQ(detail::env_specular_weight(in), 1.0);
+    const Vec3d Lo = shade_sample(in, lights_view(lights));
+    auto one = [](const Vec3d&) { return Vec3d(1, 1, 1); };
+    const double A = lobe_integral(in.n, in.wo, 0.04, 1.5, one, 0);
+    for (int c = 0; c < 3; ++c)
+        expect_close(1.2 * 0.8 * A * L[c], Lo[c], kSpecularFurnaceRelTol, std::to_string(c));
+    // Without the map the lights carry it (800 lights: the same light, to their quadrature; a
+    // lobe this narrow falls between them, hence the 10%).
+    in.specular_map = nullptr;
+    in.specular_visibility = 1.0;
+    const Vec3d Ll = shade_sample(in, lights_view(lights));
+    for (int c = 0; c < 3; ++c) expect_close(1.2 * A * L[c], Ll[c], 0.1, std::to_string(c));
+    // Rough: the lights only, as without env_specular.
+    in.specular_map = &map;
+    in.specular_visibility = 0.8;
+    in.roughness = 0.5;
+    EXPECT_EQ(detail::env_specular_weight(in), 0.0);
+    const Vec3d rough_env = shade_sample(in, lights_view(lights));
+    in.terms.env_specular = false;
+    EXPECT_EQ(rough_env, shade_sample(in, lights_view(lights)));
+    // Between: the blend, linear in the asset's roughness.
+    in.terms.env_specular = true;
+    in.roughness = 0.3;
+    EXPECT_NEAR(detail::env_specular_weight(in), 0.5, 1e-12);
+    const Vec3d mixed = shade_sample(in, lights_view(lights));
+    in.specular_map = nullptr;
+    const Vec3d lights_only = shade_sample(in, lights_view(lights));
+    const double A3 = lobe_integral(in.n, in.wo, 0.09, 1.5, one, 0);
+    for (int c = 0; c < 3; ++c)
+        expect_close(0.5 * lights_only[c] + 0.5 * 1.2 * 0.8 * A3 * L[c], mixed[c],
+                     kSpecularFurnaceRelTol, "blend " + std::to_string(c));
+}
+
+TEST(ShadingModel, EnvSpecularVjpMatchesCeresJet) {
+    using J = ceres::Jet<double, kParams>;
+    const Scene sc = random_scene(40, 21);
+    const SpecularMap map = SpecularMap::build(EnvMap(
+        [] {
+            Image im = Image::rgb(64, 32);
+            for (int j = 0; j < 32; ++j)
+                for (int i = 0; i < 64; ++i)
+                    im.set_rgb(i, j, Vec3f(0.2f + 0.02f * i, 0.5f + 0.03f * j, 1.0f));
+            return im;
+        }(),
+        30.0f));
+    const std::vector<double> theta = default_theta(21);
+    std::vector<J> tj(kParams);
+    for (int i = 0; i < kParams; ++i) tj[size_t(i)] = J(theta[size_t(i)], i);
+    ShadeInputs<J> inj = make_inputs(sc, tj);
+    inj.specular_map = &map;
+    inj.specular_visibility = J(0.7);
+    inj.terms.env_specular = true;
+    inj.roughness = J(0.28);  // the blend: the map's share 0.7, the lights' 0.3
+    const Vec3<J> Lo = shade_sample(inj, sc.view());
+    ShadeInputs<double> in = make_inputs(sc, theta);
+    in.specular_map = &map;
+    in.specular_visibility = 0.7;
+    in.terms.env_specular = true;
+    in.roughness = 0.28;
+    ASSERT_NEAR(detail::env_specular_weight(in), 0.7, 1e-12);
+    const Vec3d dLo(0.4, 1.0, -0.6);
+    std::vector<double> g(kParams, 0.0);
+    ShadeGrads<double> grads;
+    grads.field_sh = g.data() + kMat;
+    shade_sample_vjp(in, sc.view(), dLo, &grads);
+    auto jet = [&](int i) {
+        return dLo[0] * Lo[0].v[i] + dLo[1] * Lo[1].v[i] + dLo[2] * Lo[2].v[i];
+    };
+    expect_close(jet(0), grads.specular, kJetRelTol, "specular");
+    expect_close(jet(4), grads.roughness_factor, kJetRelTol, "roughness factor");
+    EXPECT_NE(grads.roughness_factor, 0.0);
+    // The term is on: the sample differs from the lights' specular.
+    const Vec3d on = shade_sample(in, sc.view());
+    in.terms.env_specular = false;
+    EXPECT_GT((on - shade_sample(in, sc.view())).norm(), 1e-3 * on.norm());
+}
+
 // A residual with direction: L(w) = a + b . w + (w_z^2 weighted), band-limited to order 2, so
 // the SH holds it exactly. At normal incidence the lobe is symmetric about r = n and the
 // Funk-Hecke reduction is exact; the tolerance is the table's (b_l to ~1e-2 of a band's share).

@@ -25,15 +25,15 @@ constexpr double kParityRelTol = 1e-4;
 constexpr double kParityAbsTolOfMax = 1e-6;
 
 void check_parity(const ModelConfig& cfg, const EnvMap& env, const std::string& label,
-                  int size = 12, bool thin = false) {
+                  int size = 12, bool thin = false, float roughness = -1.0f) {
     SCOPED_TRACE(label);
     const test::ExportedModel em = test::export_tiny_model(cfg);
     const Shader shader = Shader::from_bytes(em.bytes, label);
-    auto scene = test::fixture_scene(cfg, size, thin);
+    auto scene = test::fixture_scene(cfg, size, thin, roughness);
 
     // Trainer side: every masked pixel of the fixture camera through Model::forward.
-    const auto lighting =
-        std::make_shared<const PreparedLighting>(prepare_lighting(env, cfg.skydome, cfg.lighting));
+    const auto lighting = std::make_shared<const PreparedLighting>(prepare_lighting(
+        env, cfg.skydome, cfg.lighting, cfg.terms.surface && cfg.terms.env_specular));
     std::vector<Vec3f> back;  // the transmission term's B, as the trainer computes it
     if (cfg.terms.transmission)
         back = back_irradiance(
@@ -124,6 +124,18 @@ TEST(RuntimeParity, SwitchesAndActivations) {
         e.terms.learned_gain = false;
     e.terms.signed_field = false;
     check_parity(e, test::fixture_env(), "no material net");
+}
+
+TEST(RuntimeParity, EnvSpecularAndResidualSpecular) {
+    // The specular from the prefiltered map and the mirror visibility (env_specular), and the
+    // lights' specular without the residual's (version 7's model).
+    ModelConfig c = test::tiny_config();
+    c.terms.env_specular = true;
+    check_parity(c, test::fixture_env(2.0f, 40.0f), "env specular, smooth", 12, false, 0.2f);
+    check_parity(c, test::fixture_env(2.0f, 40.0f), "env specular, blended", 12, false, 0.3f);
+    c.terms.env_specular = false;
+    c.terms.residual_specular = false;
+    check_parity(c, test::fixture_env(2.0f, 40.0f), "no residual specular");
 }
 
 TEST(RuntimeParity, TransferField) {

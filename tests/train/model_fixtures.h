@@ -59,10 +59,12 @@ struct FixtureScene {
 
 // The sphere, or with `thin` a 4 mm slab with a checker albedo facing the camera (the
 // transmission term's and the texture filter's case).
+// `roughness` >= 0 replaces the default material's (the specular's smooth and rough paths).
 inline std::unique_ptr<FixtureScene> fixture_scene(const ModelConfig& cfg, int image_size = 8,
-                                                   bool thin = false) {
+                                                   bool thin = false, float roughness = -1.0f) {
     auto f = std::make_unique<FixtureScene>();
     f->asset.mesh = thin ? make_slab(Vec3f(0.16f, 0.16f, 0.004f)) : make_icosphere(0.1f, 2);
+    if (roughness >= 0.0f) f->asset.material.roughness = roughness;
     if (thin) {  // a fine checker albedo: the texture filter reads it at the pixel footprint
         Image checker = Image::rgb(64, 64);
         for (int y = 0; y < 64; ++y)

@@ -558,7 +558,13 @@ TEST(ModelConfig, OlderVersionsReadAsTheModelsTheyWere) {
     // Version 7 shades the map's albedo (the ground truth shows it); version 6 files shade the
     // effective albedo; version 5 files the map's albedo; version 4 files have no diffusion term
     // either; version 3 files no transmission; version 2 files also mean the code field.
-    EXPECT_EQ(ModelConfig::kVersion, 8);
+    EXPECT_EQ(ModelConfig::kVersion, 9);
+    // Version 9 mirrors the prefiltered map on smooth surfaces; version 8 files do not, unless
+    // they say so.
+    EXPECT_TRUE(ModelConfig().terms.env_specular);
+    EXPECT_FALSE(ModelConfig::from_json({{"version", 8}}).terms.env_specular);
+    EXPECT_TRUE(ModelConfig::from_json({{"version", 8}, {"terms", {{"env_specular", true}}}})
+                    .terms.env_specular);
     // Version 8 reflects the residual SH in the specular; version 7 files reflect the lights.
     EXPECT_TRUE(ModelConfig().terms.residual_specular);
     EXPECT_FALSE(ModelConfig::from_json({{"version", 7}}).terms.residual_specular);

@@ -1,0 +1,83 @@
+#include "core/specular_map.h"
+
+#include "core/parallel.h"
+#include "core/shading/ggx.h"
+
+#include <cmath>
+
+namespace lsf {
+
+namespace {
+
+// Rows of each level; the width is twice. Level 0 keeps the detail a mirror shows; a rougher
+// lobe needs fewer texels (level 2's lobe is ~20 degrees wide at 5.6-degree texels).
+constexpr int kLevelHeight[SpecularMap::kLevels] = {128, 64, 32, 16, 16, 16};
+constexpr int kPyramid = 6;  // source downsamples: 128, 64, ..., 4 rows
+
+double radical_inverse_2(uint32_t i) {
+    i = (i << 16u) | (i >> 16u);
+    i = ((i & 0x55555555u) << 1u) | ((i & 0xAAAAAAAAu) >> 1u);
+    i = ((i & 0x33333333u) << 2u) | ((i & 0xCCCCCCCCu) >> 2u);
+    i = ((i & 0x0F0F0F0Fu) << 4u) | ((i & 0xF0F0F0F0u) >> 4u);
+    i = ((i & 0x00FF00FFu) << 8u) | ((i & 0xFF00FF00u) >> 8u);
+    return double(i) * 2.3283064365386963e-10;
+}
+
+}  // namespace
+
+SpecularMap SpecularMap::build(const EnvMap& env) {
+    SpecularMap m;
+    if (env.empty()) return m;
+    std::vector<EnvMap> pyramid;
+    for (int k = 0; k < kPyramid; ++k) {
+        const int h = kLevelHeight[0] >> k;
+        pyramid.push_back(env.downsample(h, 2 * h));
+    }
+    const double omega0 = 2.0 * kPi / double(kLevelHeight[0] * kLevelHeight[0]);  // a texel
+    // Trilinear read of the pyramid at a fractional level.
+    auto read = [&](const Vec3f& w, double lod) {
+        lod = std::clamp(lod, 0.0, double(kPyramid - 1));
+        const int k0 = std::min(int(lod), kPyramid - 2);
+        const float t = float(lod - k0);
+        return (1.0f - t) * pyramid[size_t(k0)].eval(w) + t * pyramid[size_t(k0 + 1)].eval(w);
+    };
+    m.levels_.push_back(pyramid[0]);
+    for (int l = 1; l < kLevels; ++l) {
+        const double rough = rough_of_level(l);
+        const double alpha = std::max(rough * rough, shading::kMinAlpha);
+        const int H = kLevelHeight[l], W = 2 * H;
+        Image img = Image::rgb(W, H);
+        EnvMap frame(Image::rgb(W, H), env.rotation_deg());  // pixel directions only
+        parallel_for(0, H, 1, [&](int64_t j) {
+            for (int i = 0; i < W; ++i) {
+                const Vec3f r = frame.pixel_direction(i, int(j));
+                Vec3f t, b;
+                orthonormal_basis(r, t, b);
+                Vec3d sum = Vec3d::Zero();
+                double wsum = 0.0;
+                for (int s = 0; s < kSamples; ++s) {
+                    const double u1 = (s + 0.5) / kSamples, u2 = radical_inverse_2(uint32_t(s));
+                    const double c2 = (1.0 - u1) / (1.0 + (alpha * alpha - 1.0) * u1);
+                    const double ch = std::sqrt(c2), sh = std::sqrt(std::max(0.0, 1.0 - c2));
+                    const double phi = kTwoPi * u2;
+                    const Vec3d h = (sh * std::cos(phi)) * t.cast<double>() +
+                                    (sh * std::sin(phi)) * b.cast<double>() + ch * r.cast<double>();
+                    const Vec3d w = 2.0 * ch * h - r.cast<double>();  // reflect(r, h)
+                    const double weight = w.dot(r.cast<double>());
+                    if (!(weight > 0.0)) continue;
+                    // The sample's solid angle 1 / (N pdf), pdf = D / 4 at n = wo.
+                    const double pdf = shading::ggx_D(ch, alpha) / 4.0;
+                    const double lod = 0.5 * std::log2(1.0 / (kSamples * pdf * omega0));
+                    sum += weight * read(w.normalized().cast<float>(), lod).cast<double>();
+                    wsum += weight;
+                }
+                img.set_rgb(i, int(j),
+                            wsum > 0 ? Vec3f((sum / wsum).cast<float>()) : Vec3f::Zero());
+            }
+        });
+        m.levels_.emplace_back(std::move(img), env.rotation_deg());
+    }
+    return m;
+}
+
+}  // namespace lsf
