@@ -9,10 +9,13 @@ namespace lsf {
 
 namespace {
 
-// Rows of each level; the width is twice. Level 0 keeps the detail a mirror shows; a rougher
-// lobe needs fewer texels (level 2's lobe is ~20 degrees wide at 5.6-degree texels).
+// Rows of each level for a map of at least 128 rows; the width is twice. Level 0 keeps the
+// detail a mirror shows; a rougher lobe needs fewer texels (level 2's lobe is ~20 degrees wide
+// at 5.6-degree texels). A smaller map has no more detail to keep: every level shrinks with it,
+// down to 8 rows at level 0.
 constexpr int kLevelHeight[SpecularMap::kLevels] = {128, 64, 32, 16, 16, 16};
-constexpr int kPyramid = 6;  // source downsamples: 128, 64, ..., 4 rows
+constexpr int kPyramid = 6;  // source downsamples: level 0's rows, halved 5 times (>= 1)
+constexpr int kMinLevel0Height = 8;
 
 double radical_inverse_2(uint32_t i) {
     i = (i << 16u) | (i >> 16u);
@@ -28,14 +31,18 @@ double radical_inverse_2(uint32_t i) {
 SpecularMap SpecularMap::build(const EnvMap& env) {
     SpecularMap m;
     if (env.empty()) return m;
+    // 1 for maps of 128 rows and more; 1/2, 1/4, ... for smaller ones.
+    const int H0 = std::clamp(env.height(), kMinLevel0Height, kLevelHeight[0]);
+    auto level_height = [&](int l) { return std::max(1, kLevelHeight[l] * H0 / kLevelHeight[0]); };
     std::vector<EnvMap> pyramid;
     for (int k = 0; k < kPyramid; ++k) {
-        const int h = kLevelHeight[0] >> k;
+        const int h = std::max(1, H0 >> k);
         pyramid.push_back(env.downsample(h, 2 * h));
     }
-    const double omega0 = 2.0 * kPi / double(kLevelHeight[0] * kLevelHeight[0]);  // a texel
-    // Trilinear read of the pyramid at a fractional level.
-    auto read = [&](const Vec3f& w, double lod) {
+    const double omega0 = 2.0 * kPi / double(H0 * H0);  // a level-0 texel
+    // Trilinear read of the pyramid at a fractional level. Returns a Vec3f, not an Eigen
+    // expression of the two eval temporaries (which die with the return statement).
+    auto read = [&](const Vec3f& w, double lod) -> Vec3f {
         lod = std::clamp(lod, 0.0, double(kPyramid - 1));
         const int k0 = std::min(int(lod), kPyramid - 2);
         const float t = float(lod - k0);
@@ -45,7 +52,7 @@ SpecularMap SpecularMap::build(const EnvMap& env) {
     for (int l = 1; l < kLevels; ++l) {
         const double rough = rough_of_level(l);
         const double alpha = std::max(rough * rough, shading::kMinAlpha);
-        const int H = kLevelHeight[l], W = 2 * H;
+        const int H = level_height(l), W = 2 * H;
         Image img = Image::rgb(W, H);
         EnvMap frame(Image::rgb(W, H), env.rotation_deg());  // pixel directions only
         parallel_for(0, H, 1, [&](int64_t j) {

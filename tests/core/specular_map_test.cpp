@@ -65,13 +65,18 @@ TEST(SpecularMap, ConstantMapIsConstantAtEveryLevel) {
 constexpr double kEnergyRelTol = 0.02;
 
 TEST(SpecularMap, EveryLevelKeepsTheMapsEnergy) {
-    const EnvMap env = test::map_from_function(512, 256, disc_sky);
-    const SpecularMap m = SpecularMap::build(env);
-    const Vec3d E = env.energy();
-    for (int l = 0; l < SpecularMap::kLevels; ++l) {
-        const Vec3d El = m.level(l).energy();
-        for (int c = 0; c < 3; ++c)
-            EXPECT_NEAR(El[c], E[c], kEnergyRelTol * E[c]) << "level " << l << " channel " << c;
+    // A map larger than level 0 and one smaller (whose levels shrink with it).
+    for (int W : {512, 64}) {
+        const EnvMap env = test::map_from_function(W, W / 2, disc_sky);
+        const SpecularMap m = SpecularMap::build(env);
+        const Vec3d E = env.energy();
+        EXPECT_EQ(m.level(0).height(), std::min(W / 2, 128));
+        for (int l = 0; l < SpecularMap::kLevels; ++l) {
+            const Vec3d El = m.level(l).energy();
+            for (int c = 0; c < 3; ++c)
+                EXPECT_NEAR(El[c], E[c], kEnergyRelTol * E[c])
+                    << "map " << W << " level " << l << " channel " << c;
+        }
     }
 }
 
