@@ -225,7 +225,7 @@ simd::LightSumParams make_params(const ShadeInputs<float>& in, const detail::Sha
     p.specular = in.specular;
     p.eta = in.eta;
     p.max_width = c.max_width;
-    p.surface = detail::light_specular_on(in) ? 1 : 0;
+    p.surface = detail::light_specular_on(in, c) ? 1 : 0;
     p.subsurface = in.terms.subsurface ? 1 : 0;
     p.cull = cull ? 1 : 0;
     p.horizon_out = nullptr;

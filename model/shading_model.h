@@ -95,8 +95,9 @@ struct ShadeTerms {
     bool diffusion = true;     // T_o albedo beta Delta (0 anyway while Delta = 0)
     // s A R(r): the residual SH reflected by the specular lobe (with `surface` only).
     bool residual_specular = true;
-    // s A P(r) V: the specular reflects the prefiltered environment (ShadeInputs::specular_map)
-    // instead of the lights and the residual (with `surface` only; needs the map).
+    // s A P(r) V: a smooth surface's specular reflects the prefiltered environment
+    // (ShadeInputs::specular_map) instead of the lights and the residual, blended by roughness
+    // (env_specular_weight; with `surface` only; needs the map).
     bool env_specular = false;
 };
 
@@ -136,7 +137,7 @@ struct ShadeInputs {
     const float* visibility = nullptr;  // K values in [0, 1]; null = every light visible
     const SH9* residual = nullptr;      // the LightSet's residual radiance SH; null = none
     // The prefiltered environment (terms.env_specular) and the share of it the sample sees
-    // toward its mirror direction (specular_visibility, model/features.h).
+    // toward its mirror direction (mirror_visibility, model/visibility.h).
     const SpecularMap* specular_map = nullptr;
     T specular_visibility = T(1);
     ShadeTerms terms;
@@ -156,33 +157,6 @@ struct ShadeGrads {
 
 namespace detail {
 
-// Light-independent factors of one sample.
-template <typename T>
-struct ShadeCommon {
-    T cos_o;
-    T transmit;  // T_o = (1 - F(n.wo)) / pi
-    T alpha;
-    T rough;  // roughness * rf, before squaring
-    bool alpha_clamped;
-    T max_width;  // max_c max0(sigma_c), for culling
-};
-
-template <typename T>
-inline ShadeCommon<T> shade_common(const ShadeInputs<T>& in) {
-    using namespace shading;
-    ShadeCommon<T> c;
-    c.cos_o = dot(in.n, in.wo);
-    c.transmit = (T(1) - fresnel_dielectric(c.cos_o, in.eta)) * T(kInvPi);
-    c.rough = in.roughness * in.roughness_factor;
-    const T a = c.rough * c.rough;
-    c.alpha_clamped = a < T(kMinAlpha);
-    c.alpha = c.alpha_clamped ? T(kMinAlpha) : a;
-    c.max_width = max0(in.sigma[0]);
-    if (max0(in.sigma[1]) > c.max_width) c.max_width = max0(in.sigma[1]);
-    if (max0(in.sigma[2]) > c.max_width) c.max_width = max0(in.sigma[2]);
-    return c;
-}
-
 // Where the specular comes from. With env_specular (and a map) a smooth surface reflects the
 // prefiltered map; a rough one the explicit lights plus the residual SH, and between the two
 // the shares blend linearly in the asset's roughness (a constant of the op: no gradient). The
@@ -199,13 +173,42 @@ inline double env_specular_weight(const ShadeInputs<T>& in) {
     return std::clamp((kEnvSpecularNoneRough - r) / (kEnvSpecularNoneRough - kEnvSpecularFullRough),
                       0.0, 1.0);
 }
+// Light-independent factors of one sample.
 template <typename T>
-inline bool env_specular_on(const ShadeInputs<T>& in) {
-    return env_specular_weight(in) > 0.0;
+struct ShadeCommon {
+    T cos_o;
+    T transmit;  // T_o = (1 - F(n.wo)) / pi
+    T alpha;
+    T rough;  // roughness * rf, before squaring
+    bool alpha_clamped;
+    T max_width;       // max_c max0(sigma_c), for culling
+    double env_share;  // env_specular_weight: the prefiltered map's share of the specular
+};
+
+template <typename T>
+inline ShadeCommon<T> shade_common(const ShadeInputs<T>& in) {
+    using namespace shading;
+    ShadeCommon<T> c;
+    c.cos_o = dot(in.n, in.wo);
+    c.transmit = (T(1) - fresnel_dielectric(c.cos_o, in.eta)) * T(kInvPi);
+    c.rough = in.roughness * in.roughness_factor;
+    const T a = c.rough * c.rough;
+    c.alpha_clamped = a < T(kMinAlpha);
+    c.alpha = c.alpha_clamped ? T(kMinAlpha) : a;
+    c.max_width = max0(in.sigma[0]);
+    if (max0(in.sigma[1]) > c.max_width) c.max_width = max0(in.sigma[1]);
+    if (max0(in.sigma[2]) > c.max_width) c.max_width = max0(in.sigma[2]);
+    c.env_share = env_specular_weight(in);
+    return c;
+}
+
+template <typename T>
+inline bool env_specular_on(const ShadeCommon<T>& c) {
+    return c.env_share > 0.0;
 }
 template <typename T>
-inline bool light_specular_on(const ShadeInputs<T>& in) {
-    return in.terms.surface && env_specular_weight(in) < 1.0;
+inline bool light_specular_on(const ShadeInputs<T>& in, const ShadeCommon<T>& c) {
+    return in.terms.surface && c.env_share < 1.0;
 }
 
 // True when light k contributes exactly 0 (see "Horizon culling").
@@ -213,7 +216,7 @@ template <typename T>
 inline bool light_is_culled(const ShadeInputs<T>& in, const ShadeCommon<T>& c, float V,
                             const T& cos_i) {
     if (!(V > 0.0f)) return true;
-    const bool surface_zero = !light_specular_on(in) || !(cos_i > T(0));
+    const bool surface_zero = !light_specular_on(in, c) || !(cos_i > T(0));
     const bool subsurface_zero = !in.terms.subsurface || !(cos_i + c.max_width > T(0));
     return surface_zero && subsurface_zero;
 }
@@ -231,12 +234,12 @@ struct AmbientSpecular {
 };
 
 template <typename T>
-inline bool residual_specular_on(const ShadeInputs<T>& in) {
-    return light_specular_on(in) && in.terms.residual_specular && in.residual;
+inline bool residual_specular_on(const ShadeInputs<T>& in, const ShadeCommon<T>& c) {
+    return light_specular_on(in, c) && in.terms.residual_specular && in.residual;
 }
 template <typename T>
-inline bool has_ambient_specular(const ShadeInputs<T>& in) {
-    return env_specular_on(in) || residual_specular_on(in);
+inline bool has_ambient_specular(const ShadeInputs<T>& in, const ShadeCommon<T>& c) {
+    return env_specular_on(c) || residual_specular_on(in, c);
 }
 
 template <typename T>
@@ -251,7 +254,7 @@ inline AmbientSpecular<T> ambient_specular(const ShadeInputs<T>& in, const Shade
     p.albedo = lobe.albedo;
     p.d_albedo = slope.albedo;
     const Vec3<T> r = in.n * (T(2) * c.cos_o) - in.wo;
-    const double w = env_specular_weight(in);
+    const double w = c.env_share;
     if (w > 0.0) {
         const Vec3f rf(float(scalar_value(r[0])), float(scalar_value(r[1])),
                        float(scalar_value(r[2])));
@@ -260,7 +263,7 @@ inline AmbientSpecular<T> ambient_specular(const ShadeInputs<T>& in, const Shade
         p.radiance += P * (in.specular_visibility * T(w));
         p.d_radiance += dP * (in.specular_visibility * T(w));
     }
-    if (residual_specular_on(in)) {
+    if (residual_specular_on(in, c)) {
         const std::array<T, 9> Y = sh_basis<9>(r);
         std::array<Vec3<T>, 3> band;  // sum_m c_lm Y_lm(r), bands 0, 1, 2
         band.fill(Vec3<T>(T(0), T(0), T(0)));
@@ -341,7 +344,7 @@ inline LightSums<T> shade_light_sums(const ShadeInputs<T>& in, const detail::Sha
         if (cull && detail::light_is_culled(in, c, Vf, cos_i)) continue;
         const T V = T(Vf);
         const Vec3<T> L = lights.L_Omega[k].template cast<T>();
-        if (detail::light_specular_on(in)) {
+        if (detail::light_specular_on(in, c)) {
             const T spec =
                 in.specular * ggx_brdf_dielectric(wi, in.wo, in.n, c.alpha, in.eta) * max0(cos_i);
             for (int ch = 0; ch < 3; ++ch) sums.surface[ch] += V * L[ch] * spec;
@@ -372,8 +375,8 @@ inline Vec3<T> shade_compose(const ShadeInputs<T>& in, const detail::ShadeCommon
     Vec3<T> Lo(T(0), T(0), T(0));
     if (!(c.cos_o > T(0))) return Lo;
     const Vec3<T> E = shade_ambient_irradiance(in);
-    Vec3<T> spec = sums.surface * T(1.0 - detail::env_specular_weight(in));
-    if (detail::has_ambient_specular(in)) spec += detail::ambient_specular(in, c).value;
+    Vec3<T> spec = sums.surface * T(1.0 - c.env_share);
+    if (detail::has_ambient_specular(in, c)) spec += detail::ambient_specular(in, c).value;
     for (int ch = 0; ch < 3; ++ch)
         Lo[ch] = shading::max0(spec[ch] +
                                c.transmit * in.albedo[ch] * in.diffuse_gain[ch] *
@@ -417,7 +420,7 @@ inline void shade_sample_vjp(const ShadeInputs<T>& in, const LightsView& lights,
         if (detail::light_is_culled(in, c, Vf, ci)) continue;
         const T V = T(Vf);
         const Vec3<T> L = lights.L_Omega[k].template cast<T>();
-        if (detail::light_specular_on(in) && ci > T(0)) {
+        if (detail::light_specular_on(in, c) && ci > T(0)) {
             // f = D(n.h) Vis F with Vis = 1 / (2 (co Si + ci So)) (as in ggx_brdf).
             const Vec3<T> h = normalize(Vec3<T>(wi + in.wo));
             const T ch_ = dot(in.n, h);
@@ -459,10 +462,10 @@ inline void shade_sample_vjp(const ShadeInputs<T>& in, const LightsView& lights,
         }
     }
     const Vec3<T> E = shade_ambient_irradiance(in);
-    const bool amb_spec = detail::has_ambient_specular(in);
+    const bool amb_spec = detail::has_ambient_specular(in, c);
     detail::AmbientSpecular<T> rs;
     if (amb_spec) rs = detail::ambient_specular(in, c);
-    const T light_share = T(1.0 - detail::env_specular_weight(in));  // of the lights' specular
+    const T light_share = T(1.0 - c.env_share);  // of the lights' specular
     // d rough / d rf of the lobe's lookup (a clamped alpha is a constant rough).
     const T drough_drf = c.alpha_clamped ? T(0) : in.roughness;
     Vec3<T> m(T(0), T(0), T(0));  // dLo through the outer clamp

@@ -706,7 +706,7 @@ Vec3f shade_one(const Frame& f, const GBufferSample& g, const float* row, const 
         ++tc.backfacing;  // Lo = 0 by the equation
         return Vec3f::Zero();
     }
-    if (f.mirror && detail::env_specular_on(si))
+    if (f.mirror && detail::env_specular_on(c))
         si.specular_visibility =
             mirror_visibility(f.A.cache, *f.mirror, tri, g.bary, mirror_direction(si.n, si.wo));
     const Vec3f ng(row[L.n_geometric], row[L.n_geometric + 1], row[L.n_geometric + 2]);
