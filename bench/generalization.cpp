@@ -8,6 +8,7 @@
 #include "core/image.h"
 #include "core/log.h"
 #include "core/metrics.h"
+#include "core/scene.h"
 #include "datasets-synthetic/path_tracer.h"
 #include "datasets-synthetic/procedural_hdri.h"
 #include "datasets-synthetic/procedural_head.h"
@@ -276,6 +277,7 @@ GeneralizationResult run_generalization(const GeneralizationOptions& o) {
              "assimp-testmodels, which scripts/setup.sh installs; or give --external-mesh)");
     fs::create_directories(o.out / "references");
     fs::create_directories(o.out / "renders");
+    fs::create_directories(o.out / "scenes");
 
     const Shader shader = o.model.empty() ? Shader::general() : Shader::load(o.model);
     spdlog::info("generalization: model {} (checksum {:016x})",
@@ -283,6 +285,11 @@ GeneralizationResult run_generalization(const GeneralizationOptions& o) {
                  shader.checksum());
     const std::vector<HeldOutAsset> assets = held_out_assets(o);
     const std::vector<HeldOutHdri> hdris = held_out_hdris(o);
+    // Every case as a scene file beside its asset and HDRI, so that any image of the report can
+    // be rendered again, by any renderer, with other settings or materials (`lsf render
+    // --scene`, `lsf render-reference --scene`), and its error taken apart.
+    for (const auto& a : assets) write_gltf(o.out / "scenes" / (a.id + ".glb"), *a.asset);
+    for (const auto& h : hdris) write_exr(o.out / "scenes" / (h.kind + ".exr"), h.env.image());
     std::vector<PreparedAsset> pa;
     for (const auto& a : assets) pa.push_back(shader.prepare(a.asset));
     std::vector<PreparedEnvironment> pe;
@@ -341,6 +348,15 @@ GeneralizationResult run_generalization(const GeneralizationOptions& o) {
                 .count();
         const ImageMetrics m = compare_images(rr.image, ref.beauty, ref.mask);
         const OutlierPixels pc = outlier_pixels(rr.image, ref.beauty, ref.mask);
+        {
+            SceneDesc scene;
+            scene.asset.path = a.id + ".glb";
+            scene.hdri.path = hdris[size_t(c.hdri)].kind + ".exr";
+            scene.hdri.rotation_deg = hdris[size_t(c.hdri)].env.rotation_deg();
+            scene.camera = cam;
+            atomic_write_text(o.out / "scenes" / (name + ".json"), scene_to_json(scene).dump(2));
+        }
+        write_exr(o.out / "renders" / (name + ".exr"), rr.image);
         write_png(o.out / "renders" / (name + ".png"), rr.image, float(std::log2(m.exposure)));
         write_png(o.out / "references" / (name + ".png"), ref.beauty, float(std::log2(m.exposure)));
         images.push_back({{"image", name},

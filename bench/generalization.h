@@ -28,7 +28,8 @@
 // worst PSNR, the mean of their images' channel ratios, and the outliers (total and the worst
 // image's); each target of the issue is checked.
 // References are cached in <out>/references (EXR + mask + JSON sidecar; another spp or seed
-// renders again).
+// renders again); the runtime's images go to <out>/renders (EXR + PNG), and every image's scene
+// (asset .glb, HDRI .exr, scene JSON) to <out>/scenes, so that any renderer can redo one case.
 #pragma once
 
 #include "core/image.h"
@@ -46,7 +47,7 @@ namespace lsf::bench {
 
 struct GeneralizationOptions {
     std::filesystem::path model;  // weights file; empty: the built-in general model
-    std::filesystem::path out;    // references, renders, the report and the contact sheet
+    std::filesystem::path out;    // references, renders, scenes, the report and the contact sheet
     std::vector<int> sizes = {96, 256};
     int spp = 1024;        // references
     int large_images = 2;  // cases rendered at each size after the first

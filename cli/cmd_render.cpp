@@ -1,6 +1,7 @@
 // `lsf render [--model M.lsfw] (--scene scene.json | --asset A --hdri H --camera C.json)
 //             --out img.exr|img.png [--exposure E] [--stats] [--json]
-//             [--exact-visibility] [--vertex-cache] [--no-cull] [--keep-opaque-subsurface]`
+//             [--exact-visibility] [--vertex-cache] [--no-cull] [--keep-opaque-subsurface]
+//             [--layer all|specular|diffuse]`
 //
 // Renders with the neural runtime (runtime/include/lsf/shader.h), with the built-in general
 // model (Shader::general, models/general.lsfw) unless --model is given. An .exr output is linear
@@ -43,6 +44,7 @@ struct Opts {
     int antialias = lsf::RenderOptions{}.antialias;
     bool antialias_all = false;
     std::string background = "env";
+    std::string layer = "all";
     std::string units = "m";
 };
 
@@ -96,6 +98,9 @@ int run(const Opts& o) {
     ro.antialias_all_pixels = o.antialias_all;
     if (o.background == "env") ro.background = &env;
     ro.vertex_cache = o.vertex_cache;
+    ro.layer = o.layer == "specular"  ? lsf::RenderOptions::Layer::Specular
+               : o.layer == "diffuse" ? lsf::RenderOptions::Layer::Diffuse
+                                      : lsf::RenderOptions::Layer::All;
     std::optional<lsf::PreparedVertexTerms> vt;
     double prep_vt_ms = 0.0;
     if (o.vertex_cache) {
@@ -197,6 +202,11 @@ lsf::cli::Registrar reg(
                        "it) or none (black, alpha = coverage)")
             ->default_val("env")
             ->check(CLI::IsMember({"env", "none"}));
+        app.add_option("--layer", o->layer,
+                       "Which light to show: all, specular (reflected at the surface; the path "
+                       "tracer's albedo-0 image is its ground truth) or diffuse (what entered it)")
+            ->default_val("all")
+            ->check(CLI::IsMember({"all", "specular", "diffuse"}));
         return [o]() { return run(*o); };
     });
 

@@ -366,22 +366,40 @@ inline T transmission_and_diffusion(const ShadeInputs<T>& in, const detail::Shad
     return c.transmit * in.albedo[ch] * x;
 }
 
+// The two layers Lo is the clamped sum of: the specular (the surface terms: light that leaves
+// at the interface) and the diffuse (everything that entered: subsurface, residual, field,
+// transmission, diffusion). The runtime's `RenderOptions::layer` shows either alone, as the path
+// tracer's albedo-0 image and its remainder split the ground truth.
+template <typename T>
+struct ShadeLayers {
+    Vec3<T> specular = Vec3<T>(T(0), T(0), T(0));
+    Vec3<T> diffuse = Vec3<T>(T(0), T(0), T(0));
+};
+
+template <typename T>
+inline ShadeLayers<T> shade_layers(const ShadeInputs<T>& in, const detail::ShadeCommon<T>& c,
+                                   const LightSums<T>& sums) {
+    ShadeLayers<T> out;
+    if (!(c.cos_o > T(0))) return out;
+    const Vec3<T> E = shade_ambient_irradiance(in);
+    out.specular = sums.surface * T(1.0 - c.env_share);
+    if (detail::has_ambient_specular(in, c)) out.specular += detail::ambient_specular(in, c).value;
+    for (int ch = 0; ch < 3; ++ch)
+        out.diffuse[ch] =
+            c.transmit * in.albedo[ch] * in.diffuse_gain[ch] * (sums.subsurface[ch] + E[ch]) +
+            transmission_and_diffusion(in, c, ch);
+    return out;
+}
+
 // Lo from the light sums: max(0, S + s A R + T_o albedo gamma (D + E_residual + E_field) +
 // T_o albedo (tau B + beta Delta)). The runtime calls it directly when D comes from its per-vertex
 // cache.
 template <typename T>
 inline Vec3<T> shade_compose(const ShadeInputs<T>& in, const detail::ShadeCommon<T>& c,
                              const LightSums<T>& sums) {
-    Vec3<T> Lo(T(0), T(0), T(0));
-    if (!(c.cos_o > T(0))) return Lo;
-    const Vec3<T> E = shade_ambient_irradiance(in);
-    Vec3<T> spec = sums.surface * T(1.0 - c.env_share);
-    if (detail::has_ambient_specular(in, c)) spec += detail::ambient_specular(in, c).value;
-    for (int ch = 0; ch < 3; ++ch)
-        Lo[ch] = shading::max0(spec[ch] +
-                               c.transmit * in.albedo[ch] * in.diffuse_gain[ch] *
-                                   (sums.subsurface[ch] + E[ch]) +
-                               transmission_and_diffusion(in, c, ch));
+    const ShadeLayers<T> l = shade_layers(in, c, sums);
+    Vec3<T> Lo;
+    for (int ch = 0; ch < 3; ++ch) Lo[ch] = shading::max0(l.specular[ch] + l.diffuse[ch]);
     return Lo;
 }
 

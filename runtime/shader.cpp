@@ -725,7 +725,14 @@ Vec3f shade_one(const Frame& f, const GBufferSample& g, const float* row, const 
         for (int k = 0; k < 3; ++k) sums.subsurface += g.bary[k] * f.cache->direct[size_t(tri[k])];
         si.terms.subsurface = cfg.terms.subsurface;
     }
-    const Vec3f Lo = shade_compose(si, c, sums);
+    Vec3f Lo;
+    if (f.options.layer == RenderOptions::Layer::All) {
+        Lo = shade_compose(si, c, sums);
+    } else {
+        const ShadeLayers<float> l = shade_layers(si, c, sums);
+        Lo = (f.options.layer == RenderOptions::Layer::Specular ? l.specular : l.diffuse)
+                 .cwiseMax(0.0f);
+    }
     if (!std::isfinite(Lo[0]) || !std::isfinite(Lo[1]) || !std::isfinite(Lo[2])) {
         ++tc.nonfinite;
         return Vec3f::Zero();

@@ -9,6 +9,7 @@
 #include "core/image.h"
 #include "core/metrics.h"
 #include "core/procedural_mesh.h"
+#include "core/scene.h"
 #include "runtime/runtime_fixtures.h"
 #include "test_util.h"
 #include "train/model_fixtures.h"
@@ -132,6 +133,25 @@ TEST(Generalization, SlowToyRunReportsEveryBinAndTargetAndReusesItsReferences) {
         EXPECT_TRUE(again["images"][i]["reference_cached"].get<bool>());
         EXPECT_DOUBLE_EQ(again["images"][i]["psnr_db"].get<double>(),
                          r["images"][i]["psnr_db"].get<double>());
+    }
+
+    // Every case is written as a scene: rendered from its files, it is the bench's image (up to
+    // the 8-bit PNG textures of the written asset).
+    {
+        const std::string name = "head_mst5_sky_12";
+        const SceneDesc scene = load_scene_file(o.out / "scenes" / (name + ".json"));
+        const Shader shader = Shader::load(model);
+        const EnvMap env = load_scene_environment(scene);
+        RenderOptions ro;
+        ro.background = &env;
+        const Image again_img =
+            shader
+                .render(shader.prepare(std::make_shared<const Asset>(load_scene_asset(scene))),
+                        shader.prepare(env), scene.camera, ro)
+                .image;
+        const Image bench_img = load_image(o.out / "renders" / (name + ".exr"));
+        ASSERT_EQ(again_img.width, 12);
+        EXPECT_GT(compare_images(again_img, bench_img).psnr, 40.0) << name;
     }
 
     // The tone control: the three heads are the first one (shape and mesh) at three tones.

@@ -85,6 +85,44 @@ TEST(Shader, OpaqueSkipIsExactWhereScatteringIsZero) {
     expect_identical(skin.render().image, skin.render(keep).image, "skin: skip does not apply");
 }
 
+TEST(Shader, SpecularAndDiffuseLayersSplitTheImage) {
+    // With an unsigned field no term is negative, so the outer clamp never acts and the two
+    // layers add up to the whole image (to the rounding of a float sum).
+    ModelConfig c = test::tiny_config();
+    c.terms.signed_field = false;
+    Rig rig(c);
+    RenderOptions spec, diff;
+    spec.layer = RenderOptions::Layer::Specular;
+    diff.layer = RenderOptions::Layer::Diffuse;
+    const Image all = rig.render().image, s = rig.render(spec).image, d = rig.render(diff).image;
+    double sum_s = 0, sum_d = 0;
+    for (int y = 0; y < all.height; ++y)
+        for (int x = 0; x < all.width; ++x) {
+            const Vec3f a = all.rgb_at(x, y), split = s.rgb_at(x, y) + d.rgb_at(x, y);
+            for (int ch = 0; ch < 3; ++ch) {
+                EXPECT_NEAR(split[ch], a[ch], 1e-5f * (1.0f + a[ch])) << x << "," << y;
+                sum_s += s.rgb_at(x, y)[ch];
+                sum_d += d.rgb_at(x, y)[ch];
+            }
+        }
+    EXPECT_GT(sum_s, 0.0);  // both layers carry light: neither is the whole
+    EXPECT_GT(sum_d, 0.0);
+
+    // Black albedo: nothing enters, the diffuse layer is black and the specular is the image.
+    Asset a;
+    a.mesh = make_icosphere(0.1f, 2);
+    finalize_mesh(a.mesh, a.report, "rig");
+    a.material.albedo = Vec3f::Zero();
+    const PreparedAsset black = rig.shader.prepare(a);
+    const Camera cam = test::fixture_camera(16);
+    expect_identical(rig.shader.render(black, rig.env, cam, spec).image,
+                     rig.shader.render(black, rig.env, cam).image, "albedo 0: specular = all");
+    const Image black_diffuse = rig.shader.render(black, rig.env, cam, diff).image;
+    for (int y = 0; y < black_diffuse.height; ++y)
+        for (int x = 0; x < black_diffuse.width; ++x)
+            EXPECT_EQ(black_diffuse.rgb_at(x, y), Vec3f::Zero()) << x << "," << y;
+}
+
 TEST(Shader, VertexCacheChangesNothingWithoutTheTermsItCaches) {
     // The cache holds the field and the direct subsurface sum; without both it must be exact.
     ModelConfig c = test::tiny_config();

@@ -99,6 +99,12 @@ struct RenderOptions {
     // or this map (the HDRI the frame is lit by, as the path tracer shows it): unmasked pixels
     // show it, and it fills the uncovered part of silhouette pixels. Not owned.
     const EnvMap* background = nullptr;
+    // Which part of the light to show (model/shading_model.h ShadeLayers): all of it, only the
+    // specular (reflected at the interface; the path tracer's albedo-0 image is its ground
+    // truth) or only the diffuse (what entered the surface). Each layer is clamped >= 0, so
+    // with a signed field the two may sum to slightly more than the whole.
+    enum class Layer { All, Specular, Diffuse };
+    Layer layer = Layer::All;
 };
 
 // Wall-clock figures are milliseconds of the frame; the per-phase figures inside the tile loop
