@@ -101,7 +101,8 @@ struct RenderOptions {
     const EnvMap* background = nullptr;
     // Which part of the light to show (model/shading_model.h ShadeLayers): all of it, only the
     // specular (reflected at the interface; the path tracer's albedo-0 image is its ground
-    // truth) or only the diffuse (what entered the surface). Each layer is clamped >= 0, so
+    // truth, plus the light that crosses thin parts unscattered, which no albedo stops) or only
+    // the diffuse (what entered the surface). Each layer is clamped >= 0, so
     // with a signed field the two may sum to slightly more than the whole.
     enum class Layer { All, Specular, Diffuse };
     Layer layer = Layer::All;
