@@ -1,6 +1,7 @@
 // `lsf render [--model M.lsfw] (--scene scene.json | --asset A --hdri H --camera C.json)
 //             --out img.exr|img.png [--exposure E] [--stats] [--json]
 //             [--exact-visibility] [--vertex-cache] [--no-cull] [--keep-opaque-subsurface]
+//             [--learned-opaque]
 //             [--layer all|specular|diffuse]`
 //
 // Renders with the neural runtime (runtime/include/lsf/shader.h), with the built-in general
@@ -40,7 +41,7 @@ struct Opts {
     float hdri_rotation = 0.0f, hdri_scale = 1.0f;
     bool stats = false, json = false;
     bool exact_visibility = false, vertex_cache = false, no_cull = false,
-         keep_opaque_subsurface = false;
+         keep_opaque_subsurface = false, learned_opaque = false;
     int antialias = lsf::RenderOptions{}.antialias;
     bool antialias_all = false;
     std::string background = "env";
@@ -94,6 +95,7 @@ int run(const Opts& o) {
     ro.exact_visibility = o.exact_visibility;
     ro.cull_lights = !o.no_cull;
     ro.opaque_skips_subsurface = !o.keep_opaque_subsurface;
+    ro.opaque_physical = !o.learned_opaque;
     ro.antialias = o.antialias;
     ro.antialias_all_pixels = o.antialias_all;
     if (o.background == "env") ro.background = &env;
@@ -194,6 +196,10 @@ lsf::cli::Registrar reg(
         app.add_flag("--vertex-cache", o->vertex_cache,
                      "Evaluate the light sampling field per vertex and interpolate (approximate)");
         app.add_flag("--no-cull", o->no_cull, "Evaluate every light for every sample (reference)");
+        app.add_flag(
+            "--learned-opaque", o->learned_opaque,
+            "Shade opaque materials (lambert, ggx) with the model's learned gain and field "
+            "too, not the physical terms alone (for a model trained on opaque materials)");
         app.add_flag("--keep-opaque-subsurface", o->keep_opaque_subsurface,
                      "Keep learned scattering and shell samples for opaque materials");
         lsf::cli::add_antialias_options(app, o->antialias, o->antialias_all);

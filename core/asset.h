@@ -45,6 +45,9 @@ struct Material {
     Vec3f mfp_mm = Vec3f(3.67f, 1.37f, 0.68f);  // mean free path per channel, millimetres
     bool normal_map_directx = false;            // flip green (DirectX convention)
     bool has_subsurface() const { return type == "skin" || type == "jade"; }
+    // The IOR the shading sees: a Lambert surface has no interface (no specular, no Fresnel
+    // loss: albedo / pi exactly, as the path tracer's Lambert BSDF), which is an IOR of 1.
+    float shading_ior() const { return type == "lambert" ? 1.0f : ior; }
 };
 
 struct Mesh {

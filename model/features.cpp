@@ -395,7 +395,7 @@ void sample_features(const AssetFeatures& af, const Asset& asset, int tri, const
                             bary[2] * af.vis_sh[size_t(t[2])][size_t(k)];
     for (int c = 0; c < 3; ++c) out[L.log_mfp + c] = std::log(std::max(mat.mfp_mm[c], 1e-6f));
     out[L.roughness] = roughness;
-    out[L.ior] = mat.ior;
+    out[L.ior] = mat.shading_ior();
     out[L.subsurface] = mat.has_subsurface() ? 1.0f : 0.0f;
     out[L.cos_o] = ns.dot(wo);
     put3(L.wo, wo);

@@ -489,6 +489,7 @@ struct Frame {
     const PrimarySamples& primary;
     const PreparedVertexTerms::State* cache = nullptr;  // the vertex cache, when used
     bool opaque_skip = false;
+    bool opaque_physical = false;  // RenderOptions::opaque_physical on an opaque material
     LitTerms lit;
     const VertexLighting* lighting = nullptr;  // B, Delta; null when neither term is shaded
     int S = 0;                                 // field samples (0: no field)
@@ -579,6 +580,12 @@ std::vector<std::string> skip_list(const Frame& f, const RenderStats& st) {
         if (terms.diffusion) out.push_back("diffusion (opaque material)");
         if (cfg.shell.samples > 1 && !f.I.field.empty())
             out.push_back("shell field samples (opaque material)");
+    }
+    if (f.opaque_physical) {
+        if (!f.I.field.empty())
+            out.push_back("light sampling field (opaque material: physical terms)");
+        if (cfg.material_outputs() > 0)
+            out.push_back("learned gain, specular and roughness (opaque material: physical)");
     }
     if (f.cached_field) out.push_back("per-sample field network (per-vertex cache)");
     if (f.cached_direct) out.push_back("per-sample direct subsurface light sum (per-vertex cache)");
@@ -690,6 +697,11 @@ Vec3f shade_one(const Frame& f, const GBufferSample& g, const float* row, const 
     si.eta = geo.ior;
     set_material(si, material_heads(cfg, raw));
     if (f.opaque_skip) si.sigma = Vec3f::Zero();
+    if (f.opaque_physical) {
+        si.diffuse_gain = Vec3f::Ones();
+        si.specular = 1.0f;
+        si.roughness_factor = 1.0f;
+    }
     const Vec3i tri = f.A.asset->mesh.triangles[size_t(g.tri)];
     if (f.lit.transmission) si.back = interpolate_vertex(f.lighting->back, tri, g.bary);
     if (f.lit.diffusion) si.diffusion = interpolate_vertex(f.lighting->delta, tri, g.bary);
@@ -701,6 +713,7 @@ Vec3f shade_one(const Frame& f, const GBufferSample& g, const float* row, const 
     si.terms.transmission = f.lit.transmission;
     si.terms.diffusion = f.lit.diffusion;
     if (f.cached_direct) si.terms.subsurface = false;  // the kernel sums the surface term only
+    if (f.opaque_physical) si.terms.field = false;
     const detail::ShadeCommon<float> c = detail::shade_common(si);
     if (!(c.cos_o > 0.0f)) {
         ++tc.backfacing;  // Lo = 0 by the equation
@@ -870,10 +883,13 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
         f.mirror = &mirror_lookup(A.cache.candidates());
     f.opaque_skip = opaque_skip;
     f.lit = lit_terms(impl_->config, A, opaque_skip);
-    f.S = impl_->field.empty() ? 0 : (opaque_skip ? 1 : impl_->config.shell.samples);
+    f.opaque_physical = A.opaque && options.opaque_physical;
+    f.S = impl_->field.empty() || f.opaque_physical ? 0
+          : opaque_skip                             ? 1
+                                                    : impl_->config.shell.samples;
     if (VT && options.vertex_cache) {
         f.cache = VT;
-        f.cached_field = VT->samples > 0;
+        f.cached_field = VT->samples > 0 && !f.opaque_physical;
         f.cached_direct = !VT->direct.empty();
     }
     // B and Delta: the prepared vertex terms', or this frame's own.

@@ -67,9 +67,11 @@ TEST(Shader, OpaqueSkipIsExactWhereScatteringIsZero) {
     ModelConfig c = test::tiny_config();
     c.terms.learned_scattering = false;
     Rig rig(c, "lambert");
-    RenderOptions keep;
+    // The skip of the learned terms: the physical shading of opaque materials (tested below) off.
+    RenderOptions learned, keep;
+    learned.opaque_physical = keep.opaque_physical = false;
     keep.opaque_skips_subsurface = false;
-    const RenderResult a = rig.render(), b = rig.render(keep);
+    const RenderResult a = rig.render(learned), b = rig.render(keep);
     expect_identical(a.image, b.image, "opaque skip on vs off");
     EXPECT_FALSE(a.stats.skipped.empty());
 
@@ -78,11 +80,12 @@ TEST(Shader, OpaqueSkipIsExactWhereScatteringIsZero) {
     ModelConfig d = test::tiny_config();
     d.shell.samples = 3;
     Rig opaque(d, "lambert"), skin(d, "skin");
-    const RenderResult o = opaque.render();
+    const RenderResult o = opaque.render(learned);
     EXPECT_EQ(o.stats.field_samples, 1);
     EXPECT_LE(o.stats.light_evaluations, opaque.render(keep).stats.light_evaluations);
-    EXPECT_EQ(skin.render().stats.field_samples, 3);
-    expect_identical(skin.render().image, skin.render(keep).image, "skin: skip does not apply");
+    EXPECT_EQ(skin.render(learned).stats.field_samples, 3);
+    expect_identical(skin.render(learned).image, skin.render(keep).image,
+                     "skin: skip does not apply");
 }
 
 TEST(Shader, SpecularAndDiffuseLayersSplitTheImage) {
@@ -121,6 +124,45 @@ TEST(Shader, SpecularAndDiffuseLayersSplitTheImage) {
     for (int y = 0; y < black_diffuse.height; ++y)
         for (int x = 0; x < black_diffuse.width; ++x)
             EXPECT_EQ(black_diffuse.rgb_at(x, y), Vec3f::Zero()) << x << "," << y;
+}
+
+TEST(Shader, OpaqueMaterialsAreShadedByThePhysicalTerms) {
+    // A Lambert sphere under a uniform white sky shows its albedo (Lo = albedo L: no interface,
+    // no Fresnel loss, nothing occludes a convex body), whatever the model's untrained heads and
+    // field say; with the learned terms on it does not.
+    Rig rig(test::tiny_config(), "lambert");
+    Asset a;
+    a.mesh = make_icosphere(0.1f, 3);
+    finalize_mesh(a.mesh, a.report, "rig");
+    a.material.type = "lambert";
+    a.material.albedo = Vec3f(0.5f, 0.3f, 0.2f);
+    const PreparedAsset sphere = rig.shader.prepare(a);
+    Image white = Image::rgb(64, 32);
+    std::fill(white.pixels.begin(), white.pixels.end(), 1.0f);
+    const PreparedEnvironment sky = rig.shader.prepare(EnvMap(white));
+    RenderOptions physical, learned;
+    physical.antialias = learned.antialias = 1;
+    learned.opaque_physical = false;
+    const Camera cam = test::fixture_camera(24);
+    const RenderResult p = rig.shader.render(sphere, sky, cam, physical);
+    const RenderResult l = rig.shader.render(sphere, sky, cam, learned);
+    EXPECT_EQ(p.stats.field_samples, 0);
+    int pixels = 0;
+    double worst = 0.0, worst_learned = 0.0;
+    for (int y = 0; y < p.image.height; ++y)
+        for (int x = 0; x < p.image.width; ++x) {
+            if (p.image.at(x, y)[3] < 1.0f) continue;  // covered pixels only
+            ++pixels;
+            for (int ch = 0; ch < 3; ++ch) {
+                const float want = a.material.albedo[ch];
+                worst = std::max(worst, double(std::abs(p.image.at(x, y)[ch] / want - 1.0f)));
+                worst_learned =
+                    std::max(worst_learned, double(std::abs(l.image.at(x, y)[ch] / want - 1.0f)));
+            }
+        }
+    EXPECT_GT(pixels, 50);
+    EXPECT_LT(worst, 0.03) << "the physical Lambert sphere, worst relative error";
+    EXPECT_GT(worst_learned, 0.05) << "the learned terms should change the image";
 }
 
 TEST(Shader, VertexCacheChangesNothingWithoutTheTermsItCaches) {

@@ -73,6 +73,12 @@ struct RenderOptions {
     bool cull_lights = true;
     // sigma = 0 and no shell samples for opaque materials (see the header comment).
     bool opaque_skips_subsurface = true;
+    // Opaque materials (lambert, ggx) are shaded by the physical terms alone: diffuse gain,
+    // specular strength and roughness factor 1, and no light sampling field. No dataset preset
+    // holds an opaque material, so a model's learned gain and field are skin's and jade's, and on a
+    // Lambert head they add 10-18% of red light that is not there (bench/RESULTS.md, "Opaque
+    // materials"). Off: the model's learned terms (for a model trained on opaque materials).
+    bool opaque_physical = true;
     // Build (prepare) and use (render) the approximate vertex cache of the PreparedVertexTerms
     // passed (ignored when none is passed; their B and Delta are used either way): the terms
     // that do not depend on the viewer are read from a per-vertex cache and interpolated
