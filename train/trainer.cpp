@@ -256,6 +256,11 @@ struct Trainer::Impl {
     Impl(const data::Dataset& d, const TrainConfig& c)
         : dataset(d), config(c), model(c.model), rng(c.seed) {
         config.validate();
+        if (model.parameters().size() == 0)
+            fail("training config",
+                 "model.terms: nothing to train: no term needs a network (field, "
+                 "learned_specular, learned_scattering, roughness_correction, learned_gain, "
+                 "transmission, diffusion are all off); turn one on");
         optimizer = ad::make_optimizer(model.parameters(), config.optimizer);
         schedule = config.make_schedule();
         for (size_t i = 0; i < d.images.size(); ++i) {

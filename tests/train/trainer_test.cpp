@@ -143,6 +143,20 @@ TEST(TrainConfigJson, OptimizerScheduleAndLossReadTheirOwnObjects) {
               std::string::npos);
 }
 
+TEST(Trainer, AModelWithNothingToTrainIsAClearConfigError) {
+    TrainConfig c = small_config(1);
+    ModelTerms& t = c.model.terms;
+    t.field = t.learned_specular = t.learned_scattering = t.roughness_correction = false;
+    t.learned_gain = t.transmission = t.diffusion = false;
+    try {
+        Trainer trainer(micro_dataset(), c);
+        FAIL() << "a model without a network trained";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("nothing to train"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("model.terms"), std::string::npos) << e.what();
+    }
+}
+
 TEST(Trainer, DeterministicFromScratch) {
     const auto& d = micro_dataset();
     TrainOptions o;
