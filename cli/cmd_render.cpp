@@ -201,7 +201,8 @@ lsf::cli::Registrar reg(
             "Shade opaque materials (lambert, ggx) with the model's learned gain and field "
             "too, not the physical terms alone (for a model trained on opaque materials)");
         app.add_flag("--keep-opaque-subsurface", o->keep_opaque_subsurface,
-                     "Keep learned scattering and shell samples for opaque materials");
+                     "Keep learned scattering and shell samples for opaque materials (with "
+                     "--learned-opaque)");
         lsf::cli::add_antialias_options(app, o->antialias, o->antialias_all);
         app.add_option("--background", o->background,
                        "What rays that miss the asset see: env (the HDRI, as the path tracer shows "

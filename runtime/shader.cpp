@@ -698,6 +698,7 @@ Vec3f shade_one(const Frame& f, const GBufferSample& g, const float* row, const 
     set_material(si, material_heads(cfg, raw));
     if (f.opaque_skip) si.sigma = Vec3f::Zero();
     if (f.opaque_physical) {
+        si.sigma = Vec3f::Zero();
         si.diffuse_gain = Vec3f::Ones();
         si.specular = 1.0f;
         si.roughness_factor = 1.0f;
@@ -890,7 +891,8 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
     if (VT && options.vertex_cache) {
         f.cache = VT;
         f.cached_field = VT->samples > 0 && !f.opaque_physical;
-        f.cached_direct = !VT->direct.empty();
+        // Physical opaque shading takes sigma = 0, which a cache built without the skip lacks.
+        f.cached_direct = !VT->direct.empty() && (opaque_skip || !f.opaque_physical);
     }
     // B and Delta: the prepared vertex terms', or this frame's own.
     t = Clock::now();
