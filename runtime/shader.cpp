@@ -883,8 +883,8 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
     if (impl_->config.terms.env_specular && A.cache.candidates() >= MirrorLookup::kNearest)
         f.mirror = &mirror_lookup(A.cache.candidates());
     f.opaque_skip = opaque_skip;
-    f.lit = lit_terms(impl_->config, A, opaque_skip);
     f.opaque_physical = A.opaque && options.opaque_physical;
+    f.lit = lit_terms(impl_->config, A, opaque_skip || f.opaque_physical);
     f.S = impl_->field.empty() || f.opaque_physical ? 0
           : opaque_skip                             ? 1
                                                     : impl_->config.shell.samples;
