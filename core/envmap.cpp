@@ -71,6 +71,8 @@ EnvMap::EnvMap(Image image, float rotation_deg, float scale)
     : image_(to_checked_rgb(std::move(image))),
       max_pixel_(max_value(image_)),
       rotation_deg_(rotation_deg),
+      to_world_(rotation_deg),
+      to_map_(-rotation_deg),
       scale_(scale) {
     check_rotation("EnvMap", rotation_deg);
     check_scale("EnvMap", scale, max_pixel_);
@@ -98,6 +100,8 @@ EnvMap EnvMap::load(const std::filesystem::path& path, float rotation_deg, float
 void EnvMap::set_rotation_deg(float deg) {
     check_rotation("EnvMap", deg);
     rotation_deg_ = deg;
+    to_world_ = RotationY(deg);
+    to_map_ = RotationY(-deg);
 }
 
 void EnvMap::set_scale(float scale) {

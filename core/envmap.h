@@ -68,8 +68,8 @@ public:
     Vec3f pixel_direction(int i, int j) const;
 
     // World <-> map frame.
-    Vec3f to_world(const Vec3f& map_dir) const { return rotate_y(map_dir, rotation_deg_); }
-    Vec3f to_map(const Vec3f& world_dir) const { return rotate_y(world_dir, -rotation_deg_); }
+    Vec3f to_world(const Vec3f& map_dir) const { return to_world_(map_dir); }
+    Vec3f to_map(const Vec3f& world_dir) const { return to_map_(world_dir); }
 
     // Exact solid angle (sr) of a pixel in row j of a width x height map (see the header note).
     static double pixel_solid_angle(int j, int width, int height);
@@ -89,6 +89,7 @@ private:
     Image image_;             // RGB, map frame, unscaled
     float max_pixel_ = 0.0f;  // largest channel value of image_
     float rotation_deg_ = 0.0f;
+    RotationY to_world_, to_map_;  // by rotation_deg_ and by -rotation_deg_
     float scale_ = 1.0f;
 };
 

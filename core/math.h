@@ -55,12 +55,21 @@ inline Vec3f equirect_to_direction(float u, float v) {
     return {st * std::sin(phi), std::cos(theta), -st * std::cos(phi)};
 }
 
-// Rotation of a direction by `deg` degrees about +Y (right-handed).
-inline Vec3f rotate_y(const Vec3f& d, float deg) {
-    const float a = deg * float(kPi / 180.0);
-    const float c = std::cos(a), s = std::sin(a);
-    return {c * d.x() + s * d.z(), d.y(), -s * d.x() + c * d.z()};
-}
+// Rotation of directions by `deg` degrees about +Y (right-handed), its cosine and sine taken
+// once (a map's lookups rotate every direction by the same angle).
+struct RotationY {
+    float c = 1.0f, s = 0.0f;
+    RotationY() = default;
+    explicit RotationY(float deg) {
+        const float a = deg * float(kPi / 180.0);
+        c = std::cos(a);
+        s = std::sin(a);
+    }
+    Vec3f operator()(const Vec3f& d) const {
+        return {c * d.x() + s * d.z(), d.y(), -s * d.x() + c * d.z()};
+    }
+};
+inline Vec3f rotate_y(const Vec3f& d, float deg) { return RotationY(deg)(d); }
 
 // Orthonormal basis around unit n (Duff et al. 2017, "Building an Orthonormal Basis, Revisited").
 inline void orthonormal_basis(const Vec3f& n, Vec3f& t, Vec3f& b) {
