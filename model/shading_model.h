@@ -166,12 +166,16 @@ namespace detail {
 // light draws right once the lobe spans the lights (rough >= 0.35: bench/RESULTS.md,
 // "Generalization").
 inline constexpr double kEnvSpecularFullRough = 0.25, kEnvSpecularNoneRough = 0.35;
+// The map's share at the asset's roughness, the terms and the map present.
+inline double env_specular_share(double roughness) {
+    return std::clamp(
+        (kEnvSpecularNoneRough - roughness) / (kEnvSpecularNoneRough - kEnvSpecularFullRough), 0.0,
+        1.0);
+}
 template <typename T>
 inline double env_specular_weight(const ShadeInputs<T>& in) {
     if (!(in.terms.surface && in.terms.env_specular && in.specular_map)) return 0.0;
-    const double r = shading::scalar_value(in.roughness);
-    return std::clamp((kEnvSpecularNoneRough - r) / (kEnvSpecularNoneRough - kEnvSpecularFullRough),
-                      0.0, 1.0);
+    return env_specular_share(shading::scalar_value(in.roughness));
 }
 // Light-independent factors of one sample.
 template <typename T>

@@ -695,14 +695,9 @@ Vec3f shade_one(const Frame& f, const GBufferSample& g, const float* row, const 
     si.albedo = geo.albedo;
     si.roughness = geo.roughness;
     si.eta = geo.ior;
-    set_material(si, material_heads(cfg, raw));
+    // No heads (no material net, or physical opaque shading): ShadeInputs' physical defaults.
+    if (raw) set_material(si, material_heads(cfg, raw));
     if (f.opaque_skip) si.sigma = Vec3f::Zero();
-    if (f.opaque_physical) {
-        si.sigma = Vec3f::Zero();
-        si.diffuse_gain = Vec3f::Ones();
-        si.specular = 1.0f;
-        si.roughness_factor = 1.0f;
-    }
     const Vec3i tri = f.A.asset->mesh.triangles[size_t(g.tri)];
     if (f.lit.transmission) si.back = interpolate_vertex(f.lighting->back, tri, g.bary);
     if (f.lit.diffusion) si.diffusion = interpolate_vertex(f.lighting->delta, tri, g.bary);
@@ -771,8 +766,10 @@ TileCounters shade_tile(const Frame& f, int64_t b, int64_t e, Vec3f* shaded) {
     t = Clock::now();
     TileBuffers buf;
     std::vector<float> raw;
-    eval_material_tile(f.I, feat.data(), n, buf.in, buf.scratch, raw);
-    if (!f.I.material.empty()) tc.flops += f.I.material.flops(n);
+    if (!f.opaque_physical) {  // physical opaque shading uses none of the heads
+        eval_material_tile(f.I, feat.data(), n, buf.in, buf.scratch, raw);
+        if (!f.I.material.empty()) tc.flops += f.I.material.flops(n);
+    }
     tc.material_ns = ns_since(t);
 
     t = Clock::now();
@@ -915,7 +912,7 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
 
     // Phase 3.
     st.field_samples = f.S;
-    st.material_network = !impl_->material.empty();
+    st.material_network = !impl_->material.empty() && !f.opaque_physical;
     st.field_network = f.S > 0 && !f.cached_field;
     st.vertex_cache = f.cache != nullptr;
     st.skipped = skip_list(f, st);

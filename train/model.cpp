@@ -89,9 +89,11 @@ Batch make_batch(const ModelConfig& config, std::span<const SampleRow> rows,
                 sample_light_visibility(*s.visibility, s.tri, s.bary, ls.candidate_index,
                                         vis + r * int64_t(K));
             }
-            if (mirror && s.visibility && s.visibility->candidates() >= MirrorLookup::kNearest) {
+            // Only a smooth row reads it (a rough one's map share is 0), as in the runtime.
+            const float* f = s.features;
+            if (mirror && detail::env_specular_share(f[layout.roughness]) > 0.0 && s.visibility &&
+                s.visibility->candidates() >= MirrorLookup::kNearest) {
                 if (b.mirror_visibility.empty()) b.mirror_visibility.assign(size_t(N), 1.0f);
-                const float* f = s.features;
                 const Vec3f n(f[layout.n_shading], f[layout.n_shading + 1],
                               f[layout.n_shading + 2]);
                 const Vec3f wo(f[layout.wo], f[layout.wo + 1], f[layout.wo + 2]);
