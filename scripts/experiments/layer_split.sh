@@ -11,7 +11,8 @@ set -euo pipefail
 OUT=$(realpath "$1")
 MODEL=${2:-}
 SPP=${3:-512}
-LSF=$(realpath "$(dirname "$0")/../../build/cli/lsf")
+HERE=$(dirname "$(realpath "$0")")
+LSF=$(realpath "$HERE/../../build/cli/lsf")
 TAG=$(basename "${MODEL:-general}" .lsfw)
 mkdir -p "$OUT/layers"
 ratio() {  # test reference mask -> "R G B" mean ratio
@@ -21,15 +22,7 @@ ratio() {  # test reference mask -> "R G B" mean ratio
 for scene in "$OUT"/scenes/*_96.json; do
   n=$(basename "$scene" .json)
   a0="$OUT/layers/${n}_albedo0"
-  python3 - "$scene" "$a0.json" <<'PY'
-import json, os, sys
-s = json.load(open(sys.argv[1]))
-base = os.path.dirname(os.path.abspath(sys.argv[1]))
-s["asset"] = os.path.join(base, s["asset"])
-s["hdri"]["path"] = os.path.join(base, s["hdri"]["path"])
-s["material"] = {"albedo": [0, 0, 0]}
-json.dump(s, open(sys.argv[2], "w"), indent=2)
-PY
+  "$HERE/scene_variant.py" "$scene" "$a0.json" '{"material": {"albedo": [0, 0, 0]}}'
   [ -f "$a0.exr" ] || "$LSF" -q render-reference --scene "$a0.json" --spp "$SPP" --out "$a0.exr"
   [ -f "$a0.diffuse.exr" ] || oiiotool "$OUT/references/$n.exr" "$a0.exr" --sub -o "$a0.diffuse.exr"
   for layer in specular diffuse; do

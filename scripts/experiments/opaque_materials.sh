@@ -8,7 +8,8 @@
 set -euo pipefail
 OUT=$(realpath "$1")
 MODEL=${2:-}
-LSF=$(realpath "$(dirname "$0")/../../build/cli/lsf")
+HERE=$(dirname "$(realpath "$0")")
+LSF=$(realpath "$HERE/../../build/cli/lsf")
 DIR="$OUT/opaque"
 mkdir -p "$DIR"
 score() {  # test reference mask
@@ -20,15 +21,7 @@ for c in head_mst5_overcast:lambert head_mst5_overcast:ggx head_mst5_sky:lambert
   n=${c%%:*}_96
   m=${c##*:}
   s="$DIR/${n}_$m.json"
-  python3 - "$OUT/scenes/$n.json" "$s" "$m" <<'PY'
-import json, os, sys
-s = json.load(open(sys.argv[1]))
-base = os.path.dirname(os.path.abspath(sys.argv[1]))
-s["asset"] = os.path.join(base, s["asset"])
-s["hdri"]["path"] = os.path.join(base, s["hdri"]["path"])
-s["material"] = {"type": sys.argv[3]}
-json.dump(s, open(sys.argv[2], "w"), indent=2)
-PY
+  "$HERE/scene_variant.py" "$OUT/scenes/$n.json" "$s" "{\"material\": {\"type\": \"$m\"}}"
   [ -f "${s%.json}.pt.exr" ] || "$LSF" -q render-reference --scene "$s" --spp 512 --out "${s%.json}.pt.exr"
   for flag in "" --learned-opaque; do
     "$LSF" -q render ${MODEL:+--model "$MODEL"} $flag --scene "$s" --out "${s%.json}.rt.exr"

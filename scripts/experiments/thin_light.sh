@@ -10,22 +10,17 @@ set -euo pipefail
 OUT=$(realpath "$1")
 N=${2:-external_sky_96}
 SPP=${3:-256}
-LSF=$(realpath "$(dirname "$0")/../../build/cli/lsf")
+HERE=$(dirname "$(realpath "$0")")
+LSF=$(realpath "$HERE/../../build/cli/lsf")
 DIR="$OUT/thin_light"
 mkdir -p "$DIR"
 oiiotool --pattern constant:color=1,1,1 512x128 3 --pattern constant:color=0,0,0 512x128 3 \
   --mosaic 1x2 -d float -o "$DIR/upper.exr"
 for v in skin short; do
-  python3 - "$OUT/scenes/$N.json" "$DIR/upper.exr" "$DIR/${N}_$v.json" "$v" <<'PY'
-import json, os, sys
-s = json.load(open(sys.argv[1]))
-s["asset"] = os.path.join(os.path.dirname(os.path.abspath(sys.argv[1])), s["asset"])
-s["hdri"] = {"path": sys.argv[2], "rotation_deg": 0}
-s["material"] = {"albedo": [0, 0, 0]}
-if sys.argv[4] == "short":
-    s["material"]["mfp_mm"] = [0.01, 0.01, 0.01]
-json.dump(s, open(sys.argv[3], "w"), indent=2)
-PY
+  material='{"albedo": [0, 0, 0]}'
+  [ "$v" = short ] && material='{"albedo": [0, 0, 0], "mfp_mm": [0.01, 0.01, 0.01]}'
+  "$HERE/scene_variant.py" "$OUT/scenes/$N.json" "$DIR/${N}_$v.json" \
+    "{\"hdri\": {\"path\": \"$DIR/upper.exr\", \"rotation_deg\": 0}, \"material\": $material}"
   "$LSF" -q render-reference --scene "$DIR/${N}_$v.json" --spp "$SPP" --out "$DIR/${N}_$v.pt.exr"
 done
 "$LSF" -q render --scene "$DIR/${N}_skin.json" --out "$DIR/${N}.rt.exr"
