@@ -1,23 +1,32 @@
 // Neural runtime throughput (`lsf bench runtime [--json]`).
 //
 // Workload: the procedural demo head (datasets-synthetic/procedural_head.h, seed 0) under a
-// procedural HDRI, an untrained model of the default ModelConfig (the shipped network widths and
-// SkyDome; the weights do not change the cost), rendered at width x height by lsf::Shader.
+// procedural HDRI, rendered at width x height by lsf::Shader with the built-in general model
+// (models/general.lsfw; or --model), whose weights set what is culled and what the vertex
+// cache's error is.
 // Figures:
 //   frame_ms        median wall time of `repeats` renders after `warmup` (prepare excluded);
 //   frame_cpu_ms    median process CPU time of one render (both threads; steadier than wall
 //                   time on a shared machine);
-//   prepare_*_ms    asset (Embree scene, visibility cache, features) and environment (SkyDome,
-//                   lighting codes) once, reported apart;
+//   prepare_*_ms    asset (Embree scene, visibility cache, features, diffusion kernel; each part
+//                   in prepare_asset), environment (SkyDome, prefiltered map, lighting codes),
+//                   the vertex lighting (B, Delta) and the vertex cache, once, reported apart;
+//   floors          what the frame would cost at the machine's FMA peak, measured in the same
+//                   process (bench/machine_peak.h): the networks' GEMM flops, and the light sums'
+//                   SIMD lanes x their flops per lane (model/shading_light_sums.h); each phase's
+//                   CPU time is reported as a multiple of its floor;
 //   network GFLOP/s GEMM flops of the material + field inference over the CPU time the
-//                   renderer spent in it (bias, activation and input assembly included), per
-//                   core, against raw Eigen GEMMs of exactly the same shapes (same tiles, same
-//                   folded widths) run in the same process on the same two-core TBB pool:
-//                   ratio = network / raw (target >= 0.5);
-//   vertex cache    frame time with the per-vertex field cache and its PSNR against the
-//                   per-sample image (the cache is an approximation).
-// Targets: frame_ms <= 100 at 512 x 512, ratio >= 0.5.
+//                   renderer spent in it, per core, against raw Eigen GEMMs of the same shapes in
+//                   the same process (Eigen as the project builds it: baseline x86-64);
+//   vertex cache    the frame with the per-vertex cache of the view-independent terms, and its
+//                   PSNR against the per-sample image (the cache is an approximation);
+//   large           one frame of each mode at large x large;
+//   turntable       `frames` frames of a full orbit with everything prepared once: the mean frame
+//                   and the cost per frame with the prepares amortised, per mode.
+// Targets (issue 19): frame <= 30 ms at 512^2, prepare asset <= 300 ms, vertex cache >= 40 dB.
 #pragma once
+
+#include "bench/machine_peak.h"
 
 #include <nlohmann/json.hpp>
 
@@ -35,10 +44,15 @@ struct RuntimeBenchOptions {
     int texture_size = 1024;
     int64_t head_triangles = 60000;
     int tile_rows = 512;
-    // sigma = 0 (ModelTerms::learned_scattering off): the untrained net's softplus(~0) = 0.69
-    // widens every scattering cosine 44 degrees past the horizon, which defeats horizon culling;
-    // this shows the cost without that widening.
-    bool no_learned_scattering = false;
+    std::string model;  // .lsfw; empty: the built-in general model
+    int frames = 30;    // turntable frames (0: none)
+    int large = 1024;   // side of the large frame (0: none)
+};
+
+// One rendering mode's frames.
+struct RuntimeModeFigures {
+    double frame_ms = 0, frame_min_ms = 0, frame_cpu_ms = 0;
+    nlohmann::json stats;  // RenderStats of the last frame
 };
 
 struct RuntimeBenchResult {
@@ -48,13 +62,21 @@ struct RuntimeBenchResult {
     double head_build_ms = 0;
     double prepare_asset_ms = 0, prepare_environment_ms = 0, prepare_vertex_terms_ms = 0;
     double prepare_vertex_lighting_ms = 0;  // B and Delta, once per (asset, environment)
-    double frame_ms = 0, frame_min_ms = 0;
-    double frame_cpu_ms = 0;  // median process CPU time of a render (all threads)
-    double vertex_cache_frame_ms = 0, vertex_cache_psnr = 0;
-    nlohmann::json stats;  // RenderStats of one frame
-    nlohmann::json vertex_cache_stats;
+    nlohmann::json prepare_asset;           // PreparedAsset::stats(): its parts
+    RuntimeModeFigures exact, cached;       // per-sample, and the vertex cache
+    double vertex_cache_psnr = 0;
+    MachinePeak peak;
+    // Floors (CPU ms at the FMA peak) and each phase's CPU time over its floor.
+    double network_floor_cpu_ms = 0, light_floor_cpu_ms = 0;
+    double network_over_floor = 0, shading_over_floor = 0, frame_over_floor = 0;
     double network_gflops = 0, gemm_gflops = 0, ratio = 0;
     double network_share = 0;  // network CPU time / tile-loop CPU time
+    // The large frame.
+    double large_exact_ms = 0, large_cached_ms = 0, large_cached_psnr = 0;
+    // The turntable.
+    double turntable_exact_ms = 0, turntable_cached_ms = 0;  // mean frame
+    double turntable_exact_amortised_ms = 0, turntable_cached_amortised_ms = 0;
+    double turntable_cached_min_psnr = 0;
 };
 
 RuntimeBenchResult run_runtime_bench(const RuntimeBenchOptions& options);

@@ -25,7 +25,8 @@ int run(const Opts& o) {
 }
 
 lsf::cli::Registrar reg(
-    "bench runtime", "Neural runtime: ms per 512x512 frame of the demo head, network vs GEMM",
+    "bench runtime",
+    "Neural runtime: ms per frame of the demo head against the machine's floor, turntable, 1024^2",
     [](CLI::App& app) {
         auto opts = std::make_shared<Opts>();
         app.add_flag("--json", opts->json, "Print one JSON object on stdout");
@@ -42,9 +43,13 @@ lsf::cli::Registrar reg(
             ->check(CLI::PositiveNumber);
         app.add_option("--tile-rows", opts->bench.tile_rows, "Samples per inference tile")
             ->check(CLI::PositiveNumber);
-        app.add_flag("--no-learned-scattering", opts->bench.no_learned_scattering,
-                     "Model without learned scattering (sigma = 0): horizon culling at full "
-                     "strength");
+        app.add_option("--model", opts->bench.model,
+                       "Weights file (.lsfw; default: the built-in general model)")
+            ->check(CLI::ExistingFile);
+        app.add_option("--frames", opts->bench.frames, "Turntable frames (0: none)")
+            ->check(CLI::NonNegativeNumber);
+        app.add_option("--large", opts->bench.large, "Side of the large frame (0: none)")
+            ->check(CLI::NonNegativeNumber);
         return [opts]() { return run(*opts); };
     });
 

@@ -74,9 +74,10 @@ struct PreparedVertexTerms::State {
     VertexLighting lighting;
     double lighting_ms = 0;
     // The approximate vertex cache (RenderOptions::vertex_cache; built only when it was on):
-    int samples = 0;            // S field samples per vertex (0: no field, or not built)
-    std::vector<float> sh;      // [vertex][j][12], already times E
-    std::vector<Vec3f> direct;  // per vertex sum_k V_k L_k g_sigma(n . w_k), or empty
+    int samples = 0;              // S field samples per vertex (0: no field, or not built)
+    std::vector<float> view_cos;  // the cos_o nodes the field is evaluated at, ascending
+    std::vector<float> sh;        // [vertex][node][j][12], already times E
+    std::vector<Vec3f> direct;    // per vertex sum_k V_k L_k g_sigma(n . w_k), or empty
     double ms = 0;
 };
 
@@ -375,8 +376,15 @@ LitTerms lit_terms(const ModelConfig& cfg, const ModelAsset& A, bool opaque_skip
             .diffusion = cfg.terms.diffusion && !opaque_skip && !A.diffusion.empty()};
 }
 
-// The approximate per-vertex cache of RenderOptions::vertex_cache into s: the field SH and the
-// direct subsurface irradiance of every vertex, seen along its normal (cos_o = 1).
+// The field's cos_o nodes in the vertex cache: on the bench head's 30-frame turntable the worst
+// frame against per-sample rendering is 37.9 dB with the field seen along the normal only,
+// 36.5 / 44.3 / 44.4 dB with 3 / 6 / 8 nodes (bench/RESULTS.md, "Vertex cache").
+constexpr int kViewNodes = 6;
+constexpr float kMinViewCos = 0.05f;
+
+// The approximate per-vertex cache of RenderOptions::vertex_cache into s: the field SH of every
+// vertex at kViewNodes viewing angles, and its direct subsurface irradiance seen along its
+// normal.
 void build_vertex_cache(const Shader::Impl& I, const ModelAsset& A,
                         const PreparedEnvironment::State& E, PreparedVertexTerms::State* s) {
     const ModelConfig& cfg = I.config;
@@ -385,17 +393,36 @@ void build_vertex_cache(const Shader::Impl& I, const ModelAsset& A,
     const bool has_field = !I.field.empty();
     const int S = has_field ? (s->opaque_skip ? 1 : cfg.shell.samples) : 0;
     s->samples = S;
-    s->sh.assign(size_t(V) * size_t(S) * kFieldShCount, 0.0f);
+    const FeatureLayout& L = I.layout;
+    // The field sees cos_o: it is evaluated at kViewNodes values of it and interpolated
+    // linearly in between (a model without the column needs one).
+    const int T = L.cos_o >= 0 ? kViewNodes : 1;
+    s->view_cos.clear();
+    for (int t = 0; t < T; ++t)
+        s->view_cos.push_back(
+            T == 1 ? 1.0f : kMinViewCos + (1.0f - kMinViewCos) * float(t) / float(T - 1));
+    s->sh.assign(size_t(V) * size_t(T) * size_t(S) * kFieldShCount, 0.0f);
     const bool direct = cfg.terms.subsurface;
     if (direct) s->direct.assign(size_t(V), Vec3f::Zero());
-    // One (triangle, corner) per vertex; the vertex is seen along its normal (cos_o = 1).
+    // One (triangle, corner) per vertex.
     std::vector<int> tri_of(size_t(V), -1), corner_of(size_t(V), 0);
     for (int tr = 0; tr < int(mesh.triangle_count()); ++tr)
         for (int c = 0; c < 3; ++c) {
             const int v = mesh.triangles[size_t(tr)][c];
             if (tri_of[size_t(v)] < 0) tri_of[size_t(v)] = tr, corner_of[size_t(v)] = c;
         }
-    const FeatureLayout& L = I.layout;
+    // A vertex stands for its one-ring: its textures are read filtered over its mean incident
+    // edge length (as a sample's are over its pixel), not as a point.
+    std::vector<float> footprint(size_t(V), 0.0f), edges(size_t(V), 0.0f);
+    for (const Vec3i& t : mesh.triangles)
+        for (int c = 0; c < 3; ++c) {
+            const int a = t[c], b = t[(c + 1) % 3];
+            const float l = (mesh.positions[size_t(a)] - mesh.positions[size_t(b)]).norm();
+            footprint[size_t(a)] += l, footprint[size_t(b)] += l;
+            edges[size_t(a)] += 1, edges[size_t(b)] += 1;
+        }
+    for (int v = 0; v < V; ++v)
+        if (edges[size_t(v)] > 0) footprint[size_t(v)] /= edges[size_t(v)];
     const LightSet& lights = E.lighting.lights;
     const int mo = cfg.material_outputs();
     parallel_chunks(V, 512, [&](int64_t, int64_t b0, int64_t e) {
@@ -408,16 +435,25 @@ void build_vertex_cache(const Shader::Impl& I, const ModelAsset& A,
             bary[corner_of[size_t(v)]] = 1.0f;
             const Vec3f wo = mesh.normals.empty() ? Vec3f(0, 0, 1) : mesh.normals[size_t(v)];
             sample_features(A.features, *A.asset, tri_of[size_t(v)], bary, wo,
-                            feat.data() + size_t(i) * L.count);
+                            feat.data() + size_t(i) * L.count, footprint[size_t(v)]);
         }
         if (has_field) {
-            std::vector<float> sh(size_t(n) * size_t(S) * kFieldShCount);
-            eval_field_tile(I, E, feat.data(), n, S, in_buf, out_buf, scratch, sh.data());
-            for (int i = 0; i < n; ++i)
-                if (tri_of[size_t(b0 + i)] >= 0)
-                    std::copy(sh.begin() + int64_t(i) * S * kFieldShCount,
-                              sh.begin() + int64_t(i + 1) * S * kFieldShCount,
-                              s->sh.begin() + (b0 + i) * S * kFieldShCount);
+            const int64_t per_node = int64_t(S) * kFieldShCount;
+            std::vector<float> sh(size_t(n) * size_t(per_node)), vfeat;
+            for (int t = 0; t < T; ++t) {
+                const float* X = feat.data();
+                if (L.cos_o >= 0) {
+                    vfeat = feat;
+                    for (int i = 0; i < n; ++i)
+                        vfeat[size_t(i) * L.count + size_t(L.cos_o)] = s->view_cos[size_t(t)];
+                    X = vfeat.data();
+                }
+                eval_field_tile(I, E, X, n, S, in_buf, out_buf, scratch, sh.data());
+                for (int i = 0; i < n; ++i)
+                    if (tri_of[size_t(b0 + i)] >= 0)
+                        std::copy(sh.begin() + i * per_node, sh.begin() + (i + 1) * per_node,
+                                  s->sh.begin() + ((b0 + i) * T + t) * per_node);
+            }
         }
         if (!direct) return;
         // Direct subsurface irradiance at the vertex: its own visibility bits, its shading normal,
@@ -610,15 +646,30 @@ void tile_field(const Frame& f, int64_t b, int n, const std::vector<float>& feat
         return;
     }
     const int VS = f.cache->samples;
+    const std::vector<float>& nodes = f.cache->view_cos;
+    const int T = int(nodes.size());
+    const int64_t per_node = int64_t(VS) * kFieldShCount;
+    const FeatureLayout& L = f.I.layout;
     const Mesh& mesh = f.A.asset->mesh;
     for (int i = 0; i < n; ++i) {
         const GBufferSample& g = f.primary.hits[size_t(b + i)];
         const Vec3i tri = mesh.triangles[size_t(g.tri)];
+        // The sample's cos_o between two nodes (clamped to the first and last).
+        int t = 0;
+        float w = 0.0f;
+        if (T > 1) {
+            const float c = std::clamp(feat[size_t(i) * L.count + size_t(L.cos_o)], nodes.front(),
+                                       nodes.back());
+            while (t + 2 < T && c > nodes[size_t(t + 1)]) ++t;
+            w = (c - nodes[size_t(t)]) / (nodes[size_t(t + 1)] - nodes[size_t(t)]);
+        }
         float* o = field_sh.data() + size_t(i) * S * kFieldShCount;
         for (int k = 0; k < S * kFieldShCount; ++k) {
             float a = 0.0f;
-            for (int c = 0; c < 3; ++c)
-                a += g.bary[c] * f.cache->sh[size_t(tri[c]) * VS * kFieldShCount + k];
+            for (int c = 0; c < 3; ++c) {
+                const float* v = f.cache->sh.data() + (int64_t(tri[c]) * T + t) * per_node + k;
+                a += g.bary[c] * (T > 1 ? (1.0f - w) * v[0] + w * v[per_node] : v[0]);
+            }
             o[k] = a;
         }
     }

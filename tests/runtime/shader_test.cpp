@@ -2,6 +2,8 @@
 // mutated, render is thread-safe, bad input is an lsf::Error, outputs are never NaN.
 #include "core/error.h"
 #include "core/metrics.h"
+#include "datasets-synthetic/procedural_hdri.h"
+#include "datasets-synthetic/procedural_head.h"
 #include "runtime_fixtures.h"
 
 #include <gtest/gtest.h>
@@ -494,6 +496,53 @@ TEST(Shader, StatsJsonNamesEveryPhase) {
     ModelConfig code = test::tiny_config();
     code.terms.transfer_field = false;
     EXPECT_EQ(Rig(code).shader.describe()["runtime"]["folded_code_inputs"], 2 * code.code_width);
+}
+
+}  // namespace
+}  // namespace lsf
+
+namespace lsf {
+namespace {
+
+// The vertex cache with the built-in (trained) general model on a procedural head, against
+// per-sample rendering, on a turntable's views: frontal, the back of the head, and the view
+// that was worst when the field was cached seen along the normal only (37.9 dB on the bench's
+// turntable; 44.3 dB with the six cos_o nodes). An untrained signed field is noise whose
+// interpolation error says nothing about the cache (the bench's 23.8 dB of version 9), so only
+// a trained model can hold this. Here, at 128^2: 48.9 / 49.8 / 43.8 dB; with one node (the field
+// seen along the normal) 43.1 / 40.4 / 40.4 dB, which the bound catches.
+TEST(Shader, VertexCacheMatchesPerSampleRenderingWithTheGeneralModel) {
+    constexpr double kMinPsnrDb = 42.0;
+    data::HeadOptions ho;
+    ho.texture_size = 256;
+    ho.cell_mm = 2.0f;
+    ho.target_triangles = 20000;
+    data::ProceduralHead head = data::make_procedural_head(ho);
+    const Eigen::AlignedBox3f box = head.asset.bounds();
+    data::HdriOptions hdri;
+    hdri.kind = data::HdriKind::Sky;
+    hdri.width = 256;
+    const EnvMap env(data::make_procedural_hdri(hdri).image);
+    const Shader shader = Shader::general();
+    const PreparedAsset asset = shader.prepare(std::move(head.asset));
+    const PreparedEnvironment lit = shader.prepare(env);
+    RenderOptions per_sample;
+    per_sample.vertex_cache = false;
+    const PreparedVertexTerms exact = shader.prepare(asset, lit, per_sample);
+    const PreparedVertexTerms cached = shader.prepare(asset, lit);
+    for (const float yaw : {25.0f, 193.0f, 337.0f}) {
+        const Camera cam = orbit_camera(box.center(), 0.65f, yaw, 5.0f, 30.0f, 128, 128);
+        const RenderResult a = shader.render(asset, lit, cam, per_sample, exact);
+        const RenderResult b = shader.render(asset, lit, cam, {}, cached);
+        ASSERT_TRUE(b.stats.vertex_cache);
+        ASSERT_FALSE(b.stats.field_network);
+        std::vector<uint8_t> mask(size_t(a.image.pixel_count()));
+        for (size_t i = 0; i < mask.size(); ++i) mask[i] = a.image.pixels[i * 4 + 3] > 0.5f;
+        const double psnr = compare_images(b.image, a.image, mask).psnr;
+        RecordProperty("vertex_cache_psnr_db_yaw_" + std::to_string(int(yaw)),
+                       std::to_string(psnr));
+        EXPECT_GT(psnr, kMinPsnrDb) << "yaw " << yaw;
+    }
 }
 
 }  // namespace
