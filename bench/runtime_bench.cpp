@@ -19,6 +19,9 @@
 #include <atomic>
 #include <chrono>
 #include <ctime>
+#include <filesystem>
+
+#include <unistd.h>
 
 namespace lsf::bench {
 
@@ -156,10 +159,24 @@ RuntimeBenchResult run_runtime_bench(const RuntimeBenchOptions& o) {
     const Shader shader = o.model.empty() ? Shader::general() : Shader::load(o.model);
     r.peak = measure_machine_peak();
 
+    const auto asset = std::make_shared<const Asset>(std::move(head.asset));
     t = Clock::now();
-    const PreparedAsset pa = shader.prepare(std::make_shared<const Asset>(std::move(head.asset)));
+    const PreparedAsset pa = shader.prepare(asset);
     r.prepare_asset_ms = ms_since(t);
     r.prepare_asset = pa.stats();
+    {
+        // The second run of a user with `--cache DIR`: the file written by a first prepare.
+        const std::filesystem::path dir =
+            std::filesystem::temp_directory_path() / fmt::format("lsf-bench-runtime-{}", getpid());
+        const PreparedAsset first = shader.prepare(asset, dir);
+        r.prepare_cache_write_ms = first.stats()["cache_write_ms"].get<double>();
+        t = Clock::now();
+        const PreparedAsset again = shader.prepare(asset, dir);
+        r.prepare_asset_cached_ms = ms_since(t);
+        r.prepare_asset_from_cache = again.stats()["from_cache"].get<bool>();
+        std::error_code ec;
+        std::filesystem::remove_all(dir, ec);
+    }
     t = Clock::now();
     const PreparedEnvironment pe = shader.prepare(env);
     r.prepare_environment_ms = ms_since(t);
@@ -289,6 +306,9 @@ nlohmann::json to_json(const RuntimeBenchResult& r) {
         {"head_build_ms", r.head_build_ms},
         {"prepare_asset_ms", r.prepare_asset_ms},
         {"prepare_asset", r.prepare_asset},
+        {"prepare_asset_cached_ms", r.prepare_asset_cached_ms},
+        {"prepare_asset_from_cache", r.prepare_asset_from_cache},
+        {"prepare_cache_write_ms", r.prepare_cache_write_ms},
         {"prepare_environment_ms", r.prepare_environment_ms},
         {"prepare_vertex_lighting_ms", r.prepare_vertex_lighting_ms},
         {"prepare_vertex_terms_ms", r.prepare_vertex_terms_ms},
@@ -339,6 +359,11 @@ std::string to_text(const RuntimeBenchResult& r) {
         r.prepare_asset_ms, a["scene_ms"].get<double>(), a["visibility_ms"].get<double>(),
         a["back_visibility_ms"].get<double>(), a["diffusion_kernel_ms"].get<double>(),
         a["features_ms"].get<double>());
+    s += fmt::format(
+        "  prepare asset, cached    {:9.1f} ms (the second run with --cache; {}, written in {:.0f} "
+        "ms)\n",
+        r.prepare_asset_cached_ms, r.prepare_asset_from_cache ? "read" : "NOT read",
+        r.prepare_cache_write_ms);
     s += fmt::format("  prepare environment      {:9.1f} ms (SkyDome, specular map, codes)\n",
                      r.prepare_environment_ms);
     s += fmt::format("  prepare vertex lighting  {:9.1f} ms (B, Delta of asset x environment)\n",

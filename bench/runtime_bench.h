@@ -9,8 +9,10 @@
 //   frame_cpu_ms    median process CPU time of one render (both threads; steadier than wall
 //                   time on a shared machine);
 //   prepare_*_ms    asset (Embree scene, visibility cache, features, diffusion kernel; each part
-//                   in prepare_asset), environment (SkyDome, prefiltered map, lighting codes),
-//                   the vertex lighting (B, Delta) and the vertex cache, once, reported apart;
+//                   in prepare_asset; and again from the prepared-asset file of a first prepare
+//                   with a cache folder, as a second `lsf render --cache DIR` does), environment
+//                   (SkyDome, prefiltered map, lighting codes), the vertex lighting (B, Delta) and
+//                   the vertex cache, once, reported apart;
 //   floors          what the frame would cost at the machine's FMA peak, measured in the same
 //                   process (bench/machine_peak.h): the networks' GEMM flops, and the light sums'
 //                   SIMD lanes x their flops per lane (model/shading_light_sums.h); each phase's
@@ -63,7 +65,11 @@ struct RuntimeBenchResult {
     double prepare_asset_ms = 0, prepare_environment_ms = 0, prepare_vertex_terms_ms = 0;
     double prepare_vertex_lighting_ms = 0;  // B and Delta, once per (asset, environment)
     nlohmann::json prepare_asset;           // PreparedAsset::stats(): its parts
-    RuntimeModeFigures exact, cached;       // per-sample, and the vertex cache
+    // A second prepare from the prepared-asset file a first one wrote (Shader::prepare with a
+    // cache folder), and that write.
+    double prepare_asset_cached_ms = 0, prepare_cache_write_ms = 0;
+    bool prepare_asset_from_cache = false;
+    RuntimeModeFigures exact, cached;  // per-sample, and the vertex cache
     double vertex_cache_psnr = 0;
     MachinePeak peak;
     // Floors (CPU ms at the FMA peak) and each phase's CPU time over its floor.

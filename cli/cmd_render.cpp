@@ -2,7 +2,7 @@
 //             --out img.exr|img.png [--exposure E] [--stats] [--json]
 //             [--exact-visibility] [--vertex-cache] [--no-cull] [--keep-opaque-subsurface]
 //             [--learned-opaque]
-//             [--layer all|specular|diffuse]`
+//             [--layer all|specular|diffuse] [--cache DIR]`
 //
 // Renders with the neural runtime (runtime/include/lsf/shader.h), with the built-in general
 // model (Shader::general, models/general.lsfw) unless --model is given. An .exr output is linear
@@ -47,6 +47,7 @@ struct Opts {
     std::string background = "env";
     std::string layer = "all";
     std::string units = "m";
+    std::string cache;
 };
 
 int run(const Opts& o) {
@@ -86,7 +87,7 @@ int run(const Opts& o) {
 
     t0 = lsf::Clock::now();
     const lsf::PreparedAsset pa =
-        shader.prepare(std::make_shared<const lsf::Asset>(std::move(asset)));
+        shader.prepare(std::make_shared<const lsf::Asset>(std::move(asset)), o.cache);
     const double prep_asset_ms = ms_since(t0);
     t0 = lsf::Clock::now();
     const lsf::PreparedEnvironment pe = shader.prepare(env);
@@ -189,6 +190,10 @@ lsf::cli::Registrar reg(
             ->required();
         app.add_option("--exposure", o->exposure,
                        "PNG exposure in stops (default: masked median luminance -> 0.18)");
+        app.add_option("--cache", o->cache,
+                       "Folder of prepared assets (visibility, features, diffusion kernel), keyed "
+                       "by the asset's content and the model: a second render of the same asset "
+                       "skips their ray tracing");
         app.add_flag("--stats", o->stats, "Log prepare and render stats");
         app.add_flag("--json", o->json, "Print one JSON object on stdout");
         app.add_flag("--exact-visibility", o->exact_visibility,

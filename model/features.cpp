@@ -172,6 +172,13 @@ std::vector<float> vertex_thickness(const Mesh& mesh, const RayScene& scene, flo
 AssetFeatures prepare_asset_features(const Asset& asset, const RayScene& scene,
                                      const VisibilityCache& cache,
                                      const FeatureSettings& settings) {
+    return assemble_asset_features(asset, cache, settings,
+                                   compute_vertex_features(asset, scene, cache, settings));
+}
+
+VertexFeatures compute_vertex_features(const Asset& asset, const RayScene& scene,
+                                       const VisibilityCache& cache,
+                                       const FeatureSettings& settings) {
     const std::string where =
         asset.source.empty() ? std::string("asset features") : asset.source.string();
     settings.validate(where + ":features");
@@ -185,12 +192,9 @@ AssetFeatures prepare_asset_features(const Asset& asset, const RayScene& scene,
     if (scene.vertex_count() != V)
         fail(where, "ray scene has {} vertices, the mesh {}", scene.vertex_count(), V);
 
-    AssetFeatures f;
-    f.settings = settings;
-    f.layout = FeatureLayout::make(settings);
-    f.visibility = &cache;
-    f.curvature = vertex_curvature(mesh);
-    f.thickness = vertex_thickness(mesh, scene, settings.thickness_max_mm * 1e-3f);
+    VertexFeatures vf;
+    vf.curvature = vertex_curvature(mesh);
+    vf.thickness = vertex_thickness(mesh, scene, settings.thickness_max_mm * 1e-3f);
 
     // AO and the plain SH projection of the visibility bits; each Fibonacci candidate stands
     // for an equal 4 pi / N of the sphere.
@@ -202,10 +206,10 @@ AssetFeatures prepare_asset_features(const Asset& asset, const RayScene& scene,
             sh_basis<9>(Vec3d(cache.directions()[size_t(c)].cast<double>()));
         for (int k = 0; k < 9; ++k) Yw[size_t(c)][size_t(k)] = float(w * Y[size_t(k)]);
     }
-    f.ao.assign(V, 0.0f);
-    f.vis_sh.assign(V, {});
+    vf.ao.assign(V, 0.0f);
+    vf.vis_sh.assign(V, {});
     parallel_for(0, int64_t(V), 256, [&](int64_t v) {
-        f.ao[size_t(v)] = cache.ambient_occlusion(int(v));
+        vf.ao[size_t(v)] = cache.ambient_occlusion(int(v));
         std::array<double, 9> c{};
         const std::span<const uint64_t> words = cache.vertex_words(int(v));
         for (size_t wi = 0; wi < words.size(); ++wi) {
@@ -216,9 +220,28 @@ AssetFeatures prepare_asset_features(const Asset& asset, const RayScene& scene,
                 for (int k = 0; k < 9; ++k) c[size_t(k)] += Yw[size_t(cand)][size_t(k)];
             }
         }
-        for (int k = 0; k < 9; ++k) f.vis_sh[size_t(v)][size_t(k)] = float(c[size_t(k)]);
+        for (int k = 0; k < 9; ++k) vf.vis_sh[size_t(v)][size_t(k)] = float(c[size_t(k)]);
     });
+    return vf;
+}
 
+AssetFeatures assemble_asset_features(const Asset& asset, const VisibilityCache& cache,
+                                      const FeatureSettings& settings, VertexFeatures vertex) {
+    const std::string where =
+        asset.source.empty() ? std::string("asset features") : asset.source.string();
+    const size_t V = asset.mesh.vertex_count();
+    if (vertex.curvature.size() != V || vertex.thickness.size() != V || vertex.ao.size() != V ||
+        vertex.vis_sh.size() != V || size_t(cache.vertex_count()) != V)
+        fail(where, "per-vertex features for {} vertices, the mesh has {}", vertex.curvature.size(),
+             V);
+    AssetFeatures f;
+    f.settings = settings;
+    f.layout = FeatureLayout::make(settings);
+    f.visibility = &cache;
+    f.curvature = std::move(vertex.curvature);
+    f.thickness = std::move(vertex.thickness);
+    f.ao = std::move(vertex.ao);
+    f.vis_sh = std::move(vertex.vis_sh);
     if (settings.texture_filtering) {
         if (asset.albedo_map) f.albedo_mips = build_mips(*asset.albedo_map);
         if (asset.normal_map) f.normal_mips = build_mips(*asset.normal_map);

@@ -139,6 +139,23 @@ AssetFeatures prepare_asset_features(const Asset& asset, const RayScene& scene,
                                      const VisibilityCache& cache,
                                      const FeatureSettings& settings = {});
 
+// The per-vertex arrays of AssetFeatures (what prepare_asset_features traces and projects; a
+// prepared-asset file holds them, model/prepare.h).
+struct VertexFeatures {
+    std::vector<float> curvature, thickness, ao;
+    std::vector<std::array<float, 9>> vis_sh;
+};
+
+// The per-vertex arrays alone (the traced and projected part of prepare_asset_features).
+VertexFeatures compute_vertex_features(const Asset& asset, const RayScene& scene,
+                                       const VisibilityCache& cache,
+                                       const FeatureSettings& settings = {});
+
+// AssetFeatures from its per-vertex arrays: the texture mips and the bounds are built here.
+// Throws lsf::Error naming the asset when the arrays do not have one entry per vertex.
+AssetFeatures assemble_asset_features(const Asset& asset, const VisibilityCache& cache,
+                                      const FeatureSettings& settings, VertexFeatures vertex);
+
 // The feature row of one sample on triangle `tri` at barycentrics `bary` (weights of the three
 // vertices, summing to 1) seen from unit direction wo. Writes features.layout.count floats.
 // footprint_m: the width (m) of the pixel (or sub-pixel) the sample stands for, at the hit

@@ -14,6 +14,7 @@
 #include "model/model_config.h"
 #include "model/visibility.h"
 
+#include <filesystem>
 #include <memory>
 #include <optional>
 
@@ -42,7 +43,10 @@ struct ModelAsset {
     bool opaque = false;        // !material.has_subsurface()
     struct Timings {
         double scene = 0, visibility = 0, features = 0, back = 0, diffusion = 0;  // ms
+        double cache_read = 0, cache_write = 0;  // ms, the prepared-asset file (below)
     } ms;
+    std::filesystem::path cache_file;  // the prepared-asset file used, or empty
+    bool from_cache = false;           // the traced parts were read from cache_file
 
     ModelAsset() = default;
     ModelAsset(const ModelAsset&) = delete;
@@ -56,5 +60,24 @@ struct ModelAsset {
 // Throws lsf::Error naming the asset's source for a null asset, no triangles or bad settings.
 std::shared_ptr<const ModelAsset> prepare_model_asset(std::shared_ptr<const Asset> asset,
                                                       const AssetPrepareSettings& settings);
+
+// The same, with a folder of prepared-asset files: what is traced or projected per vertex (the
+// visibility and back caches, the per-vertex features, the diffusion kernel; ~95% of a cold
+// prepare) is read from `cache_dir`/<key>.lsfprep when it exists and written there after a
+// build otherwise. The key is a content hash (FNV-1a 64) of the mesh's positions, normals and
+// triangles, the settings and the kernel's widths, so a changed asset or model gets its own
+// file; the Embree scene and the texture mips are rebuilt (they are fast). A file that cannot
+// be read (truncated, another version, a bad checksum, sizes that disagree with the mesh) is
+// reported with a warning naming it, rebuilt and rewritten; a folder that cannot be written to
+// is a warning too, never a failed prepare. Writes are atomic (core/fs.h). An empty path is
+// the overload above.
+//
+// File layout (little-endian): "LSFPREP\0", u32 version, u64 key, u64 vertices, u32
+// candidates, then arrays as u64 count + raw elements: visibility words, back words, curvature,
+// thickness, ao, vis_sh (9 per vertex), u8 has-kernel and the kernel's offsets, neighbours,
+// weights (3 per entry), node_of, vertex_share, i64 vertices; last, u64 FNV-1a 64 of all before.
+std::shared_ptr<const ModelAsset> prepare_model_asset(std::shared_ptr<const Asset> asset,
+                                                      const AssetPrepareSettings& settings,
+                                                      const std::filesystem::path& cache_dir);
 
 }  // namespace lsf

@@ -99,7 +99,11 @@ json PreparedAsset::stats() const {
             {"back_visibility_ms", a.ms.back},
             {"diffusion_kernel_ms", a.ms.diffusion},
             {"diffusion_kernel_entries", a.diffusion.neighbours.size()},
-            {"features_ms", a.ms.features}};
+            {"features_ms", a.ms.features},
+            {"from_cache", a.from_cache},
+            {"cache_file", a.cache_file.string()},
+            {"cache_read_ms", a.ms.cache_read},
+            {"cache_write_ms", a.ms.cache_write}};
 }
 
 const PreparedLighting& PreparedEnvironment::lighting() const { return state().lighting; }
@@ -238,10 +242,15 @@ PreparedAsset Shader::prepare(const Asset& asset) const {
 }
 
 PreparedAsset Shader::prepare(std::shared_ptr<const Asset> asset) const {
+    return prepare(std::move(asset), {});
+}
+
+PreparedAsset Shader::prepare(std::shared_ptr<const Asset> asset,
+                              const std::filesystem::path& cache_dir) const {
     auto s = std::make_shared<PreparedAsset::State>();
     s->shader_checksum = checksum();
-    s->model =
-        prepare_model_asset(std::move(asset), AssetPrepareSettings::for_model(impl_->config));
+    s->model = prepare_model_asset(std::move(asset), AssetPrepareSettings::for_model(impl_->config),
+                                   cache_dir);
     PreparedAsset out;
     out.state_ = std::move(s);
     return out;

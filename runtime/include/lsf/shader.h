@@ -248,6 +248,12 @@ public:
 
     PreparedAsset prepare(const Asset& asset) const;
     PreparedAsset prepare(std::shared_ptr<const Asset> asset) const;
+    // The same, reading and writing the traced part (visibility and back caches, per-vertex
+    // features, diffusion kernel) in a folder of prepared-asset files keyed by the asset's
+    // content and this model's settings (model/prepare.h): a second prepare of the same asset
+    // skips the ray tracing. stats() says whether it came from the file.
+    PreparedAsset prepare(std::shared_ptr<const Asset> asset,
+                          const std::filesystem::path& cache_dir) const;
     PreparedEnvironment prepare(const EnvMap& environment) const;
     // The same with other SkyDome settings than the model's (ablations: K_max, thresholds,
     // intensity mode). The candidates N must stay the model's: the visibility cache has one bit
