@@ -45,6 +45,8 @@ CameraBasis Camera::basis() const {
     LSF_CHECK(r_norm > kMinUpSine * up.norm());
     b.right = r / r_norm;
     b.up = b.right.cross(b.forward);
+    b.tan_half_fov = tan_half_fov();
+    b.aspect = aspect();
     return b;
 }
 
@@ -53,9 +55,9 @@ float Camera::tan_half_fov() const { return std::tan(0.5f * fov_y_deg * float(kP
 Ray Camera::generate_ray(float px, float py) const { return generate_ray(basis(), px, py); }
 
 Ray Camera::generate_ray(const CameraBasis& b, float px, float py) const {
-    const float t = tan_half_fov();
+    const float t = b.tan_half_fov;
     // Image-plane coordinates at unit distance: x right, y up (pixel y grows downwards).
-    const float x = (2.0f * px / float(width) - 1.0f) * t * aspect();
+    const float x = (2.0f * px / float(width) - 1.0f) * t * b.aspect;
     const float y = (1.0f - 2.0f * py / float(height)) * t;
     Ray ray;
     ray.o = position;

@@ -24,6 +24,7 @@ namespace lsf {
 // World-space axes of camera space: right = +X, up = +Y, forward = -Z (all unit, orthogonal).
 struct CameraBasis {
     Vec3f right, up, forward;
+    float tan_half_fov = 0.0f, aspect = 1.0f;  // taken once, not per ray
 };
 
 struct Camera {

@@ -32,7 +32,7 @@ std::vector<GBufferSample> cast_primary(const Camera& camera, const RayScene& sc
             rays[size_t(i - b)] =
                 camera.generate_ray(basis, float(i % W) + 0.5f, float(i / W) + 0.5f);
         std::vector<Hit> hits(rays.size());
-        scene.intersect_serial(rays, hits);
+        scene.intersect_serial(rays, hits, /*coherent=*/true);
         std::vector<GBufferSample>& out = parts[size_t(c)];
         for (size_t k = 0; k < rays.size(); ++k) {
             const Hit& h = hits[k];
@@ -125,7 +125,7 @@ PrimarySamples cast_primary_antialiased(const Camera& camera, const RayScene& sc
                                         float(p / W) + (float(s / n) + 0.5f) / float(n));
         }
         std::vector<Hit> hits(rays.size());
-        scene.intersect_serial(rays, hits);
+        scene.intersect_serial(rays, hits, /*coherent=*/true);
         for (size_t k = 0; k < rays.size(); ++k) {
             const int p = edges[size_t(b + int64_t(k) / n2)];
             const Vec3f& d = rays[k].d;

@@ -72,9 +72,10 @@ struct RayScene::Impl {
         return h;
     }
 
-    void intersect_range(const Ray* rays, Hit* hits, int64_t n) const {
+    void intersect_range(const Ray* rays, Hit* hits, int64_t n, bool coherent = false) const {
         RTCIntersectContext ctx;
         rtcInitIntersectContext(&ctx);
+        if (coherent) ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
         RTCRayHit rh[kStream];
         int idx[kStream];
         for (int64_t base = 0; base < n; base += kStream) {
@@ -204,9 +205,10 @@ void RayScene::occluded(std::span<const Ray> rays, std::span<uint8_t> out) const
     });
 }
 
-void RayScene::intersect_serial(std::span<const Ray> rays, std::span<Hit> hits) const {
+void RayScene::intersect_serial(std::span<const Ray> rays, std::span<Hit> hits,
+                                bool coherent) const {
     LSF_CHECK_EQ(rays.size(), hits.size());
-    impl_->intersect_range(rays.data(), hits.data(), int64_t(rays.size()));
+    impl_->intersect_range(rays.data(), hits.data(), int64_t(rays.size()), coherent);
 }
 
 void RayScene::occluded_serial(std::span<const Ray> rays, std::span<uint8_t> out) const {

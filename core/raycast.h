@@ -61,8 +61,11 @@ public:
     void occluded(std::span<const Ray> rays, std::span<uint8_t> occluded) const;
 
     // The same batches on the calling thread only (for callers already inside a parallel
-    // loop). Rays go to Embree in small streams.
-    void intersect_serial(std::span<const Ray> rays, std::span<Hit> hits) const;
+    // loop). Rays go to Embree in small streams. `coherent`: rays in neighbouring directions
+    // from nearby origins in order (a camera's pixels), which Embree traces as packets
+    // (RTC_INTERSECT_CONTEXT_FLAG_COHERENT; the same hits, ~20% less time for primary rays).
+    void intersect_serial(std::span<const Ray> rays, std::span<Hit> hits,
+                          bool coherent = false) const;
     void occluded_serial(std::span<const Ray> rays, std::span<uint8_t> occluded) const;
 
     size_t triangle_count() const;
