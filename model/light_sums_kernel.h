@@ -1,9 +1,9 @@
 // The plain-data interface of the eight-lane float kernels behind shade_light_sums_simd
 // (model/shading_light_sums.h). Nothing here but floats, ints and pointers: the kernels are
-// compiled once per instruction set in their own translation units (one of them with
-// -mavx2 -mfma), and a TU built for another ISA must not instantiate any inline function or
-// template that a baseline TU also instantiates (the linker would keep one copy of it for both).
-// So this header includes no Eigen and no standard-library templates.
+// compiled once per instruction set in their own translation units (two of them with
+// -mavx2 -mfma and -mavx512f -mavx512vl), and a TU built for another ISA must not instantiate any
+// inline function or template that a baseline TU also instantiates (the linker would keep one copy
+// of it for both). So this header includes no Eigen and no standard-library templates.
 //
 // Contract of every kernel (the math and its reference are in model/shading_model.h and
 // model/shading_light_sums.h):
@@ -20,6 +20,9 @@
 namespace lsf::simd {
 
 inline constexpr int kLightLanes = 8;
+// The light arrays are padded to a multiple of this: the widest kernel step (AVX-512, two blocks
+// of kLightLanes) loads whole steps.
+inline constexpr int kLightPad = 16;
 
 // Per-sample constants, hoisted out of the light loop. The caller guarantees cos_o > 0.
 struct LightSumParams {
@@ -42,7 +45,7 @@ struct LightSumParams {
     int32_t* horizon_out;
 };
 
-// Lights as structure of arrays; every array holds at least K rounded up to kLightLanes values
+// Lights as structure of arrays; every array holds at least K rounded up to kLightPad values
 // (the padding is read but masked).
 struct LightArrays {
     int K = 0;
@@ -78,6 +81,7 @@ struct LightSumOut {
 // cache bit (row, candidate[8 b + j]); out has K / kLightLanes bytes, rounded up (padding 0).
 void light_bits_portable(const LightArrays& lights, const uint64_t* row, uint8_t* out);
 void light_bits_avx2(const LightArrays& lights, const uint64_t* row, uint8_t* out);
+void light_bits_avx512(const LightArrays& lights, const uint64_t* row, uint8_t* out);
 
 void light_sums_portable(const LightSumParams& p, const LightArrays& lights,
                          const VisibilitySource& vis, LightSumOut* out);
@@ -85,5 +89,10 @@ void light_sums_portable(const LightSumParams& p, const LightArrays& lights,
 void light_sums_avx2(const LightSumParams& p, const LightArrays& lights,
                      const VisibilitySource& vis, LightSumOut* out);
 bool avx2_kernel_compiled();
+// Compiled with AVX-512 F + VL (and AVX2 + FMA) where the compiler can, else the AVX2 kernel;
+// call only when the CPU has avx512f and avx512vl. Bit-identical to light_sums_avx2.
+void light_sums_avx512(const LightSumParams& p, const LightArrays& lights,
+                       const VisibilitySource& vis, LightSumOut* out);
+bool avx512_kernel_compiled();
 
 }  // namespace lsf::simd

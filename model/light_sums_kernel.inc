@@ -1,13 +1,19 @@
-// The eight-lane light-sum kernel, written once and compiled per instruction set. Included
-// inside an anonymous namespace of a translation unit (core/shading_light_sums*.cpp) after that
-// unit defined its backend: the lane types VF (8 floats) and VM (8-lane mask) and
+// The light-sum kernel over blocks of eight lights, written once and compiled per instruction
+// set. Included inside an anonymous namespace of a translation unit
+// (model/shading_light_sums*.cpp) after that unit defined its backend: kStepLanes, the lights
+// of one step (8, one block, or 16, two blocks), the lane types VF (kStepLanes floats) and VM
+// (kStepLanes-lane mask), VA (the eight-lane accumulator) and
 //   vset1 vload vzero   + - * /   vfma(a, b, c) = a b + c   vfnma(a, b, c) = c - a b
 //   vsqrt vmax0 (max(x, 0), NaN -> 0) vmin   vgt vlt   VM & |   vsel(m, a, b) vmask(m, a)
-//   vbits (lane bit mask) vfirst(n) (lanes < n) vall vnone   vhsum (fixed order)
+//   vbits (lane bit mask) vfirst(n) (lanes < n) vall vnone
+//   vacc_zero, vaccumulate(acc, a, b) (acc + a b per lane, the step's blocks in order, so light
+//   k is always added in lane k mod 8 in increasing k), vhsum(acc) (fixed order)
 //   vvisibility_bits(rows, candidates, bary), vvisibility_bytes(bits, bary) (the interpolated
-//   visibility-cache bits, from the cache rows or from eight lights' bits per vertex)
-//   vcandidate_bits(row, candidates) (eight lights' cache bits of one row, as a byte)
-// Nothing else may be called from here (see model/light_sums_kernel.h on why).
+//   visibility-cache bits, from the cache rows or from the step's lights' bits per vertex)
+//   vcandidate_bits(row, candidates) (the step's lights' cache bits of one row, lane j -> bit j)
+// Nothing else may be called from here (see model/light_sums_kernel.h on why). Every operation
+// is correctly rounded and applied lane by lane in the same order whatever kStepLanes, so a
+// backend with FMA gives the same bits at 8 or 16 lanes a step.
 //
 // The math is shade_light_sums of model/shading_model.h with the GGX / Smith / Fresnel pieces
 // regrouped so a light costs one divide and three square roots. With h = wi + wo unnormalised,
@@ -37,10 +43,11 @@ static inline void light_sums_kernel(const LightSumParams& p, const LightArrays&
     const VM surface_on = p.surface ? vall() : vnone();
     const VM subsurface_on = p.subsurface ? vall() : vnone();
 
-    VF S[3] = {zero, zero, zero}, D[3] = {zero, zero, zero};
+    VA S[3] = {vacc_zero(), vacc_zero(), vacc_zero()},
+       D[3] = {vacc_zero(), vacc_zero(), vacc_zero()};
     int contributing = 0, below = 0, occluded = 0, lanes = 0;
-    for (int base = 0; base < L.K; base += kLightLanes) {
-        const int n = L.K - base < kLightLanes ? L.K - base : kLightLanes;
+    for (int base = 0; base < L.K; base += kStepLanes) {
+        const int n = L.K - base < kStepLanes ? L.K - base : kStepLanes;
         const VM valid = vfirst(n);
         const VF dx = vload(L.dx + base), dy = vload(L.dy + base), dz = vload(L.dz + base);
         const VF ci = vfma(nz, dz, vfma(ny, dy, nx * dx));
@@ -61,17 +68,18 @@ static inline void light_sums_kernel(const LightSumParams& p, const LightArrays&
         }
         VF V;
         if (vis.dense) {
-            if (n == kLightLanes) {
+            if (n == kStepLanes) {
                 V = vload(vis.dense + base);
             } else {
-                float tail[kLightLanes] = {0, 0, 0, 0, 0, 0, 0, 0};
+                float tail[kStepLanes] = {};
                 for (int j = 0; j < n; ++j) tail[j] = vis.dense[base + j];
                 V = vload(tail);
             }
         } else if (vis.light_bits[0]) {
-            const int b = base / kLightLanes;
-            const unsigned bits[3] = {vis.light_bits[0][b], vis.light_bits[1][b],
-                                      vis.light_bits[2][b]};
+            unsigned bits[3] = {0, 0, 0};  // the step's bytes, block j / 8 at bit j
+            for (int j = 0; j < n; j += kLightLanes)
+                for (int v = 0; v < 3; ++v)
+                    bits[v] |= unsigned(vis.light_bits[v][(base + j) / kLightLanes]) << j;
             V = vvisibility_bytes(bits, vis.bary);
         } else if (vis.rows[0]) {
             V = vvisibility_bits(vis.rows, L.candidate + base, vis.bary);
@@ -86,7 +94,7 @@ static inline void light_sums_kernel(const LightSumParams& p, const LightArrays&
         occluded += nh - nl;
         contributing += nl;
         if (p.cull && lbits == 0) continue;
-        lanes += kLightLanes;
+        lanes += (n + kLightLanes - 1) / kLightLanes * kLightLanes;  // the step's blocks
         // V (L Omega)_c, exactly 0 on culled lanes (whatever the padding holds).
         const VF Vl = vmask(live, V);
         const VF VL[3] = {Vl * vload(L.L[0] + base), Vl * vload(L.L[1] + base),
@@ -115,11 +123,11 @@ static inline void light_sums_kernel(const LightSumParams& p, const LightArrays&
             const VF num = spec_k * ci * (len2 * len2) * Fn;
             const VF den = (tD * tD) * X * Fd;
             const VF spec = vmask(live & up, num / den);
-            for (int ch = 0; ch < 3; ++ch) S[ch] = vfma(VL[ch], spec, S[ch]);
+            for (int ch = 0; ch < 3; ++ch) S[ch] = vaccumulate(S[ch], VL[ch], spec);
         }
         if (p.subsurface)
             for (int ch = 0; ch < 3; ++ch)
-                D[ch] = vfma(VL[ch], vmax0(ci + w[ch]) * inv_norm[ch], D[ch]);
+                D[ch] = vaccumulate(D[ch], VL[ch], vmax0(ci + w[ch]) * inv_norm[ch]);
     }
     for (int ch = 0; ch < 3; ++ch) {
         out->surface[ch] = vhsum(S[ch]);
@@ -132,9 +140,12 @@ static inline void light_sums_kernel(const LightSumParams& p, const LightArrays&
 }
 
 static inline void light_bits_kernel(const LightArrays& L, const uint64_t* row, uint8_t* out) {
-    for (int base = 0; base < L.K; base += kLightLanes) {
-        const int n = L.K - base < kLightLanes ? L.K - base : kLightLanes;
-        out[base / kLightLanes] =
-            uint8_t(vcandidate_bits(row, L.candidate + base) & ((1 << n) - 1));
+    for (int base = 0; base < L.K; base += kStepLanes) {
+        const int n = L.K - base < kStepLanes ? L.K - base : kStepLanes;
+        const unsigned bits = vcandidate_bits(row, L.candidate + base);
+        for (int j = 0; j < n; j += kLightLanes) {
+            const int m = n - j < kLightLanes ? n - j : kLightLanes;
+            out[(base + j) / kLightLanes] = uint8_t((bits >> j) & ((1u << m) - 1));
+        }
     }
 }

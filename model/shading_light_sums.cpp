@@ -2,8 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
-#include <cstring>
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
@@ -121,6 +119,12 @@ inline float vhsum(VF a) {
 
 #endif
 
+// One block a step; the lanes accumulate themselves.
+constexpr int kStepLanes = kLightLanes;
+using VA = VF;
+inline VA vacc_zero() { return vzero(); }
+inline VA vaccumulate(VA acc, VF a, VF b) { return vfma(a, b, acc); }
+
 // VisibilityCache::interpolated for eight candidates.
 inline VF vvisibility_bits(const uint64_t* const rows[3], const int32_t* candidates,
                            const float bary[3]) {
@@ -173,38 +177,17 @@ void light_bits_portable(const LightArrays& lights, const uint64_t* row, uint8_t
 
 namespace {
 
-bool avx2_available() {
-#if defined(__x86_64__) || defined(__i386__)
-    static const bool ok = simd::avx2_kernel_compiled() && __builtin_cpu_supports("avx2") &&
-                           __builtin_cpu_supports("fma");
-    return ok;
-#else
-    return false;
-#endif
-}
-
-SimdIsa detect_isa() {
-    if (const char* env = std::getenv("LSF_SIMD"); env && std::strcmp(env, "portable") == 0)
-        return SimdIsa::Portable;
-    return avx2_available() ? SimdIsa::Avx2 : SimdIsa::Portable;
-}
-
-// Best honours LSF_SIMD; an explicit Avx2 runs AVX2 whenever the CPU and the build have it.
-SimdIsa resolve(SimdIsa isa) {
-    if (isa == SimdIsa::Best) return best_simd_isa();
-    return isa == SimdIsa::Avx2 && avx2_available() ? SimdIsa::Avx2 : SimdIsa::Portable;
-}
-
 void run_kernel(SimdIsa isa, const simd::LightSumParams& p, const simd::LightArrays& lights,
                 const simd::VisibilitySource& vis, simd::LightSumOut* out) {
-    if (resolve(isa) == SimdIsa::Avx2)
-        simd::light_sums_avx2(p, lights, vis, out);
-    else
-        simd::light_sums_portable(p, lights, vis, out);
+    switch (resolve_simd_isa(isa)) {
+        case SimdIsa::Avx512: return simd::light_sums_avx512(p, lights, vis, out);
+        case SimdIsa::Avx2: return simd::light_sums_avx2(p, lights, vis, out);
+        default: return simd::light_sums_portable(p, lights, vis, out);
+    }
 }
 
 size_t padded(int K) {
-    return size_t((K + simd::kLightLanes - 1) / simd::kLightLanes * simd::kLightLanes);
+    return size_t((K + simd::kLightPad - 1) / simd::kLightPad * simd::kLightPad);
 }
 
 simd::LightSumParams make_params(const ShadeInputs<float>& in, const detail::ShadeCommon<float>& c,
@@ -233,23 +216,6 @@ simd::LightSumParams make_params(const ShadeInputs<float>& in, const detail::Sha
 }
 
 }  // namespace
-
-SimdIsa best_simd_isa() {
-    static const SimdIsa isa = detect_isa();
-    return isa;
-}
-
-const char* simd_isa_name(SimdIsa isa) {
-    switch (resolve(isa)) {
-        case SimdIsa::Avx2: return "avx2+fma";
-        default:
-#if defined(__SSE2__)
-            return "sse2";
-#else
-            return "scalar";
-#endif
-    }
-}
 
 // ---- LightsSoA ----------------------------------------------------------------------------------
 
@@ -365,14 +331,17 @@ Vec3f shade_sample_simd(const ShadeInputs<float>& in, const LightsSoA& lights, b
     return shade_compose(in, c, shade_light_sums_simd(in, c, lights, cull, nullptr, isa));
 }
 
-int light_bit_bytes(const LightsSoA& lights) { return int(padded(lights.K)) / simd::kLightLanes; }
+int light_bit_bytes(const LightsSoA& lights) {
+    return (lights.K + simd::kLightLanes - 1) / simd::kLightLanes;
+}
 
 void light_visibility_bits(const LightsSoA& lights, const uint64_t* cache_row, uint8_t* out,
                            SimdIsa isa) {
-    if (resolve(isa) == SimdIsa::Avx2)
-        simd::light_bits_avx2(lights.arrays(), cache_row, out);
-    else
-        simd::light_bits_portable(lights.arrays(), cache_row, out);
+    switch (resolve_simd_isa(isa)) {
+        case SimdIsa::Avx512: return simd::light_bits_avx512(lights.arrays(), cache_row, out);
+        case SimdIsa::Avx2: return simd::light_bits_avx2(lights.arrays(), cache_row, out);
+        default: return simd::light_bits_portable(lights.arrays(), cache_row, out);
+    }
 }
 
 int lights_above_horizon(const ShadeInputs<float>& in, const detail::ShadeCommon<float>& c,

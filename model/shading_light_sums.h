@@ -15,16 +15,16 @@
 // culled lights (cull = true) gives bit-identical sums to evaluating every light (cull = false).
 // The order differs from the scalar loop's, so the two agree to float rounding, not bit for bit.
 //
-// Instruction set: the kernel is compiled for baseline x86-64 (SSE2; plain C++ elsewhere) and,
-// where the compiler can, for AVX2 + FMA in a translation unit of its own; SimdIsa::Best picks
-// AVX2 + FMA when the CPU has them (once, __builtin_cpu_supports), so a default (portable)
-// build runs the wide kernel on a machine that has it and still runs on any x86-64. The
-// environment variable LSF_SIMD=portable forces the baseline kernel (benchmarks, debugging).
-// The two ISAs round differently (FMA), so images are reproducible per ISA, not across them.
+// Instruction set: the kernel is compiled for baseline x86-64, for AVX2 + FMA (eight lanes) and
+// for AVX-512 (sixteen lanes, two blocks a step, each block's lanes accumulated in block order so
+// the sums are bit-identical to AVX2's); SimdIsa::Best picks the widest the CPU has
+// (model/simd_isa.h). The baseline rounds differently (no FMA): images are reproducible per ISA
+// family, not across it.
 #pragma once
 
 #include "model/light_sums_kernel.h"
 #include "model/shading_model.h"
+#include "model/simd_isa.h"
 
 #include <cstdint>
 #include <vector>
@@ -37,7 +37,7 @@ enum class LightOrder {
     Spatial,  // blocks of eight neighbouring directions (see below)
 };
 
-// A LightSet's lights as structure of arrays, each padded to a multiple of simd::kLightLanes
+// A LightSet's lights as structure of arrays, each padded to a multiple of simd::kLightPad
 // with zero lights (direction 0, L Omega 0, candidate 0): what the kernel reads.
 //
 // LightOrder::Spatial groups the lights into blocks of eight that are close on the sphere (a
@@ -58,15 +58,6 @@ struct LightsSoA {
               LightOrder order = LightOrder::Given);
     simd::LightArrays arrays() const;
 };
-
-enum class SimdIsa {
-    Best,      // Avx2 when the CPU has AVX2 and FMA and the build has the kernel, else Portable
-    Portable,  // SSE2 on x86-64, plain C++ elsewhere
-    Avx2,      // AVX2 + FMA; falls back to Portable when not available
-};
-// The ISA that SimdIsa::Best resolves to on this machine (never Best).
-SimdIsa best_simd_isa();
-const char* simd_isa_name(SimdIsa isa);
 
 // Where V_k comes from. Default: in.visibility (dense, K values, null = all visible). Dense
 // values are in the SoA's order (dense[k] belongs to SoA light k, i.e. source[k]).

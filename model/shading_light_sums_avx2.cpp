@@ -44,6 +44,12 @@ inline VM vfirst(int n) {
     const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
     return {_mm256_castsi256_ps(_mm256_cmpgt_epi32(_mm256_set1_epi32(n), lane))};
 }
+// One block a step; the lanes accumulate themselves.
+constexpr int kStepLanes = kLightLanes;
+using VA = VF;
+inline VA vacc_zero() { return vzero(); }
+inline VA vaccumulate(VA acc, VF a, VF b) { return vfma(a, b, acc); }
+
 // ((l0 + l1) + (l2 + l3)) + ((l4 + l5) + (l6 + l7)), as the portable kernel adds them.
 inline float vhsum(VF a) {
     const __m128 lo = _mm256_castps256_ps128(a.v), hi = _mm256_extractf128_ps(a.v, 1);

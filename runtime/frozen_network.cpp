@@ -112,7 +112,9 @@ void FrozenMlp::forward(const float* X, int rows, int x_stride, float* Y,
     using Stride = Eigen::OuterStride<>;
     const float* in = X;
     int in_stride = x_stride;
-    static const bool avx2 = best_simd_isa() == SimdIsa::Avx2 && gemm::avx2_gemm_compiled();
+    static const bool avx2 = best_simd_isa() != SimdIsa::Portable &&
+                             resolve_simd_isa(SimdIsa::Avx2) == SimdIsa::Avx2 &&
+                             gemm::avx2_gemm_compiled();
     for (int l = 0; l < layers(); ++l) {
         const Layer& L = layers_[size_t(l)];
         const int n_in = int(L.W.cols()), n_out = int(L.W.rows());

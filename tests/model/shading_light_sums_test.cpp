@@ -2,7 +2,8 @@
 // of model/shading_model.h (the reference), for every instruction set the machine runs, on random
 // inputs and on the edge cases: n . wo <= 0, grazing lights, roughness 0 (the alpha clamp), a
 // lobe peak, sigma 0 / large, visibility 0 / partial / null, TIR (eta < 1), terms off, K = 0 and
-// K not a multiple of the lane count. Also: culling and the visibility-cache bits change no bit.
+// K not a multiple of the lane count. Also: culling and the visibility-cache bits change no bit,
+// and the AVX-512 kernel (sixteen lights a step) gives the AVX2 kernel's results bit for bit.
 #include "model/shading_light_sums.h"
 
 #include <gtest/gtest.h>
@@ -31,7 +32,7 @@ constexpr int kPerturbations = 4;
 // A floor for results that are 0 only by cancellation (eta = 1: F = 0 from c - eta ct): float
 // leaves rounding squared, ~1e-14 of the lights' scale sum_k V_k L_k (s f_peak + 1).
 constexpr double kAbsTolOfScale = 1e-12;
-const SimdIsa kIsas[] = {SimdIsa::Portable, SimdIsa::Avx2};
+const SimdIsa kIsas[] = {SimdIsa::Portable, SimdIsa::Avx2, SimdIsa::Avx512};
 
 struct Case {
     std::string label;
@@ -214,7 +215,7 @@ void check_case(const Case& cs) {
             expect_sums_identical(culled, full, what + " cull on vs off");
             if (c.cos_o > 0.0f) {
                 EXPECT_EQ(on.contributing + on.below_horizon + on.occluded, cs.view().K) << what;
-                EXPECT_EQ(off.lanes, (cs.view().K + 7) / 8 * 8) << what;
+                EXPECT_EQ(off.lanes, (cs.view().K + 7) / 8 * 8) << what;  // every block
             }
             EXPECT_EQ(on.contributing, off.contributing) << what;
             EXPECT_LE(on.lanes, off.lanes) << what;
@@ -402,6 +403,96 @@ TEST(ShadeLightSumsSimd, CacheBitsEqualDenseVisibility) {
             }
         }
     }
+}
+
+// The AVX-512 kernel against the AVX2 kernel: the same bits and the same counts (lanes aside: a
+// step of sixteen is evaluated when either of its blocks has a live light), for dense, cache-row
+// and light-bit visibility, with and without culling, on K of every residue mod 16, lights in
+// both orders (the spatial order culls whole blocks, and steps with one culled block), and the
+// same per-vertex light bits and horizon lists.
+TEST(ShadeLightSumsSimd, Avx512EqualsAvx2BitForBit) {
+    if (resolve_simd_isa(SimdIsa::Avx512) != SimdIsa::Avx512 ||
+        resolve_simd_isa(SimdIsa::Avx2) != SimdIsa::Avx2)
+        GTEST_SKIP() << "this CPU or build has no AVX-512 kernel";
+    std::mt19937 rng(17);
+    std::uniform_real_distribution<float> u(0.0f, 1.0f);
+    constexpr int kCandidates = 800, kWords = (kCandidates + 63) / 64;
+    int64_t steps_with_one_culled_block = 0;
+    for (uint32_t trial = 0; trial < 1500; ++trial) {
+        Case cs = random_case(5000 + trial);
+        // K of every residue mod 16, 0 to 80, and the realistic 256.
+        const int K = trial % 10 == 9 ? 256 : int(trial % 81);
+        while (int(cs.dirs.size()) < K) {
+            cs.dirs.push_back(random_unit(rng));
+            cs.L.push_back(Vec3f(u(rng), u(rng), u(rng)));
+            if (!cs.V.empty()) cs.V.push_back(u(rng) < 0.3f ? 0.0f : u(rng));
+        }
+        cs.dirs.resize(size_t(K));
+        cs.L.resize(size_t(K));
+        if (!cs.V.empty()) cs.V.resize(size_t(K));
+        cs.in.visibility = cs.vis();
+        std::vector<int> cand(static_cast<size_t>(K));
+        for (int& v : cand) v = int(rng() % kCandidates);
+        std::vector<uint64_t> rows[3];
+        for (auto& r : rows) {
+            r.resize(kWords);
+            for (uint64_t& w : r) w = (uint64_t(rng()) << 32) ^ rng() ^ (uint64_t(rng()) << 16);
+        }
+        const detail::ShadeCommon<float> c = detail::shade_common(cs.in);
+        for (LightOrder order : {LightOrder::Given, LightOrder::Spatial}) {
+            const LightsSoA soa(cs.view(), cand.data(), order);
+            const std::string what = cs.label + " K " + std::to_string(K) +
+                                     (order == LightOrder::Spatial ? " spatial" : " given");
+            std::vector<float> V;
+            for (int s : soa.source) V.push_back(cs.V.empty() ? 1.0f : cs.V[size_t(s)]);
+            LightVisibility dense, cache_rows, light_bits;
+            dense.dense = V.data();
+            std::vector<uint8_t> lb[2][3];  // [avx2, avx512][vertex]
+            const float b0 = u(rng), b1 = (1.0f - b0) * u(rng), bary[3] = {b0, b1, 1 - b0 - b1};
+            for (int v = 0; v < 3; ++v) {
+                cache_rows.rows[v] = rows[v].data();
+                cache_rows.bary[v] = light_bits.bary[v] = bary[v];
+                for (int i = 0; i < 2; ++i) {
+                    lb[i][v].assign(size_t(light_bit_bytes(soa)), 0xAB);
+                    light_visibility_bits(soa, rows[v].data(), lb[i][v].data(),
+                                          i ? SimdIsa::Avx512 : SimdIsa::Avx2);
+                }
+                ASSERT_EQ(lb[0][v], lb[1][v]) << what << " light bits of vertex " << v;
+                light_bits.light_bits[v] = lb[1][v].data();
+            }
+            for (const LightVisibility* vis : {&dense, &cache_rows, &light_bits})
+                for (bool cull : {true, false}) {
+                    const std::string w = what +
+                                          (vis == &dense        ? " dense"
+                                           : vis == &cache_rows ? " cache rows"
+                                                                : " light bits") +
+                                          (cull ? " cull" : " no cull");
+                    LightSumCounts n2, n5;
+                    const LightSums<float> a =
+                        shade_light_sums_simd(cs.in, c, soa, *vis, cull, &n2, SimdIsa::Avx2);
+                    const LightSums<float> b =
+                        shade_light_sums_simd(cs.in, c, soa, *vis, cull, &n5, SimdIsa::Avx512);
+                    expect_sums_identical(b, a, w);
+                    EXPECT_EQ(n5.contributing, n2.contributing) << w;
+                    EXPECT_EQ(n5.below_horizon, n2.below_horizon) << w;
+                    EXPECT_EQ(n5.occluded, n2.occluded) << w;
+                    if (cull) {
+                        EXPECT_GE(n5.lanes, n2.lanes) << w;
+                        EXPECT_LE(n5.lanes, 2 * n2.lanes + 8) << w;
+                        steps_with_one_culled_block += n5.lanes > n2.lanes;
+                    } else {
+                        EXPECT_EQ(n5.lanes, n2.lanes) << w;
+                    }
+                }
+            std::vector<int> h2(size_t(K) + 1, -1), h5(size_t(K) + 1, -1);
+            const int m2 = lights_above_horizon(cs.in, c, soa, h2.data(), SimdIsa::Avx2);
+            const int m5 = lights_above_horizon(cs.in, c, soa, h5.data(), SimdIsa::Avx512);
+            EXPECT_EQ(m5, m2) << what;
+            EXPECT_EQ(h5, h2) << what << " horizon list";
+        }
+    }
+    // The inputs did exercise a step whose one block is culled and the other not.
+    EXPECT_GT(steps_with_one_culled_block, 0);
 }
 
 // lights_above_horizon keeps exactly the lights the kernel does not cull for the horizon.
