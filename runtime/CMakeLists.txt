@@ -46,12 +46,20 @@ foreach(_forbidden lsf_autodiff lsf_train lsf_datasets lsf_bench_lib Ceres::cere
 endforeach()
 message(VERBOSE "lsf_runtime link closure: ${_lsf_runtime_closure}")
 
-# The frozen networks' AVX2 + FMA GEMM, chosen at run time (runtime/frozen_network_avx2.cpp);
-# only that translation unit gets the flags.
+# The frozen networks' AVX2 + FMA and AVX-512 GEMMs, chosen at run time
+# (runtime/frozen_network_avx2.cpp, runtime/frozen_network_avx512.cpp); only those translation
+# units get the flags.
 include(CheckCXXCompilerFlag)
 check_cxx_compiler_flag("-mavx2 -mfma" LSF_RUNTIME_CXX_HAS_AVX2_FMA)
-if(LSF_RUNTIME_CXX_HAS_AVX2_FMA AND CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64|i.86)$")
-  set_source_files_properties(frozen_network_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")
+check_cxx_compiler_flag("-mavx512f -mavx2 -mfma" LSF_RUNTIME_CXX_HAS_AVX512)
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64|i.86)$")
+  if(LSF_RUNTIME_CXX_HAS_AVX2_FMA)
+    set_source_files_properties(frozen_network_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")
+  endif()
+  if(LSF_RUNTIME_CXX_HAS_AVX2_FMA AND LSF_RUNTIME_CXX_HAS_AVX512)
+    set_source_files_properties(frozen_network_avx512.cpp PROPERTIES COMPILE_OPTIONS
+                                "-mavx512f;-mavx2;-mfma")
+  endif()
 endif()
 
 # The built-in general model (README "The general model"): models/general.lsfw compiled into the

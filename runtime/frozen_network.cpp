@@ -1,7 +1,7 @@
 #include "lsf/frozen_network.h"
 
 #include "core/error.h"
-#include "model/shading_light_sums.h"
+#include "model/simd_isa.h"
 #include "runtime/frozen_network_kernel.h"
 
 #include <algorithm>
@@ -102,8 +102,20 @@ std::vector<float> FrozenMlp::folded_bias(const float* values) const {
     return b;
 }
 
+SimdIsa FrozenMlp::resolve_isa(SimdIsa isa) {
+    switch (resolve_simd_isa(isa)) {
+        case SimdIsa::Avx512:
+            if (gemm::avx512_gemm_compiled()) return SimdIsa::Avx512;
+            [[fallthrough]];
+        case SimdIsa::Avx2:
+            if (gemm::avx2_gemm_compiled()) return SimdIsa::Avx2;
+            [[fallthrough]];
+        default: return SimdIsa::Portable;
+    }
+}
+
 void FrozenMlp::forward(const float* X, int rows, int x_stride, float* Y,
-                        std::vector<float>& scratch, const float* bias0) const {
+                        std::vector<float>& scratch, const float* bias0, SimdIsa isa) const {
     if (rows <= 0 || layers_.empty()) return;
     const int w = max_width();
     if (scratch.size() < size_t(2) * size_t(rows) * size_t(w))
@@ -112,14 +124,12 @@ void FrozenMlp::forward(const float* X, int rows, int x_stride, float* Y,
     using Stride = Eigen::OuterStride<>;
     const float* in = X;
     int in_stride = x_stride;
-    static const bool avx2 = best_simd_isa() != SimdIsa::Portable &&
-                             resolve_simd_isa(SimdIsa::Avx2) == SimdIsa::Avx2 &&
-                             gemm::avx2_gemm_compiled();
+    const SimdIsa gemm_isa = resolve_isa(isa);
     for (int l = 0; l < layers(); ++l) {
         const Layer& L = layers_[size_t(l)];
         const int n_in = int(L.W.cols()), n_out = int(L.W.rows());
         float* out = l + 1 == layers() ? Y : bufs[l % 2];
-        if (avx2) {
+        if (gemm_isa != SimdIsa::Portable) {
             // Bias fused, and ReLU; another activation in a pass of its own (over a zero bias).
             std::vector<float> folded;
             const float* bias = L.b_pad.data();
@@ -129,8 +139,12 @@ void FrozenMlp::forward(const float* X, int rows, int x_stride, float* Y,
                 bias = folded.data();
             }
             const bool relu = L.act == Activation::ReLU;
-            gemm::gemm_bias_avx2(in, rows, in_stride, L.Wt.data(), n_in, n_out, L.out_pad, bias,
-                                 relu ? 1 : 0, out);
+            if (gemm_isa == SimdIsa::Avx512)
+                gemm::gemm_bias_avx512(in, rows, in_stride, L.Wt.data(), n_in, n_out, L.out_pad,
+                                       bias, relu ? 1 : 0, out);
+            else
+                gemm::gemm_bias_avx2(in, rows, in_stride, L.Wt.data(), n_in, n_out, L.out_pad, bias,
+                                     relu ? 1 : 0, out);
             if (!relu && L.act != Activation::None) {
                 const std::vector<float> zero(size_t(n_out), 0.0f);
                 add_bias_activate(out, rows, n_out, zero.data(), L.act);

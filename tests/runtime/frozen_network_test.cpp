@@ -1,9 +1,10 @@
 // The frozen networks (runtime/include/lsf/frozen_network.h) against a plain double-precision
 // MLP: shapes that are not multiples of the GEMM kernel's blocks (rows % 4, outputs % 8 and
-// % 16), every activation, strided inputs, and the folded-bias path of split_trailing_inputs.
-// Whatever GEMM this machine runs (AVX2 + FMA or Eigen) is the one under test.
-#include "model/shading_light_sums.h"
+// % 16), every activation, strided inputs, and the folded-bias path of split_trailing_inputs,
+// for every GEMM this machine runs (Eigen, AVX2 + FMA, AVX-512); and the AVX-512 GEMM against the
+// AVX2 one bit for bit on the networks' shapes and odd row counts.
 #include "lsf/frozen_network.h"
+#include "model/simd_isa.h"
 
 #include <gtest/gtest.h>
 
@@ -86,11 +87,11 @@ void reference(const Net& n, const std::vector<float>& x, int rows, int stride,
 }
 
 void check(const std::vector<int>& widths, Activation act, Activation out_act, int rows,
-           int extra_stride, uint32_t seed) {
+           int extra_stride, uint32_t seed, SimdIsa isa) {
     const std::string what =
         "widths " + std::to_string(widths.front()) + ".." + std::to_string(widths.back()) +
         " rows " + std::to_string(rows) + " act " + std::to_string(int(act)) + " out " +
-        std::to_string(int(out_act)) + " [" + simd_isa_name(SimdIsa::Best) + "]";
+        std::to_string(int(out_act)) + " [" + simd_isa_name(FrozenMlp::resolve_isa(isa)) + "]";
     const Net n = make_net(widths, act, out_act, seed);
     const FrozenMlp net(n.spec, n.file);
     const int stride = widths.front() + extra_stride;
@@ -101,7 +102,7 @@ void check(const std::vector<int>& widths, Activation act, Activation out_act, i
     std::vector<double> want, scale;
     reference(n, x, rows, stride, &want, &scale);
     std::vector<float> y(size_t(rows) * size_t(widths.back()), -7.0f), scratch;
-    net.forward(x.data(), rows, stride, y.data(), scratch);
+    net.forward(x.data(), rows, stride, y.data(), scratch, nullptr, isa);
     for (size_t i = 0; i < y.size(); ++i)
         ASSERT_NEAR(y[i], want[i], kRelTolOfMagnitude * scale[i] + 1e-7) << what << " at " << i;
 
@@ -118,21 +119,69 @@ void check(const std::vector<int>& widths, Activation act, Activation out_act, i
     reference(n, x, rows, stride, &want, &scale);
     const std::vector<float> b0 = split.folded_bias(tail.data());
     std::fill(y.begin(), y.end(), -7.0f);
-    split.forward(x.data(), rows, stride, y.data(), scratch, b0.data());
+    split.forward(x.data(), rows, stride, y.data(), scratch, b0.data(), isa);
     for (size_t i = 0; i < y.size(); ++i)
         ASSERT_NEAR(y[i], want[i], kRelTolOfMagnitude * scale[i] + 1e-7)
             << what << " folded, at " << i;
 }
 
 TEST(FrozenMlp, MatchesADoubleMlpOnAwkwardShapes) {
-    uint32_t seed = 0;
-    for (int rows : {1, 3, 4, 5, 17, 64})
-        for (const auto& widths : std::vector<std::vector<int>>{
-                 {7, 32, 32, 16}, {25, 64, 64, 64, 12}, {9, 13, 5}, {3, 8}, {40, 17, 24, 1}})
-            check(widths, Activation::ReLU, Activation::None, rows, rows % 2 ? 3 : 0, seed++);
-    for (Activation a : {Activation::None, Activation::LeakyReLU, Activation::Softplus,
-                         Activation::Sigmoid, Activation::Tanh})
-        check({11, 20, 9}, a, a, 13, 1, seed++);
+    for (SimdIsa isa : {SimdIsa::Portable, SimdIsa::Avx2, SimdIsa::Avx512}) {
+        uint32_t seed = 0;
+        for (int rows : {1, 3, 4, 5, 7, 13, 17, 64})
+            for (const auto& widths : std::vector<std::vector<int>>{{7, 32, 32, 16},
+                                                                    {25, 64, 64, 64, 12},
+                                                                    {9, 13, 5},
+                                                                    {3, 8},
+                                                                    {40, 17, 24, 1},
+                                                                    {30, 36, 80, 70}})
+                check(widths, Activation::ReLU, Activation::None, rows, rows % 2 ? 3 : 0, seed++,
+                      isa);
+        for (Activation a : {Activation::None, Activation::LeakyReLU, Activation::Softplus,
+                             Activation::Sigmoid, Activation::Tanh})
+            check({11, 20, 9}, a, a, 13, 1, seed++, isa);
+    }
+}
+
+// Both kernels add bias + sum_i x_i w_i with one FMA per i in increasing i: the same bits, whatever
+// the micro-tile (rows not a multiple of any tile height, widths 12, 30, 36, 64 and wider than
+// one four-vector chunk), strided inputs, ReLU or not, folded bias.
+TEST(FrozenMlp, Avx512GemmEqualsAvx2BitForBit) {
+    if (FrozenMlp::resolve_isa(SimdIsa::Avx512) != SimdIsa::Avx512 ||
+        FrozenMlp::resolve_isa(SimdIsa::Avx2) != SimdIsa::Avx2)
+        GTEST_SKIP() << "this CPU or build has no AVX-512 GEMM";
+    uint32_t seed = 100;
+    for (const auto& widths : std::vector<std::vector<int>>{{30, 32, 32, 12},
+                                                            {30, 64, 64, 64, 36},
+                                                            {12, 30, 36, 64},
+                                                            {36, 100, 130, 7},
+                                                            {5, 1, 17}})
+        for (int rows : {1, 2, 5, 6, 7, 11, 12, 13, 16, 19, 511, 512, 515})
+            for (Activation act : {Activation::ReLU, Activation::Tanh}) {
+                const std::string what = "widths " + std::to_string(widths.front()) + ".." +
+                                         std::to_string(widths.back()) + " rows " +
+                                         std::to_string(rows) + " act " + std::to_string(int(act));
+                const Net n = make_net(widths, act, Activation::None, seed++);
+                FrozenMlp net(n.spec, n.file);
+                const int stride = widths.front() + int(seed % 3);
+                std::mt19937 rng(seed);
+                std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+                std::vector<float> x(size_t(rows) * size_t(stride));
+                for (float& v : x) v = u(rng);
+                std::vector<float> y2(size_t(rows) * size_t(widths.back()), -7.0f), y5 = y2,
+                                                                                    scratch;
+                net.forward(x.data(), rows, stride, y2.data(), scratch, nullptr, SimdIsa::Avx2);
+                net.forward(x.data(), rows, stride, y5.data(), scratch, nullptr, SimdIsa::Avx512);
+                for (size_t i = 0; i < y2.size(); ++i)
+                    ASSERT_EQ(y5[i], y2[i]) << what << " at " << i;
+                if (widths.front() < 3) continue;
+                net.split_trailing_inputs(2);
+                std::vector<float> b0 = net.folded_bias(x.data() + widths.front() - 2);
+                net.forward(x.data(), rows, stride, y2.data(), scratch, b0.data(), SimdIsa::Avx2);
+                net.forward(x.data(), rows, stride, y5.data(), scratch, b0.data(), SimdIsa::Avx512);
+                for (size_t i = 0; i < y2.size(); ++i)
+                    ASSERT_EQ(y5[i], y2[i]) << what << " folded, at " << i;
+            }
 }
 
 }  // namespace

@@ -5,10 +5,11 @@
 // per layer, one GEMM of the whole tile (rows x in) x (in x out) into a row-major buffer, then
 // one fused pass adding the bias and applying the activation (the activation switch is hoisted
 // out of the loop so the pass vectorises). The GEMM is Eigen's, except where the CPU has AVX2 +
-// FMA (lsf::best_simd_isa, model/shading_light_sums.h): then a register-blocked AVX2 kernel over
-// W^T packed at load time, with the bias and a ReLU fused into its stores
-// (runtime/frozen_network_avx2.cpp). The two round differently (FMA), so results are
-// reproducible per instruction set. Everything runs on the calling thread: the
+// FMA or AVX-512 (lsf::SimdIsa, model/simd_isa.h): then a register-blocked kernel over W^T packed
+// at load time, with the bias and a ReLU fused into its stores (runtime/frozen_network_avx2.cpp,
+// runtime/frozen_network_avx512.cpp; the two give the same bits). Eigen rounds differently (no
+// FMA), so results are reproducible per instruction set family. Everything runs on the calling
+// thread: the
 // renderer parallelises over tiles, so Eigen never spawns threads of its own.
 //
 // Input folding (an honest speedup, exact up to float rounding): when the trailing `count`
@@ -22,6 +23,7 @@
 #pragma once
 
 #include "model/model_config.h"
+#include "model/simd_isa.h"
 #include "model/weights_file.h"
 
 #include <Eigen/Core>
@@ -56,9 +58,12 @@ public:
 
     // Y [rows, out()] = net(X) for X [rows, in()] with row stride x_stride (>= in(), floats).
     // bias0: layer 0's bias override (folded_bias()), or null for the stored bias (which is only
-    // correct when nothing was split). scratch: reused between calls, grown as needed.
+    // correct when nothing was split). scratch: reused between calls, grown as needed. isa: the
+    // GEMM's instruction set (resolve_isa; Portable is Eigen's GEMM).
     void forward(const float* X, int rows, int x_stride, float* Y, std::vector<float>& scratch,
-                 const float* bias0 = nullptr) const;
+                 const float* bias0 = nullptr, SimdIsa isa = SimdIsa::Best) const;
+    // The GEMM that `isa` runs on this machine: Avx512, Avx2 or Portable (never Best).
+    static SimdIsa resolve_isa(SimdIsa isa);
 
     // Multiply-adds x 2 of one forward over `rows` rows (the GEMMs only).
     int64_t flops(int rows) const;
@@ -68,7 +73,7 @@ public:
         Eigen::VectorXf b;  // [out]
         Activation act = Activation::None;
         // W^T packed [in][out_pad] (out_pad = out rounded up to 8, zeros) and b padded, for the
-        // AVX2 + FMA kernel (runtime/frozen_network_avx2.cpp).
+        // AVX2 and AVX-512 kernels.
         std::vector<float> Wt, b_pad;
         int out_pad = 0;
     };

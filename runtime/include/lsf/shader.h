@@ -141,7 +141,7 @@ struct RenderStats {
     std::vector<std::string> skipped;
     int64_t network_flops = 0;  // GEMM flops of the frame's material + field inference
     int threads = 0;            // worker threads available
-    std::string simd;           // instruction set of the light-sum kernel ("avx2+fma", "sse2")
+    std::string simd;           // ISA of the light sums and the GEMM ("avx512", "avx2+fma", "sse2")
 
     double primary_ms = 0.0;     // wall: primary rays (G-buffer)
     double light_bits_ms = 0.0;  // wall: the visible vertices' cache bits in the lights' order
