@@ -249,6 +249,23 @@ AssetFeatures assemble_asset_features(const Asset& asset, const VisibilityCache&
             f.roughness_mips = build_mips(*asset.metallic_roughness_map);
     }
 
+    for (int c = 0; c < 3; ++c)
+        f.log_mfp[size_t(c)] = std::log(std::max(asset.material.mfp_mm[c], 1e-6f));
+    f.log1p_thickness_max = std::log1p(settings.thickness_max_mm);
+    const Mesh& mesh = asset.mesh;
+    if (settings.texture_filtering && !mesh.uvs.empty()) {
+        f.texels_per_m2.assign(mesh.triangles.size(), 0.0f);
+        for (size_t i = 0; i < mesh.triangles.size(); ++i) {
+            const Vec3i& t = mesh.triangles[i];
+            const Vec2f d1 = mesh.uvs[size_t(t[1])] - mesh.uvs[size_t(t[0])];
+            const Vec2f d2 = mesh.uvs[size_t(t[2])] - mesh.uvs[size_t(t[0])];
+            const float a_uv = std::abs(d1.x() * d2.y() - d1.y() * d2.x());
+            const Vec3f& p0 = mesh.positions[size_t(t[0])];
+            const float a_w =
+                (mesh.positions[size_t(t[1])] - p0).cross(mesh.positions[size_t(t[2])] - p0).norm();
+            if (a_w > 0.0f && std::isfinite(a_uv)) f.texels_per_m2[i] = a_uv / a_w;
+        }
+    }
     const Eigen::AlignedBox3f box = asset.bounds();
     if (!box.isEmpty()) {
         f.center = box.center();
@@ -348,14 +365,9 @@ void sample_features(const AssetFeatures& af, const Asset& asset, int tri, const
     // Mip level of a texture of w x h texels: log2 of the footprint in texels. The footprint on
     // the surface is footprint_m / cos along the view and footprint_m across it: the isotropic
     // mean is footprint_m / sqrt(cos). Texels per metre from the triangle's UV and world areas.
-    float texels_per_m2 = 0.0f;  // (texels / m)^2 per texel of a 1 x 1 texture
-    if (footprint_m > 0.0f && af.settings.texture_filtering && !mesh.uvs.empty()) {
-        const Vec2f d1 = mesh.uvs[size_t(t[1])] - mesh.uvs[size_t(t[0])];
-        const Vec2f d2 = mesh.uvs[size_t(t[2])] - mesh.uvs[size_t(t[0])];
-        const float a_uv = std::abs(d1.x() * d2.y() - d1.y() * d2.x());
-        const float a_w = (p1 - p0).cross(p2 - p0).norm();
-        if (a_w > 0.0f && std::isfinite(a_uv)) texels_per_m2 = a_uv / a_w;
-    }
+    // (texels / m)^2 per texel of a 1 x 1 texture
+    const float texels_per_m2 =
+        footprint_m > 0.0f && !af.texels_per_m2.empty() ? af.texels_per_m2[size_t(tri)] : 0.0f;
     const float cos_v = std::max(std::abs(ng.dot(wo)), 0.1f);
     const float fp = footprint_m / std::sqrt(cos_v);
     auto lod_of = [&](const Image& img) {
@@ -409,14 +421,14 @@ void sample_features(const AssetFeatures& af, const Asset& asset, int tri, const
         out[L.curvature] = std::asinh(interp1(af.curvature) * af.settings.curvature_scale_m);
     if (L.thickness >= 0) {
         const float t_mm = interp1(af.thickness) * 1e3f;
-        out[L.thickness] = std::log1p(t_mm) / std::log1p(af.settings.thickness_max_mm);
+        out[L.thickness] = std::log1p(t_mm) / af.log1p_thickness_max;
     }
     if (L.ao >= 0) out[L.ao] = interp1(af.ao);
     for (int k = 0; k < L.vis_sh_count; ++k)
         out[L.vis_sh + k] = bary[0] * af.vis_sh[size_t(t[0])][size_t(k)] +
                             bary[1] * af.vis_sh[size_t(t[1])][size_t(k)] +
                             bary[2] * af.vis_sh[size_t(t[2])][size_t(k)];
-    for (int c = 0; c < 3; ++c) out[L.log_mfp + c] = std::log(std::max(mat.mfp_mm[c], 1e-6f));
+    for (int c = 0; c < 3; ++c) out[L.log_mfp + c] = af.log_mfp[size_t(c)];
     out[L.roughness] = roughness;
     out[L.ior] = mat.shading_ior();
     out[L.subsurface] = mat.has_subsurface() ? 1.0f : 0.0f;

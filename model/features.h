@@ -129,6 +129,12 @@ struct AssetFeatures {
     // Mip levels 1, 2, ... of the asset's textures (2x2 box means; level 0 is the asset's own
     // image), with settings.texture_filtering; empty otherwise or without that texture.
     std::vector<Image> albedo_mips, normal_mips, roughness_mips;
+    // Per-sample constants taken once: log(mfp_mm) of the material, log1p of the thickness cap,
+    // and per triangle its texels per metre squared for a 1 x 1 texture (UV area / world area;
+    // 0 without UVs, filtering or area).
+    std::array<float, 3> log_mfp{};
+    float log1p_thickness_max = 1.0f;
+    std::vector<float> texels_per_m2;
 
     Vec3f normalize_position(const Vec3f& p) const { return (p - center) / half_extent; }
 };

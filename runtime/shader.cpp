@@ -73,6 +73,9 @@ struct PreparedVertexTerms::State {
     // for the terms this (asset, environment, option) pair shades; exact, always built.
     VertexLighting lighting;
     double lighting_ms = 0;
+    // Every vertex's visibility-cache bits in the lights' order (the light-sum kernel's culling
+    // input; what a frame without these terms builds for its visible vertices): exact, always.
+    std::vector<uint8_t> light_bits;
     // The approximate vertex cache (RenderOptions::vertex_cache; built only when it was on):
     int samples = 0;              // S field samples per vertex (0: no field, or not built)
     std::vector<float> view_cos;  // the cos_o nodes the field is evaluated at, ascending
@@ -507,6 +510,13 @@ PreparedVertexTerms Shader::prepare(const PreparedAsset& asset,
     const LitTerms lit = lit_terms(impl_->config, A, s->opaque_skip);
     if (lit.transmission || lit.diffusion)
         s->lighting = A.lighting(E.lighting.lights, lit.transmission, lit.diffusion);
+    const int bit_bytes = light_bit_bytes(E.soa);
+    s->light_bits.resize(size_t(A.cache.vertex_count()) * size_t(bit_bytes));
+    parallel_chunks(A.cache.vertex_count(), 2048, [&](int64_t, int64_t b, int64_t e) {
+        for (int64_t v = b; v < e; ++v)
+            light_visibility_bits(E.soa, A.cache.vertex_words(int(v)).data(),
+                                  s->light_bits.data() + v * bit_bytes);
+    });
     s->lighting_ms = ms_since(t);
     if (options.vertex_cache) {
         t = Clock::now();
@@ -539,10 +549,17 @@ struct Frame {
     const VertexLighting* lighting = nullptr;  // B, Delta; null when neither term is shaded
     int S = 0;                                 // field samples (0: no field)
     bool cached_field = false, cached_direct = false;
-    // Light bits: per visible vertex (vertex_slot) its cache bits in the lights' order.
+    // Light bits: per vertex its cache bits in the lights' order, bit_bytes each, at
+    // bits + slot * bit_bytes; slot = vertex_slot[v] for the frame's own (its visible vertices),
+    // slot = v for the PreparedVertexTerms' (every vertex).
     std::vector<int32_t> vertex_slot;
-    std::vector<uint8_t> light_bits;
+    std::vector<uint8_t> frame_bits;
+    const std::vector<uint8_t>* prepared_bits = nullptr;  // PreparedVertexTerms' (or null)
+    const uint8_t* bits = nullptr;
     int bit_bytes = 0;
+    const uint8_t* vertex_bits(int v) const {
+        return bits + size_t(vertex_slot.empty() ? v : vertex_slot[size_t(v)]) * size_t(bit_bytes);
+    }
     const MirrorLookup* mirror = nullptr;  // env_specular: the cache's visibility toward r
 };
 
@@ -588,6 +605,10 @@ void validate_render_options(const RenderOptions& options) {
 void build_light_bits(Frame& f) {
     const Mesh& mesh = f.A.asset->mesh;
     f.bit_bytes = light_bit_bytes(f.E.soa);
+    if (f.prepared_bits) {  // every vertex's, once per (asset, lighting)
+        f.bits = f.prepared_bits->data();
+        return;
+    }
     f.vertex_slot.assign(mesh.vertex_count(), -1);
     std::vector<int32_t> verts;
     for (const GBufferSample& g : f.primary.hits)
@@ -598,12 +619,13 @@ void build_light_bits(Frame& f) {
                 verts.push_back(v);
             }
         }
-    f.light_bits.resize(verts.size() * size_t(f.bit_bytes));
+    f.frame_bits.resize(verts.size() * size_t(f.bit_bytes));
     parallel_chunks(int64_t(verts.size()), 2048, [&](int64_t, int64_t b, int64_t e) {
         for (int64_t i = b; i < e; ++i)
             light_visibility_bits(f.E.soa, f.A.cache.vertex_words(verts[size_t(i)]).data(),
-                                  f.light_bits.data() + i * f.bit_bytes);
+                                  f.frame_bits.data() + i * f.bit_bytes);
     });
+    f.bits = f.frame_bits.data();
 }
 
 // Phase 3: what this frame does not evaluate, in words (RenderStats::skipped).
@@ -730,8 +752,7 @@ LightSums<float> sample_light_sums(const Frame& f, const ShadeInputs<float>& si,
     if (f.options.cull_lights) {
         // VisibilityCache::interpolated inside the kernel, for the blocks it evaluates.
         for (int v = 0; v < 3; ++v) {
-            vis.light_bits[v] =
-                f.light_bits.data() + size_t(f.vertex_slot[size_t(tri[v])]) * f.bit_bytes;
+            vis.light_bits[v] = f.vertex_bits(tri[v]);
             vis.bary[v] = g.bary[v];
         }
         return shade_light_sums_simd(si, c, soa, vis, true, counts);
@@ -945,6 +966,7 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
     f.S = impl_->field.empty() || f.opaque_physical ? 0
           : opaque_skip                             ? 1
                                                     : impl_->config.shell.samples;
+    if (VT) f.prepared_bits = &VT->light_bits;
     if (VT && options.vertex_cache) {
         f.cache = VT;
         f.cached_field = VT->samples > 0 && !f.opaque_physical;
