@@ -199,7 +199,10 @@ lsf::cli::Registrar reg(
         app.add_flag("--exact-visibility", o->exact_visibility,
                      "Per-sample shadow rays instead of the per-vertex visibility cache");
         app.add_flag("--vertex-cache", o->vertex_cache,
-                     "Evaluate the light sampling field per vertex and interpolate (approximate)");
+                     "Read the view-independent terms (the field at six viewing angles, the direct "
+                     "subsurface light) from a per-vertex cache and interpolate: faster per "
+                     "frame, approximate (>= 44 dB against per-sample rendering on the bench's "
+                     "turntable)");
         app.add_flag("--no-cull", o->no_cull, "Evaluate every light for every sample (reference)");
         app.add_flag(
             "--learned-opaque", o->learned_opaque,
