@@ -111,7 +111,11 @@ void EnvMap::set_scale(float scale) {
 
 Vec3f EnvMap::eval(const Vec3f& dir) const {
     if (image_.empty()) return Vec3f::Zero();
-    const Vec2f uv = direction_to_equirect(to_map(dir));
+    return eval_uv(map_uv(dir));
+}
+
+Vec3f EnvMap::eval_uv(const Vec2f& uv) const {
+    if (image_.empty()) return Vec3f::Zero();
     if (!std::isfinite(uv.x()) || !std::isfinite(uv.y())) return Vec3f::Zero();
     const int W = image_.width, H = image_.height;
     // Pixel centres sit at half-integers: shift so that integer coordinates are centres.

@@ -60,6 +60,11 @@ public:
     // Radiance arriving from world direction `dir` (unit length): bilinear between pixel centres,
     // wrapping in u and clamping in v, times scale. Non-finite directions give 0.
     Vec3f eval(const Vec3f& dir) const;
+    // eval in two steps, for reading several maps of one rotation in one direction (the
+    // prefilter's pyramid): the direction's map coordinates (NaN for a non-finite direction),
+    // then the bilinear read there (0 at non-finite coordinates). eval(d) = eval_uv(map_uv(d)).
+    Vec2f map_uv(const Vec3f& dir) const { return direction_to_equirect(to_map(dir)); }
+    Vec3f eval_uv(const Vec2f& uv) const;
 
     // Scaled radiance of pixel (i, j) (column i, row j), no filtering.
     Vec3f pixel(int i, int j) const { return scale_ * image_.rgb_at(i, j); }

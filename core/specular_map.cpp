@@ -4,6 +4,7 @@
 #include "core/shading/ggx.h"
 
 #include <cmath>
+#include <vector>
 
 namespace lsf {
 
@@ -42,12 +43,21 @@ SpecularMap SpecularMap::build(const EnvMap& env) {
     const double omega0 = 2.0 * kPi / double(H0 * H0);  // a level-0 texel
     // Trilinear read of the pyramid at a fractional level. Returns a Vec3f, not an Eigen
     // expression of the two eval temporaries (which die with the return statement).
+    // The pyramid shares the map's rotation, so one direction has one uv in all its levels.
     auto read = [&](const Vec3f& w, double lod) -> Vec3f {
         lod = std::clamp(lod, 0.0, double(kPyramid - 1));
         const int k0 = std::min(int(lod), kPyramid - 2);
         const float t = float(lod - k0);
-        return (1.0f - t) * pyramid[size_t(k0)].eval(w) + t * pyramid[size_t(k0 + 1)].eval(w);
+        const Vec2f uv = pyramid[size_t(k0)].map_uv(w);
+        return (1.0f - t) * pyramid[size_t(k0)].eval_uv(uv) +
+               t * pyramid[size_t(k0 + 1)].eval_uv(uv);
     };
+    // What a lobe sample does not owe to the texel: its half-vector in the texel's (t, b, r)
+    // frame and its pyramid level, once per level instead of per texel.
+    struct LobeSample {
+        double along_t, along_b, along_r, lod;
+    };
+    std::vector<LobeSample> lobe(kSamples);
     m.levels_.push_back(pyramid[0]);
     for (int l = 1; l < kLevels; ++l) {
         const double rough = rough_of_level(l);
@@ -55,6 +65,16 @@ SpecularMap SpecularMap::build(const EnvMap& env) {
         const int H = level_height(l), W = 2 * H;
         Image img = Image::rgb(W, H);
         EnvMap frame(Image::rgb(W, H), env.rotation_deg());  // pixel directions only
+        for (int s = 0; s < kSamples; ++s) {
+            const double u1 = (s + 0.5) / kSamples, u2 = radical_inverse_2(uint32_t(s));
+            const double c2 = (1.0 - u1) / (1.0 + (alpha * alpha - 1.0) * u1);
+            const double ch = std::sqrt(c2), sh = std::sqrt(std::max(0.0, 1.0 - c2));
+            const double phi = kTwoPi * u2;
+            // The sample's solid angle 1 / (N pdf), pdf = D / 4 at n = wo.
+            const double pdf = shading::ggx_D(ch, alpha) / 4.0;
+            lobe[size_t(s)] = {sh * std::cos(phi), sh * std::sin(phi), ch,
+                               0.5 * std::log2(1.0 / (kSamples * pdf * omega0))};
+        }
         parallel_for(0, H, 1, [&](int64_t j) {
             for (int i = 0; i < W; ++i) {
                 const Vec3f r = frame.pixel_direction(i, int(j));
@@ -62,20 +82,14 @@ SpecularMap SpecularMap::build(const EnvMap& env) {
                 orthonormal_basis(r, t, b);
                 Vec3d sum = Vec3d::Zero();
                 double wsum = 0.0;
-                for (int s = 0; s < kSamples; ++s) {
-                    const double u1 = (s + 0.5) / kSamples, u2 = radical_inverse_2(uint32_t(s));
-                    const double c2 = (1.0 - u1) / (1.0 + (alpha * alpha - 1.0) * u1);
-                    const double ch = std::sqrt(c2), sh = std::sqrt(std::max(0.0, 1.0 - c2));
-                    const double phi = kTwoPi * u2;
-                    const Vec3d h = (sh * std::cos(phi)) * t.cast<double>() +
-                                    (sh * std::sin(phi)) * b.cast<double>() + ch * r.cast<double>();
+                for (const LobeSample& ls : lobe) {
+                    const double ch = ls.along_r;
+                    const Vec3d h = ls.along_t * t.cast<double>() + ls.along_b * b.cast<double>() +
+                                    ch * r.cast<double>();
                     const Vec3d w = 2.0 * ch * h - r.cast<double>();  // reflect(r, h)
                     const double weight = w.dot(r.cast<double>());
                     if (!(weight > 0.0)) continue;
-                    // The sample's solid angle 1 / (N pdf), pdf = D / 4 at n = wo.
-                    const double pdf = shading::ggx_D(ch, alpha) / 4.0;
-                    const double lod = 0.5 * std::log2(1.0 / (kSamples * pdf * omega0));
-                    sum += weight * read(w.normalized().cast<float>(), lod).cast<double>();
+                    sum += weight * read(w.normalized().cast<float>(), ls.lod).cast<double>();
                     wsum += weight;
                 }
                 img.set_rgb(i, int(j),
