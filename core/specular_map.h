@@ -50,7 +50,9 @@ public:
         const int l0 = std::min(int(x), kLevels - 2);
         const bool inside = rv >= 0.0 && rv <= 1.0;
         const T t = inside ? rough * T(double(kLevels - 1)) - T(double(l0)) : T(x - double(l0));
-        const Vec3f a = levels_[size_t(l0)].eval(r), b = levels_[size_t(l0 + 1)].eval(r);
+        // The levels share the map's rotation: one direction, one uv for both reads.
+        const Vec2f uv = levels_[size_t(l0)].map_uv(r);
+        const Vec3f a = levels_[size_t(l0)].eval_uv(uv), b = levels_[size_t(l0 + 1)].eval_uv(uv);
         Vec3<T> out;
         for (int c = 0; c < 3; ++c) out[c] = T(a[c]) + t * T(b[c] - a[c]);
         if (d_rough) {
