@@ -60,27 +60,36 @@ std::vector<uint8_t> edge_pixels(const Camera& camera, const std::vector<GBuffer
     const int W = camera.width, H = camera.height;
     // Centre distance per pixel, -1 for a miss.
     std::vector<float> dist(size_t(W) * size_t(H), -1.0f);
-    for (const GBufferSample& g : centre)
-        dist[size_t(g.pixel)] = (g.position - camera.position).norm();
+    parallel_chunks(int64_t(centre.size()), 8192, [&](int64_t, int64_t b, int64_t e) {
+        for (int64_t i = b; i < e; ++i) {
+            const GBufferSample& g = centre[size_t(i)];
+            dist[size_t(g.pixel)] = (g.position - camera.position).norm();
+        }
+    });
     std::vector<uint8_t> edge(dist.size(), 0);
+    // Branch-free over the 3 x 3 window clipped to the image: the pixel itself never differs
+    // from itself, so including it changes nothing.
+    const float k = depth_edges ? kDepthEdgeRelative : -1.0f;  // -1: no depth test
     parallel_chunks(H, 16, [&](int64_t, int64_t y0, int64_t y1) {
-        for (int y = int(y0); y < int(y1); ++y)
+        for (int y = int(y0); y < int(y1); ++y) {
+            const int v0 = std::max(y - 1, 0), v1 = std::min(y + 1, H - 1);
             for (int x = 0; x < W; ++x) {
                 const float d = dist[size_t(y) * W + x];
+                const bool hit = d >= 0.0f;
+                const bool depth = hit && k >= 0.0f;
+                const int u0 = std::max(x - 1, 0), u1 = std::min(x + 1, W - 1);
                 bool is_edge = false;
-                for (int dy = -1; dy <= 1 && !is_edge; ++dy)
-                    for (int dx = -1; dx <= 1 && !is_edge; ++dx) {
-                        const int u = x + dx, v = y + dy;
-                        if ((dx == 0 && dy == 0) || u < 0 || v < 0 || u >= W || v >= H) continue;
-                        const float e = dist[size_t(v) * W + u];
-                        if ((d < 0.0f) != (e < 0.0f))
-                            is_edge = true;
-                        else if (depth_edges && d >= 0.0f &&
-                                 std::abs(d - e) > kDepthEdgeRelative * d)
-                            is_edge = true;
+                for (int v = v0; v <= v1; ++v) {
+                    const float* row = dist.data() + size_t(v) * W;
+                    for (int u = u0; u <= u1; ++u) {
+                        const float e = row[u];
+                        is_edge |= hit != (e >= 0.0f);
+                        is_edge |= depth && std::abs(d - e) > k * d;
                     }
+                }
                 edge[size_t(y) * W + x] = is_edge;
             }
+        }
     });
     return edge;
 }

@@ -545,15 +545,15 @@ struct Frame {
     const PreparedVertexTerms::State* cache = nullptr;  // the vertex cache, when used
     bool opaque_skip = false;
     bool opaque_physical = false;  // RenderOptions::opaque_physical on an opaque material
-    LitTerms lit;
+    LitTerms lit{};
     const VertexLighting* lighting = nullptr;  // B, Delta; null when neither term is shaded
     int S = 0;                                 // field samples (0: no field)
     bool cached_field = false, cached_direct = false;
     // Light bits: per vertex its cache bits in the lights' order, bit_bytes each, at
     // bits + slot * bit_bytes; slot = vertex_slot[v] for the frame's own (its visible vertices),
     // slot = v for the PreparedVertexTerms' (every vertex).
-    std::vector<int32_t> vertex_slot;
-    std::vector<uint8_t> frame_bits;
+    std::vector<int32_t> vertex_slot{};
+    std::vector<uint8_t> frame_bits{};
     const std::vector<uint8_t>* prepared_bits = nullptr;  // PreparedVertexTerms' (or null)
     const uint8_t* bits = nullptr;
     int bit_bytes = 0;
