@@ -10,6 +10,13 @@
 
 namespace lsf {
 
+namespace {
+
+// Camera rays: coherent, and the G-buffer reads no geometric normal from the hit.
+constexpr RayScene::TraceOptions kPrimaryTrace{.coherent = true, .geometric_normal = false};
+
+}  // namespace
+
 float pixel_angle(const Camera& camera) {
     return 2.0f * std::tan(0.5f * float(camera.fov_y_deg) * float(kPi / 180.0)) /
            float(std::max(1, camera.height));
@@ -32,7 +39,7 @@ std::vector<GBufferSample> cast_primary(const Camera& camera, const RayScene& sc
             rays[size_t(i - b)] =
                 camera.generate_ray(basis, float(i % W) + 0.5f, float(i / W) + 0.5f);
         std::vector<Hit> hits(rays.size());
-        scene.intersect_serial(rays, hits, /*coherent=*/true);
+        scene.intersect_serial(rays, hits, kPrimaryTrace);
         std::vector<GBufferSample>& out = parts[size_t(c)];
         for (size_t k = 0; k < rays.size(); ++k) {
             const Hit& h = hits[k];
@@ -134,7 +141,7 @@ PrimarySamples cast_primary_antialiased(const Camera& camera, const RayScene& sc
                                         float(p / W) + (float(s / n) + 0.5f) / float(n));
         }
         std::vector<Hit> hits(rays.size());
-        scene.intersect_serial(rays, hits, /*coherent=*/true);
+        scene.intersect_serial(rays, hits, kPrimaryTrace);
         for (size_t k = 0; k < rays.size(); ++k) {
             const int p = edges[size_t(b + int64_t(k) / n2)];
             const Vec3f& d = rays[k].d;

@@ -56,13 +56,14 @@ struct RayScene::Impl {
         if (device) rtcReleaseDevice(device);
     }
 
-    Hit make_hit(const RTCRayHit& rh) const {
+    Hit make_hit(const RTCRayHit& rh, bool geometric_normal = true) const {
         Hit h;
         if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return h;
         h.t = rh.ray.tfar;
         h.prim = int(rh.hit.primID);
         h.u = rh.hit.u;
         h.v = rh.hit.v;
+        if (!geometric_normal) return h;
         // Our own winding convention rather than Embree's Ng: (p1 - p0) x (p2 - p0).
         const Vec3i& t = triangles[h.prim];
         const Vec3f& p0 = positions[t[0]];
@@ -72,10 +73,11 @@ struct RayScene::Impl {
         return h;
     }
 
-    void intersect_range(const Ray* rays, Hit* hits, int64_t n, bool coherent = false) const {
+    void intersect_range(const Ray* rays, Hit* hits, int64_t n,
+                         const RayScene::TraceOptions& options = {}) const {
         RTCIntersectContext ctx;
         rtcInitIntersectContext(&ctx);
-        if (coherent) ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+        if (options.coherent) ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
         RTCRayHit rh[kStream];
         int idx[kStream];
         for (int64_t base = 0; base < n; base += kStream) {
@@ -91,7 +93,8 @@ struct RayScene::Impl {
                 idx[m++] = int(i - base);
             }
             if (m > 0) rtcIntersect1M(scene, &ctx, rh, unsigned(m), sizeof(RTCRayHit));
-            for (int k = 0; k < m; ++k) hits[base + idx[k]] = make_hit(rh[k]);
+            for (int k = 0; k < m; ++k)
+                hits[base + idx[k]] = make_hit(rh[k], options.geometric_normal);
         }
     }
 
@@ -206,9 +209,9 @@ void RayScene::occluded(std::span<const Ray> rays, std::span<uint8_t> out) const
 }
 
 void RayScene::intersect_serial(std::span<const Ray> rays, std::span<Hit> hits,
-                                bool coherent) const {
+                                const TraceOptions& options) const {
     LSF_CHECK_EQ(rays.size(), hits.size());
-    impl_->intersect_range(rays.data(), hits.data(), int64_t(rays.size()), coherent);
+    impl_->intersect_range(rays.data(), hits.data(), int64_t(rays.size()), options);
 }
 
 void RayScene::occluded_serial(std::span<const Ray> rays, std::span<uint8_t> out) const {

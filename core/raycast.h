@@ -60,12 +60,22 @@ public:
     void intersect(std::span<const Ray> rays, std::span<Hit> hits) const;
     void occluded(std::span<const Ray> rays, std::span<uint8_t> occluded) const;
 
+    // How a batch of closest-hit rays is traced.
+    struct TraceOptions {
+        // Rays in neighbouring directions from nearby origins in order (a camera's pixels),
+        // which Embree traces as packets (RTC_INTERSECT_CONTEXT_FLAG_COHERENT; the same hits,
+        // ~20% less time for primary rays).
+        bool coherent = false;
+        // Hit::ng; off leaves it zero (primary rays read t, prim, u, v only).
+        bool geometric_normal = true;
+    };
     // The same batches on the calling thread only (for callers already inside a parallel
-    // loop). Rays go to Embree in small streams. `coherent`: rays in neighbouring directions
-    // from nearby origins in order (a camera's pixels), which Embree traces as packets
-    // (RTC_INTERSECT_CONTEXT_FLAG_COHERENT; the same hits, ~20% less time for primary rays).
+    // loop). Rays go to Embree in small streams.
+    void intersect_serial(std::span<const Ray> rays, std::span<Hit> hits) const {
+        intersect_serial(rays, hits, TraceOptions{});
+    }
     void intersect_serial(std::span<const Ray> rays, std::span<Hit> hits,
-                          bool coherent = false) const;
+                          const TraceOptions& options) const;
     void occluded_serial(std::span<const Ray> rays, std::span<uint8_t> occluded) const;
 
     size_t triangle_count() const;
