@@ -3,39 +3,19 @@
 #include "bench/autodiff_bench.h"
 #include "cli/command.h"
 
-#include <fmt/format.h>
-
-#include <memory>
-
 namespace {
-
-struct Opts {
-    lsf::bench::AutodiffBenchOptions bench;
-    bool json = false;
-};
-
-int run(const Opts& o) {
-    const lsf::bench::AutodiffBenchResult r = lsf::bench::run_autodiff_bench(o.bench);
-    if (o.json)
-        fmt::print("{}\n", lsf::bench::to_json(r).dump());
-    else
-        fmt::print("{}", lsf::bench::to_text(r));
-    return 0;
-}
 
 lsf::cli::Registrar reg(
     "bench autodiff", "Autodiff MLP forward+backward GFLOP/s vs raw Eigen GEMMs",
-    [](CLI::App& app) {
-        auto opts = std::make_shared<Opts>();
-        app.add_flag("--json", opts->json, "Print one JSON object on stdout");
-        app.add_option("--batch", opts->bench.batch, "Rows per batch")->check(CLI::PositiveNumber);
-        app.add_option("--width", opts->bench.width, "Layer width")->check(CLI::PositiveNumber);
-        app.add_option("--layers", opts->bench.layers, "Linear layers")->check(CLI::PositiveNumber);
-        app.add_option("--steps", opts->bench.steps, "Measured steps (the median is reported)")
-            ->check(CLI::PositiveNumber);
-        app.add_option("--warmup", opts->bench.warmup, "Unmeasured steps first")
-            ->check(CLI::NonNegativeNumber);
-        return [opts]() { return run(*opts); };
-    });
+    lsf::cli::bench_command<lsf::bench::AutodiffBenchOptions>(
+        lsf::bench::run_autodiff_bench, [](CLI::App& app, lsf::bench::AutodiffBenchOptions& o) {
+            app.add_option("--batch", o.batch, "Rows per batch")->check(CLI::PositiveNumber);
+            app.add_option("--width", o.width, "Layer width")->check(CLI::PositiveNumber);
+            app.add_option("--layers", o.layers, "Linear layers")->check(CLI::PositiveNumber);
+            app.add_option("--steps", o.steps, "Measured steps (the median is reported)")
+                ->check(CLI::PositiveNumber);
+            app.add_option("--warmup", o.warmup, "Unmeasured steps first")
+                ->check(CLI::NonNegativeNumber);
+        }));
 
 }  // namespace

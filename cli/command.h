@@ -15,6 +15,10 @@
 // main prints it and exits 1. Global flags --verbose / --quiet / --threads are handled by main.
 #pragma once
 
+#include <fmt/format.h>
+
+#include <memory>
+
 #include <CLI/CLI.hpp>
 
 #include <functional>
@@ -28,6 +32,27 @@ using Configure = std::function<Action(CLI::App&)>;
 struct Registrar {
     Registrar(std::string path, std::string description, Configure configure);
 };
+
+// The Configure of a `bench X [--json]` command: --json, then the bench's own options
+// (add_options on its Options); the action runs run(options) and prints the result's to_json
+// (--json, one object) or to_text (found next to the result type, lsf::bench).
+template <typename Options, typename Run>
+Configure bench_command(Run run, std::function<void(CLI::App&, Options&)> add_options) {
+    return [run, add_options](CLI::App& app) -> Action {
+        auto options = std::make_shared<Options>();
+        auto json = std::make_shared<bool>(false);
+        app.add_flag("--json", *json, "Print one JSON object on stdout");
+        add_options(app, *options);
+        return [run, options, json]() {
+            const auto result = run(*options);
+            if (*json)
+                fmt::print("{}\n", to_json(result).dump());
+            else
+                fmt::print("{}", to_text(result));
+            return 0;
+        };
+    };
+}
 
 // Global options, readable by actions.
 struct GlobalOptions {
