@@ -7,7 +7,6 @@
 #include <immintrin.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cstdint>
 #include <ctime>
 #include <vector>
@@ -60,16 +59,14 @@ double per_core_gflops(Loop loop, int lanes, int threads, double ms) {
     const double calib = std::max(thread_cpu_ms() - t0, 1e-3);
     const int64_t iters = std::max<int64_t>(int64_t(double(int64_t(1) << 16) * ms / calib), 1024);
     std::vector<double> gflops(size_t(threads), 0.0);
-    std::atomic<float> total{0.0f};
+    std::vector<float> sums(size_t(threads), 0.0f);
     parallel_chunks(threads, 1, [&](int64_t t, int64_t, int64_t) {
         const double c0 = thread_cpu_ms();
-        const float r = loop(iters, 1.0f + float(t));
+        sums[size_t(t)] = loop(iters, 1.0f + float(t));
         const double c = thread_cpu_ms() - c0;
-        total.store(total.load() + r);
         gflops[size_t(t)] = double(iters) * kChains * lanes * 2.0 / (c * 1e-3) * 1e-9;
     });
-    sink = total.load();
-    (void)sink;
+    for (float x : sums) sink = sink + x;
     std::sort(gflops.begin(), gflops.end());
     return gflops[gflops.size() / 2];
 }

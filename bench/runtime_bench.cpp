@@ -89,13 +89,6 @@ struct RawGemms {
     }
 };
 
-// The frame's mask: its covered pixels.
-std::vector<uint8_t> coverage_mask(const Image& img) {
-    std::vector<uint8_t> mask(size_t(img.pixel_count()));
-    for (size_t i = 0; i < mask.size(); ++i) mask[i] = img.pixels[i * 4 + 3] > 0.5f;
-    return mask;
-}
-
 double psnr_of(const Image& test, const Image& reference) {
     return compare_images(test, reference, coverage_mask(reference)).psnr;
 }
@@ -160,21 +153,22 @@ RuntimeBenchResult run_runtime_bench(const RuntimeBenchOptions& o) {
     r.peak = measure_machine_peak();
 
     const auto asset = std::make_shared<const Asset>(std::move(head.asset));
+    // The cold prepare writes a prepared-asset file, and a second prepare reads it, as a second
+    // `lsf render --cache DIR` does; the cold figure leaves the file's write out.
+    const std::filesystem::path dir =
+        std::filesystem::temp_directory_path() / fmt::format("lsf-bench-runtime-{}", getpid());
+    std::error_code ec;
+    std::filesystem::remove_all(dir, ec);  // a cold prepare: no file of an earlier process
     t = Clock::now();
-    const PreparedAsset pa = shader.prepare(asset);
-    r.prepare_asset_ms = ms_since(t);
+    const PreparedAsset pa = shader.prepare(asset, dir);
     r.prepare_asset = pa.stats();
+    r.prepare_cache_write_ms = r.prepare_asset["cache_write_ms"].get<double>();
+    r.prepare_asset_ms = ms_since(t) - r.prepare_cache_write_ms;
     {
-        // The second run of a user with `--cache DIR`: the file written by a first prepare.
-        const std::filesystem::path dir =
-            std::filesystem::temp_directory_path() / fmt::format("lsf-bench-runtime-{}", getpid());
-        const PreparedAsset first = shader.prepare(asset, dir);
-        r.prepare_cache_write_ms = first.stats()["cache_write_ms"].get<double>();
         t = Clock::now();
         const PreparedAsset again = shader.prepare(asset, dir);
         r.prepare_asset_cached_ms = ms_since(t);
         r.prepare_asset_from_cache = again.stats()["from_cache"].get<bool>();
-        std::error_code ec;
         std::filesystem::remove_all(dir, ec);
     }
     t = Clock::now();
@@ -194,6 +188,7 @@ RuntimeBenchResult run_runtime_bench(const RuntimeBenchOptions& o) {
     // The per-vertex cache of the view-independent terms: its prepare, frame, error.
     RenderOptions cached = ro;
     cached.vertex_cache = true;
+    cached.vertex_cache_view_nodes = o.view_nodes;
     t = Clock::now();
     const PreparedVertexTerms vt = shader.prepare(pa, pe, cached);
     r.prepare_vertex_terms_ms = ms_since(t);
@@ -298,7 +293,8 @@ nlohmann::json to_json(const RuntimeBenchResult& r) {
           {"tile_rows", o.tile_rows},
           {"model", o.model.empty() ? "built-in general model" : o.model},
           {"frames", o.frames},
-          {"large", o.large}}},
+          {"large", o.large},
+          {"view_nodes", o.view_nodes}}},
         {"asset", "procedural head (datasets-synthetic/procedural_head.h, seed 0)"},
         {"threads", r.threads},
         {"triangles", r.triangles},

@@ -29,6 +29,7 @@
 #pragma once
 
 #include "bench/machine_peak.h"
+#include "lsf/shader.h"
 
 #include <nlohmann/json.hpp>
 
@@ -49,6 +50,7 @@ struct RuntimeBenchOptions {
     std::string model;  // .lsfw; empty: the built-in general model
     int frames = 30;    // turntable frames (0: none)
     int large = 1024;   // side of the large frame (0: none)
+    int view_nodes = RenderOptions{}.vertex_cache_view_nodes;  // the vertex cache's cos_o nodes
 };
 
 // One rendering mode's frames.

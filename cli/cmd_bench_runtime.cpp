@@ -31,6 +31,9 @@ lsf::cli::Registrar reg(
                 ->check(CLI::NonNegativeNumber);
             app.add_option("--large", o.large, "Side of the large frame (0: none)")
                 ->check(CLI::NonNegativeNumber);
+            app.add_option("--view-nodes", o.view_nodes,
+                           "The vertex cache's cos_o nodes (1: the field seen along the normal)")
+                ->check(CLI::PositiveNumber);
         }));
 
 }  // namespace

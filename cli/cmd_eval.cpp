@@ -88,10 +88,7 @@ int run(const Opts& o) {
         const lsf::Image ref = lsf::load_image(d.resolve(im->path));
         std::vector<uint8_t> mask =
             lsf::data::load_gbuffer_mask(d, im->asset, im->view, r.image.width, r.image.height);
-        if (mask.empty()) {
-            mask.resize(size_t(r.image.pixel_count()));
-            for (size_t i = 0; i < mask.size(); ++i) mask[i] = r.image.pixels[i * 4 + 3] > 0.5f;
-        }
+        if (mask.empty()) mask = lsf::coverage_mask(r.image);
         const lsf::ImageMetrics m = lsf::compare_images(r.image, ref, mask);
         rows.push_back({{"asset", im->asset},
                         {"hdri", im->hdri},

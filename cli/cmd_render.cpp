@@ -121,8 +121,7 @@ int run(const Opts& o) {
         if (o.exposure) {
             exposure_stops = *o.exposure;
         } else {
-            std::vector<uint8_t> mask(size_t(r.image.pixel_count()));
-            for (size_t i = 0; i < mask.size(); ++i) mask[i] = r.image.pixels[i * 4 + 3] > 0.5f;
+            std::vector<uint8_t> mask = lsf::coverage_mask(r.image);
             if (r.stats.samples_shaded == 0) mask.clear();
             const double k = lsf::metrics_exposure(r.image, mask);
             exposure_stops = k > 0.0 ? std::log2(k) : 0.0;

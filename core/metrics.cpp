@@ -211,6 +211,14 @@ ImageMetrics compare_impl(const Image& test, const Image& reference,
 
 }  // namespace
 
+std::vector<uint8_t> coverage_mask(const Image& rgba) {
+    if (rgba.channels < 4)
+        fail("coverage_mask", "expected an RGBA image, got {} channels", rgba.channels);
+    std::vector<uint8_t> m(size_t(rgba.pixel_count()));
+    for (size_t i = 0; i < m.size(); ++i) m[i] = rgba.pixels[i * 4 + 3] > 0.5f;
+    return m;
+}
+
 ImageMetrics compare_images(const Image& test, const Image& reference, const Image* mask) {
     return compare_impl(test, reference, mask_from_image(mask, reference.width, reference.height));
 }

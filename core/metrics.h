@@ -59,6 +59,9 @@ struct ImageMetrics {
 };
 
 ImageMetrics compare_images(const Image& test, const Image& reference, const Image* mask = nullptr);
+
+// The covered pixels of an RGBA render (alpha > 0.5): a runtime image's own mask.
+std::vector<uint8_t> coverage_mask(const Image& rgba);
 ImageMetrics compare_images(const Image& test, const Image& reference,
                             const std::vector<uint8_t>& mask);
 

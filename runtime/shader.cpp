@@ -388,17 +388,15 @@ LitTerms lit_terms(const ModelConfig& cfg, const ModelAsset& A, bool opaque_skip
             .diffusion = cfg.terms.diffusion && !opaque_skip && !A.diffusion.empty()};
 }
 
-// The field's cos_o nodes in the vertex cache: on the bench head's 30-frame turntable the worst
-// frame against per-sample rendering is 37.9 dB with the field seen along the normal only,
-// 36.5 / 44.3 / 44.4 dB with 3 / 6 / 8 nodes (bench/RESULTS.md, "Vertex cache").
-constexpr int kViewNodes = 6;
+// The most grazing of the vertex cache's cos_o nodes.
 constexpr float kMinViewCos = 0.05f;
 
 // The approximate per-vertex cache of RenderOptions::vertex_cache into s: the field SH of every
-// vertex at kViewNodes viewing angles, and its direct subsurface irradiance seen along its
+// vertex at `view_nodes` viewing angles, and its direct subsurface irradiance seen along its
 // normal.
 void build_vertex_cache(const Shader::Impl& I, const ModelAsset& A,
-                        const PreparedEnvironment::State& E, PreparedVertexTerms::State* s) {
+                        const PreparedEnvironment::State& E, int view_nodes,
+                        PreparedVertexTerms::State* s) {
     const ModelConfig& cfg = I.config;
     const Mesh& mesh = A.asset->mesh;
     const int V = int(mesh.vertex_count());
@@ -406,9 +404,9 @@ void build_vertex_cache(const Shader::Impl& I, const ModelAsset& A,
     const int S = has_field ? (s->opaque_skip ? 1 : cfg.shell.samples) : 0;
     s->samples = S;
     const FeatureLayout& L = I.layout;
-    // The field sees cos_o: it is evaluated at kViewNodes values of it and interpolated
+    // The field sees cos_o: it is evaluated at view_nodes values of it and interpolated
     // linearly in between (a model without the column needs one).
-    const int T = L.cos_o >= 0 ? kViewNodes : 1;
+    const int T = L.cos_o >= 0 ? view_nodes : 1;
     s->view_cos.clear();
     for (int t = 0; t < T; ++t)
         s->view_cos.push_back(
@@ -493,6 +491,38 @@ void build_vertex_cache(const Shader::Impl& I, const ModelAsset& A,
 
 }  // namespace
 
+namespace {
+
+// The visibility-cache bits of each vertex in `vertices` (every vertex when empty) in the
+// lights' order, light_bit_bytes(soa) per vertex, in that order: the light-sum kernel's culling
+// input (a byte per block of eight lights).
+std::vector<uint8_t> vertex_light_bits(const LightsSoA& soa, const VisibilityCache& cache,
+                                       const std::vector<int32_t>& vertices = {}) {
+    const int64_t n = vertices.empty() ? cache.vertex_count() : int64_t(vertices.size());
+    const int bytes = light_bit_bytes(soa);
+    std::vector<uint8_t> bits(size_t(n) * size_t(bytes));
+    parallel_chunks(n, 2048, [&](int64_t, int64_t b, int64_t e) {
+        for (int64_t i = b; i < e; ++i) {
+            const int v = vertices.empty() ? int(i) : vertices[size_t(i)];
+            light_visibility_bits(soa, cache.vertex_words(v).data(), bits.data() + i * bytes);
+        }
+    });
+    return bits;
+}
+
+void validate_render_options(const RenderOptions& options, const char* where) {
+    if (options.vertex_cache_view_nodes < 1)
+        fail(where, "options.vertex_cache_view_nodes: expected >= 1, got {}",
+             options.vertex_cache_view_nodes);
+    if (options.tile_rows < 1)
+        fail(where, "options.tile_rows: expected >= 1, got {}", options.tile_rows);
+    if (options.antialias < 1 || options.antialias > 16)
+        fail(where, "options.antialias: expected 1 to 16 sub-pixel rays per axis, got {}",
+             options.antialias);
+}
+
+}  // namespace
+
 PreparedVertexTerms Shader::prepare(const PreparedAsset& asset,
                                     const PreparedEnvironment& environment,
                                     const RenderOptions& options) const {
@@ -500,6 +530,7 @@ PreparedVertexTerms Shader::prepare(const PreparedAsset& asset,
     const PreparedEnvironment::State& E = environment.state();
     check_same_shader(checksum(), AS.shader_checksum, "asset");
     check_same_shader(checksum(), E.shader_checksum, "environment");
+    validate_render_options(options, "Shader::prepare");
     const ModelAsset& A = *AS.model;
     auto s = std::make_shared<PreparedVertexTerms::State>();
     s->shader_checksum = checksum();
@@ -510,17 +541,11 @@ PreparedVertexTerms Shader::prepare(const PreparedAsset& asset,
     const LitTerms lit = lit_terms(impl_->config, A, s->opaque_skip);
     if (lit.transmission || lit.diffusion)
         s->lighting = A.lighting(E.lighting.lights, lit.transmission, lit.diffusion);
-    const int bit_bytes = light_bit_bytes(E.soa);
-    s->light_bits.resize(size_t(A.cache.vertex_count()) * size_t(bit_bytes));
-    parallel_chunks(A.cache.vertex_count(), 2048, [&](int64_t, int64_t b, int64_t e) {
-        for (int64_t v = b; v < e; ++v)
-            light_visibility_bits(E.soa, A.cache.vertex_words(int(v)).data(),
-                                  s->light_bits.data() + v * bit_bytes);
-    });
+    s->light_bits = vertex_light_bits(E.soa, A.cache);
     s->lighting_ms = ms_since(t);
     if (options.vertex_cache) {
         t = Clock::now();
-        build_vertex_cache(*impl_, A, E, s.get());
+        build_vertex_cache(*impl_, A, E, options.vertex_cache_view_nodes, s.get());
         s->ms = ms_since(t);
     }
     PreparedVertexTerms out;
@@ -591,15 +616,6 @@ struct TileCounters {
     }
 };
 
-void validate_render_options(const RenderOptions& options) {
-    if (options.tile_rows < 1)
-        fail("Shader::render", "options.tile_rows: expected >= 1, got {}", options.tile_rows);
-    if (options.antialias < 1 || options.antialias > 16)
-        fail("Shader::render",
-             "options.antialias: expected 1 to 16 sub-pixel rays per axis, got {}",
-             options.antialias);
-}
-
 // Phase 2: the visible vertices' visibility-cache bits in the lights' order (a byte per block of
 // eight lights), so the light-sum kernel interpolates V without gathering cache bits.
 void build_light_bits(Frame& f) {
@@ -619,12 +635,8 @@ void build_light_bits(Frame& f) {
                 verts.push_back(v);
             }
         }
-    f.frame_bits.resize(verts.size() * size_t(f.bit_bytes));
-    parallel_chunks(int64_t(verts.size()), 2048, [&](int64_t, int64_t b, int64_t e) {
-        for (int64_t i = b; i < e; ++i)
-            light_visibility_bits(f.E.soa, f.A.cache.vertex_words(verts[size_t(i)]).data(),
-                                  f.frame_bits.data() + i * f.bit_bytes);
-    });
+    f.frame_bits =
+        verts.empty() ? std::vector<uint8_t>{} : vertex_light_bits(f.E.soa, f.A.cache, verts);
     f.bits = f.frame_bits.data();
 }
 
@@ -920,7 +932,7 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
                             const PreparedVertexTerms* vertex_terms) const {
     const auto t_start = Clock::now();
     validate_camera(camera, "Shader::render", "camera");
-    validate_render_options(options);
+    validate_render_options(options, "Shader::render");
     const PreparedAsset::State& AS = asset.state();
     const PreparedEnvironment::State& E = environment.state();
     check_same_shader(checksum(), AS.shader_checksum, "asset");

@@ -221,9 +221,7 @@ TEST(Shader, VertexCacheApproximatesThePerSampleImage) {
     const PreparedVertexTerms vt = rig.shader.prepare(rig.asset, rig.env);
     const RenderResult a = rig.render({}, 32);
     const RenderResult b = rig.shader.render(rig.asset, rig.env, test::fixture_camera(32), {}, vt);
-    std::vector<uint8_t> mask(size_t(a.image.pixel_count()));
-    for (size_t i = 0; i < mask.size(); ++i) mask[i] = a.image.pixels[i * 4 + 3] > 0.5f;
-    const ImageMetrics m = compare_images(b.image, a.image, mask);
+    const ImageMetrics m = compare_images(b.image, a.image, coverage_mask(a.image));
     RecordProperty("vertex_cache_psnr_db", std::to_string(m.psnr));
     EXPECT_GT(m.psnr, kMinVertexCachePsnrDb);
     EXPECT_LT(m.psnr, kPsnrCapDb) << "the cache should not be exact here";
@@ -536,9 +534,7 @@ TEST(Shader, VertexCacheMatchesPerSampleRenderingWithTheGeneralModel) {
         const RenderResult b = shader.render(asset, lit, cam, {}, cached);
         ASSERT_TRUE(b.stats.vertex_cache);
         ASSERT_FALSE(b.stats.field_network);
-        std::vector<uint8_t> mask(size_t(a.image.pixel_count()));
-        for (size_t i = 0; i < mask.size(); ++i) mask[i] = a.image.pixels[i * 4 + 3] > 0.5f;
-        const double psnr = compare_images(b.image, a.image, mask).psnr;
+        const double psnr = compare_images(b.image, a.image, coverage_mask(a.image)).psnr;
         RecordProperty("vertex_cache_psnr_db_yaw_" + std::to_string(int(yaw)),
                        std::to_string(psnr));
         EXPECT_GT(psnr, kMinPsnrDb) << "yaw " << yaw;

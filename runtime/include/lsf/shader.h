@@ -94,6 +94,11 @@ struct RenderOptions {
     // frame of a turntable (`lsf bench runtime` reports it; tests/runtime/shader_test.cpp holds
     // it >= 40 dB).
     bool vertex_cache = true;
+    // The vertex cache's cos_o nodes (>= 1; 1 = the field seen along the normal). On the bench
+    // head's turntable the worst frame against per-sample rendering is 37.9 / 28.8 / 36.5 /
+    // 42.2 / 44.3 / 44.4 dB with 1 / 2 / 3 / 4 / 6 / 8 nodes (bench/RESULTS.md, "The vertex
+    // cache"; `lsf -v bench runtime --view-nodes N`).
+    int vertex_cache_view_nodes = 6;
     int tile_rows = 512;  // samples per inference tile (GEMM rows), >= 1
     // Antialiasing: silhouette and depth-edge pixels are shaded at antialias x antialias
     // stratified sub-pixel points and averaged, as the path tracer averages a pixel's area
