@@ -49,6 +49,7 @@ struct RayScene::Impl {
     RTCDevice device = nullptr;
     RTCScene scene = nullptr;
     std::vector<Vec3f> positions;
+    Eigen::AlignedBox3f bounds;
     std::vector<Vec3i> triangles;
 
     ~Impl() {
@@ -123,6 +124,7 @@ struct RayScene::Impl {
 RayScene::RayScene(const Mesh& mesh) : impl_(std::make_unique<Impl>()) {
     Impl& s = *impl_;
     s.positions = mesh.positions;
+    for (const Vec3f& p : s.positions) s.bounds.extend(p);
     s.triangles = mesh.triangles;
     const size_t nv = s.positions.size();
     for (size_t t = 0; t < s.triangles.size(); ++t)
@@ -172,6 +174,7 @@ RayScene& RayScene::operator=(RayScene&&) noexcept = default;
 
 size_t RayScene::triangle_count() const { return impl_->triangles.size(); }
 size_t RayScene::vertex_count() const { return impl_->positions.size(); }
+const Eigen::AlignedBox3f& RayScene::bounds() const { return impl_->bounds; }
 
 Hit RayScene::intersect(const Ray& ray) const {
     if (!well_formed(ray)) return Hit{};

@@ -80,6 +80,8 @@ public:
 
     size_t triangle_count() const;
     size_t vertex_count() const;
+    // The vertices' bounding box (empty for an empty mesh): no ray hits outside it.
+    const Eigen::AlignedBox3f& bounds() const;
 
 private:
     struct Impl;

@@ -34,6 +34,54 @@ Camera camera(int size) {
     return c;
 }
 
+// cast_primary traces only the pixels that can see the mesh's box, in tiles: it must return
+// exactly what one ray per pixel through RayScene::intersect returns, wherever the mesh sits
+// (centred, at a corner, around the camera, behind it, in front but out of view).
+TEST(CastPrimary, EqualsOneRayPerPixelWhereverTheMeshIs) {
+    // The slab fills its box, so its silhouette touches the box's projected rectangle.
+    for (const Mesh& mesh : {two_spheres(), make_slab(Vec3f(0.2f, 0.15f, 0.01f))}) {
+        const RayScene scene(mesh);
+        struct View {
+            Vec3f position, look_at;
+            int width, height;
+        };
+        const View views[] = {
+            {Vec3f(0.0f, 0.0f, 0.6f), Vec3f::Zero(), 37, 29},              // centred, odd sizes
+            {Vec3f(0.0f, 0.0f, 0.6f), Vec3f(0.12f, 0.05f, 0.0f), 40, 40},  // mesh at a corner
+            {Vec3f(0.0f, 0.0f, 0.05f), Vec3f(0.0f, 0.0f, -1.0f), 32, 32},  // camera in the box
+            {Vec3f(0.0f, 0.0f, 0.6f), Vec3f(0.0f, 0.0f, 1.6f), 16, 16},    // looking away
+            {Vec3f(0.0f, 0.0f, 0.6f), Vec3f(1.0f, 0.0f, 0.0f), 16, 16},    // in front, out of view
+        };
+        int64_t total = 0;
+        for (const View& v : views) {
+            Camera cam = camera(v.width);
+            cam.position = v.position;
+            cam.look_at = v.look_at;
+            cam.height = v.height;
+            const std::vector<GBufferSample> got = cast_primary(cam, scene);
+            std::vector<GBufferSample> want;
+            for (int y = 0; y < cam.height; ++y)
+                for (int x = 0; x < cam.width; ++x) {
+                    const Ray r = cam.generate_ray(float(x) + 0.5f, float(y) + 0.5f);
+                    const Hit h = scene.intersect(r);
+                    if (!h.valid()) continue;
+                    GBufferSample g;
+                    g.pixel = y * cam.width + x;
+                    g.position = r.at(h.t);
+                    want.push_back(g);
+                }
+            ASSERT_EQ(got.size(), want.size()) << v.width;
+            for (size_t i = 0; i < got.size(); ++i) {
+                EXPECT_EQ(got[i].pixel, want[i].pixel);
+                // Not the triangle: a ray through an edge two triangles share may take either.
+                EXPECT_LT((got[i].position - want[i].position).norm(), 1e-6f);
+            }
+            total += int64_t(got.size());
+        }
+        EXPECT_GT(total, 0);
+    }
+}
+
 TEST(EdgePixels, SilhouettesAreWhereANeighbourHitDiffersAndDepthEdgesAddTheOverlap) {
     const Mesh mesh = two_spheres();
     const RayScene scene(mesh);
