@@ -586,6 +586,10 @@ struct Frame {
         return bits + size_t(vertex_slot.empty() ? v : vertex_slot[size_t(v)]) * size_t(bit_bytes);
     }
     const MirrorLookup* mirror = nullptr;  // env_specular: the cache's visibility toward r
+    // The samples in shading order (shading_order): sample(i) is the i-th to shade, and its
+    // radiance goes to shaded[order[i]].
+    std::vector<int32_t> order{};
+    const GBufferSample& sample(int64_t i) const { return primary.hits[size_t(order[size_t(i)])]; }
 };
 
 // Per tile, summed once after the tile loop.
@@ -695,7 +699,7 @@ void tile_field(const Frame& f, int64_t b, int n, const std::vector<float>& feat
     const FeatureLayout& L = f.I.layout;
     const Mesh& mesh = f.A.asset->mesh;
     for (int i = 0; i < n; ++i) {
-        const GBufferSample& g = f.primary.hits[size_t(b + i)];
+        const GBufferSample& g = f.sample(b + i);
         const Vec3i tri = mesh.triangles[size_t(g.tri)];
         // The sample's cos_o between two nodes (clamped to the first and last).
         int t = 0;
@@ -842,7 +846,29 @@ Vec3f shade_one(const Frame& f, const GBufferSample& g, const float* row, const 
     return Lo;
 }
 
-// Phase 4: samples [b, e) of the frame into shaded[b, e).
+// The samples by blocks of kOrderBlock x kOrderBlock pixels (row-major blocks, pixel order inside
+// one; a counting sort): neighbouring samples share triangles, vertices and texels, and a tile of
+// them stays in one core's cache, where the rows of pixel order would alternate between cores.
+// Every sample's shading is independent of the others', so the image is the same bits.
+constexpr int kOrderBlock = 32;
+
+std::vector<int32_t> shading_order(const PrimarySamples& primary, int width, int height) {
+    const int bw = (width + kOrderBlock - 1) / kOrderBlock;
+    const int bh = (height + kOrderBlock - 1) / kOrderBlock;
+    const auto block_of = [&](const GBufferSample& g) {
+        return size_t(g.pixel / width / kOrderBlock) * size_t(bw) +
+               size_t(g.pixel % width / kOrderBlock);
+    };
+    std::vector<int32_t> start(size_t(bw) * size_t(bh) + 1, 0);
+    for (const GBufferSample& g : primary.hits) ++start[block_of(g) + 1];
+    for (size_t k = 1; k < start.size(); ++k) start[k] += start[k - 1];
+    std::vector<int32_t> order(primary.hits.size());
+    for (size_t i = 0; i < primary.hits.size(); ++i)
+        order[size_t(start[block_of(primary.hits[i])]++)] = int32_t(i);
+    return order;
+}
+
+// Phase 4: the samples [b, e) of the shading order into shaded.
 TileCounters shade_tile(const Frame& f, int64_t b, int64_t e, Vec3f* shaded) {
     TileCounters tc;
     const int n = int(e - b);
@@ -850,7 +876,7 @@ TileCounters shade_tile(const Frame& f, int64_t b, int64_t e, Vec3f* shaded) {
     auto t = Clock::now();
     std::vector<float> feat(size_t(n) * size_t(L.count));
     for (int i = 0; i < n; ++i) {
-        const GBufferSample& g = f.primary.hits[size_t(b + i)];
+        const GBufferSample& g = f.sample(b + i);
         sample_features(f.A.features, *f.A.asset, g.tri, g.bary, g.wo,
                         feat.data() + size_t(i) * L.count, g.footprint_m);
     }
@@ -874,8 +900,8 @@ TileCounters shade_tile(const Frame& f, int64_t b, int64_t e, Vec3f* shaded) {
     const int mo = f.I.config.material_outputs();
     LightScratch ls(int(f.E.lighting.lights.size()));
     for (int i = 0; i < n; ++i)
-        shaded[b + i] = shade_one(
-            f, f.primary.hits[size_t(b + i)], feat.data() + size_t(i) * L.count,
+        shaded[f.order[size_t(b + i)]] = shade_one(
+            f, f.sample(b + i), feat.data() + size_t(i) * L.count,
             raw.empty() ? nullptr : raw.data() + size_t(i) * mo,
             f.S > 0 ? field_sh.data() + size_t(i) * f.S * kFieldShCount : nullptr, ls, tc);
     tc.shading_ns = ns_since(t);
@@ -1013,6 +1039,7 @@ RenderResult Shader::render(const PreparedAsset& asset, const PreparedEnvironmen
 
     // Phase 4: the tiles, each counting into its own TileCounters, summed once in tile order.
     t = Clock::now();
+    f.order = shading_order(primary, camera.width, camera.height);
     std::vector<Vec3f> shaded(size_t(N), Vec3f::Zero());
     const int64_t tiles = (N + options.tile_rows - 1) / options.tile_rows;
     std::vector<TileCounters> counters(static_cast<size_t>(tiles));
