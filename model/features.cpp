@@ -242,12 +242,27 @@ AssetFeatures assemble_asset_features(const Asset& asset, const VisibilityCache&
     f.thickness = std::move(vertex.thickness);
     f.ao = std::move(vertex.ao);
     f.vis_sh = std::move(vertex.vis_sh);
-    if (settings.texture_filtering) {
-        if (asset.albedo_map) f.albedo_mips = build_mips(*asset.albedo_map);
-        if (asset.normal_map) f.normal_mips = build_mips(*asset.normal_map);
-        if (asset.metallic_roughness_map)
-            f.roughness_mips = build_mips(*asset.metallic_roughness_map);
+    {
+        const Mesh& m = asset.mesh;
+        const bool tangents = m.tangents.size() == V;
+        f.records.resize(V);
+        for (size_t v = 0; v < V; ++v) {
+            VertexRecord& r = f.records[v];
+            r.position = m.positions[v];
+            r.normal = m.normals.empty() ? Vec3f::Zero() : m.normals[v];
+            r.uv = m.uvs.empty() ? Vec2f::Zero() : m.uvs[v];
+            r.tangent = tangents ? m.tangents[v] : Vec4f::Zero();
+            r.curvature = f.curvature[v];
+            r.thickness = f.thickness[v];
+            r.ao = f.ao[v];
+            r.vis_sh = f.vis_sh[v];
+        }
     }
+    f.textures =
+        group_textures(asset.albedo_map ? &*asset.albedo_map : nullptr,
+                       asset.normal_map ? &*asset.normal_map : nullptr,
+                       asset.metallic_roughness_map ? &*asset.metallic_roughness_map : nullptr,
+                       settings.texture_filtering);
 
     for (int c = 0; c < 3; ++c)
         f.log_mfp[size_t(c)] = std::log(std::max(asset.material.mfp_mm[c], 1e-6f));
@@ -278,25 +293,96 @@ AssetFeatures assemble_asset_features(const Asset& asset, const VisibilityCache&
 // ---------------------------------------------------------------------------------------------
 // Per sample
 
-Vec3f sample_texture_bilinear(const Image& image, const Vec2f& uv) {
-    if (image.empty()) return Vec3f::Zero();
-    const float x = uv[0] * float(image.width) - 0.5f;
-    const float y = uv[1] * float(image.height) - 0.5f;
-    if (!std::isfinite(x) || !std::isfinite(y)) return Vec3f::Zero();
+namespace {
+
+// Bilinear tap of one level at glTF UV (v = 0 at the top row), wrapping in both axes (REPEAT,
+// the glTF default): `stride` floats into out.
+void bilinear_texels(const TextureGroup::Level& level, int stride, const Vec2f& uv, float* out) {
+    std::fill(out, out + stride, 0.0f);
+    if (level.width <= 0 || level.height <= 0) return;
+    const float x = uv[0] * float(level.width) - 0.5f;
+    const float y = uv[1] * float(level.height) - 0.5f;
+    if (!std::isfinite(x) || !std::isfinite(y)) return;
     const float fx0 = std::floor(x), fy0 = std::floor(y);
     const float tx = x - fx0, ty = y - fy0;
-    // Wrapped texel index; the neighbours of an in-range UV need no division (this runs 12 times
-    // per shading sample).
+    // Wrapped texel index; the neighbours of an in-range UV need no division.
     auto wrap = [](int64_t i, int n) {
         if (i >= 0 && i < n) return int(i);
         if (i == -1) return n - 1;
         if (i == n) return 0;
         return int(((i % n) + n) % n);
     };
-    const int x0 = wrap(int64_t(fx0), image.width), x1 = wrap(int64_t(fx0) + 1, image.width);
-    const int y0 = wrap(int64_t(fy0), image.height), y1 = wrap(int64_t(fy0) + 1, image.height);
-    return (1.0f - ty) * ((1.0f - tx) * image.rgb_at(x0, y0) + tx * image.rgb_at(x1, y0)) +
-           ty * ((1.0f - tx) * image.rgb_at(x0, y1) + tx * image.rgb_at(x1, y1));
+    const int x0 = wrap(int64_t(fx0), level.width), x1 = wrap(int64_t(fx0) + 1, level.width);
+    const int y0 = wrap(int64_t(fy0), level.height), y1 = wrap(int64_t(fy0) + 1, level.height);
+    const auto at = [&](int xi, int yi) {
+        return level.texels.data() + (size_t(yi) * size_t(level.width) + size_t(xi)) * stride;
+    };
+    const float *a = at(x0, y0), *b = at(x1, y0), *c = at(x0, y1), *d = at(x1, y1);
+    for (int k = 0; k < stride; ++k)
+        out[k] =
+            (1.0f - ty) * ((1.0f - tx) * a[k] + tx * b[k]) + ty * ((1.0f - tx) * c[k] + tx * d[k]);
+}
+
+}  // namespace
+
+std::vector<TextureGroup> group_textures(const Image* albedo, const Image* normal,
+                                         const Image* roughness, bool mips) {
+    std::vector<TextureGroup> groups;
+    struct Map {
+        const Image* image;
+        int TextureGroup::*offset;
+        int floats;
+    };
+    const Map maps[] = {{albedo, &TextureGroup::albedo, 3},
+                        {normal, &TextureGroup::normal, 3},
+                        {roughness, &TextureGroup::roughness, 1}};
+    std::vector<std::vector<const Map*>> members;
+    for (const Map& m : maps) {
+        if (!m.image) continue;
+        size_t g = 0;
+        while (g < groups.size() && (groups[g].levels[0].width != m.image->width ||
+                                     groups[g].levels[0].height != m.image->height))
+            ++g;
+        if (g == groups.size()) {
+            groups.emplace_back().levels.push_back({m.image->width, m.image->height, {}});
+            members.emplace_back();
+        }
+        groups[g].*m.offset = groups[g].stride;
+        groups[g].stride += m.floats;
+        members[g].push_back(&m);
+    }
+    for (size_t g = 0; g < groups.size(); ++g) {
+        TextureGroup& G = groups[g];
+        G.stride = (G.stride + 3) / 4 * 4;
+        // Each map's levels: itself, then its mips; maps of one size have the same count.
+        std::vector<std::vector<Image>> map_mips;
+        for (const Map* m : members[g])
+            map_mips.push_back(mips ? build_mips(*m->image) : std::vector<Image>{});
+        for (const Image& mip : map_mips[0]) G.levels.push_back({mip.width, mip.height, {}});
+        for (size_t l = 0; l < G.levels.size(); ++l) {
+            TextureGroup::Level& L = G.levels[l];
+            L.texels.assign(size_t(L.width) * size_t(L.height) * size_t(G.stride), 0.0f);
+            for (size_t k = 0; k < members[g].size(); ++k) {
+                const Map& m = *members[g][k];
+                const Image& img = l == 0 ? *m.image : map_mips[k][l - 1];
+                const int at = G.*m.offset;
+                for (int y = 0; y < L.height; ++y)
+                    for (int x = 0; x < L.width; ++x) {
+                        const Vec3f v = img.rgb_at(x, y);
+                        float* t = L.texels.data() +
+                                   (size_t(y) * size_t(L.width) + size_t(x)) * size_t(G.stride) +
+                                   at;
+                        // The roughness map's factor is its green channel (glTF).
+                        if (m.floats == 1) {
+                            t[0] = v[1];
+                        } else {
+                            for (int c = 0; c < 3; ++c) t[c] = v[c];
+                        }
+                    }
+            }
+        }
+    }
+    return groups;
 }
 
 std::vector<Image> build_mips(const Image& image) {
@@ -323,16 +409,16 @@ std::vector<Image> build_mips(const Image& image) {
     return mips;
 }
 
-Vec3f sample_texture_trilinear(const Image& base, const std::vector<Image>& mips, const Vec2f& uv,
-                               float lod) {
-    if (!(lod > 0.0f) || mips.empty()) return sample_texture_bilinear(base, uv);
-    const float top = float(mips.size());
-    if (lod >= top) return sample_texture_bilinear(mips.back(), uv);
+void sample_texture_group(const TextureGroup& group, const Vec2f& uv, float lod, float* out) {
+    const int top = int(group.levels.size()) - 1;
+    if (!(lod > 0.0f) || top == 0) return bilinear_texels(group.levels[0], group.stride, uv, out);
+    if (lod >= float(top)) return bilinear_texels(group.levels.back(), group.stride, uv, out);
     const int l0 = int(std::floor(lod));
     const float t = lod - float(l0);
-    const Image& a = l0 == 0 ? base : mips[size_t(l0 - 1)];
-    const Image& b = mips[size_t(l0)];
-    return (1.0f - t) * sample_texture_bilinear(a, uv) + t * sample_texture_bilinear(b, uv);
+    float a[kMaxTexelFloats], b[kMaxTexelFloats];
+    bilinear_texels(group.levels[size_t(l0)], group.stride, uv, a);
+    bilinear_texels(group.levels[size_t(l0 + 1)], group.stride, uv, b);
+    for (int k = 0; k < group.stride; ++k) out[k] = (1.0f - t) * a[k] + t * b[k];
 }
 
 void sample_features(const AssetFeatures& af, const Asset& asset, int tri, const Vec3f& bary,
@@ -341,26 +427,30 @@ void sample_features(const AssetFeatures& af, const Asset& asset, int tri, const
     const Material& mat = asset.material;
     const FeatureLayout& L = af.layout;
     LSF_CHECK(tri >= 0 && size_t(tri) < mesh.triangles.size());
+    LSF_CHECK_EQ(af.records.size(), mesh.vertex_count());
     const Vec3i& t = mesh.triangles[size_t(tri)];
-    auto interp1 = [&](const std::vector<float>& a) {
-        return bary[0] * a[size_t(t[0])] + bary[1] * a[size_t(t[1])] + bary[2] * a[size_t(t[2])];
+    const VertexRecord& r0 = af.records[size_t(t[0])];
+    const VertexRecord& r1 = af.records[size_t(t[1])];
+    const VertexRecord& r2 = af.records[size_t(t[2])];
+    auto interp1 = [&](float VertexRecord::*a) {
+        return bary[0] * r0.*a + bary[1] * r1.*a + bary[2] * r2.*a;
     };
-    const Vec3f& p0 = mesh.positions[size_t(t[0])];
-    const Vec3f& p1 = mesh.positions[size_t(t[1])];
-    const Vec3f& p2 = mesh.positions[size_t(t[2])];
+    const Vec3f& p0 = r0.position;
+    const Vec3f& p1 = r1.position;
+    const Vec3f& p2 = r2.position;
     const Vec3f p = bary[0] * p0 + bary[1] * p1 + bary[2] * p2;
 
     // Geometric normal, oriented like the vertex normals (they define the outside).
     Vec3f ng = (p1 - p0).cross(p2 - p0);
     ng = ng.squaredNorm() > 0.0f ? Vec3f(ng.normalized()) : Vec3f(0.0f, 1.0f, 0.0f);
-    Vec3f n = mesh.normals.empty() ? ng : interpolate_vertex(mesh.normals, t, bary);
+    Vec3f n = mesh.normals.empty()
+                  ? ng
+                  : Vec3f(bary[0] * r0.normal + bary[1] * r1.normal + bary[2] * r2.normal);
     n = n.squaredNorm() > 0.0f ? Vec3f(n.normalized()) : ng;
     if (ng.dot(n) < 0.0f) ng = -ng;
 
     const Vec2f uv = mesh.uvs.empty() ? Vec2f::Zero()
-                                      : Vec2f(bary[0] * mesh.uvs[size_t(t[0])] +
-                                              bary[1] * mesh.uvs[size_t(t[1])] +
-                                              bary[2] * mesh.uvs[size_t(t[2])]);
+                                      : Vec2f(bary[0] * r0.uv + bary[1] * r1.uv + bary[2] * r2.uv);
 
     // Mip level of a texture of w x h texels: log2 of the footprint in texels. The footprint on
     // the surface is footprint_m / cos along the view and footprint_m across it: the isotropic
@@ -370,26 +460,36 @@ void sample_features(const AssetFeatures& af, const Asset& asset, int tri, const
         footprint_m > 0.0f && !af.texels_per_m2.empty() ? af.texels_per_m2[size_t(tri)] : 0.0f;
     const float cos_v = std::max(std::abs(ng.dot(wo)), 0.1f);
     const float fp = footprint_m / std::sqrt(cos_v);
-    auto lod_of = [&](const Image& img) {
+    auto lod_of = [&](const TextureGroup::Level& level) {
         if (!(texels_per_m2 > 0.0f)) return 0.0f;
-        const float texels = fp * std::sqrt(texels_per_m2 * float(img.width) * float(img.height));
+        const float texels =
+            fp * std::sqrt(texels_per_m2 * float(level.width) * float(level.height));
         return texels > 1.0f ? std::log2(texels) : 0.0f;
     };
-    auto lookup = [&](const Image& img, const std::vector<Image>& mips) {
-        return sample_texture_trilinear(img, mips, uv, lod_of(img));
-    };
+    // Every map's texels at this sample, one group (one size) at a time.
+    Vec3f albedo_texel = Vec3f::Ones(), normal_texel = Vec3f(0.5f, 0.5f, 1.0f);
+    float roughness_texel = 1.0f;
+    for (const TextureGroup& g : af.textures) {
+        float texel[kMaxTexelFloats];
+        sample_texture_group(g, uv, lod_of(g.levels[0]), texel);
+        if (g.albedo >= 0)
+            albedo_texel = Vec3f(texel[g.albedo], texel[g.albedo + 1], texel[g.albedo + 2]);
+        if (g.normal >= 0)
+            normal_texel = Vec3f(texel[g.normal], texel[g.normal + 1], texel[g.normal + 2]);
+        if (g.roughness >= 0) roughness_texel = texel[g.roughness];
+    }
 
     // Shading normal: tangent-space normal map in the mesh's (t, b = w n x t, n) frame.
     Vec3f ns = n;
     if (asset.normal_map && mesh.tangents.size() == mesh.vertex_count()) {
-        const Vec4f& t0 = mesh.tangents[size_t(t[0])];
-        Vec3f tan = bary[0] * t0.head<3>() + bary[1] * mesh.tangents[size_t(t[1])].head<3>() +
-                    bary[2] * mesh.tangents[size_t(t[2])].head<3>();
+        const Vec4f& t0 = r0.tangent;
+        Vec3f tan = bary[0] * t0.head<3>() + bary[1] * r1.tangent.head<3>() +
+                    bary[2] * r2.tangent.head<3>();
         tan -= n * n.dot(tan);  // Gram-Schmidt against the interpolated normal
         if (tan.squaredNorm() > 1e-12f) {
             tan.normalize();
             const Vec3f bit = (t0[3] < 0.0f ? -1.0f : 1.0f) * n.cross(tan);
-            Vec3f m = 2.0f * lookup(*asset.normal_map, af.normal_mips) - Vec3f::Ones();
+            Vec3f m = 2.0f * normal_texel - Vec3f::Ones();
             if (mat.normal_map_directx) m[1] = -m[1];
             const Vec3f bent = m[0] * tan + m[1] * bit + m[2] * n;
             if (bent.squaredNorm() > 1e-12f && bent.dot(n) > 0.0f) ns = bent.normalized();
@@ -402,10 +502,9 @@ void sample_features(const AssetFeatures& af, const Asset& asset, int tri, const
     }
 
     Vec3f albedo = mat.albedo;
-    if (asset.albedo_map) albedo = albedo.cwiseProduct(lookup(*asset.albedo_map, af.albedo_mips));
+    if (asset.albedo_map) albedo = albedo.cwiseProduct(albedo_texel);
     float roughness = mat.roughness;
-    if (asset.metallic_roughness_map)
-        roughness *= lookup(*asset.metallic_roughness_map, af.roughness_mips)[1];
+    if (asset.metallic_roughness_map) roughness *= roughness_texel;
 
     auto put3 = [&](int at, const Vec3f& v) {
         out[at] = v[0];
@@ -418,16 +517,16 @@ void sample_features(const AssetFeatures& af, const Asset& asset, int tri, const
     out[L.uv] = uv[0];
     out[L.uv + 1] = uv[1];
     if (L.curvature >= 0)
-        out[L.curvature] = std::asinh(interp1(af.curvature) * af.settings.curvature_scale_m);
+        out[L.curvature] =
+            std::asinh(interp1(&VertexRecord::curvature) * af.settings.curvature_scale_m);
     if (L.thickness >= 0) {
-        const float t_mm = interp1(af.thickness) * 1e3f;
+        const float t_mm = interp1(&VertexRecord::thickness) * 1e3f;
         out[L.thickness] = std::log1p(t_mm) / af.log1p_thickness_max;
     }
-    if (L.ao >= 0) out[L.ao] = interp1(af.ao);
+    if (L.ao >= 0) out[L.ao] = interp1(&VertexRecord::ao);
     for (int k = 0; k < L.vis_sh_count; ++k)
-        out[L.vis_sh + k] = bary[0] * af.vis_sh[size_t(t[0])][size_t(k)] +
-                            bary[1] * af.vis_sh[size_t(t[1])][size_t(k)] +
-                            bary[2] * af.vis_sh[size_t(t[2])][size_t(k)];
+        out[L.vis_sh + k] = bary[0] * r0.vis_sh[size_t(k)] + bary[1] * r1.vis_sh[size_t(k)] +
+                            bary[2] * r2.vis_sh[size_t(k)];
     for (int c = 0; c < 3; ++c) out[L.log_mfp + c] = af.log_mfp[size_t(c)];
     out[L.roughness] = roughness;
     out[L.ior] = mat.shading_ior();

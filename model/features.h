@@ -116,6 +116,33 @@ inline std::vector<std::string> feature_names(const FeatureSettings& s) {
     return FeatureLayout::make(s).names();
 }
 
+// Per vertex, everything sample_features interpolates, in one 96-byte record: a sample reads its
+// three vertices' records (two cache lines each) instead of entries of eight arrays, which at
+// about one sample per triangle miss the cache apiece. Copies of the mesh's and the feature
+// arrays' values, made by assemble_asset_features.
+struct VertexRecord {
+    Vec3f position, normal;  // normal: zero when the mesh has none
+    Vec2f uv;                // zero without UVs
+    Vec4f tangent;           // zero without a full set of tangents
+    float curvature, thickness, ao;
+    std::array<float, 9> vis_sh;
+};
+
+// The asset's texture maps as sample_features reads them: the maps of one size interleaved per
+// texel (albedo rgb, normal rgb, the roughness map's green; the stride rounded up to four floats),
+// so a bilinear tap reads one record of four texels for all of them instead of four texels per
+// map; each level the maps' own values (level 0) or their build_mips levels, interleaved alike.
+struct TextureGroup {
+    struct Level {
+        int width = 0, height = 0;
+        std::vector<float> texels;  // stride floats per texel, row-major
+    };
+    int stride = 0;
+    int albedo = -1, normal = -1, roughness = -1;  // a map's first float in a texel, -1: absent
+    std::vector<Level> levels;  // [0] the maps, then mips 1, 2, ... with texture filtering
+};
+inline constexpr int kMaxTexelFloats = 8;  // 3 + 3 + 1, rounded up
+
 struct AssetFeatures {
     FeatureSettings settings;
     FeatureLayout layout;
@@ -126,15 +153,16 @@ struct AssetFeatures {
     Vec3f center = Vec3f::Zero();              // AABB centre (m)
     float half_extent = 1.0f;                  // max AABB half side (m), > 0
     const VisibilityCache* visibility = nullptr;  // the cache it was built from (not owned)
-    // Mip levels 1, 2, ... of the asset's textures (2x2 box means; level 0 is the asset's own
-    // image), with settings.texture_filtering; empty otherwise or without that texture.
-    std::vector<Image> albedo_mips, normal_mips, roughness_mips;
+    // The asset's albedo, normal and metallic-roughness maps by size (TextureGroup), with their
+    // mip levels (2x2 box means) when settings.texture_filtering.
+    std::vector<TextureGroup> textures;
     // Per-sample constants taken once: log(mfp_mm) of the material, log1p of the thickness cap,
     // and per triangle its texels per metre squared for a 1 x 1 texture (UV area / world area;
     // 0 without UVs, filtering or area).
     std::array<float, 3> log_mfp{};
     float log1p_thickness_max = 1.0f;
     std::vector<float> texels_per_m2;
+    std::vector<VertexRecord> records;  // per vertex (see VertexRecord)
 
     Vec3f normalize_position(const Vec3f& p) const { return (p - center) / half_extent; }
 };
@@ -174,10 +202,15 @@ void sample_features(const AssetFeatures& features, const Asset& asset, int tri,
 // column in the last output texel's mean), down to 1 x 1.
 std::vector<Image> build_mips(const Image& image);
 
-// Trilinear lookup: bilinear at levels floor(lod) and floor(lod) + 1 (level 0 = base, level i
-// = mips[i - 1]), blended; lod <= 0 is sample_texture_bilinear(base).
-Vec3f sample_texture_trilinear(const Image& base, const std::vector<Image>& mips, const Vec2f& uv,
-                               float lod);
+// The maps of `textures` by size, interleaved (see TextureGroup), with build_mips levels when
+// `mips`. Each map's channels are Image::rgb_at's (grey expanded).
+std::vector<TextureGroup> group_textures(const Image* albedo, const Image* normal,
+                                         const Image* roughness, bool mips);
+
+// Trilinear lookup of a group at glTF UV: bilinear at levels floor(lod) and floor(lod) + 1,
+// blended; lod <= 0 (or no mips) reads level 0, lod past the last level reads the last. Writes
+// group.stride floats (all 0 for a non-finite uv or an empty level).
+void sample_texture_group(const TextureGroup& group, const Vec2f& uv, float lod, float* out);
 
 // Per-light visibility of a sample: out[k] = cache.interpolated(tri, bary, candidate_index[k]),
 // for k < candidate_index.size().
@@ -211,9 +244,5 @@ inline ShadeGeometry<T> shade_geometry_from_row(const FeatureLayout& L, const T*
         g.albedo = shading::effective_albedo(g.albedo, g.ior);
     return g;
 }
-
-// Bilinear lookup of an image at glTF UV (v = 0 at the top row), wrapping in both axes
-// (REPEAT, the glTF default). Returns channel values 0..2 (grey expanded).
-Vec3f sample_texture_bilinear(const Image& image, const Vec2f& uv);
 
 }  // namespace lsf

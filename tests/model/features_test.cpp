@@ -333,6 +333,7 @@ TEST(Features, NormalMapBendsTheShadingNormal) {
         for (int y = 0; y < 2; ++y)
             for (int x = 0; x < 2; ++x) img.set_rgb(x, y, texel);
         a.normal_map = img;
+        f = prepare_asset_features(a, scene, cache);  // the features hold the maps' texels
         sample_features(f, a, 0, Vec3f(0.3f, 0.3f, 0.4f), wo, row.data());
         return shade_geometry_from_row(L, row.data()).n;
     };
@@ -369,6 +370,55 @@ TEST(Features, MipsHalveDownToOneTexelAndKeepTheMean) {
     }
 }
 
+// The maps sample_features reads, grouped by size and interleaved per texel: each map's own
+// texel values (the roughness map's green), at level 0 and at the mip levels, and the bilinear
+// blend between texel centres.
+TEST(Features, TextureGroupsInterleaveTheMapsOfOneSize) {
+    auto image = [](int w, int h, float seed) {
+        Image img = Image::rgb(w, h);
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x)
+                img.set_rgb(x, y, Vec3f(seed + float(x), seed * 2.0f + float(y), float(x * y)));
+        return img;
+    };
+    const Image albedo = image(8, 4, 0.1f), normal = image(8, 4, 0.7f), rough = image(4, 2, 0.3f);
+    const std::vector<TextureGroup> groups = group_textures(&albedo, &normal, &rough, true);
+    ASSERT_EQ(groups.size(), 2u);
+    const TextureGroup &g = groups[0], &r = groups[1];
+    EXPECT_EQ(g.albedo, 0);
+    EXPECT_EQ(g.normal, 3);
+    EXPECT_EQ(g.roughness, -1);
+    EXPECT_EQ(g.stride, 8);
+    EXPECT_EQ(r.roughness, 0);
+    EXPECT_EQ(r.stride, 4);
+    ASSERT_EQ(g.levels.size(), 4u);  // 8x4, 4x2, 2x1, 1x1
+    const std::vector<Image> albedo_mips = build_mips(albedo);
+    float out[kMaxTexelFloats];
+    for (int y = 0; y < 4; ++y)
+        for (int x = 0; x < 8; ++x) {
+            const Vec2f uv((float(x) + 0.5f) / 8.0f, (float(y) + 0.5f) / 4.0f);
+            sample_texture_group(g, uv, 0.0f, out);
+            for (int c = 0; c < 3; ++c) {
+                EXPECT_EQ(out[c], albedo.rgb_at(x, y)[c]);
+                EXPECT_EQ(out[3 + c], normal.rgb_at(x, y)[c]);
+            }
+            sample_texture_group(r, uv, 0.0f, out);
+            EXPECT_NEAR(out[0], rough.rgb_at(x / 2, y / 2)[1], 0.51f);  // between texels
+        }
+    for (int x = 0; x < 4; ++x) {  // level 1, read at lod 1: the albedo's first mip
+        sample_texture_group(g, Vec2f((float(x) + 0.5f) / 4.0f, 0.25f), 1.0f, out);
+        EXPECT_EQ(out[0], albedo_mips[0].rgb_at(x, 0)[0]);
+    }
+    sample_texture_group(r, Vec2f(0.125f, 0.25f), 0.0f, out);  // texel (0, 0)'s centre
+    EXPECT_EQ(out[0], rough.rgb_at(0, 0)[1]);
+    sample_texture_group(g, Vec2f(2.0f / 8.0f, 0.5f / 4.0f), 0.0f, out);  // between x = 1 and 2
+    EXPECT_FLOAT_EQ(out[0], 0.5f * (albedo.rgb_at(1, 0)[0] + albedo.rgb_at(2, 0)[0]));
+    const std::vector<TextureGroup> flat = group_textures(&albedo, nullptr, nullptr, false);
+    ASSERT_EQ(flat.size(), 1u);
+    EXPECT_EQ(flat[0].levels.size(), 1u);
+    EXPECT_EQ(flat[0].stride, 4);
+}
+
 TEST(Features, TextureFilteringAveragesDetailFinerThanThePixel) {
     // A plane with a 64 x 64 checkerboard albedo (black / white texels): a bilinear tap at a
     // texel centre reads 0 or 1; a footprint of many texels reads the mean 0.5, and a footprint
@@ -381,7 +431,8 @@ TEST(Features, TextureFilteringAveragesDetailFinerThanThePixel) {
     RayScene scene(a.mesh);
     VisibilityCache cache = build_visibility_cache(scene, a.mesh, 64);
     const AssetFeatures f = prepare_asset_features(a, scene, cache);
-    ASSERT_EQ(f.albedo_mips.size(), 6u);
+    ASSERT_EQ(f.textures.size(), 1u);
+    ASSERT_EQ(f.textures[0].levels.size(), 7u);  // 64^2 .. 1^2
     const FeatureLayout& L = f.layout;
     std::vector<float> row(static_cast<size_t>(L.count));
     const Vec3f wo(0.0f, 1.0f, 0.0f);
@@ -413,7 +464,8 @@ TEST(Features, TextureFilteringAveragesDetailFinerThanThePixel) {
     FeatureSettings off;
     off.texture_filtering = false;
     const AssetFeatures g = prepare_asset_features(a, scene, cache, off);
-    EXPECT_TRUE(g.albedo_mips.empty());
+    ASSERT_EQ(g.textures.size(), 1u);
+    EXPECT_EQ(g.textures[0].levels.size(), 1u);
     EXPECT_EQ(albedo_at(0.05f, g), tap) << "without filtering the footprint is ignored";
 }
 
