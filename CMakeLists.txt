@@ -47,6 +47,28 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Ceres REQUIRED)
 find_library(TINYOBJLOADER_LIB tinyobjloader REQUIRED)
+# MPI (Open MPI) for sharded datasets and data-parallel training: AUTO (the default) is on when
+# find_package(MPI) finds it, so installing libopenmpi-dev is enough; ON requires it; OFF builds
+# and runs as without. Only the `lsf` binary links it (cli/mpi_world.h); the libraries see
+# core/communicator.h.
+set(LSF_MPI AUTO CACHE STRING "MPI for sharded datasets and data-parallel training: AUTO, ON or OFF")
+set_property(CACHE LSF_MPI PROPERTY STRINGS AUTO ON OFF)
+set(MPI_CXX_SKIP_MPICXX ON)  # the C API only, not the deprecated C++ bindings
+if(LSF_MPI STREQUAL "AUTO")
+  find_package(MPI COMPONENTS CXX QUIET)
+  set(_lsf_with_mpi ${MPI_CXX_FOUND})
+elseif(LSF_MPI)
+  find_package(MPI REQUIRED COMPONENTS CXX)
+  set(_lsf_with_mpi ON)
+else()
+  set(_lsf_with_mpi OFF)
+endif()
+if(_lsf_with_mpi)
+  set(LSF_WITH_MPI ON CACHE INTERNAL "lsf is built with MPI")
+else()
+  set(LSF_WITH_MPI OFF CACHE INTERNAL "lsf is built with MPI")
+endif()
+message(STATUS "lsf: MPI ${LSF_WITH_MPI} (LSF_MPI=${LSF_MPI})")
 
 include(cmake/lsf_helpers.cmake)
 

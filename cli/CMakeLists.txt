@@ -5,3 +5,7 @@ lsf_glob_sources(LSF_CLI_SOURCES ${CMAKE_CURRENT_SOURCE_DIR})
 add_executable(lsf ${LSF_CLI_SOURCES})
 target_link_libraries(lsf PRIVATE lsf_core lsf_model lsf_autodiff lsf_datasets lsf_train lsf_runtime
   lsf_bench_lib CLI11::CLI11 Ceres::ceres)
+if(LSF_WITH_MPI)
+  target_link_libraries(lsf PRIVATE MPI::MPI_CXX)
+  target_compile_definitions(lsf PRIVATE LSF_MPI=1)
+endif()

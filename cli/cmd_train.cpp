@@ -1,7 +1,10 @@
 // `lsf train --data DIR --out RUN [--config cfg.json] [--steps N] [--resume]`: trains the model on
 // a dataset folder into a run folder (checkpoints, metrics.csv, previews/, loss_plot.png); see
-// train/trainer.h.
+// train/trainer.h. Under `mpirun -np N` the ranks train one model data-parallel (train/trainer.h,
+// "Data parallelism"); rank 0 writes the run folder, which every rank must see (shared storage)
+// to --resume.
 #include "cli/command.h"
+#include "cli/mpi_world.h"
 #include "core/fs.h"
 #include "train/trainer.h"
 
@@ -24,23 +27,29 @@ int run(const Options& o) {
         cfg = train::TrainConfig::from_json(j, o.config + ":");
     }
     if (o.steps > 0) cfg.steps = o.steps;
+    // A resumed run keeps its checkpoint's steps unless --steps extends them (the config's
+    // default of 2000 would otherwise extend a shorter run).
+    if (o.resume && o.steps == 0) cfg.steps = 0;
     train::TrainOptions opts;
     opts.run_dir = o.out;
     opts.resume = o.resume;
+    opts.comm = &world();
     train::run_training(o.data, cfg, opts);
     return 0;
 }
 
-Registrar reg("train", "Train the neural shader on a dataset", [](CLI::App& app) {
-    auto o = std::make_shared<Options>();
-    app.add_option("--data", o->data, "Dataset folder (lsf datagen dataset)")->required();
-    app.add_option("--out", o->out, "Run folder (checkpoints, metrics, previews)")->required();
-    app.add_option("--config", o->config, "TrainConfig JSON (missing fields keep defaults)");
-    app.add_option("--steps", o->steps,
-                   "Total steps (overrides the config; extends a resumed run)");
-    app.add_flag("--resume", o->resume, "Continue from the run's checkpoint");
-    return [o]() { return run(*o); };
-});
+Registrar reg(
+    "train", "Train the neural shader on a dataset (data-parallel under mpirun -np N)",
+    [](CLI::App& app) {
+        auto o = std::make_shared<Options>();
+        app.add_option("--data", o->data, "Dataset folder (lsf datagen dataset)")->required();
+        app.add_option("--out", o->out, "Run folder (checkpoints, metrics, previews)")->required();
+        app.add_option("--config", o->config, "TrainConfig JSON (missing fields keep defaults)");
+        app.add_option("--steps", o->steps,
+                       "Total steps (overrides the config; extends a resumed run)");
+        app.add_flag("--resume", o->resume, "Continue from the run's checkpoint");
+        return [o]() { return run(*o); };
+    });
 
 }  // namespace
 }  // namespace lsf::cli

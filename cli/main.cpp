@@ -1,14 +1,19 @@
 // The `lsf` command: one binary, subcommands registered by cli/cmd_*.cpp.
 #include "cli/command.h"
+#include "cli/mpi_world.h"
 #include "core/error.h"
 #include "core/log.h"
 #include "core/parallel.h"
 
 #include <spdlog/spdlog.h>
+#include <tbb/info.h>
 
+#include <algorithm>
 #include <iostream>
 #include <map>
 #include <memory>
+#include <optional>
+#include <thread>
 #include <vector>
 
 namespace lsf::cli {
@@ -39,12 +44,24 @@ const GlobalOptions& global_options() { return g_options; }
 
 int main(int argc, char** argv) {
     using namespace lsf::cli;
+    // Before parsing: MPI_Init may take its own arguments out of argv.
+    std::optional<MpiWorld> mpi;
+    try {
+        mpi.emplace(argc, argv);
+    } catch (const lsf::Error& e) {
+        lsf::set_log_level(lsf::LogLevel::Normal);
+        spdlog::error("{}", e.what());
+        return 1;
+    }
+    lsf::Communicator& comm = mpi->comm();
     CLI::App app{"lsf: a physically-based neural shader for faces and translucent objects"};
     app.require_subcommand(1);
     app.set_version_flag("--version", "lsf 0.1.0");
     app.add_flag("-v,--verbose", g_options.verbose, "Debug logging");
     app.add_flag("-q,--quiet", g_options.quiet, "Only warnings and errors");
-    app.add_option("--threads", g_options.threads, "Worker threads (0 = all cores)");
+    app.add_option("--threads", g_options.threads,
+                   "Worker threads (0 = all cores; under mpirun, the node's cores shared among "
+                   "its ranks)");
     // Subcommands (which inherit this) hand unknown options to their parent, so the global
     // flags also work after the subcommand: `lsf bench raycast -q`.
     app.fallthrough();
@@ -88,10 +105,18 @@ int main(int argc, char** argv) {
         return app.exit(e);
     }
 
+    lsf::set_log_rank(comm.rank(), comm.size());
     lsf::set_log_level(g_options.verbose ? lsf::LogLevel::Verbose
                        : g_options.quiet ? lsf::LogLevel::Quiet
                                          : lsf::LogLevel::Normal);
+    // Ranks on one node would each start a thread per core; the launcher's binding (mpirun
+    // binds each of 2 ranks to a core) already shows in TBB's default.
+    if (g_options.threads == 0 && mpi->local_size() > 1)
+        g_options.threads = std::max(
+            1, std::min<int>(tbb::info::default_concurrency(),
+                             int(std::thread::hardware_concurrency()) / mpi->local_size()));
     lsf::ThreadLimit limit(g_options.threads);
+    // An error on one rank ends the whole job (the others may be waiting for it in a collective).
     try {
         // The deepest parsed subcommand with an action runs.
         for (auto it = actions.rbegin(); it != actions.rend(); ++it)
@@ -100,9 +125,11 @@ int main(int argc, char** argv) {
         return 1;
     } catch (const lsf::Error& e) {
         spdlog::error("{}", e.what());
+        mpi->abort_job(1);
         return 1;
     } catch (const std::exception& e) {
         spdlog::error("internal error: {}", e.what());
+        mpi->abort_job(2);
         return 2;
     }
 }

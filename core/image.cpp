@@ -207,6 +207,9 @@ void write_exr(const fs::path& path, const Image& image, bool half) {
         const int alpha = image.channel_index("A");
         spec.alpha_channel = alpha;
         spec.attribute("compression", "zip");
+        // OpenImageIO stamps the wall-clock time unless DateTime is set; empty, it writes none,
+        // so an image gives the same bytes in every run (sharded datasets are compared so).
+        spec.attribute("DateTime", "");
         if (!out->open(tmp.string(), spec))
             fail(where, "cannot open for writing: {}", out->geterror());
         if (!out->write_image(OIIO::TypeDesc::FLOAT, image.pixels.data()))

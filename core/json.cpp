@@ -1,5 +1,7 @@
 #include "core/json.h"
 
+#include "core/fs.h"
+
 #include <algorithm>
 #include <cmath>
 
@@ -142,6 +144,15 @@ std::vector<std::string> JsonObject::unread() const {
 void JsonObject::finish() const {
     const std::vector<std::string> left = unread();
     if (!left.empty()) fail_unknown(left.front(), known_);
+}
+
+nlohmann::json read_json_file(const std::filesystem::path& path) {
+    const std::string text = read_file_text(path);
+    try {
+        return nlohmann::json::parse(text);
+    } catch (const nlohmann::json::parse_error& e) {
+        fail(path.string(), "invalid JSON: {}", e.what());
+    }
 }
 
 }  // namespace lsf

@@ -20,6 +20,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cstdint>
+#include <filesystem>
 #include <initializer_list>
 #include <limits>
 #include <optional>
@@ -132,5 +133,8 @@ inline std::string json_object_path(const std::string& where) {
 
 // A value's dump shortened for a message.
 std::string json_excerpt(const nlohmann::json& v);
+
+// A whole JSON file. Throws lsf::Error("<path>", "invalid JSON: ...") or the read's error.
+nlohmann::json read_json_file(const std::filesystem::path& path);
 
 }  // namespace lsf

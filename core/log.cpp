@@ -9,6 +9,7 @@ namespace lsf {
 namespace {
 
 LogLevel g_level = LogLevel::Normal;
+int g_rank = 0;
 
 // spdlog's default logger writes to stdout; ours goes to stderr so --json stays parseable.
 void install_stderr_logger() {
@@ -20,14 +21,25 @@ void install_stderr_logger() {
     spdlog::set_default_logger(logger);
 }
 
+spdlog::level::level_enum spdlog_level() {
+    if (g_level == LogLevel::Verbose) return spdlog::level::debug;
+    return g_level == LogLevel::Quiet || g_rank != 0 ? spdlog::level::warn : spdlog::level::info;
+}
+
 }  // namespace
 
 void set_log_level(LogLevel level) {
     install_stderr_logger();
     g_level = level;
-    spdlog::set_level(level == LogLevel::Verbose ? spdlog::level::debug
-                      : level == LogLevel::Quiet ? spdlog::level::warn
-                                                 : spdlog::level::info);
+    spdlog::set_level(spdlog_level());
+}
+
+void set_log_rank(int rank, int size) {
+    install_stderr_logger();
+    g_rank = rank;
+    spdlog::default_logger()->set_pattern(size > 1 ? fmt::format("[%^%l%$] [rank {}] %v", rank)
+                                                   : std::string("[%^%l%$] %v"));
+    spdlog::set_level(spdlog_level());
 }
 
 LogLevel log_level() { return g_level; }
@@ -37,8 +49,8 @@ Progress::Progress(std::string label, int64_t total)
       total_(std::max<int64_t>(total, 1)),
       start_(std::chrono::steady_clock::now()),
       last_draw_(start_) {
-    enabled_ =
-        g_level != LogLevel::Quiet && (::isatty(STDERR_FILENO) || g_level == LogLevel::Verbose);
+    enabled_ = g_level != LogLevel::Quiet && g_rank == 0 &&
+               (::isatty(STDERR_FILENO) || g_level == LogLevel::Verbose);
 }
 
 Progress::~Progress() { finish(); }

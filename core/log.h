@@ -15,9 +15,14 @@ enum class LogLevel { Quiet, Normal, Verbose };
 void set_log_level(LogLevel level);
 LogLevel log_level();
 
+// One rank of a job of `size` > 1 processes (core/communicator.h): its lines start with
+// "[rank K]"; ranks other than 0 log only warnings and errors unless verbose, and draw no
+// progress bar, so a job's log reads like one process's.
+void set_log_rank(int rank, int size);
+
 // A thread-safe progress bar on stderr: "label [=====>    ] 42% 1.2s eta 1.6s extra".
 // Redraws at most 10 times a second and only when stderr is a terminal or in verbose mode;
-// silent with --quiet. add() may be called from any thread.
+// silent with --quiet and on ranks other than 0. add() may be called from any thread.
 class Progress {
 public:
     Progress(std::string label, int64_t total);

@@ -18,7 +18,8 @@
 //   test_view   train asset and HDRI, a held-out view          (high spp),
 //   test_asset  the held-out asset under train HDRIs and views (high spp).
 // A manifest is valid only if every file it names exists; `manifest.json` is written after all
-// images, so an interrupted generation never looks complete.
+// images, so an interrupted generation never looks complete. A sharded generation keeps its
+// progress in shards/ until it is merged (Shard, below).
 #pragma once
 
 #include "core/asset.h"
@@ -123,15 +124,69 @@ DatasetPreset dataset_preset(const std::string& name);
 // the held-out ones at interior levels.
 std::vector<float> head_tones(int train, int test);
 
+// The preset as JSON (every field), and back; a shard record names its dataset by it.
+nlohmann::json preset_to_json(const DatasetPreset& p);
+DatasetPreset preset_from_json(const nlohmann::json& j, const std::string& where);
+
+// Shards (a cluster's view of one dataset): shard K of N renders a fixed subset of the images,
+// so N processes (`mpirun -np N`, a Slurm array of N tasks) make the dataset together, and the
+// files are byte for byte those of the unsharded run: every image has its own seed, and an
+// image is rendered by one shard whatever the others do.
+//   - Images are dealt in manifest order (asset by asset) in contiguous runs of nearly equal
+//     cost (pixels x spp), each within one image's cost of its share (shard_assignment), so a
+//     shard makes only the one or two assets its run covers once shards outnumber assets.
+//   - An asset or HDRI file is written by the shard of the first image that uses it, a G-buffer
+//     by the shard of the first image of its (asset, view); a shard makes in memory only the
+//     assets and HDRIs its images need, and traces the mask a preview's exposure needs itself.
+//   - Shard K records its finished images in shards/K-of-N.json (with the preset), rewritten
+//     atomically after each image; a shard run again with the same preset skips the images its
+//     record holds, so a killed shard loses at most the image it was rendering.
+//   - merge_dataset (`lsf datagen merge DIR`, or rank 0 once every rank has finished) checks that
+//     every shard's every image is there, then writes manifest.json as the unsharded run does
+//     and removes shards/.
+// The manifest's per-image render_seconds (and their total) are measured times, which differ
+// from run to run, sharded or not; every other byte of the folder is the unsharded run's.
+struct Shard {
+    int index = 0, count = 1;  // 0 <= index < count
+    std::string str() const { return std::to_string(index) + "/" + std::to_string(count); }
+};
+
+// Parses "K/N" (0 <= K < N). Throws lsf::Error naming `flag` and what it expects.
+Shard parse_shard(const std::string& text, const std::string& flag = "--shard");
+
+// The shard of each item of `costs` (> 0) when they are dealt onto `count` shards as above:
+// non-decreasing, each shard's total within max(costs) of sum(costs) / count.
+std::vector<int> shard_assignment(const std::vector<int64_t>& costs, int count);
+
 struct DatasetOptions {
     bool progress = true;
-    bool overwrite = false;  // replace an existing dataset folder's manifest
+    bool overwrite = false;  // replace an existing dataset folder's manifest (and shard records)
+    Shard shard;             // generate_dataset_shard: the shard to render
 };
 
 // Generates the whole dataset into `root`. Throws lsf::Error if `root` already holds a
 // manifest.json and !overwrite.
 Dataset generate_dataset(const DatasetPreset& preset, const std::filesystem::path& root,
                          const DatasetOptions& options = {});
+
+struct ShardReport {
+    Shard shard;
+    int images = 0;        // the shard's images
+    int rendered = 0;      // rendered by this call (the others were in its record already)
+    double seconds = 0.0;  // wall time of this call
+};
+
+// Renders options.shard of the dataset into `root` and records it (above); writes no manifest.
+// Throws lsf::Error as generate_dataset does, or when shards/ holds records of another preset
+// or shard count (unless options.overwrite, which discards them and this shard's own record).
+ShardReport generate_dataset_shard(const DatasetPreset& preset, const std::filesystem::path& root,
+                                   const DatasetOptions& options);
+
+// Writes the manifest of a sharded dataset once every shard has finished, and removes shards/.
+// Throws lsf::Error naming each missing shard and its first missing images otherwise (with the
+// command that re-runs it). A folder that already has its manifest and no records is returned
+// as it is.
+Dataset merge_dataset(const std::filesystem::path& root);
 
 // Reads and validates manifest.json: version, required fields, ids referenced by images, every
 // file present. Throws lsf::Error naming the manifest and the field.

@@ -16,6 +16,7 @@ PACKAGES=(
   libcli11-dev nlohmann-json3-dev
   fonts-dejavu-core
   assimp-testmodels  # lsf bench generalization: a mesh from outside the generator
+  libopenmpi-dev openmpi-bin  # LSF_MPI: sharded datasets, data-parallel training (mpirun)
 )
 
 missing=()

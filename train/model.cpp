@@ -107,16 +107,17 @@ Batch make_batch(const ModelConfig& config, std::span<const SampleRow> rows,
     return b;
 }
 
-void fill_shell_jitter(Batch& batch, const ModelConfig& config, ad::Rng& rng) {
+ad::Tensor shell_jitter(const ModelConfig& config, ad::Rng& rng, int64_t rows) {
     const int S = config.shell.samples;
-    if (S <= 1) {
-        batch.shell_jitter = ad::Tensor();
-        return;
-    }
-    const int64_t N = batch.rows();
-    batch.shell_jitter = ad::Tensor::empty(ad::Shape{N, S - 1}, ad::DType::F64);
-    double* u = batch.shell_jitter.data<double>();
-    for (int64_t i = 0; i < N * (S - 1); ++i) u[i] = rng.uniform();
+    if (S <= 1) return ad::Tensor();
+    ad::Tensor jitter = ad::Tensor::empty(ad::Shape{rows, S - 1}, ad::DType::F64);
+    double* u = jitter.data<double>();
+    for (int64_t i = 0; i < rows * (S - 1); ++i) u[i] = rng.uniform();
+    return jitter;
+}
+
+void fill_shell_jitter(Batch& batch, const ModelConfig& config, ad::Rng& rng) {
+    batch.shell_jitter = shell_jitter(config, rng, batch.rows());
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -92,6 +92,9 @@ Batch make_batch(const ModelConfig& config, std::span<const SampleRow> rows,
 
 // Fills batch.shell_jitter with uniforms from `rng` (no-op when config.shell.samples == 1).
 void fill_shell_jitter(Batch& batch, const ModelConfig& config, ad::Rng& rng);
+// The jitter fill_shell_jitter draws for a batch of `rows` rows: [rows, S - 1] heap f64, or
+// undefined (and nothing drawn) when config.shell.samples == 1.
+ad::Tensor shell_jitter(const ModelConfig& config, ad::Rng& rng, int64_t rows);
 
 // Everything forward computes, for tests, AOVs and debugging (tape tensors of the step).
 struct ModelOutputs {

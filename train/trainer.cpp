@@ -3,6 +3,7 @@
 #include "autodiff/ops.h"
 #include "autodiff/serialize.h"
 #include "core/asset.h"
+#include "core/communicator.h"
 #include "core/envmap.h"
 #include "core/error.h"
 #include "core/fs.h"
@@ -20,6 +21,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <map>
 
 namespace lsf::train {
@@ -32,6 +34,8 @@ using json = nlohmann::json;
 void TrainConfig::validate(const std::string& where) const {
     require_field(steps >= 0, where, "steps", ">= 0", steps);
     require_field(batch_rows > 0, where, "batch_rows", "> 0", batch_rows);
+    require_field(batch_parts >= 1 && batch_parts <= batch_rows, where, "batch_parts",
+                  "in [1, batch_rows]", batch_parts);
     require_field(loss == "relative_l2" || loss == "log_l2" || loss == "l2", where, "loss.type",
                   "relative_l2 | log_l2 | l2", loss);
     require_field(loss_eps > 0, where, "loss.eps", "> 0", loss_eps);
@@ -51,6 +55,7 @@ void TrainConfig::validate(const std::string& where) const {
 json TrainConfig::to_json() const {
     return {{"steps", steps},
             {"batch_rows", batch_rows},
+            {"batch_parts", batch_parts},
             {"seed", seed},
             {"loss", {{"type", loss}, {"eps", loss_eps}}},
             {"transfer_l2", transfer_l2},
@@ -112,6 +117,7 @@ TrainConfig TrainConfig::from_json(const json& j, const std::string& where) {
     TrainConfig c;
     r.integer("steps", c.steps);
     r.integer("batch_rows", c.batch_rows);
+    r.integer("batch_parts", c.batch_parts);
     r.integer("seed", c.seed);
     r.number("transfer_l2", c.transfer_l2);
     r.boolean("skip_silhouettes", c.skip_silhouettes);
@@ -229,6 +235,92 @@ std::vector<MetricsRow> rows_from_json(const json& a) {
     return rows;
 }
 
+// Rows [r0, r1) of a heap [N, C] f64 tensor.
+ad::Tensor heap_rows(const ad::Tensor& t, int64_t r0, int64_t r1) {
+    if (r0 == 0 && r1 == t.dim(0)) return t;
+    const int64_t c = t.dim(1);
+    ad::Tensor out = ad::Tensor::empty(ad::Shape{r1 - r0, c}, ad::DType::F64);
+    std::copy_n(t.data<double>() + r0 * c, (r1 - r0) * c, out.data<double>());
+    return out;
+}
+
+// The trainable parameters' gradients (in their dtype) and the loss of each batch part this
+// rank differentiates; sum_parts gathers every rank's parts and writes their sum, in part order
+// and in double, into the parameters' grads. The sum starts from part 0's values, so one part
+// passes through bit for bit (signed zeros included).
+class GradientBuffer {
+public:
+    GradientBuffer(ad::ParameterSet& params, int parts) {
+        for (ad::Parameter& p : params)
+            if (p.trainable) {
+                params_.push_back(&p);
+                block_ += p.grad.nbytes();
+            }
+        block_ += sizeof(double);
+        mine_.resize(block_ * size_t(parts));
+    }
+
+    void store(int part, double loss) {
+        std::byte* out = mine_.data() + block_ * size_t(part);
+        for (const ad::Parameter* p : params_) {
+            ad::dispatch(p->grad.dtype(), [&](auto tag) {
+                using T = decltype(tag);
+                std::memcpy(out, p->grad.data<T>(), p->grad.nbytes());
+            });
+            out += p->grad.nbytes();
+        }
+        std::memcpy(out, &loss, sizeof(double));
+    }
+
+    // Returns the batch's loss, the sum of the parts'.
+    double sum_parts(Communicator& comm) {
+        const std::vector<std::byte> all =
+            allgather_values<std::byte>(comm, std::span<const std::byte>(mine_));
+        const size_t parts = all.size() / block_;
+        size_t offset = 0;
+        for (ad::Parameter* p : params_) {
+            ad::dispatch(p->grad.dtype(), [&](auto tag) {
+                using T = decltype(tag);
+                const size_t n = size_t(p->grad.numel());
+                T* g = p->grad.data<T>();
+                std::vector<T> part(n);
+                auto read = [&](size_t k) {
+                    std::memcpy(part.data(), all.data() + k * block_ + offset, n * sizeof(T));
+                };
+                read(0);
+                if (parts == 1) {
+                    std::copy(part.begin(), part.end(), g);
+                    return;
+                }
+                sum_.assign(part.begin(), part.end());
+                for (size_t k = 1; k < parts; ++k) {
+                    read(k);
+                    for (size_t i = 0; i < n; ++i) sum_[i] += double(part[i]);
+                }
+                for (size_t i = 0; i < n; ++i) g[i] = T(sum_[i]);
+            });
+            offset += p->grad.nbytes();
+        }
+        double loss = 0.0;
+        for (size_t k = 0; k < parts; ++k) {
+            double v;
+            std::memcpy(&v, all.data() + k * block_ + offset, sizeof(double));
+            loss = k == 0 ? v : loss + v;
+        }
+        received_ = int64_t(all.size() - mine_.size());
+        return loss;
+    }
+
+    int64_t received_bytes() const { return received_; }
+
+private:
+    std::vector<ad::Parameter*> params_;
+    size_t block_ = 0;  // bytes per part: the gradients, then the loss (f64)
+    std::vector<std::byte> mine_;
+    std::vector<double> sum_;
+    int64_t received_ = 0;
+};
+
 }  // namespace
 
 struct Trainer::Impl {
@@ -243,6 +335,7 @@ struct Trainer::Impl {
     double loss_sum = 0.0;
     int64_t loss_count = 0;
     std::vector<MetricsRow> rows;
+    TrainTiming timing;
 
     std::vector<std::shared_ptr<const AssetData>> assets;
     std::vector<std::shared_ptr<const PreparedLighting>> lightings;
@@ -372,8 +465,9 @@ struct Trainer::Impl {
                 im.diffusion};
     }
 
-    // One optimisation step; returns the loss (NaN when the step was skipped).
-    double train_step(ad::Tape& tape) {
+    // One optimisation step; returns the loss (NaN when the step was skipped). Every rank of
+    // `comm` calls it alike (header comment, "Data parallelism").
+    double train_step(ad::Tape& tape, Communicator& comm) {
         const int N = config.batch_rows;
         std::vector<SampleRow> rows(static_cast<size_t>(N));
         std::vector<float> target(static_cast<size_t>(N) * 3), exposure(static_cast<size_t>(N));
@@ -388,20 +482,42 @@ struct Trainer::Impl {
                 target[size_t(r) * 3 + size_t(k)] = train[i].target[px * 3 + size_t(k)];
             exposure[size_t(r)] = train[i].exposure;
         }
-        Batch batch = make_batch(config.model, rows, lightings);
-        fill_shell_jitter(batch, config.model, rng);
-        const ad::Tensor t = ad::Tensor::from_floats({N, 3}, target);
-        const ad::Tensor k = ad::Tensor::from_floats({N, 1}, exposure);
+        const ad::Tensor jitter = shell_jitter(config.model, rng, N);
 
-        optimizer->zero_grad();
-        tape.reset();
-        const ModelOutputs out = model.forward_all(batch, tape);
-        ad::Tensor loss = hdr_loss(config.loss, ad::mul(out.rgb, tape.constant(k)),
-                                   tape.constant(t), config.loss_eps);
-        if (out.transfer.defined() && config.transfer_l2 > 0)
-            loss = loss + ad::mean(ad::square(out.transfer)) * config.transfer_l2;
-        const double value = loss.item();
-        tape.backward(loss);
+        const int parts = config.batch_parts, ranks = comm.size();
+        const int first = comm.rank() * (parts / ranks), last = first + parts / ranks;
+        GradientBuffer grads(model.parameters(), last - first);
+        for (int part = first; part < last; ++part) {
+            const int r0 = int(int64_t(N) * part / parts),
+                      r1 = int(int64_t(N) * (part + 1) / parts);
+            const int n = r1 - r0;
+            Batch batch = make_batch(
+                config.model, std::span<const SampleRow>(rows).subspan(size_t(r0), size_t(n)),
+                lightings);
+            if (jitter.defined()) batch.shell_jitter = heap_rows(jitter, r0, r1);
+            const ad::Tensor t = ad::Tensor::from_floats(
+                {n, 3}, std::span<const float>(target).subspan(size_t(r0) * 3, size_t(n) * 3));
+            const ad::Tensor k = ad::Tensor::from_floats(
+                {n, 1}, std::span<const float>(exposure).subspan(size_t(r0), size_t(n)));
+
+            optimizer->zero_grad();
+            tape.reset();
+            const ModelOutputs out = model.forward_all(batch, tape);
+            ad::Tensor loss = hdr_loss(config.loss, ad::mul(out.rgb, tape.constant(k)),
+                                       tape.constant(t), config.loss_eps);
+            if (out.transfer.defined() && config.transfer_l2 > 0)
+                loss = loss + ad::mean(ad::square(out.transfer)) * config.transfer_l2;
+            // The part's share of the batch's mean.
+            if (parts > 1) loss = loss * (double(n) / double(N));
+            const double value = loss.item();
+            tape.backward(loss);
+            grads.store(part - first, value);
+        }
+        const auto t_exchange = std::chrono::steady_clock::now();
+        const double value = grads.sum_parts(comm);
+        timing.exchange_seconds +=
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t_exchange).count();
+        timing.exchange_bytes = grads.received_bytes();
         optimizer->set_learning_rate(schedule->lr(step));
         const ad::StepResult res = optimizer->step();
         ++step;
@@ -534,6 +650,7 @@ const TrainConfig& Trainer::config() const { return impl_->config; }
 Model& Trainer::model() { return impl_->model; }
 int64_t Trainer::step() const { return impl_->step; }
 const std::vector<MetricsRow>& Trainer::metrics() const { return impl_->rows; }
+const TrainTiming& Trainer::timing() const { return impl_->timing; }
 ValidationResult Trainer::validate() { return impl_->validate({}); }
 
 Image Trainer::render_image(size_t image_index) {
@@ -545,12 +662,29 @@ Image Trainer::render_image(size_t image_index) {
 
 void Trainer::train(const TrainOptions& o) {
     Impl& s = *impl_;
+    Communicator& comm = o.comm ? *o.comm : single_process();
+    // Rank 0 alone writes the run folder; every rank holds the same state.
+    const bool writer = comm.rank() == 0;
     if (o.resume) {
         const TrainCheckpoint c = load_latest_checkpoint(o.run_dir);
         s.restore(c, (o.run_dir / kCheckpointName).string());
         spdlog::info("resumed {} at step {}", o.run_dir.string(), s.step);
     }
-    if (!o.run_dir.empty()) {
+    const int ranks = comm.size();
+    if (ranks > 1 && s.config.batch_parts == 1 && s.step == 0) {
+        s.config.batch_parts = std::min(ranks, s.config.batch_rows);
+        spdlog::info(
+            "data-parallel: {} ranks, so batch_parts {} (a 1-process run with "
+            "\"batch_parts\": {} gives the same weights)",
+            ranks, s.config.batch_parts, s.config.batch_parts);
+    }
+    if (s.config.batch_parts % ranks != 0)
+        fail("training config",
+             "batch_parts: {} is not a multiple of the {} data-parallel ranks (each rank "
+             "differentiates batch_parts / ranks parts of the batch){}",
+             s.config.batch_parts, ranks,
+             s.step > 0 ? "; resume this run on a rank count that divides it" : "");
+    if (!o.run_dir.empty() && writer) {
         fs::create_directories(o.run_dir);
         atomic_write_text(o.run_dir / "config.json", s.config.to_json().dump(2));
     }
@@ -565,8 +699,13 @@ void Trainer::train(const TrainOptions& o) {
         return elapsed0 +
                std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     };
+    s.timing = TrainTiming{};
     while (s.step < end) {
-        const double loss = s.train_step(tape);
+        const auto t_step = std::chrono::steady_clock::now();
+        const double loss = s.train_step(tape, comm);
+        s.timing.step_seconds +=
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t_step).count();
+        ++s.timing.steps;
         if (std::isfinite(loss)) {
             s.loss_sum += loss;
             ++s.loss_count;
@@ -579,7 +718,8 @@ void Trainer::train(const TrainOptions& o) {
                                                 double(s.step) / std::max(1e-9, s.elapsed)));
         }
         const bool last = s.step == s.config.steps;
-        if ((s.config.val_interval > 0 && s.step % s.config.val_interval == 0) || last) {
+        if (writer &&
+            ((s.config.val_interval > 0 && s.step % s.config.val_interval == 0) || last)) {
             const fs::path previews =
                 (o.write_previews && !o.run_dir.empty()) ? o.run_dir / "previews" : fs::path();
             const ValidationResult v = s.validate(previews);
@@ -602,12 +742,20 @@ void Trainer::train(const TrainOptions& o) {
                 write_png(o.run_dir / "loss_plot.png", plot_metrics(s.rows));
             }
         }
-        if (!o.run_dir.empty() &&
+        if (!o.run_dir.empty() && writer &&
             ((s.config.checkpoint_interval > 0 && s.step % s.config.checkpoint_interval == 0) ||
              s.step == end))
             save_checkpoint(o.run_dir, s.make_checkpoint());
     }
     progress.finish();
+    const TrainTiming& t = s.timing;
+    if (t.steps > 0)
+        spdlog::info(
+            "train: {} steps, {:.2f} ms per step ({} rank{} x {} part{}; gradient "
+            "exchange {:.3f} ms per step, {} KB per rank)",
+            t.steps, 1e3 * t.step_seconds / double(t.steps), ranks, ranks > 1 ? "s" : "",
+            s.config.batch_parts / ranks, s.config.batch_parts / ranks > 1 ? "s" : "",
+            1e3 * t.exchange_seconds / double(t.steps), t.exchange_bytes / 1024);
 }
 
 void run_training(const fs::path& data_dir, const TrainConfig& config,

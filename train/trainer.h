@@ -23,6 +23,18 @@
 //
 // Determinism: a fixed seed gives identical weights for any thread count (the autodiff ops are
 // deterministic; batches come from one sequential Rng). train 2N == train N, resume, train N.
+//
+// Data parallelism (TrainOptions::comm, `mpirun -np R lsf train`): the batch of batch_rows is
+// cut into batch_parts contiguous parts; every rank draws the whole batch from the same Rng (so
+// the Rng, like the weights and the optimizer state, is the same on every rank), shades and
+// differentiates only its batch_parts / R parts, each on its own tape with its loss weighted by
+// its share of the rows, and the parts' gradients (and losses) are gathered and added in part
+// order, in double, before the optimizer step. So a run is the same bits for any rank count
+// that divides batch_parts, a 1-process run included. batch_parts = 1 is the one-tape step
+// (the only form before issue 20); with 1 under R > 1 ranks a new run takes R parts, and
+// parts = 2 differs from parts = 1 by rounding only (the sums run in another order), measured
+// in bench/RESULTS.md ("Data-parallel training"). Rank 0 alone validates and writes
+// checkpoints, metrics, plots and previews.
 #pragma once
 
 #include "autodiff/optimizer.h"
@@ -40,6 +52,9 @@
 #include <string>
 #include <vector>
 
+namespace lsf {
+class Communicator;
+}
 namespace lsf::data {
 struct Dataset;
 }
@@ -73,6 +88,9 @@ struct TrainConfig {
     // cannot explain (the runtime antialiases them, RenderOptions::antialias). Off by default:
     // it lost PSNR on the demo dataset (bench/RESULTS.md, "Antialiasing").
     bool skip_silhouettes = false;
+    // Parts of the batch differentiated separately and added in order (header comment,
+    // "Data parallelism"); a multiple of the data-parallel ranks. 1: one tape per step.
+    int batch_parts = 1;
     ModelConfig model;
 
     void validate(const std::string& where = "TrainConfig") const;
@@ -110,6 +128,18 @@ struct TrainOptions {
     // Stop after this many iterations in this call (0 = run to config.steps), for tests that
     // simulate a kill between checkpoints.
     int64_t max_steps_this_call = 0;
+    // The data-parallel ranks (core/communicator.h); every rank calls train() alike. Null: this
+    // process alone.
+    Communicator* comm = nullptr;
+};
+
+// Step timing of the last train() call, for the logs and `bench/RESULTS.md`.
+struct TrainTiming {
+    int64_t steps = 0;
+    double step_seconds = 0.0;      // train steps only (no validation or checkpoints)
+    double exchange_seconds = 0.0;  // gathering and adding the parts' gradients (with the wait
+                                    // for the slowest rank)
+    int64_t exchange_bytes = 0;     // per step, received by each rank
 };
 
 class Trainer {
@@ -129,6 +159,7 @@ public:
     // Validation on the val split (all val images when config.val_images == 0).
     ValidationResult validate();
     const std::vector<MetricsRow>& metrics() const;
+    const TrainTiming& timing() const;
 
     // Renders one (asset, hdri, view) of the dataset with the current model: masked pixels
     // shaded, others 0. `image_index` indexes dataset.images.

@@ -1,5 +1,6 @@
 // The trainer on the tiny synthetic dataset: the loss falls, runs are deterministic for a seed,
-// and a resumed run is bit-identical to an uninterrupted one.
+// a resumed run is bit-identical to an uninterrupted one, and data-parallel ranks (threads as
+// ranks, tests/thread_communicator.h) give a 1-process run's weights.
 #include "autodiff/serialize.h"
 #include "core/error.h"
 #include "datasets-synthetic/dataset.h"
@@ -8,6 +9,8 @@
 #include "train/trainer.h"
 #include "tests/train/model_fixtures.h"
 #include "autodiff/ops.h"
+#include "core/communicator.h"
+#include "thread_communicator.h"
 
 #include <gtest/gtest.h>
 
@@ -21,6 +24,9 @@ namespace {
 // initialisation (the acceptance figure).
 constexpr double kRequiredLossDrop = 5.0;
 constexpr double kTimeBudgetSeconds = 60.0;
+// Weights of batch_parts 2 against the one-tape step (the same gradient summed in another
+// order): the bound for data-parallel against 1-process weights.
+constexpr double kPartsTolerance = 1e-6;
 
 using test::micro_dataset;
 using test::tiny_dataset;
@@ -193,6 +199,83 @@ TEST(Trainer, ResumeIsBitExact) {
     c.train(second);
     EXPECT_EQ(c.step(), 20);
     EXPECT_EQ(weights_bytes(a), weights_bytes(c));
+}
+
+// Data parallelism (train/trainer.h): 2 ranks, each differentiating one of the 2 parts of every
+// batch, give the weights of a 1-process run with batch_parts 2, bit for bit, and every rank
+// ends with the same weights.
+TEST(TrainerDataParallel, TwoRanksEqualOneProcessWithTheSameParts) {
+    const auto& d = micro_dataset();
+    TrainConfig cfg = small_config(12);
+    cfg.batch_parts = 2;
+    TrainOptions o;
+    o.progress = false;
+    Trainer one(d, cfg);
+    one.train(o);
+
+    std::vector<std::string> ranks(2);
+    test::ThreadGroup group(2);
+    group.run([&](Communicator& comm) {
+        Trainer t(d, small_config(12));  // batch_parts 1: two ranks make it 2
+        TrainOptions ro = o;
+        ro.comm = &comm;
+        t.train(ro);
+        EXPECT_EQ(t.config().batch_parts, 2);
+        ranks[size_t(comm.rank())] = weights_bytes(t);
+    });
+    EXPECT_EQ(ranks[0], ranks[1]) << "ranks disagree";
+    EXPECT_EQ(ranks[0], weights_bytes(one)) << "2 ranks differ from 1 process with batch_parts 2";
+}
+
+// Parts add the same gradient in another order: the weights differ from the one-tape step by
+// rounding only.
+TEST(TrainerDataParallel, PartsDifferFromTheOneTapeStepByRoundingOnly) {
+    const auto& d = micro_dataset();
+    TrainOptions o;
+    o.progress = false;
+    Trainer a(d, small_config(12));
+    a.train(o);
+    TrainConfig cfg = small_config(12);
+    cfg.batch_parts = 2;
+    Trainer b(d, cfg);
+    b.train(o);
+    double worst = 0.0;
+    for (const auto& [name, ta] : a.model().state_dict()) {
+        const std::vector<double> va = ta.to_vector(),
+                                  vb = b.model().state_dict().at(name).to_vector();
+        double diff = 0.0, scale = 0.0;
+        for (size_t i = 0; i < va.size(); ++i) {
+            diff = std::max(diff, std::abs(va[i] - vb[i]));
+            scale = std::max(scale, std::abs(va[i]));
+        }
+        if (scale > 0) worst = std::max(worst, diff / scale);
+    }
+    std::printf("batch_parts 2 vs 1 after 12 steps: max relative difference %.3g\n", worst);
+    EXPECT_LT(worst, kPartsTolerance);
+}
+
+TEST(TrainerDataParallel, BatchPartsNotAMultipleOfTheRanksIsAClearError) {
+    const auto& d = micro_dataset();
+    TrainConfig cfg = small_config(2);
+    cfg.batch_parts = 3;
+    test::ThreadGroup group(2);
+    std::vector<std::string> errors(2);
+    group.run([&](Communicator& comm) {
+        Trainer t(d, cfg);
+        TrainOptions o;
+        o.progress = false;
+        o.comm = &comm;
+        errors[size_t(comm.rank())] = test::error_of([&] { t.train(o); });
+    });
+    for (const std::string& e : errors) {
+        EXPECT_NE(e.find("batch_parts: 3 is not a multiple of the 2"), std::string::npos) << e;
+    }
+    EXPECT_NE(test::error_of([&] {
+                  TrainConfig c = small_config(2);
+                  c.batch_parts = 0;
+                  c.validate();
+              }).find("batch_parts"),
+              std::string::npos);
 }
 
 }  // namespace
