@@ -6,6 +6,8 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cerrno>
+#include <cstring>
 #include <fstream>
 #include <random>
 
@@ -66,6 +68,16 @@ void atomic_write_bytes(const fs::path& path, const void* data, size_t size) {
 
 void atomic_write_text(const fs::path& path, const std::string& text) {
     atomic_write_bytes(path, text.data(), text.size());
+}
+
+void append_text(const fs::path& path, const std::string& text) {
+    const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+    if (fd < 0) fail(path.string(), "cannot open for appending: {}", std::strerror(errno));
+    const ssize_t n = ::write(fd, text.data(), text.size());
+    const bool ok = n == ssize_t(text.size()) && ::fsync(fd) == 0;
+    const int err = errno;
+    ::close(fd);
+    if (!ok) fail(path.string(), "append failed (disk full?): {}", std::strerror(err));
 }
 
 std::vector<uint8_t> read_file_bytes(const fs::path& path) {

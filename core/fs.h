@@ -18,6 +18,10 @@ void atomic_write(const std::filesystem::path& path,
 void atomic_write_bytes(const std::filesystem::path& path, const void* data, size_t size);
 void atomic_write_text(const std::filesystem::path& path, const std::string& text);
 
+// Appends text to a file (created if absent) with one write and fsyncs it: a log that grows by
+// a record at a time. A kill mid-write can leave only the last record cut short.
+void append_text(const std::filesystem::path& path, const std::string& text);
+
 // Reads a whole file; throws lsf::Error("<path>", "cannot open ...") when unreadable.
 std::vector<uint8_t> read_file_bytes(const std::filesystem::path& path);
 std::string read_file_text(const std::filesystem::path& path);

@@ -19,6 +19,7 @@
 #include <functional>
 #include <map>
 #include <optional>
+#include <sstream>
 
 namespace lsf::data {
 namespace fs = std::filesystem;
@@ -589,12 +590,12 @@ std::vector<uint8_t> aov_mask(const Image& aovs) {
 }
 
 // Renders the jobs of `shard` that `done` does not hold, writes every file the shard owns,
-// and adds each image to `done` (then calls after_image) as soon as its files are written.
+// and adds each image to `done` (then calls after_image with it) once its files are written.
 // The owned assets and HDRIs are written before the first image, so a shard that recorded one
 // has them (atomic writes) and makes only those its remaining images need.
 void render_shard(const Plan& plan, const fs::path& root, const Shard& shard,
                   std::map<size_t, DatasetImage>& done, bool show_progress,
-                  const std::function<void()>& after_image) {
+                  const std::function<void(const DatasetImage&)>& after_image) {
     const DatasetPreset& p = plan.preset;
     std::vector<size_t> todo;
     for (size_t j = 0; j < plan.jobs.size(); ++j)
@@ -674,7 +675,7 @@ void render_shard(const Plan& plan, const fs::path& root, const Shard& shard,
         scene.camera = plan.view(job).camera;
         atomic_write_text(root / plan.scene_path(job), scene_to_json(scene).dump(2));
         done[j] = im;
-        if (after_image) after_image();
+        if (after_image) after_image(im);
         progress.add(int64_t(p.width) * p.height * job.spp);
     }
     progress.finish();
@@ -689,8 +690,12 @@ void prepare_folder(const fs::path& root, const DatasetOptions& options) {
     fs::remove(root / kManifest);
 }
 
+// A shard's record, in JSON Lines: a header {"format", "version", "shard", "count", "preset"},
+// then a line per finished image (its manifest entry), and {"complete": true} once the shard
+// has finished. Lines are appended (append_text), so a shard with thousands of images writes
+// each once, and a kill can cut only the last line, which the reader drops.
 fs::path shard_record_path(const fs::path& root, const Shard& s) {
-    return root / kShardDir / fmt::format("{}-of-{}.json", s.index, s.count);
+    return root / kShardDir / fmt::format("{}-of-{}.jsonl", s.index, s.count);
 }
 
 struct ShardRecord {
@@ -702,32 +707,54 @@ struct ShardRecord {
 };
 
 ShardRecord read_shard_record(const fs::path& path) {
-    const json j = read_json_file(path);
-    JsonObject r(j, path.string() + ":", "a JSON object (a dataset shard record)");
-    read_format(r, kShardFormat, kShardFormatVersion);
+    const std::string text = read_file_text(path);
     ShardRecord rec;
     rec.path = path;
-    r.integer("shard", rec.shard.index, kRequired);
-    r.integer("count", rec.shard.count, kRequired);
-    if (rec.shard.count < 1 || rec.shard.index < 0 || rec.shard.index >= rec.shard.count)
-        fail(r.field("shard"), "expected 0 <= shard < count, got {}", rec.shard.str());
-    rec.preset = r.require("preset");
-    preset_from_json(rec.preset, r.field("preset"));  // validates it
-    r.boolean("complete", rec.complete, kRequired);
-    for (JsonObject& im : r.objects("images", kRequired)) rec.images.push_back(image_from_json(im));
-    r.finish();
+    std::istringstream in(text);
+    std::string line;
+    for (int n = 1; std::getline(in, line); ++n) {
+        const std::string where = fmt::format("{}:{}:", path.string(), n);
+        const json j = json::parse(line, nullptr, false);
+        if (j.is_discarded()) {
+            if (in.eof() && !text.ends_with('\n')) break;  // the last line, cut short by a kill
+            fail(where, "invalid JSON");
+        }
+        if (n == 1) {
+            JsonObject r(j, where, "a JSON object (a dataset shard record's header)");
+            read_format(r, kShardFormat, kShardFormatVersion);
+            r.integer("shard", rec.shard.index, kRequired);
+            r.integer("count", rec.shard.count, kRequired);
+            if (rec.shard.count < 1 || rec.shard.index < 0 || rec.shard.index >= rec.shard.count)
+                fail(r.field("shard"), "expected 0 <= shard < count, got {}", rec.shard.str());
+            rec.preset = r.require("preset");
+            preset_from_json(rec.preset, r.field("preset"));  // validates it
+            r.finish();
+        } else if (j.is_object() && j.contains("complete")) {
+            JsonObject r(j, where);
+            r.boolean("complete", rec.complete, kRequired);
+            r.finish();
+        } else {
+            JsonObject im(j, where, "a JSON object (an image of the shard)");
+            rec.images.push_back(image_from_json(im));
+        }
+    }
+    if (rec.preset.is_null()) fail(path.string(), "empty shard record (no header line)");
     return rec;
 }
 
-void write_shard_record(const fs::path& root, const Shard& shard, const json& preset, bool complete,
+// Starts the shard's record afresh with the images it already has, so that lines cut short
+// by a kill never stand before new ones.
+void start_shard_record(const fs::path& root, const Shard& shard, const json& preset,
                         const std::map<size_t, DatasetImage>& done) {
-    json images = json::array();
-    for (const auto& [j, im] : done) images.push_back(image_to_json(im));
-    const json rec = {{"format", kShardFormat}, {"version", kShardFormatVersion},
-                      {"shard", shard.index},   {"count", shard.count},
-                      {"preset", preset},       {"complete", complete},
-                      {"images", images}};
-    atomic_write_text(shard_record_path(root, shard), rec.dump(1));
+    std::string text = json{{"format", kShardFormat},
+                            {"version", kShardFormatVersion},
+                            {"shard", shard.index},
+                            {"count", shard.count},
+                            {"preset", preset}}
+                           .dump() +
+                       "\n";
+    for (const auto& [j, im] : done) text += image_to_json(im).dump() + "\n";
+    atomic_write_text(shard_record_path(root, shard), text);
 }
 
 std::vector<ShardRecord> read_shard_records(const fs::path& root) {
@@ -736,7 +763,7 @@ std::vector<ShardRecord> read_shard_records(const fs::path& root) {
     if (!fs::is_directory(dir)) return out;
     std::vector<fs::path> paths;
     for (const auto& e : fs::directory_iterator(dir))
-        if (e.path().extension() == ".json" &&
+        if (e.path().extension() == ".jsonl" &&
             e.path().filename().string().find(".tmp-") == std::string::npos)
             paths.push_back(e.path());
     std::sort(paths.begin(), paths.end());
@@ -831,10 +858,12 @@ ShardReport generate_dataset_shard(const DatasetPreset& p, const fs::path& root,
         spdlog::info("dataset shard {}: resuming, {} of its {} images already rendered",
                      shard.str(), done.size(), images);
     const size_t before = done.size();
-    write_shard_record(root, shard, preset, false, done);
-    render_shard(plan, root, shard, done, options.progress,
-                 [&] { write_shard_record(root, shard, preset, false, done); });
-    write_shard_record(root, shard, preset, true, done);
+    start_shard_record(root, shard, preset, done);
+    const fs::path record = shard_record_path(root, shard);
+    render_shard(plan, root, shard, done, options.progress, [&](const DatasetImage& im) {
+        append_text(record, image_to_json(im).dump() + "\n");
+    });
+    append_text(record, json{{"complete", true}}.dump() + "\n");
 
     ShardReport report;
     report.shard = shard;

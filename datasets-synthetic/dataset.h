@@ -138,9 +138,9 @@ DatasetPreset preset_from_json(const nlohmann::json& j, const std::string& where
 //   - An asset or HDRI file is written by the shard of the first image that uses it, a G-buffer
 //     by the shard of the first image of its (asset, view); a shard makes in memory only the
 //     assets and HDRIs its images need, and traces the mask a preview's exposure needs itself.
-//   - Shard K records its finished images in shards/K-of-N.json (with the preset), rewritten
-//     atomically after each image; a shard run again with the same preset skips the images its
-//     record holds, so a killed shard loses at most the image it was rendering.
+//   - Shard K records the preset and then each finished image in shards/K-of-N.jsonl, a line
+//     appended per image; a shard run again with the same preset skips the images its record
+//     holds, so a killed shard loses at most the image it was rendering.
 //   - merge_dataset (`lsf datagen merge DIR`, or rank 0 once every rank has finished) checks that
 //     every shard's every image is there, then writes manifest.json as the unsharded run does
 //     and removes shards/.

@@ -106,6 +106,11 @@ TEST(DatasetShards, TwoShardsMergedAreTheUnshardedDatasetByteForByte) {
     EXPECT_NE(test::error_of([&] { load_dataset(dir); }).find("lsf datagen merge"),
               std::string::npos);
 
+    // A kill mid-append cuts the record's last line: the shard, run again, drops that line and
+    // keeps the rest.
+    append_text(dir / "shards" / "1-of-2.jsonl", "{\"asset\": \"hea");
+    EXPECT_EQ(generate_dataset_shard(p, dir, o).rendered, 0);
+
     o.shard = {0, 2};
     const ShardReport r0 = generate_dataset_shard(p, dir, o);
     EXPECT_EQ(r0.images + r1.images, int(whole.images.size()));
@@ -130,22 +135,21 @@ TEST(DatasetShards, AShardOfAnotherPresetInTheFolderIsAClearError) {
     DatasetPreset other = dataset_preset("micro");
     other.seed = 7;
     fs::create_directories(dir / "shards");
-    atomic_write_text(dir / "shards" / "1-of-3.json",
+    atomic_write_text(dir / "shards" / "1-of-3.jsonl",
                       nlohmann::json{{"format", "lsf-dataset-shard"},
                                      {"version", 1},
                                      {"shard", 1},
                                      {"count", 3},
-                                     {"preset", preset_to_json(other)},
-                                     {"complete", true},
-                                     {"images", nlohmann::json::array()}}
-                          .dump());
+                                     {"preset", preset_to_json(other)}}
+                              .dump() +
+                          "\n");
     DatasetOptions o;
     o.progress = false;
     o.shard = {0, 3};
     // Refused before anything is rendered.
     const std::string e =
         test::error_of([&] { generate_dataset_shard(dataset_preset("micro"), dir, o); });
-    EXPECT_NE(e.find("1-of-3.json"), std::string::npos) << e;
+    EXPECT_NE(e.find("1-of-3.jsonl"), std::string::npos) << e;
     EXPECT_NE(e.find("seed 7"), std::string::npos) << e;
     EXPECT_NE(e.find("--overwrite"), std::string::npos) << e;
 }
