@@ -513,10 +513,16 @@ struct Trainer::Impl {
             tape.backward(loss);
             grads.store(part - first, value);
         }
+        // The barrier splits the wait for the slowest rank from the transfer in the timings.
+        auto since = [](auto t) {
+            return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+        };
+        const auto t_wait = std::chrono::steady_clock::now();
+        if (comm.size() > 1) comm.barrier();
+        timing.wait_seconds += since(t_wait);
         const auto t_exchange = std::chrono::steady_clock::now();
         const double value = grads.sum_parts(comm);
-        timing.exchange_seconds +=
-            std::chrono::duration<double>(std::chrono::steady_clock::now() - t_exchange).count();
+        timing.exchange_seconds += since(t_exchange);
         timing.exchange_bytes = grads.received_bytes();
         optimizer->set_learning_rate(schedule->lr(step));
         const ad::StepResult res = optimizer->step();
@@ -751,11 +757,12 @@ void Trainer::train(const TrainOptions& o) {
     const TrainTiming& t = s.timing;
     if (t.steps > 0)
         spdlog::info(
-            "train: {} steps, {:.2f} ms per step ({} rank{} x {} part{}; gradient "
-            "exchange {:.3f} ms per step, {} KB per rank)",
+            "train: {} steps, {:.2f} ms per step ({} rank{} x {} part{}; gradient exchange "
+            "{:.3f} ms per step, {} KB per rank, after waiting {:.3f} ms for the slowest rank)",
             t.steps, 1e3 * t.step_seconds / double(t.steps), ranks, ranks > 1 ? "s" : "",
             s.config.batch_parts / ranks, s.config.batch_parts / ranks > 1 ? "s" : "",
-            1e3 * t.exchange_seconds / double(t.steps), t.exchange_bytes / 1024);
+            1e3 * t.exchange_seconds / double(t.steps), t.exchange_bytes / 1024,
+            1e3 * t.wait_seconds / double(t.steps));
 }
 
 void run_training(const fs::path& data_dir, const TrainConfig& config,

@@ -137,8 +137,8 @@ struct TrainOptions {
 struct TrainTiming {
     int64_t steps = 0;
     double step_seconds = 0.0;      // train steps only (no validation or checkpoints)
-    double exchange_seconds = 0.0;  // gathering and adding the parts' gradients (with the wait
-                                    // for the slowest rank)
+    double wait_seconds = 0.0;      // waiting for the slowest rank (a barrier) before
+    double exchange_seconds = 0.0;  // gathering and adding the parts' gradients
     int64_t exchange_bytes = 0;     // per step, received by each rank
 };
 
