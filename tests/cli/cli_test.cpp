@@ -153,6 +153,48 @@ TEST(Cli, InfoDescribesAWeightsFileAndRejectsACorruptOne) {
     EXPECT_NE(bad.output.find("bad.lsfw"), std::string::npos) << bad.output;
 }
 
+TEST(Cli, CompareTellsWhetherTwoWeightsFilesAreBitIdentical) {
+    const auto dir = test::temp_dir();
+    const ModelConfig cfg;
+    std::vector<WeightsTensor> tensors = test::weights_tensors_for(cfg);
+    write_weights_file(dir / "a.lsfw", cfg, tensors);
+    tensors[0].data[0] *= 1.0f + 1e-5f;  // one weight, relatively 1e-5 off
+    write_weights_file(dir / "b.lsfw", cfg, tensors);
+    auto compare = [&](const char* a, const char* b) {
+        const auto r = test::run_lsf(
+            "compare --json --test " + (dir / a).string() + " --reference " + (dir / b).string(),
+            /*stdout_only=*/true);
+        EXPECT_EQ(r.exit_code, 0) << r.output;
+        return nlohmann::json::parse(r.output);
+    };
+    const auto same = compare("a.lsfw", "a.lsfw");
+    EXPECT_TRUE(same["identical"].get<bool>());
+    EXPECT_EQ(same["max_rel_diff"].get<double>(), 0.0);
+    const auto diff = compare("b.lsfw", "a.lsfw");
+    EXPECT_FALSE(diff["identical"].get<bool>());
+    EXPECT_GT(diff["max_rel_diff"].get<double>(), 0.0);
+    EXPECT_LE(diff["max_rel_diff"].get<double>(), 1e-5);
+    EXPECT_EQ(diff["worst_tensor"], tensors[0].name);
+    const auto mixed =
+        test::run_lsf("compare --test " + (dir / "a.lsfw").string() + " --reference " +
+                      (dir / "a.lsfw").string() + " --mask " + (dir / "a.lsfw").string());
+    EXPECT_NE(mixed.exit_code, 0) << mixed.output;
+}
+
+// The cluster commands' input errors (the MPI runs themselves are scripts/test_mpi.sh's).
+TEST(Cli, DatagenShardErrorsNameTheFlagAndMergeNamesTheFolder) {
+    const auto dir = test::temp_dir();
+    const auto bad = test::run_lsf("datagen dataset --preset micro --out " + (dir / "d").string() +
+                                   " --shard 2/2");
+    EXPECT_EQ(bad.exit_code, 1) << bad.output;
+    EXPECT_NE(bad.output.find("--shard: expected K/N"), std::string::npos) << bad.output;
+    EXPECT_FALSE(std::filesystem::exists(dir / "d")) << "nothing is written for a bad --shard";
+    std::filesystem::create_directories(dir / "empty");
+    const auto merge = test::run_lsf("datagen merge " + (dir / "empty").string());
+    EXPECT_EQ(merge.exit_code, 1) << merge.output;
+    EXPECT_NE(merge.output.find("no shard records"), std::string::npos) << merge.output;
+}
+
 TEST(Cli, StrictRejectsNonFinitePixels) {
     const auto dir = test::temp_dir();
     Image img = Image::rgb(8, 4, 1.0f);
