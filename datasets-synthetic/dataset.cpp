@@ -16,6 +16,7 @@
 #include <spdlog/spdlog.h>
 
 #include <chrono>
+#include <cstdio>
 #include <functional>
 #include <map>
 #include <optional>
@@ -757,17 +758,27 @@ void start_shard_record(const fs::path& root, const Shard& shard, const json& pr
     atomic_write_text(shard_record_path(root, shard), text);
 }
 
-std::vector<ShardRecord> read_shard_records(const fs::path& root) {
-    std::vector<ShardRecord> out;
+// The folder's shard records by name ("K-of-N.jsonl" -> K, N), in name order.
+std::vector<std::pair<fs::path, Shard>> shard_record_files(const fs::path& root) {
+    std::vector<std::pair<fs::path, Shard>> out;
     const fs::path dir = root / kShardDir;
     if (!fs::is_directory(dir)) return out;
-    std::vector<fs::path> paths;
-    for (const auto& e : fs::directory_iterator(dir))
-        if (e.path().extension() == ".jsonl" &&
-            e.path().filename().string().find(".tmp-") == std::string::npos)
-            paths.push_back(e.path());
-    std::sort(paths.begin(), paths.end());
-    for (const fs::path& p : paths) out.push_back(read_shard_record(p));
+    for (const auto& e : fs::directory_iterator(dir)) {
+        Shard s;
+        // The name written back must be the file's: no temporary siblings, no "01-of-2".
+        if (std::sscanf(e.path().filename().c_str(), "%d-of-%d", &s.index, &s.count) == 2 &&
+            e.path().filename() == shard_record_path(root, s).filename())
+            out.emplace_back(e.path(), s);
+    }
+    std::sort(out.begin(), out.end(),
+              [](const auto& a, const auto& b) { return a.first < b.first; });
+    return out;
+}
+
+std::vector<ShardRecord> read_shard_records(const fs::path& root) {
+    std::vector<ShardRecord> out;
+    for (const auto& [path, shard] : shard_record_files(root))
+        out.push_back(read_shard_record(path));
     return out;
 }
 
@@ -835,10 +846,13 @@ ShardReport generate_dataset_shard(const DatasetPreset& p, const fs::path& root,
     const json preset = preset_to_json(p);
 
     // Records of another dataset, or of another shard count, would make the merge mix two plans.
+    // A sibling's record is not opened: a thousand shards starting at once would each read all
+    // the others'; the merge checks that they agree.
     std::map<size_t, DatasetImage> done;
-    for (const ShardRecord& rec : read_shard_records(root)) {
+    for (const auto& [path, named] : shard_record_files(root)) {
+        if (named.count == shard.count && named.index != shard.index) continue;
+        const ShardRecord rec = read_shard_record(path);
         const bool same_plan = rec.preset == preset && rec.shard.count == shard.count;
-        if (same_plan && rec.shard.index != shard.index) continue;  // a sibling's
         if (options.overwrite) {
             if (!same_plan || rec.shard.index == shard.index) fs::remove(rec.path);
             continue;

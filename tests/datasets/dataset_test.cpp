@@ -135,10 +135,10 @@ TEST(DatasetShards, AShardOfAnotherPresetInTheFolderIsAClearError) {
     DatasetPreset other = dataset_preset("micro");
     other.seed = 7;
     fs::create_directories(dir / "shards");
-    atomic_write_text(dir / "shards" / "1-of-3.jsonl",
+    atomic_write_text(dir / "shards" / "0-of-3.jsonl",
                       nlohmann::json{{"format", "lsf-dataset-shard"},
                                      {"version", 1},
-                                     {"shard", 1},
+                                     {"shard", 0},
                                      {"count", 3},
                                      {"preset", preset_to_json(other)}}
                               .dump() +
@@ -149,9 +149,22 @@ TEST(DatasetShards, AShardOfAnotherPresetInTheFolderIsAClearError) {
     // Refused before anything is rendered.
     const std::string e =
         test::error_of([&] { generate_dataset_shard(dataset_preset("micro"), dir, o); });
-    EXPECT_NE(e.find("1-of-3.jsonl"), std::string::npos) << e;
+    EXPECT_NE(e.find("0-of-3.jsonl"), std::string::npos) << e;
     EXPECT_NE(e.find("seed 7"), std::string::npos) << e;
     EXPECT_NE(e.find("--overwrite"), std::string::npos) << e;
+    // The same preset in another shard count.
+    fs::remove(dir / "shards" / "0-of-3.jsonl");
+    atomic_write_text(dir / "shards" / "1-of-2.jsonl",
+                      nlohmann::json{{"format", "lsf-dataset-shard"},
+                                     {"version", 1},
+                                     {"shard", 1},
+                                     {"count", 2},
+                                     {"preset", preset_to_json(dataset_preset("micro"))}}
+                              .dump() +
+                          "\n");
+    const std::string e2 =
+        test::error_of([&] { generate_dataset_shard(dataset_preset("micro"), dir, o); });
+    EXPECT_NE(e2.find("another shard count"), std::string::npos) << e2;
 }
 
 }  // namespace
