@@ -1,7 +1,8 @@
 // The processes of one job (an `mpirun -np N` launch, or just this process) as a group: which
-// one this is, how many there are, and the one collective the project needs.
+// one this is, how many there are, and the two collectives the project needs.
 //
-// The libraries see only this interface: datasets and the trainer take a Communicator&, and
+// The libraries see only this interface (the trainer takes one in TrainOptions::comm; a dataset
+// shard needs none, `lsf datagen dataset` gathers the shards' outcome with it), and
 // single_process() is the group of one (rank 0 of 1: barrier returns at once, allgather copies).
 // The MPI implementation lives in the `lsf` binary (cli/mpi_world.h), built with the CMake
 // option LSF_MPI, so no library links MPI and nothing else needs an #ifdef.
