@@ -35,8 +35,8 @@ foreach(_prop INTERFACE_INCLUDE_DIRECTORIES INTERFACE_SYSTEM_INCLUDE_DIRECTORIES
     set_target_properties(OpenImageIO::OpenImageIO PROPERTIES ${_prop} "${_dirs}")
   endif()
 endforeach()
-# tinygltf is header-only here: core/tinygltf_impl.cpp compiles it with Draco (Debian's
-# libtinygltf.so is built without), so only the header and Draco's library are needed.
+# tinygltf is header-only here (core/tinygltf_impl.cpp compiles it); core/asset_gltf.cpp decodes
+# Draco meshes with Draco's library, so only the header and that library are needed.
 find_path(TINYGLTF_INCLUDE_DIR tiny_gltf.h REQUIRED)
 find_package(draco REQUIRED)
 find_package(spdlog REQUIRED)

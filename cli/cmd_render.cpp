@@ -16,6 +16,7 @@
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/image.h"
+#include "core/json.h"
 #include "core/metrics.h"
 #include "core/scene.h"
 #include "lsf/shader.h"
@@ -79,9 +80,7 @@ int run(const Opts& o) {
     } else {
         asset = lsf::load_asset(o.asset, {.units = lsf::parse_length_unit(o.units, "--units")});
         env = lsf::EnvMap::load(o.hdri, o.hdri_rotation, o.hdri_scale);
-        const nlohmann::json cj = nlohmann::json::parse(lsf::read_file_text(o.camera), nullptr,
-                                                        /*allow_exceptions=*/false);
-        if (cj.is_discarded()) lsf::fail(o.camera, "not valid JSON");
+        const nlohmann::json cj = lsf::read_json_file(o.camera);
         camera = lsf::camera_from_json(cj.contains("camera") ? cj["camera"] : cj, o.camera);
     }
 

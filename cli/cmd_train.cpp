@@ -2,10 +2,7 @@
 // a dataset folder into a run folder (checkpoints, metrics.csv, previews/, loss_plot.png); see
 // train/trainer.h.
 #include "cli/command.h"
-#include "core/fs.h"
 #include "train/trainer.h"
-
-#include <nlohmann/json.hpp>
 
 namespace lsf::cli {
 namespace {
@@ -18,11 +15,7 @@ struct Options {
 
 int run(const Options& o) {
     train::TrainConfig cfg;
-    if (!o.config.empty()) {
-        const auto j = nlohmann::json::parse(read_file_text(o.config), nullptr, false);
-        if (j.is_discarded()) fail(o.config, "not valid JSON");
-        cfg = train::TrainConfig::from_json(j, o.config + ":");
-    }
+    if (!o.config.empty()) cfg = train::TrainConfig::load(o.config);
     if (o.steps > 0) cfg.steps = o.steps;
     train::TrainOptions opts;
     opts.run_dir = o.out;

@@ -7,7 +7,7 @@ lsf_add_library(lsf_core
   PRIVATE_DEPS OpenImageIO::OpenImageIO draco::draco embree ${TINYOBJLOADER_LIB})
 
 target_compile_definitions(lsf_core PRIVATE
-  TINYGLTF_ENABLE_DRACO TINYGLTF_NO_STB_IMAGE TINYGLTF_NO_STB_IMAGE_WRITE)
+  TINYGLTF_NO_STB_IMAGE TINYGLTF_NO_STB_IMAGE_WRITE)
 
 # The GGX lobe table (core/shading/ggx_lobe.h) is computed at build time by its own quadrature.
 # The generator is a host tool: optimised and without the sanitizers, whatever the build.

@@ -6,6 +6,7 @@
 
 #include "core/asset_internal.h"
 #include "core/error.h"
+#include "core/limits.h"
 
 #include <spdlog/spdlog.h>
 #include <nlohmann/json.hpp>
@@ -163,8 +164,10 @@ void check_mesh_structure(const Mesh& mesh, const std::string& where) {
     check_count(mesh.normals.size(), "normals");
     check_count(mesh.uvs.size(), "UVs");
     check_count(mesh.tangents.size(), "tangents");
-    if (n > size_t(std::numeric_limits<int>::max()))
-        fail(where, "{} vertices exceed the 32-bit index range", n);
+    // The caps of core/limits.h; a loader checks them before it allocates, this once for all.
+    if (n > size_t(kMaxVertices) || mesh.triangles.size() > size_t(kMaxTriangles))
+        fail(where, "{} vertices and {} triangles exceed the limits of {} and {}", n,
+             mesh.triangles.size(), kMaxVertices, kMaxTriangles);
 
     for (size_t t = 0; t < mesh.triangles.size(); ++t)
         for (int k = 0; k < 3; ++k) {

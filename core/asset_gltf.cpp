@@ -1,18 +1,23 @@
-// glTF 2.0 reader (tinygltf) and writer (own JSON + GLB container), and the texture codecs.
+// glTF 2.0 reader (tinygltf) and writer (own JSON + GLB container), and the PNG encoder of its
+// textures.
 //
 // Reading: the default scene's node hierarchy is walked and every TRIANGLES primitive is
 // transformed to world space and merged into one Mesh. Image bytes are kept undecoded by
-// tinygltf (custom loader) and decoded here through OpenImageIO, so external files, data URIs
-// and GLB buffer views take the same path and a missing file becomes an lsf::Error naming the
-// glTF file and the image URI.
+// tinygltf (custom loader) and decoded by core/image.h decode_image, so external files, data
+// URIs and GLB buffer views take the same path (and the same checks) and a missing file becomes
+// an lsf::Error naming the glTF file and the image URI.
 // Writing: JSON is produced with nlohmann::json and read back by tinygltf in the tests, so the
 // round trip checks our writer against an independent parser.
 #include "core/asset.h"
 
 #include "core/asset_internal.h"
+#include "core/bytes.h"
 #include "core/error.h"
 #include "core/fs.h"
+#include "core/json.h"
+#include "core/limits.h"
 
+#include <draco/compression/decode.h>
 #include <draco/compression/encode.h>
 #include <draco/mesh/mesh.h>
 #include <OpenImageIO/filesystem.h>
@@ -22,73 +27,17 @@
 #include <nlohmann/json.hpp>
 
 #include <cstring>
-#include <functional>
+#include <map>
+#include <optional>
 #include <set>
 
 namespace lsf {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-// ---- texture codecs ----
+// ---- texture encoding ----
 
 namespace detail {
-
-Image decode_image_bytes(const uint8_t* data, size_t size, const std::string& where,
-                         bool* is_integer) {
-    // OIIO picks the reader by the file name's extension, so name the bytes by signature.
-    auto starts = [&](const char* sig, size_t n) {
-        return size >= n && std::memcmp(data, sig, n) == 0;
-    };
-    const char* name = nullptr;
-    if (starts("\x89PNG", 4))
-        name = "texture.png";
-    else if (starts("\xFF\xD8\xFF", 3))
-        name = "texture.jpg";
-    else if (starts("\x76\x2F\x31\x01", 4))
-        name = "texture.exr";
-    else if (starts("#?", 2))
-        name = "texture.hdr";
-    else
-        fail(where, "unsupported or corrupt image data ({} bytes; expected PNG, JPEG, EXR or HDR)",
-             size);
-
-    OIIO::Filesystem::IOMemReader reader(const_cast<uint8_t*>(data), size);
-    OIIO::ImageSpec config;
-    config.attribute("oiio:UnassociatedAlpha", 1);  // colour must not be multiplied by alpha
-    // With a config, OIIO's readers take the proxy from it (the open() argument alone is not
-    // enough in 2.4).
-    OIIO::Filesystem::IOProxy* proxy = &reader;
-    config.attribute("oiio:ioproxy", OIIO::TypeDesc::PTR, &proxy);
-    auto in = OIIO::ImageInput::open(name, &config, &reader);
-    if (!in) fail(where, "cannot decode image: {}", OIIO::geterror());
-    const OIIO::ImageSpec& spec = in->spec();
-    if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0 ||
-        int64_t(spec.width) * spec.height > (int64_t(1) << 28))
-        fail(where, "image has an invalid size ({} x {} x {})", spec.width, spec.height,
-             spec.nchannels);
-    const int src_channels = spec.nchannels;
-    std::vector<float> raw(size_t(spec.width) * spec.height * src_channels);
-    if (!in->read_image(0, 0, 0, src_channels, OIIO::TypeDesc::FLOAT, raw.data()))
-        fail(where, "cannot decode image (truncated or corrupt?): {}", in->geterror());
-    const auto base = spec.format.basetype;
-    if (is_integer)
-        *is_integer = base == OIIO::TypeDesc::UINT8 || base == OIIO::TypeDesc::UINT16 ||
-                      base == OIIO::TypeDesc::INT8 || base == OIIO::TypeDesc::INT16;
-    const bool half_source = base == OIIO::TypeDesc::HALF;
-    in->close();
-
-    Image image(spec.width, spec.height, 3);
-    const bool colour = src_channels >= 3;  // grey (+ alpha) expands to RGB; alpha is dropped
-    for (int64_t i = 0; i < image.pixel_count(); ++i)
-        for (int k = 0; k < 3; ++k)
-            image.pixels[i * 3 + k] = raw[i * src_channels + (colour ? k : 0)];
-    // The bad pixel policy of every image lsf loads (core/image.h).
-    const ImageLoadReport report = sanitize_pixels(image, half_source);
-    if (report.nonfinite_pixels == report.pixels)
-        fail(where, "every pixel is NaN or infinite; nothing usable remains");
-    if (report.sanitized_pixels() > 0) spdlog::warn("{}: {}", where, report.summary());
-    return image;
-}
 
 std::vector<uint8_t> encode_png(const Image& image, bool srgb, const std::string& where) {
     if (image.empty() || image.channels <= 0) fail(where, "cannot write an empty texture");
@@ -123,8 +72,25 @@ namespace {
 // ---- reading ----
 
 // tinygltf image callback: keep the encoded bytes; decoding happens in texture_image().
-bool keep_image_bytes(tinygltf::Image* image, const int, std::string*, std::string*, int, int,
-                      const unsigned char* bytes, int size, void*) {
+// `model` is the model being loaded: tinygltf hands over an image's bufferView without checking
+// that the view lies inside its buffer, so a hostile offset or length pointed past it (a heap
+// overflow, found by fuzzing); the buffers are loaded before the images, so it is checked here.
+bool keep_image_bytes(tinygltf::Image* image, const int index, std::string* err, std::string*, int,
+                      int, const unsigned char* bytes, int size, void* model) {
+    if (image->bufferView >= 0) {
+        const auto& m = *static_cast<const tinygltf::Model*>(model);
+        const tinygltf::BufferView& bv = m.bufferViews[size_t(image->bufferView)];
+        const std::vector<unsigned char>& data = m.buffers[size_t(bv.buffer)].data;
+        if (bv.byteOffset > data.size() || bv.byteLength > data.size() - bv.byteOffset ||
+            bv.byteLength > size_t(std::numeric_limits<int>::max())) {
+            if (err)
+                *err += fmt::format(
+                    "images[{}]: bufferView {} ({} bytes at offset {}) exceeds "
+                    "its buffer ({} bytes)\n",
+                    index, image->bufferView, bv.byteLength, bv.byteOffset, data.size());
+            return false;
+        }
+    }
     image->image.assign(bytes, bytes + size);
     image->as_is = true;
     return true;
@@ -177,7 +143,9 @@ struct AccessorView {
     bool normalized = false;
 };
 
-AccessorView view_accessor(const tinygltf::Model& model, int index, const std::string& file) {
+// `max_count`: the cap on the accessor's elements (core/limits.h).
+AccessorView view_accessor(const tinygltf::Model& model, int index, const std::string& file,
+                           size_t max_count) {
     const std::string where = fmt::format("{}:accessors[{}]", file, index);
     if (index < 0 || size_t(index) >= model.accessors.size())
         fail(file, "accessor {} does not exist ({} accessors)", index, model.accessors.size());
@@ -196,9 +164,16 @@ AccessorView view_accessor(const tinygltf::Model& model, int index, const std::s
     const size_t stride = bv.byteStride ? bv.byteStride : elem;
     if (stride < elem)
         fail(where, "byteStride {} is smaller than the element size {}", stride, elem);
-    const size_t view_end = bv.byteOffset + bv.byteLength;
-    const size_t need = a.count == 0 ? 0 : a.byteOffset + (a.count - 1) * stride + elem;
-    if (view_end > buffer.data.size() || need > bv.byteLength)
+    if (a.count > max_count) fail(where, "{} elements exceed the limit of {}", a.count, max_count);
+    // Offsets, lengths and the count are the file's: every sum and product is checked without
+    // overflowing, so a huge value cannot wrap around into a small one that passes.
+    const size_t length = bv.byteLength;
+    const bool view_fits =
+        bv.byteOffset <= buffer.data.size() && length <= buffer.data.size() - bv.byteOffset;
+    const bool elements_fit =
+        a.count == 0 || (a.byteOffset <= length && elem <= length - a.byteOffset &&
+                         a.count - 1 <= (length - a.byteOffset - elem) / stride);
+    if (!view_fits || !elements_fit)
         fail(where,
              "{} elements of {} bytes do not fit in bufferView {} ({} bytes at offset {}) "
              "or its buffer ({} bytes)",
@@ -250,7 +225,7 @@ template <int N>
 std::vector<Eigen::Matrix<float, N, 1>> read_floats(const tinygltf::Model& model, int index,
                                                     const std::string& file, const char* what,
                                                     Quantized allowed) {
-    const AccessorView v = view_accessor(model, index, file);
+    const AccessorView v = view_accessor(model, index, file, size_t(kMaxVertices));
     const std::string where = fmt::format("{}:accessors[{}] ({})", file, index, what);
     if (v.components != N)
         fail(where, "expected {} components per element, got {}", N, v.components);
@@ -279,7 +254,7 @@ std::vector<Eigen::Matrix<float, N, 1>> read_floats(const tinygltf::Model& model
 
 std::vector<uint32_t> read_indices(const tinygltf::Model& model, int index,
                                    const std::string& file) {
-    const AccessorView v = view_accessor(model, index, file);
+    const AccessorView v = view_accessor(model, index, file, 3 * size_t(kMaxTriangles));
     const std::string where = fmt::format("{}:accessors[{}] (indices)", file, index);
     if (v.components != 1) fail(where, "indices must be SCALAR");
     std::vector<uint32_t> out(v.count);
@@ -319,6 +294,87 @@ Eigen::Matrix4d node_local_transform(const tinygltf::Node& node) {
     return t.matrix();
 }
 
+// KHR_draco_mesh_compression of one primitive, decoded here with Debian's Draco rather than by
+// tinygltf, whose decoder takes the file's bufferView, buffer, accessor and attribute ids
+// unchecked and dereferences an attribute the Draco mesh does not have.
+class DracoPrimitive {
+public:
+    DracoPrimitive(const tinygltf::Model& model, const tinygltf::Value& extension,
+                   const std::string& where)
+        : where_(where + ": extensions.KHR_draco_mesh_compression") {
+        const json j = to_json(extension);
+        JsonObject r(j, where_, "{\"bufferView\": index, \"attributes\": {...}}");
+        int view = -1;
+        r.integer("bufferView", view, kRequired);
+        if (view < 0 || size_t(view) >= model.bufferViews.size())
+            fail(r.field("bufferView"), "bufferView {} does not exist", view);
+        const json& attributes = r.require("attributes");
+        if (!attributes.is_object())
+            fail(r.field("attributes"), "expected an object, got {}", json_excerpt(attributes));
+        for (const auto& [name, id] : attributes.items()) {
+            if (!id.is_number_integer() || id.get<int64_t>() < 0 || id.get<int64_t>() > INT32_MAX)
+                fail(r.field("attributes") + "." + name, "expected a Draco attribute id, got {}",
+                     json_excerpt(id));
+            ids_[name] = id.get<int>();
+        }
+        const tinygltf::BufferView& bv = model.bufferViews[size_t(view)];
+        if (bv.buffer < 0 || size_t(bv.buffer) >= model.buffers.size())
+            fail(where_, "bufferView {}: buffer {} does not exist", view, bv.buffer);
+        const std::vector<unsigned char>& data = model.buffers[size_t(bv.buffer)].data;
+        if (bv.byteOffset > data.size() || bv.byteLength > data.size() - bv.byteOffset)
+            fail(where_, "bufferView {} ({} bytes at offset {}) exceeds its buffer ({} bytes)",
+                 view, bv.byteLength, bv.byteOffset, data.size());
+        draco::DecoderBuffer in;
+        in.Init(reinterpret_cast<const char*>(data.data() + bv.byteOffset), bv.byteLength);
+        draco::Decoder decoder;
+        auto decoded = decoder.DecodeMeshFromBuffer(&in);
+        if (!decoded.ok())
+            fail(where_, "cannot decode the Draco mesh: {}", decoded.status().error_msg_string());
+        mesh_ = std::move(decoded).value();
+        if (mesh_->num_points() > uint64_t(kMaxVertices) ||
+            mesh_->num_faces() > uint64_t(kMaxTriangles))
+            fail(where_, "{} points and {} faces exceed the limits of {} and {}",
+                 mesh_->num_points(), mesh_->num_faces(), kMaxVertices, kMaxTriangles);
+    }
+
+    bool has(const std::string& name) const { return ids_.count(name) > 0; }
+
+    // The attribute's value at every point, as float.
+    template <int N>
+    std::vector<Eigen::Matrix<float, N, 1>> attribute(const std::string& name) const {
+        const draco::PointAttribute* a = mesh_->GetAttributeByUniqueId(uint32_t(ids_.at(name)));
+        if (!a)
+            fail(where_, "attributes.{}: the Draco mesh has no attribute {}", name, ids_.at(name));
+        if (a->num_components() != N)
+            fail(where_, "attributes.{}: {} components, expected {}", name,
+                 int(a->num_components()), N);
+        const uint32_t points = mesh_->num_points();
+        if (!a->is_mapping_identity() && a->indices_map_size() < points)
+            fail(where_, "attributes.{}: {} mapped points of {}", name, a->indices_map_size(),
+                 points);
+        std::vector<Eigen::Matrix<float, N, 1>> out(points);
+        for (draco::PointIndex i(0); i < points; ++i) {
+            const draco::AttributeValueIndex v = a->mapped_index(i);
+            if (v.value() >= a->size() || !a->ConvertValue<float>(v, out[i.value()].data()))
+                fail(where_, "attributes.{}: point {} has no value", name, i.value());
+        }
+        return out;
+    }
+
+    std::vector<uint32_t> indices() const {
+        std::vector<uint32_t> out(size_t(mesh_->num_faces()) * 3);
+        for (draco::FaceIndex f(0); f < mesh_->num_faces(); ++f)
+            for (int k = 0; k < 3; ++k) out[size_t(f.value()) * 3 + k] = mesh_->face(f)[k].value();
+        return out;
+    }
+    size_t points() const { return mesh_->num_points(); }
+
+private:
+    std::string where_;
+    std::map<std::string, int> ids_;
+    std::unique_ptr<draco::Mesh> mesh_;
+};
+
 struct Primitive {
     Mesh mesh;
     bool has_normals = false, has_uvs = false, has_tangents = false;
@@ -336,32 +392,41 @@ Primitive read_primitive(const tinygltf::Model& model, const tinygltf::Primitive
     };
     const int pos = attr("POSITION");
     if (pos < 0) fail(where, "primitive has no POSITION attribute");
-    mesh.positions = read_floats<3>(model, pos, file, "POSITION", Quantized::Any);
+    std::optional<DracoPrimitive> draco;
+    if (const auto e = prim.extensions.find("KHR_draco_mesh_compression");
+        e != prim.extensions.end())
+        draco.emplace(model, e->second, where);
+    // An attribute the Draco extension names comes from its mesh, any other from its accessor.
+    auto floats = [&]<int N>(const char* name, Quantized allowed) {
+        return draco && draco->has(name) ? draco->attribute<N>(name)
+                                         : read_floats<N>(model, attr(name), file, name, allowed);
+    };
+    mesh.positions = floats.operator()<3>("POSITION", Quantized::Any);
     const size_t n = mesh.positions.size();
     auto same_count = [&](size_t count, const char* name) {
         if (count != n) fail(where, "{} has {} elements, POSITION has {}", name, count, n);
     };
     if (attr("NORMAL") >= 0) {
-        mesh.normals =
-            read_floats<3>(model, attr("NORMAL"), file, "NORMAL", Quantized::NormalizedSigned);
+        mesh.normals = floats.operator()<3>("NORMAL", Quantized::NormalizedSigned);
         same_count(mesh.normals.size(), "NORMAL");
         out.has_normals = true;
     }
     if (attr("TEXCOORD_0") >= 0) {
-        mesh.uvs = read_floats<2>(model, attr("TEXCOORD_0"), file, "TEXCOORD_0", Quantized::Any);
+        mesh.uvs = floats.operator()<2>("TEXCOORD_0", Quantized::Any);
         same_count(mesh.uvs.size(), "TEXCOORD_0");
         out.has_uvs = true;
     }
     if (attr("TANGENT") >= 0) {
-        mesh.tangents =
-            read_floats<4>(model, attr("TANGENT"), file, "TANGENT", Quantized::NormalizedSigned);
+        mesh.tangents = floats.operator()<4>("TANGENT", Quantized::NormalizedSigned);
         same_count(mesh.tangents.size(), "TANGENT");
         out.has_tangents = true;
     }
     // Non-finite positions pass through: finalize_mesh removes them with their triangles.
 
     std::vector<uint32_t> idx;
-    if (prim.indices >= 0) {
+    if (draco) {
+        idx = draco->indices();
+    } else if (prim.indices >= 0) {
         idx = read_indices(model, prim.indices, file);
     } else {
         idx.resize(n);
@@ -477,6 +542,78 @@ void apply_uv_transform(const tinygltf::Model& model, int material, Mesh& mesh,
     for (Vec2f& uv : mesh.uvs) uv = (m.leftCols<2>() * uv.cast<double>() + m.col(2)).cast<float>();
 }
 
+// tinygltf's file access for external buffers and images, through read_file_bytes: regular files
+// of bounded size only (a URI may name a FIFO or a device), and nothing is ever written.
+bool gltf_file_exists(const std::string& path, void*) {
+    std::error_code ec;
+    return fs::is_regular_file(path, ec);
+}
+std::string gltf_expand_path(const std::string& path, void*) { return path; }
+bool gltf_read_file(std::vector<unsigned char>* out, std::string* err, const std::string& path,
+                    void*) {
+    try {
+        *out = read_file_bytes(path);
+        return true;
+    } catch (const Error& e) {
+        if (err) *err += std::string(e.what()) + "\n";
+        return false;
+    }
+}
+bool gltf_write_file(std::string* err, const std::string& path, const std::vector<unsigned char>&,
+                     void*) {
+    if (err) *err += path + ": lsf's glTF reader writes no file\n";
+    return false;
+}
+
+// The JSON tinygltf will parse: the whole text, or a GLB's JSON chunk (when its header is
+// readable; tinygltf rejects the file otherwise).
+std::string_view gltf_json_text(const std::vector<uint8_t>& bytes, bool binary) {
+    if (!binary) return {reinterpret_cast<const char*>(bytes.data()), bytes.size()};
+    try {
+        ByteReader r(bytes, "GLB");
+        r.get_bytes(12, "header");
+        const uint32_t length = r.get<uint32_t>("JSON chunk length");
+        r.get<uint32_t>("JSON chunk type");
+        const std::span<const uint8_t> text = r.get_bytes(length, "JSON chunk");
+        return {reinterpret_cast<const char*>(text.data()), text.size()};
+    } catch (const Error&) {
+        return {};
+    }
+}
+
+// tinygltf without its Draco decoder (which lsf replaces, DracoPrimitive) wants every
+// primitive's indices accessor to have a bufferView, and a Draco primitive's has none: its
+// indices are in the Draco mesh, where lsf reads them. So tinygltf is given the file with those
+// primitives' "indices" left out (a GLB with its JSON chunk rebuilt); other files as they are.
+std::vector<uint8_t> without_draco_indices(std::vector<uint8_t> bytes, bool binary,
+                                           const std::string& file) {
+    const std::string_view text = gltf_json_text(bytes, binary);
+    if (text.find("KHR_draco_mesh_compression") == std::string_view::npos) return bytes;
+    json j = parse_json(text, file);
+    bool changed = false;
+    if (j.is_object() && j.contains("meshes") && j["meshes"].is_array())
+        for (json& mesh : j["meshes"])
+            if (mesh.is_object() && mesh.contains("primitives") && mesh["primitives"].is_array())
+                for (json& prim : mesh["primitives"])
+                    if (prim.is_object() && prim.contains("extensions") &&
+                        prim["extensions"].is_object() &&
+                        prim["extensions"].contains("KHR_draco_mesh_compression"))
+                        changed |= prim.erase("indices") > 0;
+    if (!changed) return bytes;
+    std::string dumped = j.dump();
+    if (!binary) return std::vector<uint8_t>(dumped.begin(), dumped.end());
+    while (dumped.size() % 4) dumped += ' ';  // chunks are 4-byte aligned, JSON padded by spaces
+    const size_t rest = 20 + text.size();     // the chunks after the JSON chunk, as they are
+    ByteWriter w;
+    w.put_bytes(bytes.data(), 8);  // magic, version
+    w.put<uint32_t>(uint32_t(20 + dumped.size() + (bytes.size() - rest)));
+    w.put<uint32_t>(uint32_t(dumped.size()));
+    w.put_bytes("JSON", 4);
+    w.put_bytes(dumped.data(), dumped.size());
+    w.put_bytes(bytes.data() + rest, bytes.size() - rest);
+    return std::vector<uint8_t>(w.bytes().begin(), w.bytes().end());
+}
+
 Image texture_image(const tinygltf::Model& model, int texture, const fs::path& path,
                     const char* slot, bool srgb) {
     const std::string file = path.string();
@@ -503,14 +640,11 @@ Image texture_image(const tinygltf::Model& model, int texture, const fs::path& p
         }
         fail(file, "{} texture: images[{}] {} has no data", slot, source, label);
     }
-    bool integer = false;
-    Image image = detail::decode_image_bytes(
-        img.image.data(), img.image.size(),
-        fmt::format("{}: {} texture images[{}] {}", file, slot, source, label), &integer);
     // baseColor is sRGB-encoded when stored as integers; normal / metallicRoughness are data.
-    if (srgb && integer)
-        for (float& v : image.pixels) v = srgb_decode(v);
-    return image;
+    ImageLoadOptions options;
+    options.linearize_8bit = srgb;
+    return decode_image(
+        img.image, fmt::format("{}: {} texture images[{}] {}", file, slot, source, label), options);
 }
 
 void read_material(const tinygltf::Model& model, int index, const fs::path& path, Asset& asset) {
@@ -569,14 +703,19 @@ namespace detail {
 
 Asset load_gltf(const fs::path& path) {
     const std::string file = path.string();
-    const std::vector<uint8_t> bytes = read_file_bytes(path);
+    std::vector<uint8_t> bytes = read_file_bytes(path);
     tinygltf::TinyGLTF loader;
-    loader.SetImageLoader(&keep_image_bytes, nullptr);
     tinygltf::Model model;
+    loader.SetImageLoader(&keep_image_bytes, &model);
+    loader.SetFsCallbacks(
+        {&gltf_file_exists, &gltf_expand_path, &gltf_read_file, &gltf_write_file, nullptr});
     std::string err, warn;
     const std::string base_dir = fs::absolute(path).parent_path().string();
     const bool binary = bytes.size() >= 4 && std::memcmp(bytes.data(), "glTF", 4) == 0;
     if (bytes.size() > std::numeric_limits<unsigned int>::max()) fail(file, "file is too large");
+    // tinygltf converts extras and extensions recursively: nesting is capped before it parses.
+    check_json_text(gltf_json_text(bytes, binary), file);
+    bytes = without_draco_indices(std::move(bytes), binary, file);
     const bool ok = binary ? loader.LoadBinaryFromMemory(&model, &err, &warn, bytes.data(),
                                                          unsigned(bytes.size()), base_dir)
                            : loader.LoadASCIIFromString(&model, &err, &warn,
@@ -593,8 +732,8 @@ Asset load_gltf(const fs::path& path) {
         fail(file, "cannot parse {}: {}", binary ? "GLB" : "glTF", trim(err.empty() ? warn : err));
 
     // A required extension changes what the data means: reading on without it would give a
-    // wrong mesh, not a degraded one. tinygltf decodes Draco (core/tinygltf_impl.cpp); the
-    // quantized attribute types and the UV transforms are read here.
+    // wrong mesh, not a degraded one. Draco (DracoPrimitive), the quantized attribute types and
+    // the UV transforms are read here.
     for (const std::string& ext : model.extensionsRequired)
         if (std::find(std::begin(kSupportedExtensions), std::end(kSupportedExtensions), ext) ==
             std::end(kSupportedExtensions))
@@ -621,6 +760,7 @@ Asset load_gltf(const fs::path& path) {
 
     std::vector<Primitive> prims;
     int64_t skipped = 0;
+    size_t vertices = 0;  // of every primitive so far: a mesh instanced by many nodes is copied
     auto add_mesh = [&](int mesh_index, const Eigen::Matrix4d& world) {
         if (mesh_index < 0 || size_t(mesh_index) >= model.meshes.size())
             fail(file, "mesh {} does not exist ({} meshes)", mesh_index, model.meshes.size());
@@ -635,27 +775,36 @@ Asset load_gltf(const fs::path& path) {
             }
             prims.push_back(read_primitive(model, prim, world, file, where));
             apply_uv_transform(model, prim.material, prims.back().mesh, file);
+            vertices += prims.back().mesh.vertex_count();
+            if (vertices > size_t(kMaxVertices))
+                fail(file, "the primitives hold more than the limit of {} vertices", kMaxVertices);
         }
     };
-    std::vector<int> on_path;  // nodes on the current root-to-leaf path (cycle guard)
-    std::function<void(int, const Eigen::Matrix4d&)> visit = [&](int node,
-                                                                 const Eigen::Matrix4d& parent) {
+    // Depth first without recursion (a chain of nodes may be as deep as the file is long); a
+    // node reached twice is an error (glTF nodes form disjoint trees), which also ends cycles
+    // and a shared subtree's exponential revisits.
+    std::vector<char> reached(model.nodes.size(), 0);
+    std::vector<std::pair<int, Eigen::Matrix4d>> stack;
+    auto push = [&](int node, const Eigen::Matrix4d& parent) {
         if (node < 0 || size_t(node) >= model.nodes.size())
             fail(file, "node {} does not exist ({} nodes)", node, model.nodes.size());
-        if (std::find(on_path.begin(), on_path.end(), node) != on_path.end())
-            fail(file, "node {} is its own ancestor (cycle in the node hierarchy)", node);
-        on_path.push_back(node);
-        const auto& nd = model.nodes[node];
-        const Eigen::Matrix4d world = parent * node_local_transform(nd);
-        if (nd.mesh >= 0) add_mesh(nd.mesh, world);
-        for (int c : nd.children) visit(c, world);
-        on_path.pop_back();
+        if (reached[size_t(node)])
+            fail(file, "node {} is reached twice (glTF nodes form trees without cycles)", node);
+        reached[size_t(node)] = 1;
+        stack.emplace_back(node, parent);
     };
     if (roots.empty())
         for (size_t m = 0; m < model.meshes.size(); ++m)
             add_mesh(int(m), Eigen::Matrix4d::Identity());
-    else
-        for (int r : roots) visit(r, Eigen::Matrix4d::Identity());
+    for (auto r = roots.rbegin(); r != roots.rend(); ++r) push(*r, Eigen::Matrix4d::Identity());
+    while (!stack.empty()) {
+        const auto [node, parent] = stack.back();
+        stack.pop_back();
+        const auto& nd = model.nodes[size_t(node)];
+        const Eigen::Matrix4d world = parent * node_local_transform(nd);
+        if (nd.mesh >= 0) add_mesh(nd.mesh, world);
+        for (auto c = nd.children.rbegin(); c != nd.children.rend(); ++c) push(*c, world);
+    }
     if (prims.empty())
         fail(file, "no triangle primitives{}",
              skipped ? fmt::format(" ({} non-triangle primitives skipped)", skipped) : "");

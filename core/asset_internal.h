@@ -67,12 +67,6 @@ void generate_uvs(Mesh& mesh);
 // fall back to orthonormal_basis(n). Requires normals and UVs. Returns the fallback count.
 int64_t generate_tangents(Mesh& mesh);
 
-// Texture decoding from encoded bytes (PNG, JPEG, EXR, HDR; detected by signature) to a
-// 3-channel float image of the stored values: integer formats scaled to [0,1], no transfer
-// curve applied. `is_integer` tells whether the source was 8/16-bit (so sRGB applies).
-Image decode_image_bytes(const uint8_t* data, size_t size, const std::string& where,
-                         bool* is_integer = nullptr);
-
 // 8-bit PNG bytes of an image in [0,1]: sRGB-encoded when `srgb`, else value * 255.
 // 1, 3 or 4 channels (others keep the first three).
 std::vector<uint8_t> encode_png(const Image& image, bool srgb, const std::string& where);

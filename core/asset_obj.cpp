@@ -6,11 +6,15 @@
 
 #include "core/asset_internal.h"
 #include "core/error.h"
+#include "core/fs.h"
+#include "core/limits.h"
 
 #include <spdlog/spdlog.h>
 #include <tiny_obj_loader.h>
 
 #include <algorithm>
+#include <map>
+#include <sstream>
 #include <unordered_map>
 
 namespace lsf::detail {
@@ -38,6 +42,32 @@ std::string one_line(std::string s) {
     return s;
 }
 
+// The MTL files an OBJ names with "mtllib", resolved against the OBJ's folder and read by
+// read_file_text (a regular file of bounded size), so a name in an untrusted file cannot make
+// the parser read a FIFO or a device (tinyobjloader's own reader would, line by line, forever).
+class MtlReader : public tinyobj::MaterialReader {
+public:
+    explicit MtlReader(fs::path dir) : dir_(std::move(dir)) {}
+    bool operator()(const std::string& name, std::vector<tinyobj::material_t>* materials,
+                    std::map<std::string, int>* ids, std::string* warn, std::string* err) override {
+        std::string portable = name;  // exporters on Windows write backslashes
+        std::replace(portable.begin(), portable.end(), '\\', '/');
+        std::string text;
+        try {
+            text = read_file_text(dir_ / portable);
+        } catch (const Error& e) {
+            if (warn) *warn += fmt::format("material file not read: {}\n", e.what());
+            return false;
+        }
+        std::istringstream in(text);
+        tinyobj::LoadMtl(ids, materials, &in, warn, err);
+        return true;
+    }
+
+private:
+    fs::path dir_;
+};
+
 Image load_obj_texture(const fs::path& obj, const fs::path& dir, const std::string& name,
                        const std::string& slot, const std::string& material, bool srgb) {
     std::string portable = name;  // exporters on Windows write backslashes
@@ -55,20 +85,22 @@ Image load_obj_texture(const fs::path& obj, const fs::path& dir, const std::stri
 
 Asset load_obj(const fs::path& path) {
     const std::string file = path.string();
-    tinyobj::ObjReaderConfig config;
-    config.triangulate = false;
-    config.vertex_color = false;
-    config.mtl_search_path = path.parent_path().string();
-    tinyobj::ObjReader reader;
-    if (!reader.ParseFromFile(file, config))
-        fail(file, "cannot parse OBJ: {}", one_line(reader.Error()));
-    if (!reader.Warning().empty()) spdlog::warn("{}: {}", file, one_line(reader.Warning()));
-    const tinyobj::attrib_t& attrib = reader.GetAttrib();
-    const auto& shapes = reader.GetShapes();
-    const auto& materials = reader.GetMaterials();
+    std::istringstream text(read_file_text(path));
+    MtlReader mtl(path.parent_path());
+    tinyobj::attrib_t attrib;
+    std::vector<tinyobj::shape_t> shapes;
+    std::vector<tinyobj::material_t> materials;
+    std::string warn, err;
+    if (!tinyobj::LoadObj(&attrib, &shapes, &materials, &warn, &err, &text, &mtl,
+                          /*triangulate=*/false, /*default_vcols_fallback=*/false))
+        fail(file, "cannot parse OBJ: {}", one_line(err));
+    if (!warn.empty()) spdlog::warn("{}: {}", file, one_line(warn));
+    // Each record's memory is the parser's, proportional to the text; the caps bound the mesh.
+    if (attrib.vertices.size() / 3 > size_t(kMaxVertices))
+        fail(file, "{} vertices exceed the limit of {}", attrib.vertices.size() / 3, kMaxVertices);
     const int nv = int(attrib.vertices.size() / 3);
-    const int nn = int(attrib.normals.size() / 3);
-    const int nt = int(attrib.texcoords.size() / 2);
+    const int nn = int(std::min(attrib.normals.size() / 3, size_t(kMaxVertices)));
+    const int nt = int(std::min(attrib.texcoords.size() / 2, size_t(kMaxVertices)));
 
     // An attribute is used only if every corner has one; otherwise it is generated.
     bool all_vn = true, all_vt = true;

@@ -9,7 +9,9 @@
 #include "core/asset_internal.h"
 #include "core/error.h"
 #include "core/fs.h"
+#include "core/limits.h"
 
+#include <algorithm>
 #include <charconv>
 #include <string_view>
 
@@ -46,12 +48,13 @@ public:
         }
         return false;
     }
-    int line() const { return line_; }
+    int64_t line() const { return line_; }
+    size_t offset() const { return std::min(pos_, text_.size()); }
 
 private:
     const std::string& text_;
     size_t pos_ = 0;
-    int line_ = 0;
+    int64_t line_ = 0;
 };
 
 bool parse(std::string_view s, float& out) {
@@ -89,12 +92,18 @@ Asset load_off(const fs::path& path) {
     int64_t nv = -1, nf = -1;
     if (counts.size() < 2 || !parse(counts[0], nv) || !parse(counts[1], nf) || nv < 0 || nf < 0)
         fail(at(), "expected non-negative vertex and face counts");
-    constexpr int64_t kMaxCount = int64_t(1) << 30;  // keeps indices and allocations sane
-    if (nv > kMaxCount || nf > kMaxCount) fail(at(), "counts {} / {} are too large", nv, nf);
+    if (nv > kMaxVertices || nf > kMaxTriangles)
+        fail(at(), "counts {} / {} exceed the limits of {} vertices and {} faces", nv, nf,
+             kMaxVertices, kMaxTriangles);
+    // What is reserved is what the bytes left can hold (a vertex line has at least "0 0 0\n", a
+    // face line "3 0 1 2\n"): the counts are the file's, and a 20-byte file claiming 2^25
+    // vertices must not reserve 400 MB. A count beyond the lines is the error below, naming
+    // the line.
+    const size_t left = text.size() - lines.offset();
 
     Asset asset;
     Mesh& mesh = asset.mesh;
-    mesh.positions.reserve(size_t(nv));
+    mesh.positions.reserve(std::min(size_t(nv), left / 6 + 1));
     for (int64_t i = 0; i < nv; ++i) {
         if (!lines.next(tok))
             fail(fmt::format("{}:{}", file, lines.line()),
@@ -106,7 +115,7 @@ Asset load_off(const fs::path& path) {
             if (!parse(tok[k], p[k])) fail(at(), "vertex {}: '{}' is not a number", i, tok[k]);
         mesh.positions.push_back(p);
     }
-    mesh.triangles.reserve(size_t(nf));
+    mesh.triangles.reserve(std::min(size_t(nf), left / 8 + 1));
     for (int64_t f = 0; f < nf; ++f) {
         if (!lines.next(tok))
             fail(fmt::format("{}:{}", file, lines.line()),

@@ -3,6 +3,7 @@
 #include "core/json.h"
 
 #include "core/error.h"
+#include "core/limits.h"
 
 #include <nlohmann/json.hpp>
 
@@ -15,8 +16,6 @@ namespace {
 // |forward x up| below this (sine of the angle between them) leaves the camera's roll
 // undefined to float precision.
 constexpr float kMinUpSine = 1e-4f;
-// Largest image side we accept from a file; larger is almost surely a typo.
-constexpr int kMaxImageSide = 1 << 16;
 
 bool finite3(const Vec3f& v) { return v.allFinite(); }
 
@@ -95,6 +94,10 @@ void validate_camera(const Camera& c, const std::string& where, const std::strin
                   fmt::format("an integer in [1, {}]", kMaxImageSide), c.width);
     require_field(c.height >= 1 && c.height <= kMaxImageSide, at, "height",
                   fmt::format("an integer in [1, {}]", kMaxImageSide), c.height);
+    // The image a renderer allocates for it: the cap on every image (core/limits.h).
+    require_field(int64_t(c.width) * c.height <= kMaxImagePixels, at, "width",
+                  fmt::format("width x height at most {} pixels", kMaxImagePixels),
+                  fmt::format("{} x {}", c.width, c.height));
 }
 
 Camera camera_from_json(const nlohmann::json& j, const std::string& where,

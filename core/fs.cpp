@@ -1,6 +1,7 @@
 #include "core/fs.h"
 
 #include "core/error.h"
+#include "core/limits.h"
 
 #include <fcntl.h>
 #include <unistd.h>
@@ -69,15 +70,20 @@ void atomic_write_text(const fs::path& path, const std::string& text) {
 }
 
 std::vector<uint8_t> read_file_bytes(const fs::path& path) {
-    std::ifstream in(path, std::ios::binary | std::ios::ate);
-    if (!in) {
-        if (!fs::exists(path)) fail(path.string(), "file not found");
-        fail(path.string(), "cannot open for reading");
-    }
-    const std::streamsize size = in.tellg();
-    in.seekg(0);
-    std::vector<uint8_t> bytes(size_t(std::max<std::streamsize>(size, 0)));
-    if (size > 0 && !in.read(reinterpret_cast<char*>(bytes.data()), size))
+    // Only a regular file has a length to trust: a FIFO or a device (a path in a scene or a glTF
+    // URI can name one) would block or never end, and a folder's "length" is not its size.
+    std::error_code ec;
+    const fs::file_status st = fs::status(path, ec);
+    if (!fs::exists(st)) fail(path.string(), "file not found");
+    if (!fs::is_regular_file(st)) fail(path.string(), "not a regular file");
+    const uint64_t size = fs::file_size(path, ec);
+    if (ec) fail(path.string(), "cannot read: {}", ec.message());
+    if (size > kMaxFileBytes)
+        fail(path.string(), "{} bytes exceed the limit of {} bytes", size, kMaxFileBytes);
+    std::ifstream in(path, std::ios::binary);
+    if (!in) fail(path.string(), "cannot open for reading");
+    std::vector<uint8_t> bytes(static_cast<size_t>(size));
+    if (size > 0 && !in.read(reinterpret_cast<char*>(bytes.data()), std::streamsize(size)))
         fail(path.string(), "read failed");
     return bytes;
 }

@@ -18,7 +18,8 @@ void atomic_write(const std::filesystem::path& path,
 void atomic_write_bytes(const std::filesystem::path& path, const void* data, size_t size);
 void atomic_write_text(const std::filesystem::path& path, const std::string& text);
 
-// Reads a whole file; throws lsf::Error("<path>", "cannot open ...") when unreadable.
+// Reads a whole regular file of at most kMaxFileBytes (core/limits.h); throws
+// lsf::Error("<path>", ...) when it is missing, not a regular file, too large or unreadable.
 std::vector<uint8_t> read_file_bytes(const std::filesystem::path& path);
 std::string read_file_text(const std::filesystem::path& path);
 

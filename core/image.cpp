@@ -2,11 +2,17 @@
 
 #include "core/error.h"
 #include "core/fs.h"
+#include "core/limits.h"
 
+#include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <fstream>
+#include <functional>
 
 namespace lsf {
 namespace fs = std::filesystem;
@@ -27,7 +33,7 @@ std::vector<std::string> default_channel_names(int channels) {
     }
 }
 
-std::string oiio_error(const std::unique_ptr<OIIO::ImageInput>& in) {
+std::string oiio_error(const OIIO::ImageInput* in) {
     std::string msg = in ? in->geterror() : OIIO::geterror();
     if (msg.empty()) msg = OIIO::geterror();
     while (!msg.empty() && (msg.back() == '\n' || msg.back() == ' ')) msg.pop_back();
@@ -114,28 +120,189 @@ std::string ImageLoadReport::summary() const {
     return s + fmt::format(", first at ({}, {})", first_bad_x, first_bad_y);
 }
 
-Image load_image(const fs::path& path, const ImageLoadOptions& options, ImageLoadReport* report) {
-    const std::string where = path.string();
-    if (!fs::exists(path)) fail(where, "file not found");
-    if (fs::is_directory(path)) fail(where, "is a folder, expected an image file");
-    auto in = OIIO::ImageInput::open(where);
-    if (!in) fail(where, "cannot read image: {}", oiio_error(in));
-    const OIIO::ImageSpec& spec = in->spec();
-    if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0)
-        fail(where, "image has no pixels ({} x {} x {})", spec.width, spec.height, spec.nchannels);
-    if (int64_t(spec.width) * spec.height > (int64_t(1) << 31))
-        fail(where, "image is too large ({} x {})", spec.width, spec.height);
+namespace {
+
+// The formats lsf reads (README "Formats"), told by their first bytes, as OIIO names their
+// readers; nullptr for anything else. Only these readers ever see a file: OIIO on its own picks
+// a reader by the file name and, when that one refuses the bytes, tries each of its ~20 others
+// (RAW, PSD, DDS, video through FFmpeg, ...), every one a decoder an untrusted file could reach.
+const char* sniff_image_format(std::span<const uint8_t> head) {
+    auto starts = [&](const char* sig, size_t n) {
+        return head.size() >= n && std::memcmp(head.data(), sig, n) == 0;
+    };
+    if (starts("\x89PNG", 4)) return "png";
+    if (starts("\xFF\xD8\xFF", 3)) return "jpeg";
+    if (starts("\x76\x2F\x31\x01", 4)) return "openexr";
+    if (starts("#?", 2)) return "hdr";
+    return nullptr;
+}
+
+// The bytes of an image, a file's or memory's: read_at(offset, n, out) copies up to n bytes at
+// `offset` and returns how many there were.
+using ReadAt = std::function<size_t(uint64_t offset, size_t n, uint8_t* out)>;
+
+// The caps on an image's size (core/limits.h), and what a file of `file_bytes` can hold.
+void check_image_size(int64_t w, int64_t h, int64_t c, uint64_t file_bytes,
+                      const std::string& where) {
+    if (w > kMaxImageSide || h > kMaxImageSide || w * h > kMaxImagePixels || c > kMaxImageChannels)
+        fail(where,
+             "image of {} x {} x {} channels exceeds the limits ({} per side, {} pixels, {} "
+             "channels)",
+             w, h, c, kMaxImageSide, kMaxImagePixels, kMaxImageChannels);
+    const int64_t holdable = kImageSamplesAnyFile + kMaxImageSamplesPerByte * int64_t(file_bytes);
+    if (w * h * c > holdable)
+        fail(where, "a {}-byte file cannot hold a {} x {} x {} image (truncated or corrupt?)",
+             file_bytes, w, h, c);
+}
+
+// OpenEXR allocates what an EXR header gives while it opens the file, before lsf sees a size:
+// an attribute's byte count (an 800 MB allocation from a 700-byte file, found by fuzzing), a
+// string vector's lengths, a preview's width x height, the offset tables of the data window.
+// So the header is walked here first (openexr.com, "OpenEXR File Layout"): every attribute must
+// fit in the file and hold exactly what its type reads (OpenEXR reads a box2i's 16 bytes or a
+// channel list up to its end whatever the size says, so a size that disagrees would put the
+// two walks out of step), and each part's data window and channels must pass check_image_size.
+void check_exr_header(const ReadAt& read_at, uint64_t file_bytes, const std::string& where) {
+    const std::string at_header = where + ": EXR header";
+    uint8_t v[8];
+    if (read_at(0, 8, v) != 8) fail(at_header, "truncated");
+    const uint32_t flags = uint32_t(v[5]) << 8 | uint32_t(v[6]) << 16;
+    constexpr uint32_t kDeep = 0x800, kMultipart = 0x1000;
+    if (flags & kDeep) fail(where, "deep EXR data is not an image lsf reads");
+    uint64_t at = 8;
+    auto i32 = [](const uint8_t* p) {
+        return int32_t(uint32_t(p[0]) | uint32_t(p[1]) << 8 | uint32_t(p[2]) << 16 |
+                       uint32_t(p[3]) << 24);
+    };
+    auto name = [&](const char* what) {
+        uint8_t buf[256];
+        const size_t n = read_at(at, sizeof(buf), buf);
+        const auto* nul = static_cast<const uint8_t*>(std::memchr(buf, 0, n));
+        if (!nul) fail(at_header, "{} longer than 255 bytes or truncated", what);
+        at += size_t(nul - buf) + 1;
+        return std::string(reinterpret_cast<const char*>(buf), size_t(nul - buf));
+    };
+    // The types OpenEXR reads as a fixed number of bytes.
+    static const std::pair<std::string_view, int32_t> kFixed[] = {
+        {"box2i", 16},      {"box2f", 16},   {"chromaticities", 32},
+        {"compression", 1}, {"double", 8},   {"envmap", 1},
+        {"float", 4},       {"int", 4},      {"keycode", 28},
+        {"lineOrder", 1},   {"m33f", 36},    {"m33d", 72},
+        {"m44f", 64},       {"m44d", 128},   {"rational", 8},
+        {"tiledesc", 9},    {"timecode", 8}, {"v2i", 8},
+        {"v2f", 8},         {"v2d", 16},     {"v3i", 12},
+        {"v3f", 12},        {"v3d", 24},     {"deepImageState", 1}};
+    // Lists are read whole to be walked; none is longer than this in a real file.
+    constexpr int32_t kMaxList = 1 << 20;
+    constexpr int kMaxParts = 64;
+    for (int part = 0; part < kMaxParts; ++part) {
+        int64_t width = -1, height = -1, channels = 0;
+        for (std::string attribute = name("attribute name"); !attribute.empty();
+             attribute = name("attribute name")) {
+            const std::string type = name("attribute type");
+            uint8_t size_bytes[4];
+            if (read_at(at, 4, size_bytes) != 4) fail(at_header, "truncated");
+            at += 4;
+            const int32_t size = i32(size_bytes);
+            if (size < 0 || uint64_t(size) > file_bytes - std::min(at, file_bytes))
+                fail(at_header, "attribute {} of {} bytes does not fit in the {}-byte file",
+                     attribute, size, file_bytes);
+            auto bad = [&](const char* why) {
+                fail(at_header, "attribute {} ({}, {} bytes): {}", attribute, type, size, why);
+            };
+            for (const auto& [fixed, bytes] : kFixed)
+                if (type == fixed && size != bytes) bad("the wrong size for its type");
+            std::vector<uint8_t> value;
+            const bool walked = type == "chlist" || type == "stringvector" || type == "preview" ||
+                                (attribute == "dataWindow" && type == "box2i");
+            if (walked) {
+                if (size > kMaxList) bad("too long");
+                value.resize(size_t(size));
+                if (read_at(at, value.size(), value.data()) != value.size()) bad("truncated");
+            }
+            if (type == "chlist") {
+                // Entries of a name and 16 bytes, then an empty name: the last byte.
+                size_t i = 0;
+                while (i < value.size() && value[i] != 0) {
+                    const auto* nul = static_cast<const uint8_t*>(
+                        std::memchr(value.data() + i, 0, value.size() - i));
+                    if (!nul) bad("an unterminated channel name");
+                    i = size_t(nul - value.data()) + 1 + 16;
+                    ++channels;
+                }
+                if (i + 1 != value.size()) bad("a channel list that does not end at its size");
+            } else if (type == "stringvector") {
+                for (size_t i = 0; i < value.size();) {
+                    if (value.size() - i < 4) bad("a truncated string length");
+                    const int32_t n = i32(value.data() + i);
+                    if (n < 0 || uint64_t(n) > value.size() - i - 4) bad("a string past its end");
+                    i += 4 + size_t(n);
+                }
+            } else if (type == "preview") {
+                if (size < 8) bad("too short");
+                const uint64_t w = uint32_t(i32(value.data())), h = uint32_t(i32(value.data() + 4));
+                if (w * h * 4 != uint64_t(size) - 8) bad("not the preview's width x height x 4");
+            } else if (attribute == "dataWindow" && type == "box2i") {
+                width = int64_t(i32(value.data() + 8)) - i32(value.data()) + 1;
+                height = int64_t(i32(value.data() + 12)) - i32(value.data() + 4) + 1;
+                if (width < 1 || height < 1) bad("an empty window");
+            }
+            at += uint64_t(size);
+        }
+        if (width > 0)
+            check_image_size(width, height, std::max<int64_t>(channels, 1), file_bytes, where);
+        if (!(flags & kMultipart)) return;
+        uint8_t next = 0;
+        if (read_at(at, 1, &next) != 1 || next == 0) return;  // the list of headers ends
+    }
+    fail(at_header, "more than {} parts", kMaxParts);
+}
+
+// Opens an image file or bytes (`proxy`) with its format's reader and checks the header's
+// size against the caps (core/limits.h) and the file's length before anything is allocated for
+// its pixels.
+std::unique_ptr<OIIO::ImageInput> open_checked(const std::string& where, const ReadAt& read_at,
+                                               uint64_t file_bytes,
+                                               OIIO::Filesystem::IOProxy* proxy) {
+    uint8_t head[4] = {};
+    const char* format = sniff_image_format({head, read_at(0, sizeof(head), head)});
+    if (!format) fail(where, "not an EXR, HDR, PNG or JPEG image ({} bytes)", file_bytes);
+    if (std::strcmp(format, "openexr") == 0) check_exr_header(read_at, file_bytes, where);
+    auto in = OIIO::ImageInput::create(format);
+    if (!in) fail(where, "no {} reader: {}", format, OIIO::geterror());
+    OIIO::ImageSpec config, spec;
+    config.attribute("oiio:UnassociatedAlpha", 1);  // colour must not be multiplied by alpha
+    if (proxy) {
+        in->set_ioproxy(proxy);
+        // OIIO 2.4's readers take the proxy from the config (set_ioproxy alone is not enough).
+        config.attribute("oiio:ioproxy", OIIO::TypeDesc::PTR, &proxy);
+    }
+    if (!in->open(proxy ? std::string("image.") + format : where, spec, config))
+        fail(where, "cannot read image: {}", oiio_error(in.get()));
+    const OIIO::ImageSpec& s = in->spec();
+    if (s.width <= 0 || s.height <= 0 || s.nchannels <= 0 || s.depth > 1 || s.deep)
+        fail(where, "image has no pixels lsf reads ({} x {} x {} channels{}{})", s.width, s.height,
+             s.nchannels, s.depth > 1 ? ", a volume" : "", s.deep ? ", deep data" : "");
+    check_image_size(s.width, s.height, s.nchannels, file_bytes, where);
+    return in;
+}
+
+// The pixels of an opened image in lsf's layout: RGB (or RGBA), grey expanded, 8/16-bit
+// integer formats sRGB-decoded when asked; then the bad pixel policy.
+Image read_pixels(OIIO::ImageInput& in, const std::string& where, const ImageLoadOptions& options,
+                  ImageLoadReport* report) {
+    const OIIO::ImageSpec spec = in.spec();
     const int src_channels = spec.nchannels;
     std::vector<float> raw(size_t(spec.width) * spec.height * src_channels);
-    if (!in->read_image(0, 0, 0, src_channels, OIIO::TypeDesc::FLOAT, raw.data()))
-        fail(where, "cannot decode pixels (truncated or corrupt file?): {}", oiio_error(in));
+    if (!in.read_image(0, 0, 0, src_channels, OIIO::TypeDesc::FLOAT, raw.data()))
+        fail(where, "cannot decode pixels (truncated or corrupt file?): {}", oiio_error(&in));
     const OIIO::TypeDesc src_type = spec.format;
-    const std::string format = in->format_name();
+    const std::string format = in.format_name();
     // +Inf in a half channel is an overflow (values above 65504 do not fit), not garbage.
     bool half_source = false;
     for (int k = 0; k < std::min(src_channels, 3); ++k)
         half_source |= spec.channelformat(k).basetype == OIIO::TypeDesc::HALF;
-    in->close();
+    in.close();
 
     // 8/16-bit integer formats are display-encoded; float formats (EXR, HDR) are linear.
     const bool integer =
@@ -145,10 +312,10 @@ Image load_image(const fs::path& path, const ImageLoadOptions& options, ImageLoa
 
     // Keep the first three colour channels (grey expanded to RGB) and optionally alpha.
     const bool has_alpha = spec.alpha_channel >= 0 || src_channels == 4 || src_channels == 2;
-    const int alpha_src = spec.alpha_channel >= 0
+    const int alpha_src = spec.alpha_channel >= 0 && spec.alpha_channel < src_channels
                               ? spec.alpha_channel
                               : (src_channels == 4 ? 3 : (src_channels == 2 ? 1 : -1));
-    const int out_channels = (options.keep_alpha && has_alpha) ? 4 : 3;
+    const int out_channels = (options.keep_alpha && has_alpha && alpha_src >= 0) ? 4 : 3;
     Image image(spec.width, spec.height, out_channels);
     const int colour_channels = src_channels >= 3 ? 3 : 1;
     for (int64_t i = 0; i < image.pixel_count(); ++i) {
@@ -176,17 +343,52 @@ Image load_image(const fs::path& path, const ImageLoadOptions& options, ImageLoa
     return image;
 }
 
+// Opens an image file: regular files only (a FIFO would block the decoder).
+std::unique_ptr<OIIO::ImageInput> open_image_file(const fs::path& path, const std::string& where) {
+    std::error_code ec;
+    if (!fs::exists(path, ec)) fail(where, "file not found");
+    if (fs::is_directory(path, ec)) fail(where, "is a folder, expected an image file");
+    if (!fs::is_regular_file(path, ec)) fail(where, "not a regular file, expected an image file");
+    const uint64_t size = fs::file_size(path, ec);
+    if (ec) fail(where, "cannot read: {}", ec.message());
+    std::ifstream in(path, std::ios::binary);
+    const ReadAt read_at = [&](uint64_t offset, size_t n, uint8_t* out) -> size_t {
+        if (offset >= size) return 0;
+        in.clear();
+        in.seekg(std::streamoff(offset));
+        in.read(reinterpret_cast<char*>(out), std::streamsize(n));
+        return size_t(in.gcount());
+    };
+    return open_checked(where, read_at, size, nullptr);
+}
+
+}  // namespace
+
+Image load_image(const fs::path& path, const ImageLoadOptions& options, ImageLoadReport* report) {
+    const std::string where = path.string();
+    return read_pixels(*open_image_file(path, where), where, options, report);
+}
+
+Image decode_image(std::span<const uint8_t> bytes, const std::string& where,
+                   const ImageLoadOptions& options, ImageLoadReport* report) {
+    OIIO::Filesystem::IOMemReader reader(const_cast<uint8_t*>(bytes.data()), bytes.size());
+    const ReadAt read_at = [&](uint64_t offset, size_t n, uint8_t* out) -> size_t {
+        if (offset >= bytes.size()) return 0;
+        n = std::min<size_t>(n, bytes.size() - size_t(offset));
+        std::memcpy(out, bytes.data() + offset, n);
+        return n;
+    };
+    auto in = open_checked(where, read_at, bytes.size(), &reader);
+    return read_pixels(*in, where, options, report);
+}
+
 Image load_image_channels(const fs::path& path) {
     const std::string where = path.string();
-    if (!fs::exists(path)) fail(where, "file not found");
-    auto in = OIIO::ImageInput::open(where);
-    if (!in) fail(where, "cannot read image: {}", oiio_error(in));
+    const auto in = open_image_file(path, where);
     const OIIO::ImageSpec& spec = in->spec();
-    if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0)
-        fail(where, "image has no pixels");
     Image image(spec.width, spec.height, spec.nchannels);
     if (!in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, image.pixels.data()))
-        fail(where, "cannot decode pixels (truncated or corrupt file?): {}", oiio_error(in));
+        fail(where, "cannot decode pixels (truncated or corrupt file?): {}", oiio_error(in.get()));
     image.channel_names = spec.channelnames;
     image.channel_names.resize(size_t(spec.nchannels));
     return image;

@@ -22,6 +22,7 @@
 #include "core/math.h"
 
 #include <filesystem>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -85,13 +86,21 @@ struct ImageLoadReport {
     int source_channels = 0;
 };
 
-// Loads EXR, HDR, PNG, JPG (anything OIIO reads) to RGB (or RGBA) float. Grey images are
-// expanded to RGB. Throws lsf::Error naming the file for missing, truncated or corrupt files.
+// Loads EXR, HDR, PNG or JPEG to RGB (or RGBA) float. Grey images are expanded to RGB. The
+// format is told by the file's first bytes, whatever its name, and only those four decoders
+// (OpenImageIO's) ever see a file. Before any pixel is allocated the header is checked against
+// the caps of core/limits.h (side, pixels, channels) and against the file's length (at most
+// kMaxImageSamplesPerByte samples per byte). Throws lsf::Error naming the file for a missing,
+// non-regular, truncated, corrupt, oversized or other-format file.
 Image load_image(const std::filesystem::path& path, const ImageLoadOptions& options = {},
                  ImageLoadReport* report = nullptr);
+// The same for an encoded image in memory (a glTF's embedded texture); `where` names it.
+Image decode_image(std::span<const uint8_t> bytes, const std::string& where,
+                   const ImageLoadOptions& options = {}, ImageLoadReport* report = nullptr);
 
 // Loads every channel of a file with its stored names (e.g. an AOV EXR: "position.X", ...), as
-// float, no colour decoding and no sanitising. Throws lsf::Error naming the file.
+// float, no colour decoding and no sanitising; the formats and checks of load_image. Throws
+// lsf::Error naming the file.
 Image load_image_channels(const std::filesystem::path& path);
 
 // Applies the bad pixel policy above in place; returns the counts (no throw, no log).

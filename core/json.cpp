@@ -1,9 +1,48 @@
 #include "core/json.h"
 
+#include "core/fs.h"
+
 #include <algorithm>
 #include <cmath>
 
 namespace lsf {
+
+void check_json_text(std::string_view text, const std::string& where) {
+    if (text.size() > kMaxJsonBytes)
+        fail(where, "{} bytes of JSON exceed the limit of {} bytes", text.size(), kMaxJsonBytes);
+    int depth = 0;
+    bool in_string = false;
+    for (size_t i = 0; i < text.size(); ++i) {
+        const char c = text[i];
+        if (in_string) {
+            if (c == '\\')
+                ++i;
+            else if (c == '"')
+                in_string = false;
+        } else if (c == '"') {
+            in_string = true;
+        } else if (c == '[' || c == '{') {
+            if (++depth > kMaxJsonDepth)
+                fail(where, "JSON nested deeper than {} levels (at byte {})", kMaxJsonDepth, i);
+        } else if (c == ']' || c == '}') {
+            --depth;
+        }
+    }
+}
+
+nlohmann::json parse_json(std::string_view text, const std::string& where) {
+    check_json_text(text, where);
+    try {
+        return nlohmann::json::parse(text);
+    } catch (const nlohmann::json::exception& e) {
+        // parse_error, and out_of_range for a number beyond double ("1e999").
+        fail(where, "invalid JSON: {}", e.what());
+    }
+}
+
+nlohmann::json read_json_file(const std::filesystem::path& path) {
+    return parse_json(read_file_text(path), path.string());
+}
 
 std::string json_excerpt(const nlohmann::json& v) {
     std::string s = v.dump();

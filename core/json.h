@@ -15,11 +15,13 @@
 #pragma once
 
 #include "core/error.h"
+#include "core/limits.h"
 #include "core/math.h"
 
 #include <nlohmann/json.hpp>
 
 #include <cstdint>
+#include <filesystem>
 #include <initializer_list>
 #include <limits>
 #include <optional>
@@ -132,5 +134,18 @@ inline std::string json_object_path(const std::string& where) {
 
 // A value's dump shortened for a message.
 std::string json_excerpt(const nlohmann::json& v);
+
+// Throws lsf::Error(where, ...) unless `text` is at most kMaxJsonBytes long and its arrays and
+// objects nest at most kMaxJsonDepth deep (core/limits.h), counted outside strings, without
+// parsing. Walks over a parsed tree (dump, tinygltf's conversion of extras) recurse once per
+// level, so deeper nesting from a file would overflow the stack; checked before JSON reaches a
+// parser, lsf's or a third party's (glTF).
+void check_json_text(std::string_view text, const std::string& where);
+
+// The one JSON parse of a file or a header: check_json_text, then nlohmann::json; a syntax
+// error is lsf::Error(where, "invalid JSON: ...").
+nlohmann::json parse_json(std::string_view text, const std::string& where);
+// parse_json of a whole file (core/fs.h read_file_text), its path as `where`.
+nlohmann::json read_json_file(const std::filesystem::path& path);
 
 }  // namespace lsf

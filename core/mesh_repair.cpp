@@ -39,16 +39,20 @@ std::vector<int> weld_positions(const std::vector<Vec3f>& positions) {
         if (p.allFinite()) box.extend(p.cast<double>());
     const double diag = box.isEmpty() ? 0.0 : box.diagonal().norm();
     const double eps = std::max(kWeldRelTol * diag, 1e-30);
-    // Cells of 2 eps: the points within eps of p lie in at most 2 cells per axis.
+    // Cells of 2 eps: the points within eps of p lie in at most 2 cells per axis. Cells count
+    // from the box's corner, so a cell index is at most diag / 2 eps (5e5) whatever the
+    // coordinates: from the origin, a point far from it on a tiny mesh overflowed int64.
     const double inv_cell = 1.0 / (2.0 * eps);
+    const Vec3d origin = box.isEmpty() ? Vec3d::Zero() : box.min();
     std::unordered_map<CellKey, std::vector<int>, CellKeyHash> cells;
     cells.reserve(positions.size());
     std::vector<int> welded(positions.size());
     const double eps2 = eps * eps;
     for (size_t i = 0; i < positions.size(); ++i) {
-        const Vec3d p = positions[i].cast<double>();
         welded[i] = int(i);
-        if (!p.allFinite()) continue;
+        if (!positions[i].allFinite()) continue;
+        const Vec3d q = positions[i].cast<double>();
+        const Vec3d p = q - origin;
         int64_t lo[3], hi[3];
         for (int a = 0; a < 3; ++a) {
             lo[a] = int64_t(std::floor((p[a] - eps) * inv_cell));
@@ -61,7 +65,7 @@ std::vector<int> weld_positions(const std::vector<Vec3f>& positions) {
                     const auto it = cells.find({x, y, z});
                     if (it == cells.end()) continue;
                     for (const int r : it->second)
-                        if ((positions[size_t(r)].cast<double>() - p).squaredNorm() <= eps2 &&
+                        if ((positions[size_t(r)].cast<double>() - q).squaredNorm() <= eps2 &&
                             (best < 0 || r < best))
                             best = r;
                 }
@@ -111,7 +115,7 @@ int crossings(const RayScene& scene, const Mesh& mesh, Counts&& counts, Vec3f or
               const Vec3f& d, int limit) {
     int count = 0;
     for (int hits = 0; hits < 4 * limit && count < limit; ++hits) {
-        const Hit h = scene.intersect(Ray(origin, d));
+        const Hit h = scene.intersect(Ray{origin, d});
         if (!h.valid()) break;
         count += counts(h.prim) ? 1 : 0;
         origin = offset_ray_origin(hit_position(mesh, h), h.ng, d);

@@ -141,14 +141,7 @@ SceneDesc parse_scene(const json& j, const std::string& where, const fs::path& b
 }
 
 SceneDesc load_scene_file(const fs::path& path) {
-    const std::string text = read_file_text(path);
-    json j;
-    try {
-        j = json::parse(text);
-    } catch (const json::parse_error& e) {
-        fail(path.string(), "invalid JSON: {}", e.what());
-    }
-    SceneDesc s = parse_scene(j, path.string(), path.parent_path());
+    SceneDesc s = parse_scene(read_json_file(path), path.string(), path.parent_path());
     s.file = path;
     return s;
 }

@@ -458,12 +458,7 @@ Dataset load_dataset(const fs::path& root) {
         if (!fs::exists(root)) fail(root.string(), "dataset folder not found");
         fail(where, "not found: not a dataset folder, or its generation did not finish");
     }
-    json j;
-    try {
-        j = json::parse(read_file_text(mpath));
-    } catch (const json::parse_error& e) {
-        fail(where, "invalid JSON: {}", e.what());
-    }
+    const json j = read_json_file(mpath);
     JsonObject r(j, where + ":", "a JSON object (the dataset manifest)");
     std::string format;
     r.string("format", format);

@@ -3,6 +3,7 @@
 #include "core/json.h"
 
 #include "core/error.h"
+#include "core/limits.h"
 
 #include <nlohmann/json.hpp>
 
@@ -242,6 +243,14 @@ void ModelConfig::validate(const std::string& where) const {
     if (!terms.surface && !terms.subsurface && !terms.residual && !terms.field)
         fail(json_join(where, "terms"),
              "every term of the shading equation is off; the image would be black");
+    // A checkpoint's config builds its model before its state is read (core/limits.h).
+    int64_t parameters = 0;
+    for (const NetSpec& n : networks())
+        for (int l = 0; l < n.layers(); ++l)
+            parameters += int64_t(n.widths[size_t(l)] + 1) * n.widths[size_t(l) + 1];
+    if (parameters > kMaxModelParameters)
+        fail(json_object_path(where), "the networks hold {} parameters, more than the limit of {}",
+             parameters, kMaxModelParameters);
 }
 
 int ModelConfig::material_input_width() const {

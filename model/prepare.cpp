@@ -1,15 +1,17 @@
 #include "model/prepare.h"
 
+#include "core/bytes.h"
 #include "core/clock.h"
 #include "core/error.h"
 #include "core/fs.h"
 #include "model/transmission.h"
-#include "model/weights_file.h"
 
+#include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
 #include <chrono>
 #include <cstring>
+#include <limits>
 #include <span>
 #include <system_error>
 
@@ -73,68 +75,9 @@ uint64_t content_key(const Asset& asset, const AssetPrepareSettings& s) {
     return h;
 }
 
-class ByteWriter {
-public:
-    template <typename T>
-    void put(const T& v) {
-        const size_t at = bytes_.size();
-        bytes_.resize(at + sizeof(T));
-        std::memcpy(bytes_.data() + at, &v, sizeof(T));
-    }
-    template <typename T>
-    void put_array(std::span<const T> v) {
-        put<uint64_t>(v.size());
-        const size_t at = bytes_.size();
-        bytes_.resize(at + v.size() * sizeof(T));
-        if (!v.empty()) std::memcpy(bytes_.data() + at, v.data(), v.size() * sizeof(T));
-    }
-    template <typename T>
-    void put_array(const std::vector<T>& v) {
-        put_array(std::span<const T>(v));
-    }
-    std::vector<uint8_t>& bytes() { return bytes_; }
-
-private:
-    std::vector<uint8_t> bytes_;
-};
-
-// Reads what ByteWriter wrote; every count is checked against the bytes left before anything
-// is allocated, and against the count the mesh implies.
-class ByteReader {
-public:
-    ByteReader(const std::vector<uint8_t>& bytes, size_t end, std::string where)
-        : bytes_(bytes), end_(end), where_(std::move(where)) {}
-    template <typename T>
-    T get(const char* field) {
-        if (end_ - at_ < sizeof(T)) fail(where_, "{}: truncated", field);
-        T v;
-        std::memcpy(&v, bytes_.data() + at_, sizeof(T));
-        at_ += sizeof(T);
-        return v;
-    }
-    // `expected` < 0: any count the file holds.
-    template <typename T>
-    std::vector<T> get_array(const char* field, int64_t expected) {
-        const uint64_t n = get<uint64_t>(field);
-        if (expected >= 0 && n != uint64_t(expected))
-            fail(where_, "{}: {} entries, expected {}", field, n, expected);
-        if (n > (end_ - at_) / sizeof(T)) fail(where_, "{}: {} entries: truncated", field, n);
-        std::vector<T> v(static_cast<size_t>(n));
-        if (n) std::memcpy(v.data(), bytes_.data() + at_, size_t(n) * sizeof(T));
-        at_ += size_t(n) * sizeof(T);
-        return v;
-    }
-    bool done() const { return at_ == end_; }
-
-private:
-    const std::vector<uint8_t>& bytes_;
-    size_t end_, at_ = 0;
-    std::string where_;
-};
-
-std::vector<uint8_t> encode_traced(const TracedParts& t, uint64_t key) {
+std::string encode_traced(const TracedParts& t, uint64_t key) {
     ByteWriter w;
-    for (char c : kMagic) w.put(c);
+    w.put_bytes(kMagic, sizeof(kMagic));
     w.put(kFileVersion);
     w.put(key);
     w.put<uint64_t>(uint64_t(t.cache.vertex_count()));
@@ -155,7 +98,7 @@ std::vector<uint8_t> encode_traced(const TracedParts& t, uint64_t key) {
         w.put_array(k.vertex_share);
         w.put<int64_t>(k.vertices);
     }
-    w.put(fnv1a64(w.bytes().data(), w.bytes().size()));
+    w.put(fnv1a64(w.bytes().data(), w.size()));
     return std::move(w.bytes());
 }
 
@@ -194,47 +137,53 @@ TracedParts decode_traced(const std::vector<uint8_t>& bytes, uint64_t key, const
     if (bytes.size() < sizeof(kMagic) + 8) fail(where, "truncated ({} bytes)", bytes.size());
     if (std::memcmp(bytes.data(), kMagic, sizeof(kMagic)) != 0)
         fail(where, "not a prepared-asset file (magic)");
-    uint64_t stored;
-    std::memcpy(&stored, bytes.data() + bytes.size() - 8, 8);
-    if (stored != fnv1a64(bytes.data(), bytes.size() - 8))
+    const std::span<const uint8_t> all(bytes);
+    if (ByteReader(all.last(8), where).get<uint64_t>("checksum") !=
+        fnv1a64(bytes.data(), bytes.size() - 8))
         fail(where, "checksum mismatch (a damaged or partial file)");
-    ByteReader r(bytes, bytes.size() - 8, where);
-    for (size_t i = 0; i < sizeof(kMagic); ++i) r.get<char>("magic");
+    ByteReader r(all.first(bytes.size() - 8), where);
+    r.get_bytes(sizeof(kMagic), "magic");
     if (const uint32_t v = r.get<uint32_t>("version"); v != kFileVersion)
         fail(where, "version {}, this lsf reads {}", v, kFileVersion);
     if (r.get<uint64_t>("key") != key) fail(where, "key: written for another asset or settings");
-    const int64_t V = int64_t(mesh.vertex_count());
-    if (const uint64_t v = r.get<uint64_t>("vertices"); v != uint64_t(V))
+    const uint64_t V = mesh.vertex_count();
+    if (const uint64_t v = r.get<uint64_t>("vertices"); v != V)
         fail(where, "vertices: {}, the mesh has {}", v, V);
     if (const uint32_t c = r.get<uint32_t>("candidates"); c != uint32_t(s.candidates))
         fail(where, "candidates: {}, expected {}", c, s.candidates);
-    const int64_t words = V * ((s.candidates + 63) / 64);
+    const uint64_t words = V * uint64_t((s.candidates + 63) / 64);
     TracedParts t;
-    t.cache = VisibilityCache::from_words(mesh.normals, s.candidates,
-                                          r.get_array<uint64_t>("visibility", words), where);
-    std::vector<uint64_t> back = r.get_array<uint64_t>("back", s.back_visibility ? words : 0);
+    t.cache = VisibilityCache::from_words(
+        mesh.normals, s.candidates, r.get_array_exactly<uint64_t>("visibility", words), where);
+    std::vector<uint64_t> back =
+        r.get_array_exactly<uint64_t>("back", s.back_visibility ? words : 0);
     if (s.back_visibility) {
         std::vector<Vec3f> back_normals(mesh.normals.size());
         for (size_t v = 0; v < back_normals.size(); ++v) back_normals[v] = -mesh.normals[v];
         t.back = VisibilityCache::from_words(std::move(back_normals), s.candidates, std::move(back),
                                              where);
     }
-    t.features.curvature = r.get_array<float>("curvature", V);
-    t.features.thickness = r.get_array<float>("thickness", V);
-    t.features.ao = r.get_array<float>("ao", V);
-    t.features.vis_sh = r.get_array<std::array<float, 9>>("vis_sh", V);
+    t.features.curvature = r.get_array_exactly<float>("curvature", V);
+    t.features.thickness = r.get_array_exactly<float>("thickness", V);
+    t.features.ao = r.get_array_exactly<float>("ao", V);
+    t.features.vis_sh = r.get_array_exactly<std::array<float, 9>>("vis_sh", V);
     const bool has_kernel = r.get<uint8_t>("kernel") != 0;
     if (has_kernel != want_kernel)
         fail(where, "kernel: {}, expected {}", has_kernel ? "present" : "absent",
              want_kernel ? "one" : "none");
     if (has_kernel) {
+        // A kernel has at most a node per vertex; its entries are bounded by the bytes left.
+        constexpr uint64_t kAny = std::numeric_limits<uint64_t>::max();
         DiffusionKernel& k = t.diffusion;
-        k.offsets = r.get_array<int64_t>("kernel offsets", -1);
-        k.neighbours = r.get_array<int32_t>("kernel neighbours", -1);
-        k.weights = r.get_array<Vec3f>("kernel weights", int64_t(k.neighbours.size()));
-        k.node_of = r.get_array<int32_t>("kernel clusters", -1);
-        k.vertex_share = r.get_array<float>("kernel shares", int64_t(k.node_of.size()));
-        k.vertices = int(r.get<int64_t>("kernel vertices"));
+        k.offsets = r.get_array<int64_t>("kernel offsets", V + 1);
+        k.neighbours = r.get_array<int32_t>("kernel neighbours", kAny);
+        k.weights = r.get_array_exactly<Vec3f>("kernel weights", k.neighbours.size());
+        k.node_of = r.get_array<int32_t>("kernel clusters", V);
+        k.vertex_share = r.get_array_exactly<float>("kernel shares", k.node_of.size());
+        const int64_t kernel_vertices = r.get<int64_t>("kernel vertices");
+        if (kernel_vertices != int64_t(V))
+            fail(where, "diffusion kernel: {} vertices, the mesh has {}", kernel_vertices, V);
+        k.vertices = int(kernel_vertices);
         check_kernel(k, int(V), where);
     }
     if (!r.done()) fail(where, "bytes after the last array");
@@ -312,7 +261,7 @@ std::shared_ptr<const ModelAsset> prepare_model_asset(std::shared_ptr<const Asse
             t = Clock::now();
             try {
                 std::filesystem::create_directories(cache_dir);
-                const std::vector<uint8_t> bytes = encode_traced(*parts, key);
+                const std::string bytes = encode_traced(*parts, key);
                 atomic_write_bytes(a->cache_file, bytes.data(), bytes.size());
             } catch (const std::exception& e) {
                 spdlog::warn("{}: cannot write the prepared asset ({}); continuing without it",

@@ -2,6 +2,7 @@
 
 #include "core/json.h"
 
+#include "core/bytes.h"
 #include "core/error.h"
 #include "core/fs.h"
 
@@ -18,23 +19,6 @@ using json = nlohmann::json;
 namespace {
 
 uint64_t align_up(uint64_t x, uint64_t a) { return (x + a - 1) / a * a; }
-
-void put_u32(std::string& s, uint32_t v) {
-    for (int i = 0; i < 4; ++i) s.push_back(char((v >> (8 * i)) & 0xff));
-}
-void put_u64(std::string& s, uint64_t v) {
-    for (int i = 0; i < 8; ++i) s.push_back(char((v >> (8 * i)) & 0xff));
-}
-uint32_t get_u32(const uint8_t* p) {
-    uint32_t v = 0;
-    for (int i = 0; i < 4; ++i) v |= uint32_t(p[i]) << (8 * i);
-    return v;
-}
-uint64_t get_u64(const uint8_t* p) {
-    uint64_t v = 0;
-    for (int i = 0; i < 8; ++i) v |= uint64_t(p[i]) << (8 * i);
-    return v;
-}
 
 // Expected shape of every tensor of the config, by name.
 std::map<std::string, std::vector<int64_t>> expected_shapes(const ModelConfig& config) {
@@ -73,15 +57,6 @@ const WeightsTensor* WeightsFile::find(std::string_view name) const {
 const WeightsTensor& WeightsFile::at(std::string_view name) const {
     if (const auto* t = find(name)) return *t;
     fail("weights file", "no tensor named \"{}\"", std::string(name));
-}
-
-uint64_t fnv1a64(const void* data, size_t size, uint64_t hash) {
-    const auto* p = static_cast<const uint8_t*>(data);
-    for (size_t i = 0; i < size; ++i) {
-        hash ^= p[i];
-        hash *= 0x100000001b3ull;
-    }
-    return hash;
 }
 
 json weights_normalisation_json(const ModelConfig& config) {
@@ -145,21 +120,20 @@ std::string encode_weights_file(const ModelConfig& config,
     if (!producer.is_null()) header["producer"] = producer;
     const std::string text = header.dump();
 
-    std::string out;
-    out.append(kWeightsMagic, 4);
-    put_u32(out, kWeightsFormatVersion);
-    put_u64(out, text.size());
-    out += text;
-    const uint64_t data_offset = align_up(out.size(), kWeightsAlignment);
-    out.resize(data_offset + data_bytes, '\0');
-    for (size_t i = 0; i < order.size(); ++i) {
-        const uint64_t off = table[i]["offset"].get<uint64_t>();
+    ByteWriter w;
+    w.put_bytes(kWeightsMagic, 4);
+    w.put(kWeightsFormatVersion);
+    w.put<uint64_t>(text.size());
+    w.put_bytes(text.data(), text.size());
+    // Each offset is 64-aligned from the 64-aligned data offset, so padding to 64 reaches it.
+    for (const WeightsTensor* t : order) {
+        w.pad_to(kWeightsAlignment);
         // Little-endian f32 on every platform we build for (x86-64, aarch64).
-        std::memcpy(out.data() + data_offset + off, order[i]->data.data(),
-                    order[i]->data.size() * 4);
+        w.put_bytes(t->data.data(), t->data.size() * 4);
     }
-    put_u64(out, fnv1a64(out.data(), out.size()));
-    return out;
+    w.pad_to(kWeightsAlignment);
+    w.put(fnv1a64(w.bytes().data(), w.size()));
+    return std::move(w.bytes());
 }
 
 void write_weights_file(const std::filesystem::path& path, const ModelConfig& config,
@@ -172,20 +146,20 @@ WeightsFile decode_weights_file(std::span<const uint8_t> bytes, const std::strin
     const uint64_t size = bytes.size();
     if (size < kWeightsPreambleBytes + 8)
         fail(source, "file is {} bytes, too short for a weights file (truncated?)", size);
-    if (std::memcmp(bytes.data(), kWeightsMagic, 4) != 0)
+    ByteReader r(bytes.first(size - 8), source);
+    if (std::memcmp(r.get_bytes(4, "magic").data(), kWeightsMagic, 4) != 0)
         fail(source, "bad magic: not an .lsfw weights file");
-    const uint32_t version = get_u32(bytes.data() + 4);
+    const uint32_t version = r.get<uint32_t>("version");
     if (version != kWeightsFormatVersion)
         fail(source, "unsupported format version {} (this build reads {})", version,
              kWeightsFormatVersion);
-    const uint64_t header_length = get_u64(bytes.data() + 8);
-    if (header_length == 0 || header_length > kMaxHeaderBytes ||
-        header_length > size - kWeightsPreambleBytes - 8)
+    const uint64_t header_length = r.get<uint64_t>("header length");
+    if (header_length == 0 || header_length > kMaxHeaderBytes || header_length > r.remaining())
         fail(source, "header length {} does not fit in the file of {} bytes (truncated?)",
              header_length, size);
     // Checksum before parsing: any flipped or missing byte is caught here with one clear message
     // (the structural checks below still run, so a file with a forged checksum cannot overrun).
-    const uint64_t stored = get_u64(bytes.data() + size - 8);
+    const uint64_t stored = ByteReader(bytes.last(8), source).get<uint64_t>("checksum");
     const uint64_t computed = fnv1a64(bytes.data(), size - 8);
     if (stored != computed)
         fail(source,
@@ -208,8 +182,7 @@ WeightsFile decode_checked(std::span<const uint8_t> bytes, const std::string& so
     wf.file_bytes = size;
     wf.checksum = stored;
     const char* htext = reinterpret_cast<const char*>(bytes.data() + kWeightsPreambleBytes);
-    wf.header = json::parse(htext, htext + header_length, nullptr, /*allow_exceptions=*/false);
-    if (wf.header.is_discarded()) fail(source + ":header", "header is not valid JSON");
+    wf.header = parse_json(std::string_view(htext, header_length), source + ":header");
     JsonObject h(wf.header, source + ":header", "a JSON object (the header)");
     // The header's keys; "normalisation" and "producer" are descriptive, read by `lsf info`.
     h.known_keys(
@@ -226,6 +199,7 @@ WeightsFile decode_checked(std::span<const uint8_t> bytes, const std::string& so
         fail(h.field("data_bytes"),
              "{} data bytes at offset {} do not match the file size {} (truncated?)", data_bytes,
              data_offset, size);
+    ByteReader data(bytes.subspan(data_offset, data_bytes), source);
 
     const auto expected = expected_shapes(wf.config);
     std::set<std::string> seen;
@@ -242,11 +216,14 @@ WeightsFile decode_checked(std::span<const uint8_t> bytes, const std::string& so
             fail(wn + ".shape", "expected an array of 1 to 4 dims, got {}", json_excerpt(shape));
         uint64_t numel = 1;
         for (const json& d : shape) {
-            if (!d.is_number_integer() || d.get<int64_t>() <= 0 || d.get<int64_t>() > (1 << 24))
+            if (!d.is_number_integer() || d.get<int64_t>() <= 0 ||
+                d.get<int64_t>() > kMaxTensorElements)
                 fail(wn + ".shape", "expected positive integer dims, got {}", json_excerpt(shape));
             t.shape.push_back(d.get<int64_t>());
             numel *= uint64_t(d.get<int64_t>());
-            if (numel > (uint64_t(1) << 32)) fail(wn + ".shape", "tensor too large");
+            if (numel > uint64_t(kMaxTensorElements))
+                fail(wn + ".shape", "{} elements exceed the limit of {}", numel,
+                     kMaxTensorElements);
         }
         uint64_t offset = 0, nbytes = 0;
         e.integer("offset", offset, kRequired);
@@ -267,8 +244,9 @@ WeightsFile decode_checked(std::span<const uint8_t> bytes, const std::string& so
                  shape_str(ex->second));
         if (!seen.insert(t.name).second) fail(wn, "duplicate tensor name");
         ranges.emplace_back(offset, nbytes);
+        data.seek(offset, "tensor data");
         t.data.resize(numel);
-        std::memcpy(t.data.data(), bytes.data() + data_offset + offset, nbytes);
+        std::memcpy(t.data.data(), data.get_bytes(nbytes, "tensor data").data(), nbytes);
         wf.tensors.push_back(std::move(t));
     }
     for (const auto& [name, shape] : expected)

@@ -24,14 +24,17 @@
 //    "producer": {...}       optional free-form provenance (step, run, metrics)}
 //
 // Validation (read / decode): magic, version, header length within the file, header JSON parses
-// and has every field with the right type, ModelConfig::from_json accepts "model", each tensor's
-// dtype is f32, shape has positive dims, bytes == 4 x numel, offset is 64-aligned and
-// offset + bytes <= data_bytes (checked without overflow), tensors do not overlap, names are
-// unique, the set of tensors is exactly the config's networks() weights [out, in] and biases
-// [out], and the checksum matches. Each failure throws a distinct lsf::Error naming the source
-// and what is wrong; the reader never reads out of bounds, whatever the bytes.
+// (core/json.h parse_json: size and nesting capped) and has every field with the right type,
+// ModelConfig::from_json accepts "model", each tensor's dtype is f32, shape has 1 to 4 positive
+// dims and at most kMaxTensorElements elements (core/limits.h), bytes == 4 x numel, offset is
+// 64-aligned and offset + bytes <= data_bytes (checked without overflow), tensors do not overlap,
+// names are unique, the set of tensors is exactly the config's networks() weights [out, in] and
+// biases [out], and the checksum matches. Each failure throws a distinct lsf::Error naming the
+// source and what is wrong; the reader never reads out of bounds, whatever the bytes.
 #pragma once
 
+#include "core/bytes.h"
+#include "core/limits.h"
 #include "model/model_config.h"
 
 #include <nlohmann/json.hpp>
@@ -50,7 +53,7 @@ inline constexpr uint32_t kWeightsFormatVersion = 1;
 inline constexpr size_t kWeightsAlignment = 64;
 inline constexpr size_t kWeightsPreambleBytes = 16;  // magic + version + header length
 // A header larger than this is corrupt, not a model (a big model's table is a few kB).
-inline constexpr uint64_t kMaxHeaderBytes = 64ull << 20;
+inline constexpr uint64_t kMaxHeaderBytes = kMaxJsonBytes;
 
 // One f32 tensor, row-major.
 struct WeightsTensor {
@@ -72,9 +75,6 @@ struct WeightsFile {
     // Throws lsf::Error naming the tensor when absent.
     const WeightsTensor& at(std::string_view name) const;
 };
-
-// FNV-1a 64; fnv1a64("") = 0xcbf29ce484222325, fnv1a64("a") = 0xaf63dc4c8601ec8c.
-uint64_t fnv1a64(const void* data, size_t size, uint64_t hash = 0xcbf29ce484222325ull);
 
 // Serialises config + tensors (exactly config.networks()' tensors, any order; they are written in
 // networks() order) into the layout above. `normalisation` and `producer` go into the header as

@@ -3,6 +3,7 @@
 #include "core/json.h"
 
 #include "autodiff/serialize.h"
+#include "core/bytes.h"
 #include "core/error.h"
 #include "core/fs.h"
 
@@ -21,17 +22,6 @@ namespace {
 
 constexpr char kMagic[8] = {'L', 'S', 'F', 'T', 'R', 'A', 'I', 'N'};
 
-void put_u32(std::string& s, uint32_t v) {
-    for (int i = 0; i < 4; ++i) s.push_back(char((v >> (8 * i)) & 0xff));
-}
-void put_u64(std::string& s, uint64_t v) {
-    for (int i = 0; i < 8; ++i) s.push_back(char((v >> (8 * i)) & 0xff));
-}
-uint64_t get_le(const char* p, int n) {
-    uint64_t v = 0;
-    for (int i = 0; i < n; ++i) v |= uint64_t(uint8_t(p[i])) << (8 * i);
-    return v;
-}
 std::string hex(uint64_t v) { return fmt::format("{:016x}", v); }
 uint64_t from_hex(const json& j, const std::string& where) {
     if (!j.is_string() || j.get<std::string>().size() != 16)
@@ -72,54 +62,59 @@ std::string encode_train_checkpoint(const TrainCheckpoint& c) {
                  {"elapsed_seconds", hex(elapsed_bits)},
                  {"extra", c.extra}};
     const std::string text = meta.dump();
-    std::string out(kMagic, 8);
-    put_u32(out, kTrainCheckpointVersion);
-    put_u64(out, text.size());
-    out += text;
-    put_u64(out, c.state.size());
-    out += c.state;
-    put_u32(out, ad::crc32(out.data(), out.size()));
-    return out;
+    ByteWriter w;
+    w.put_bytes(kMagic, 8);
+    w.put(kTrainCheckpointVersion);
+    w.put<uint64_t>(text.size());
+    w.put_bytes(text.data(), text.size());
+    w.put<uint64_t>(c.state.size());
+    w.put_bytes(c.state.data(), c.state.size());
+    w.put<uint32_t>(ad::crc32(w.bytes().data(), w.size()));
+    return std::move(w.bytes());
 }
 
 TrainCheckpoint decode_train_checkpoint(std::string_view b, const std::string& source) {
     const uint64_t size = b.size();
     if (size < 8 + 4 + 8 + 8 + 4)
         fail(source, "{} bytes: too short for a checkpoint (truncated?)", size);
-    if (std::memcmp(b.data(), kMagic, 8) != 0) fail(source, "bad magic: not a training checkpoint");
-    const uint32_t version = uint32_t(get_le(b.data() + 8, 4));
+    ByteReader r(b.substr(0, size - 4), source);
+    if (std::memcmp(r.get_bytes(8, "magic").data(), kMagic, 8) != 0)
+        fail(source, "bad magic: not a training checkpoint");
+    const uint32_t version = r.get<uint32_t>("version");
     if (version != kTrainCheckpointVersion)
         fail(source, "unsupported checkpoint version {} (expected {})", version,
              kTrainCheckpointVersion);
-    const uint32_t stored = uint32_t(get_le(b.data() + size - 4, 4));
+    const uint32_t stored = ByteReader(b.substr(size - 4), source).get<uint32_t>("crc");
     const uint32_t computed = ad::crc32(b.data(), size - 4);
     if (stored != computed)
         fail(source,
              "CRC mismatch (stored {:08x}, computed {:08x}): checkpoint corrupt or truncated",
              stored, computed);
-    const uint64_t meta_len = get_le(b.data() + 12, 8);
-    const uint64_t avail = size - 20 - 8 - 4;
-    if (meta_len > avail) fail(source, "meta length {} exceeds the file", meta_len);
-    const uint64_t state_len = get_le(b.data() + 20 + meta_len, 8);
-    if (state_len != avail - meta_len)
+    const uint64_t meta_len = r.get<uint64_t>("meta length");
+    if (meta_len > r.remaining() - 8) fail(source, "meta length {} exceeds the file", meta_len);
+    const std::span<const uint8_t> meta_bytes = r.get_bytes(meta_len, "meta");
+    const uint64_t state_len = r.get<uint64_t>("state length");
+    if (state_len != r.remaining())
         fail(source, "state length {} does not match the file size {}", state_len, size);
 
     TrainCheckpoint c;
-    json meta = json::parse(b.substr(20, meta_len), nullptr, false);
-    if (meta.is_discarded()) fail(source + ":meta", "not valid JSON");
-    JsonObject r(meta, source + ":meta", "a JSON object (the checkpoint's meta)");
-    c.train_config = r.require("train_config");  // TrainConfig::from_json reads it
-    r.integer("step", c.step, kRequired);
-    require_field(c.step >= 0, r.where(), "step", ">= 0", c.step);
-    const json& rng = r.require("rng");
+    const json meta = parse_json(
+        std::string_view(reinterpret_cast<const char*>(meta_bytes.data()), meta_bytes.size()),
+        source + ":meta");
+    JsonObject m(meta, source + ":meta", "a JSON object (the checkpoint's meta)");
+    c.train_config = m.require("train_config");  // TrainConfig::from_json reads it
+    m.integer("step", c.step, kRequired);
+    require_field(c.step >= 0, m.where(), "step", ">= 0", c.step);
+    const json& rng = m.require("rng");
     if (!rng.is_array() || rng.size() != 4)
-        fail(r.field("rng"), "expected 4 words, got {}", json_excerpt(rng));
-    for (int i = 0; i < 4; ++i) c.rng[size_t(i)] = from_hex(rng[size_t(i)], r.field("rng"));
-    const uint64_t e = from_hex(r.require("elapsed_seconds"), r.field("elapsed_seconds"));
+        fail(m.field("rng"), "expected 4 words, got {}", json_excerpt(rng));
+    for (int i = 0; i < 4; ++i) c.rng[size_t(i)] = from_hex(rng[size_t(i)], m.field("rng"));
+    const uint64_t e = from_hex(m.require("elapsed_seconds"), m.field("elapsed_seconds"));
     std::memcpy(&c.elapsed_seconds, &e, 8);
-    if (const json* x = r.get("extra")) c.extra = *x;
-    r.finish();
-    c.state = std::string(b.substr(20 + meta_len + 8, state_len));
+    if (const json* x = m.get("extra")) c.extra = *x;
+    m.finish();
+    const std::span<const uint8_t> state = r.get_bytes(state_len, "state");
+    c.state.assign(reinterpret_cast<const char*>(state.data()), state.size());
     return c;
 }
 

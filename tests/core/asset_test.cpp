@@ -1,17 +1,22 @@
 #include "core/asset.h"
 
+#include "core/asset_internal.h"
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/image.h"
 #include "core/procedural_mesh.h"
 
+#include "base64.h"
 #include "test_util.h"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <sys/stat.h>
+
 #include <cmath>
 #include <fstream>
+#include <functional>
 #include <limits>
 
 namespace lsf {
@@ -145,6 +150,14 @@ TEST(GltfRoundTrip, UntexturedAssetHasNoImages) {
     EXPECT_EQ(out.mesh.vertex_count(), 24u);
     EXPECT_EQ(out.material.type, "skin");
     EXPECT_TRUE(out.is_closed());
+}
+
+// A unit slab written as dir / name (a .gltf, for edit_gltf).
+fs::path slab_gltf(const fs::path& dir, const std::string& name) {
+    Asset in;
+    in.mesh = make_slab(Vec3f(1, 1, 1));
+    write_gltf(dir / name, in);
+    return dir / name;
 }
 
 // Edits a written .gltf's JSON in place.
@@ -341,20 +354,7 @@ TEST(GltfLoad, MissingAttributesAreGeneratedWithReport) {
     }
 }
 
-std::string base64(const std::vector<uint8_t>& in) {
-    static const char* k = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    std::string out;
-    for (size_t i = 0; i < in.size(); i += 3) {
-        const uint32_t b = (uint32_t(in[i]) << 16) |
-                           (i + 1 < in.size() ? uint32_t(in[i + 1]) << 8 : 0) |
-                           (i + 2 < in.size() ? uint32_t(in[i + 2]) : 0);
-        out += k[(b >> 18) & 63];
-        out += k[(b >> 12) & 63];
-        out += i + 1 < in.size() ? k[(b >> 6) & 63] : '=';
-        out += i + 2 < in.size() ? k[b & 63] : '=';
-    }
-    return out;
-}
+using test::base64;
 
 TEST(GltfLoad, HandWrittenGltfWithDataUrisSmallIndicesAndNormalizedUvs) {
     // Written by hand (not by write_gltf): data-URI buffer and image, uint16 indices,
@@ -524,6 +524,95 @@ TEST(GltfLoad, TruncatedGlbIsAnError) {
     EXPECT_CONTAINS(error_of([&] { load_asset(dir / "t.glb"); }), "t.glb");
 }
 
+// Sizes an untrusted file gives are checked without overflow (core/limits.h): a bufferView
+// whose offset + length wraps around to a small number used to pass, and the accessor then
+// read 2^63 bytes past its buffer.
+TEST(GltfLoad, HugeOffsetsAndCountsAreRejectedNotWrapped) {
+    const fs::path dir = test::temp_dir();
+    const fs::path w = slab_gltf(dir, "w.gltf");
+    const json j = json::parse(read_file_text(w));
+    const int accessor = j["meshes"][0]["primitives"][0]["attributes"]["POSITION"];
+    const int view = j["accessors"][accessor]["bufferView"];
+    edit_gltf(w, [&](json& g) {
+        g["bufferViews"][view]["byteOffset"] = uint64_t(1) << 63;
+        g["bufferViews"][view]["byteLength"] = uint64_t(1) << 63;
+    });
+    EXPECT_CONTAINS(error_of([&] { load_asset(w); }), "w.gltf");
+    const fs::path c = slab_gltf(dir, "c.gltf");
+    edit_gltf(c, [&](json& g) { g["accessors"][accessor]["count"] = 1u << 30; });
+    EXPECT_CONTAINS(error_of([&] { load_asset(c); }), "exceed the limit");
+}
+
+// A node listed twice (as a DAG: each node's children [n+1, n+1]) was walked 2^depth times, and
+// a long chain recursed once per node: both hung or overflowed the stack on a small file.
+TEST(GltfLoad, NodesReachedTwiceAreAnError) {
+    const fs::path dir = test::temp_dir();
+    // `count` nodes, node n with children(n), then one holding the mesh; the scene's root: 0.
+    auto nodes = [&](const std::string& name, int count, const std::function<json(int)>& children) {
+        const fs::path p = slab_gltf(dir, name);
+        edit_gltf(p, [&](json& g) {
+            g["nodes"] = json::array();
+            for (int n = 0; n < count; ++n) g["nodes"].push_back({{"children", children(n)}});
+            g["nodes"].push_back({{"mesh", 0}});
+            g["scenes"] = json::array({{{"nodes", {0}}}});
+        });
+        return p;
+    };
+    const fs::path dag = nodes("dag.gltf", 60, [](int n) { return json{n + 1, n + 1}; });
+    EXPECT_CONTAINS(error_of([&] { load_asset(dag); }), "node 1 is reached twice");
+    const fs::path chain = nodes("chain.gltf", 20000, [](int n) { return json{n + 1}; });
+    EXPECT_EQ(load_asset(chain).mesh.triangle_count(), 12u);
+}
+
+// tinygltf passes an image's bufferView to lsf's image callback without checking it against its
+// buffer: a heap overflow when the view reached past it (fuzzing,
+// tests/fuzz/corpus/gltf/crash-image-bufferview-overflow).
+TEST(GltfLoad, ImageBufferViewsPastTheirBufferAreAnError) {
+    const fs::path dir = test::temp_dir();
+    Asset in = textured_sphere();
+    write_gltf(dir / "i.gltf", in);
+    edit_gltf(dir / "i.gltf", [](json& g) {
+        g["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", 16}, {"byteLength", 1 << 24}});
+        g["images"][0] = {{"bufferView", g["bufferViews"].size() - 1}, {"mimeType", "image/png"}};
+    });
+    EXPECT_CONTAINS(error_of([&] { load_asset(dir / "i.gltf"); }), "exceeds its buffer");
+    fs::copy_file(
+        fs::path(LSF_SOURCE_DIR) / "tests/fuzz/corpus/gltf/crash-image-bufferview-overflow",
+        dir / "crash.glb");
+    EXPECT_CONTAINS(error_of([&] { load_asset(dir / "crash.glb"); }), "exceeds its buffer");
+}
+
+// tinygltf converts extras recursively: deep nesting is refused before it parses.
+TEST(GltfLoad, DeeplyNestedJsonIsAnError) {
+    const fs::path dir = test::temp_dir();
+    const fs::path deep = slab_gltf(dir, "deep.gltf");
+    std::string text = read_file_text(deep);
+    text.insert(text.rfind('}'),
+                ",\"extras\": " + std::string(100000, '[') + std::string(100000, ']'));
+    write_text(deep, text);
+    EXPECT_CONTAINS(error_of([&] { load_asset(deep); }), "nested deeper than");
+}
+
+// tinygltf's Draco decoder dereferenced a missing Draco attribute and indexed the file's
+// bufferView unchecked; lsf decodes Draco itself and names both.
+TEST(GltfLoad, BadDracoReferencesAreNamed) {
+    const fs::path dir = test::temp_dir();
+    write_gltf(dir / "d.gltf", textured_sphere(), {.draco = true});
+    const json j = json::parse(read_file_text(dir / "d.gltf"));
+    auto edit_draco = [&](const std::function<void(json&)>& edit) {
+        json g = j;
+        edit(g["meshes"][0]["primitives"][0]["extensions"]["KHR_draco_mesh_compression"]);
+        write_text(dir / "d.gltf", g.dump());
+        return error_of([&] { load_asset(dir / "d.gltf"); });
+    };
+    EXPECT_CONTAINS(edit_draco([](json& e) { e["attributes"]["POSITION"] = 99; }),
+                    "the Draco mesh has no attribute 99");
+    EXPECT_CONTAINS(edit_draco([](json& e) { e["bufferView"] = 99; }),
+                    "bufferView 99 does not exist");
+    EXPECT_CONTAINS(edit_draco([](json& e) { e["attributes"]["POSITION"] = "a"; }),
+                    "attributes.POSITION");
+}
+
 TEST(ImageLoad, TruncatedExrIsAnErrorNamingTheFile) {
     const fs::path dir = test::temp_dir();
     write_exr(dir / "env.exr", pattern(64, 32, 3));
@@ -580,6 +669,18 @@ TEST(ObjLoad, BadIndicesAndMissingTextureAreNamed) {
     EXPECT_CONTAINS(msg, "gone.png");
 }
 
+// mtllib may name anything: tinyobjloader's own reader blocked on a FIFO (or read a device
+// forever); lsf reads material files as regular files only and warns about the rest.
+TEST(ObjLoad, MaterialFilesThatAreNotFilesAreSkipped) {
+    const fs::path dir = test::temp_dir();
+    ASSERT_EQ(::mkfifo((dir / "fifo.mtl").c_str(), 0600), 0);
+    fs::create_directories(dir / "folder.mtl");
+    write_text(dir / "m.obj", "mtllib fifo.mtl folder.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+    const Asset a = load_asset(dir / "m.obj");
+    EXPECT_EQ(a.mesh.triangle_count(), 1u);
+    EXPECT_EQ(a.material.albedo, Material().albedo);
+}
+
 TEST(OffLoad, ReadsPolygonsAndComments) {
     const fs::path dir = test::temp_dir();
     // A unit cube: 8 vertices, 6 quads -> 12 triangles, closed.
@@ -619,6 +720,17 @@ TEST(OffLoad, MalformedFilesNameTheLine) {
     EXPECT_CONTAINS(msg, "first: vertex 1, NaN");
     write_text(dir / "hdr.off", "PLY\n3 1 0\n");
     EXPECT_CONTAINS(error_of([&] { load_asset(dir / "hdr.off"); }), "hdr.off:1");
+}
+
+// A 20-byte OFF that claims a billion vertices used to reserve 12 GB before reading one; the
+// caps reject it, and below them what is reserved is what the file's bytes can hold.
+TEST(OffLoad, CountsBeyondTheCapsOrTheFileAllocateNothing) {
+    const fs::path dir = test::temp_dir();
+    write_text(dir / "big.off", "OFF\n1000000000 1 0\n0 0 0\n");
+    EXPECT_CONTAINS(error_of([&] { load_asset(dir / "big.off"); }), "exceed the limits");
+    write_text(dir / "long.off", "OFF\n30000000 60000000 0\n0 0 0\n");
+    EXPECT_CONTAINS(error_of([&] { load_asset(dir / "long.off"); }),
+                    "expected 30000000 vertices, found 1");
 }
 
 TEST(LoadAsset, RejectsUnknownExtensionAndMissingFile) {
@@ -772,6 +884,15 @@ TEST(FinalizeMesh, OrientsEachComponentOnItsOwn) {
     std::erase_if(right.triangles, [&](const Vec3i& t) { return m.positions[t[0]].x() < 0; });
     expect_outward(left, Vec3f(-0.5f, 0, 0), "left");
     expect_outward(right, Vec3f(0.5f, 0, 0), "right");
+}
+
+// All positions at one point away from the origin: the weld's cells were 1e-30 wide and
+// counted from the origin, so the cell index (4e30) overflowed int64 (UBSan, OFF fuzz input).
+TEST(FinalizeMesh, AMeshAtOnePointWeldsWithoutOverflow) {
+    EXPECT_EQ(detail::weld_positions({Vec3f(4, 1, 0), Vec3f(4, 1, 0)}), (std::vector<int>{0, 0}));
+    const fs::path dir = test::temp_dir();
+    write_text(dir / "point.off", "OFF 1 0\n4 1 0 1 2 3\n");
+    EXPECT_CONTAINS(error_of([&] { load_asset(dir / "point.off"); }), "no triangles left");
 }
 
 TEST(FinalizeMesh, ACavityFacesIntoItself) {

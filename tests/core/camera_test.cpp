@@ -124,6 +124,8 @@ TEST(Camera, BadJsonFieldsAreRejectedWithTheFieldName) {
         {R"({"up": [-0.35, -0.1, -0.9]})", "camera.up: expected a vector not parallel"},
         {R"({"up": [0, 0, 0]})", "camera.up"},
         {R"({"fov": 30})", "camera.fov: unknown field"},
+        // Each side fits, the image a renderer would allocate does not (core/limits.h).
+        {R"({"width": 65536, "height": 65536})", "camera.width: expected width x height at most"},
     };
     for (const Case& c : cases) {
         nlohmann::json j = good;

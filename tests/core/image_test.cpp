@@ -132,6 +132,68 @@ TEST(Image, MissingAndGarbageFilesAreClearErrors) {
     }
 }
 
+// lsf tells the format by the bytes and lets only its four decoders see a file: OpenImageIO on
+// its own would try each of its readers on bytes its extension's reader refuses.
+TEST(Image, OnlyExrHdrPngAndJpegAreReadWhateverTheName) {
+    const auto dir = test::temp_dir();
+    write_png(dir / "a.png", ramp(4, 2, 3));
+    std::filesystem::copy_file(dir / "a.png", dir / "named.exr");
+    EXPECT_EQ(load_image(dir / "named.exr").width, 4);
+    {
+        std::ofstream out(dir / "bmp.exr", std::ios::binary);
+        out << "BM" << std::string(60, '\0');
+    }
+    EXPECT_NE(test::error_of([&] { load_image(dir / "bmp.exr"); }).find("not an EXR, HDR, PNG"),
+              std::string::npos);
+    std::filesystem::create_directories(dir / "dir.exr");
+    EXPECT_NE(test::error_of([&] { load_image(dir / "dir.exr"); }).find("folder"),
+              std::string::npos);
+}
+
+// A 60-byte Radiance header can claim any size: the size is checked against the caps and the
+// file's length before the pixels are allocated (a 30000^2 float image is 10 GB).
+TEST(Image, HeaderSizesBeyondTheCapsOrTheFileAreRejected) {
+    const auto dir = test::temp_dir();
+    auto hdr = [&](const std::string& size) {
+        std::ofstream out(dir / "big.hdr", std::ios::binary);
+        out << "#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n" << size << "\n" << std::string(16, '\1');
+        out.close();
+        return test::error_of([&] { load_image(dir / "big.hdr"); });
+    };
+    EXPECT_NE(hdr("-Y 30000 +X 30000").find("exceeds the limits"), std::string::npos);
+    EXPECT_NE(hdr("-Y 8000 +X 8000").find("cannot hold"), std::string::npos);
+}
+
+// OpenEXR allocates an attribute's size as the header gives it while it opens the file: a
+// 700-byte EXR asked for 800 MB (fuzzing, tests/fuzz/corpus/image/crash-exr-*). lsf walks the
+// header first, so both crash inputs and a string vector with a huge inner length fail on it.
+TEST(Image, ExrHeadersAreCheckedBeforeOpenExrReadsThem) {
+    const auto dir = test::temp_dir();
+    for (const char* name : {"crash-exr-attribute-size", "crash-exr-chlist-desync"}) {
+        const std::string msg = test::error_of([&] {
+            load_image(std::filesystem::path(LSF_SOURCE_DIR) / "tests/fuzz/corpus/image" / name);
+        });
+        EXPECT_NE(msg.find("EXR header"), std::string::npos) << name << ": " << msg;
+    }
+    write_exr(dir / "ok.exr", ramp(4, 2, 3));
+    std::ifstream in(dir / "ok.exr", std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), {});
+    // A stringvector attribute holding one string that claims 2^30 bytes.
+    std::string attribute = std::string("note") + '\0' + "stringvector" + '\0';
+    const int32_t size = 8, inner = 1 << 30;
+    attribute.append(reinterpret_cast<const char*>(&size), 4);
+    attribute.append(reinterpret_cast<const char*>(&inner), 4);
+    attribute.append("abcd");
+    bytes.insert(8, attribute);
+    {
+        std::ofstream out(dir / "bad.exr", std::ios::binary);
+        out << bytes;
+    }
+    EXPECT_NE(test::error_of([&] { load_image(dir / "bad.exr"); }).find("a string past its end"),
+              std::string::npos);
+    EXPECT_EQ(load_image(dir / "ok.exr").width, 4);
+}
+
 TEST(Image, FailedWriteLeavesNoFile) {
     const auto dir = test::temp_dir();
     EXPECT_THROW(write_image(dir / "x.tiff2", Image::rgb(2, 2)), Error);

@@ -50,6 +50,20 @@ TEST(JsonObject, ReadsEachTypeAndKeepsDefaultsForMissingKeys) {
     EXPECT_FALSE(r.object("absent_object").has_value());
 }
 
+TEST(ParseJson, SizeNestingAndSyntaxErrorsAreLsfErrors) {
+    EXPECT_EQ(parse_json(R"({"a": [[1]], "s": "[[[[\"]]"})", "x.json")["a"][0][0], 1);
+    const std::string deep =
+        std::string(kMaxJsonDepth + 1, '[') + std::string(kMaxJsonDepth + 1, ']');
+    EXPECT_NE(error_of([&] { parse_json(deep, "x.json"); }).find("x.json: JSON nested deeper"),
+              std::string::npos);
+    // Brackets inside strings do not count.
+    EXPECT_NO_THROW(parse_json("[\"" + deep + "\"]", "x.json"));
+    EXPECT_NE(error_of([&] { parse_json("[1e999]", "x.json"); }).find("invalid JSON"),
+              std::string::npos);
+    EXPECT_NE(error_of([&] { parse_json("{", "x.json"); }).find("x.json: invalid JSON"),
+              std::string::npos);
+}
+
 TEST(JsonObject, ErrorsNameThePathAndWhatWasExpected) {
     const json j = {{"n", "1"}, {"i", 2.5}, {"big", 1e300}, {"m", "c"}, {"o", {{"typo", 1}}}};
     auto read = [&](auto fn) {

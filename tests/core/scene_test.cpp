@@ -80,6 +80,12 @@ TEST(Scene, BadFieldsAreNamed) {
             cam + "}",
         "material.mfp_mm");
     check("{ not json", "invalid JSON");
+    // A number beyond double was a nlohmann::json::out_of_range that escaped as no lsf::Error.
+    check(R"({"asset": "a.glb", "hdri": {"constant": [1, 1, 1e999]}, )" + cam + "}",
+          "invalid JSON");
+    check(R"({"asset": "a.glb", "hdri": )" + std::string(1000, '[') + std::string(1000, ']') +
+              ", " + cam + "}",
+          "nested deeper than");
 }
 
 TEST(Scene, JsonRoundTrip) {

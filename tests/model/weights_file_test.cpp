@@ -19,11 +19,6 @@ std::vector<uint8_t> encode(const ModelConfig& c) {
     return test::encode_weights(c, {{"note", "test"}});
 }
 
-TEST(WeightsFile, Fnv1aKnownValues) {
-    EXPECT_EQ(fnv1a64("", 0), 0xcbf29ce484222325ull);
-    EXPECT_EQ(fnv1a64("a", 1), 0xaf63dc4c8601ec8cull);
-}
-
 TEST(WeightsFile, RoundTripIsExactAndAligned) {
     const ModelConfig c = small_config();
     const auto bytes = encode(c);

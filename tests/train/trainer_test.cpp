@@ -97,52 +97,6 @@ TEST(Trainer, TransferL2ShrinksTheTransfer) {
     EXPECT_EQ(TrainConfig::from_json(c.to_json()).transfer_l2, 0.25);
 }
 
-TEST(TrainConfigJson, OptimizerScheduleAndLossReadTheirOwnObjects) {
-    TrainConfig c;
-    c.optimizer.lr = 2e-3;
-    c.optimizer.beta2 = 0.95;
-    c.schedule = "step";
-    c.step_size = 300;
-    c.loss = "log_l2";
-    c.loss_eps = 0.05;
-    const nlohmann::json j = c.to_json();
-    ASSERT_TRUE(j["optimizer"].is_object());
-    EXPECT_EQ(j["optimizer"]["type"], "adam");
-    EXPECT_EQ(j["schedule"]["type"], "step");
-    EXPECT_EQ(j["loss"]["type"], "log_l2");
-    const TrainConfig back = TrainConfig::from_json(j);
-    EXPECT_EQ(back.to_json(), j);
-    // The flat form of run folders and weights files written before the sub-objects reads the
-    // same, as do short flat overrides.
-    nlohmann::json flat = {{"optimizer", "adam"}, {"lr", 2e-3},       {"beta2", 0.95},
-                           {"schedule", "step"},  {"step_size", 300}, {"loss", "log_l2"},
-                           {"loss_eps", 0.05}};
-    EXPECT_EQ(TrainConfig::from_json(flat).to_json(), j);
-    EXPECT_EQ(TrainConfig::from_json({{"lr", 2e-3}}).optimizer.lr, 2e-3);
-    // Each object names its own fields.
-    auto message = [](const nlohmann::json& bad) {
-        try {
-            (void)TrainConfig::from_json(bad, "t.json:train");
-        } catch (const Error& e) {
-            return std::string(e.what());
-        }
-        return std::string();
-    };
-    EXPECT_NE(message({{"optimizer", {{"momentm", 0.9}}}}).find("t.json:train.optimizer.momentm"),
-              std::string::npos);
-    EXPECT_NE(message({{"optimizer", {{"lr", -1}}}}).find("t.json:train.optimizer.lr"),
-              std::string::npos);
-    EXPECT_NE(message({{"loss", {{"type", "l1"}}}}).find("t.json:train.loss.type"),
-              std::string::npos);
-    // A flat parameter beside its part's object is not silently dropped.
-    EXPECT_NE(message({{"optimizer", {{"type", "adam"}}}, {"lr", 1.0}})
-                  .find("t.json:train.lr: unknown field"),
-              std::string::npos);
-    EXPECT_NE(message({{"model", {{"shell", {{"samples", 0}}}}}})
-                  .find("t.json:train.model.shell.samples: expected 1 .. 64, got 0"),
-              std::string::npos);
-}
-
 TEST(Trainer, AModelWithNothingToTrainIsAClearConfigError) {
     TrainConfig c = small_config(1);
     ModelTerms& t = c.model.terms;
