@@ -8,6 +8,7 @@ endif()
 option(LSF_NATIVE "Compile with -march=native" OFF)
 option(LSF_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(LSF_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(LSF_FUZZ "Build the libFuzzer harnesses of tests/fuzz (clang; with ASan + UBSan)" OFF)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -21,6 +22,16 @@ if(LSF_NATIVE)
 endif()
 if(LSF_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(LSF_FUZZ)
+  # Every library is instrumented for libFuzzer's coverage; only the harnesses link its main
+  # (tests/fuzz/CMakeLists.txt). scripts/fuzz.sh configures this build.
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "LSF_FUZZ needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined -gline-tables-only)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
@@ -62,4 +73,6 @@ include(cmake/lsf_install.cmake)  # find_package(lsf) -> lsf::runtime
 if(LSF_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+elseif(LSF_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

@@ -5,6 +5,7 @@ set -euo pipefail
 
 PACKAGES=(
   build-essential cmake ninja-build pkg-config git clang-format
+  clang libclang-rt-14-dev  # the fuzz harnesses (scripts/fuzz.sh): libFuzzer, ASan, UBSan
   libeigen3-dev
   libopenimageio-dev openimageio-tools libopenexr-dev
   libtinygltf-dev libdraco-dev libtinyobjloader-dev

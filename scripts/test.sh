@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # The test command: installs dependencies, checks every C++ source against .clang-format,
-# builds lsf (Release), runs the whole GoogleTest suite, then builds again with ASan + UBSan and
-# runs the suite once more under the sanitizers (the tests listed in LSF_ASAN_EXCLUDE are skipped
-# there: they are slow under ASan and their code paths are covered by the other suites).
+# builds lsf (Release), runs the whole GoogleTest suite, fuzzes every file reader for a short
+# seeded run (scripts/fuzz.sh --short: each harness 30 s over its corpus, two at a time), then
+# builds again with ASan + UBSan and runs the suite once more under the sanitizers (the tests
+# listed in LSF_ASAN_EXCLUDE are skipped there: they are slow under ASan and their code paths
+# are covered by the other suites).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 JOBS=${JOBS:-$(nproc)}
@@ -17,6 +19,15 @@ cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j"$JOBS"
 echo "== Release tests"
 ctest --test-dir build --output-on-failure -j"$JOBS" --timeout 900
+
+if [ "${LSF_SKIP_FUZZ:-0}" = "1" ]; then
+  echo "== Fuzz run skipped (LSF_SKIP_FUZZ=1)"
+else
+  echo "== Fuzz (clang + libFuzzer + ASan/UBSan; each harness ${LSF_FUZZ_SECONDS:-30} s, seeded)"
+  fuzz_start=$SECONDS
+  JOBS=$JOBS bash scripts/fuzz.sh --short "${LSF_FUZZ_SECONDS:-30}"
+  echo "fuzz: build and runs took $((SECONDS - fuzz_start)) s"
+fi
 
 if [ "${LSF_SKIP_ASAN:-0}" = "1" ]; then
   echo "== ASan+UBSan run skipped (LSF_SKIP_ASAN=1)"

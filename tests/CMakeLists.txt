@@ -21,3 +21,5 @@ lsf_add_test_dir(cli NEEDS_CLI LINK lsf_core lsf_model)
 # Numerical stress (bench/stress_cases.h): the fast cases of `lsf bench stress`.
 lsf_add_test_dir(stress NEEDS_CLI LINK lsf_bench_lib)
 lsf_add_test_dir(bench LINK lsf_bench_lib Ceres::ceres)
+# The fuzz harnesses' committed corpora, replayed as tests (tests/fuzz/CMakeLists.txt).
+add_subdirectory(fuzz)
