@@ -8,8 +8,6 @@
 #include "core/fs.h"
 #include "train/trainer.h"
 
-#include <nlohmann/json.hpp>
-
 namespace lsf::cli {
 namespace {
 
@@ -21,11 +19,7 @@ struct Options {
 
 int run(const Options& o) {
     train::TrainConfig cfg;
-    if (!o.config.empty()) {
-        const auto j = nlohmann::json::parse(read_file_text(o.config), nullptr, false);
-        if (j.is_discarded()) fail(o.config, "not valid JSON");
-        cfg = train::TrainConfig::from_json(j, o.config + ":");
-    }
+    if (!o.config.empty()) cfg = train::TrainConfig::load(o.config);
     if (o.steps > 0) cfg.steps = o.steps;
     // A resumed run keeps its checkpoint's steps unless --steps extends them (the config's
     // default of 2000 would otherwise extend a shorter run).

@@ -715,6 +715,7 @@ ShardRecord read_shard_record(const fs::path& path) {
     std::string line;
     for (int n = 1; std::getline(in, line); ++n) {
         const std::string where = fmt::format("{}:{}:", path.string(), n);
+        check_json_text(line, where);
         const json j = json::parse(line, nullptr, false);
         if (j.is_discarded()) {
             if (in.eof() && !text.ends_with('\n')) break;  // the last line, cut short by a kill

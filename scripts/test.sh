@@ -24,6 +24,15 @@ mpi_start=$SECONDS
 bash scripts/test_mpi.sh
 echo "== MPI tests took $((SECONDS - mpi_start)) s"
 
+if [ "${LSF_SKIP_FUZZ:-0}" = "1" ]; then
+  echo "== Fuzz run skipped (LSF_SKIP_FUZZ=1)"
+else
+  echo "== Fuzz (clang + libFuzzer + ASan/UBSan; each harness ${LSF_FUZZ_SECONDS:-30} s, seeded)"
+  fuzz_start=$SECONDS
+  JOBS=$JOBS bash scripts/fuzz.sh --short "${LSF_FUZZ_SECONDS:-30}"
+  echo "fuzz: build and runs took $((SECONDS - fuzz_start)) s"
+fi
+
 if [ "${LSF_SKIP_ASAN:-0}" = "1" ]; then
   echo "== ASan+UBSan run skipped (LSF_SKIP_ASAN=1)"
   exit 0
