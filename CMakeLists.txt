@@ -9,6 +9,12 @@ option(LSF_NATIVE "Compile with -march=native" OFF)
 option(LSF_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(LSF_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(LSF_FUZZ "Build the libFuzzer harnesses of tests/fuzz (clang; with ASan + UBSan)" OFF)
+# Each library and the `lsf` binary compiled as a few large sources (CMake's unity build): the
+# headers (Eigen, fmt, CLI11, nlohmann-json) are parsed and their inline code optimised once per
+# batch instead of once per file, which takes the from-scratch build (CI's and a new user's)
+# from 18.2 to about 11.5 min on the 2-core machine. OFF compiles file by file, quicker to rebuild
+# after a one-file edit.
+option(LSF_UNITY_BUILD "Compile each library and the lsf binary in batches of sources" ON)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)

@@ -1,4 +1,5 @@
 #include "bench/autodiff_bench.h"
+#include "bench/timing.h"
 
 #include "autodiff/nn.h"
 #include "autodiff/ops.h"
@@ -19,20 +20,9 @@
 namespace lsf::bench {
 namespace {
 
-using Clock = std::chrono::steady_clock;
 using RowMat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 using Map = Eigen::Map<RowMat>;
 using ConstMap = Eigen::Map<const RowMat>;
-
-double seconds_since(Clock::time_point t0) {
-    return std::chrono::duration<double>(Clock::now() - t0).count();
-}
-
-double median(std::vector<double> v) {
-    std::sort(v.begin(), v.end());
-    const size_t n = v.size();
-    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
 
 // The engine's GEMMs as raw Eigen calls on preallocated buffers: forward Y_l = X_l W_l^T,
 // backward dW_l = dY_l^T X_l and (l > 0) dX_l = dY_l W_l.

@@ -1,4 +1,5 @@
 #include "bench/evaluation.h"
+#include "bench/timing.h"
 
 #include "bench/baselines.h"
 #include "core/asset.h"
@@ -102,11 +103,6 @@ void fill_scores(MethodRow& row, const std::vector<EvalImage>& images,
 ImageScore score(const Image& test, const EvalImage& e, double ms) {
     const ImageMetrics m = compare_images(test, e.reference, e.mask);
     return {m.psnr, m.ssim, ms};
-}
-
-double median(std::vector<double> v) {
-    std::sort(v.begin(), v.end());
-    return v.empty() ? 0.0 : v[v.size() / 2];
 }
 
 // ---- neural runtime rows

@@ -1,4 +1,5 @@
 #include "bench/raycast_bench.h"
+#include "bench/timing.h"
 
 #include "core/asset.h"
 #include "core/parallel.h"
@@ -17,12 +18,6 @@
 namespace lsf::bench {
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-
-double seconds_since(Clock::time_point t0) {
-    return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 // Radially displaced UV sphere; displacement depends only on the direction, so the seam and
 // pole duplicates stay bit-identical and the mesh stays closed.

@@ -1,4 +1,5 @@
 #include "bench/runtime_bench.h"
+#include "bench/timing.h"
 
 #include "core/clock.h"
 #include "core/camera.h"
@@ -37,16 +38,11 @@ double process_cpu_ms() {
     return double(ts.tv_sec) * 1e3 + double(ts.tv_nsec) * 1e-6;
 }
 
-double median(std::vector<double> v) {
-    std::sort(v.begin(), v.end());
-    return v.empty() ? 0.0 : v[v.size() / 2];
-}
-
 // The renderer's GEMMs as raw Eigen calls: for every tile of `samples` rows, each network's
 // layers chained (Y_l = Y_{l-1} W_l^T), the field `field_passes` times. Weights 1 / in keep the
 // values O(1) (no denormals). Returns the CPU ms summed over the worker threads (as the
 // renderer's per-phase figures are) and the flops.
-struct RawGemms {
+struct RendererGemms {
     std::vector<std::vector<RowMatrix>> nets;  // [net][layer] W [out, in]
     std::vector<int> passes;                   // times per tile
 
@@ -213,7 +209,7 @@ RuntimeBenchResult run_runtime_bench(const RuntimeBenchOptions& o) {
     }
 
     // Network vs raw GEMM of the same shapes, per core, interleaved with nothing else.
-    RawGemms raw;
+    RendererGemms raw;
     const nlohmann::json plan = shader.describe();  // a local: the loop reads into it
     for (const auto& n : plan["runtime"]["networks"]) {
         const std::string name = n["name"];

@@ -1,4 +1,5 @@
 #include "bench/simd_bench.h"
+#include "bench/timing.h"
 
 #include "core/error.h"
 #include "lsf/frozen_network.h"
@@ -17,8 +18,6 @@
 namespace lsf::bench {
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
 
 double seconds_of(const std::function<void()>& f) {
     const auto t0 = Clock::now();

@@ -1,4 +1,5 @@
 #include "bench/skydome_bench.h"
+#include "bench/timing.h"
 
 #include "core/envmap.h"
 #include "core/error.h"
@@ -14,8 +15,6 @@
 namespace lsf::bench {
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
 
 template <typename F>
 double best_ms(int repeats, F&& f) {

@@ -1,4 +1,5 @@
 #include "bench/stress_bench.h"
+#include "bench/timing.h"
 
 #include "bench/asset_forms.h"
 #include "bench/stress_cases.h"
@@ -25,7 +26,6 @@ namespace {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
-using Clock = std::chrono::steady_clock;
 
 json vec(const Vec3d& v) { return {v.x(), v.y(), v.z()}; }
 

@@ -1,4 +1,5 @@
 #include "bench/stress_cases.h"
+#include "bench/timing.h"
 
 #include "core/error.h"
 #include "core/procedural_mesh.h"
@@ -17,6 +18,8 @@
 #include <limits>
 
 namespace lsf::stress {
+using bench::Clock;
+using bench::seconds_since;
 
 namespace {
 
@@ -260,11 +263,6 @@ ProbeResult lambert_probe(const EnvMap& env, int samples, uint64_t seed) {
 }
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t0) {
-    return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 // Finiteness, mean and maximum of the first three channels of every pixel.
 void measure(const Image& image, RenderCheck& c) {

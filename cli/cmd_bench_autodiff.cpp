@@ -3,7 +3,7 @@
 #include "bench/autodiff_bench.h"
 #include "cli/command.h"
 
-namespace {
+namespace bench_autodiff_cmd {
 
 lsf::cli::Registrar reg(
     "bench autodiff", "Autodiff MLP forward+backward GFLOP/s vs raw Eigen GEMMs",
@@ -18,4 +18,4 @@ lsf::cli::Registrar reg(
                 ->check(CLI::NonNegativeNumber);
         }));
 
-}  // namespace
+}  // namespace bench_autodiff_cmd

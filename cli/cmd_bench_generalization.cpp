@@ -10,7 +10,7 @@
 
 #include <memory>
 
-namespace {
+namespace bench_generalization_cmd {
 
 struct Opts {
     lsf::bench::GeneralizationOptions bench;
@@ -71,4 +71,4 @@ lsf::cli::Registrar reg(
         return [opts]() { return run(*opts); };
     });
 
-}  // namespace
+}  // namespace bench_generalization_cmd

@@ -8,7 +8,7 @@
 
 #include <memory>
 
-namespace {
+namespace bench_path_tracer_cmd {
 
 struct Opts {
     lsf::bench::PathTracerBenchOptions bench;
@@ -54,4 +54,4 @@ lsf::cli::Registrar reg(
         return [opts]() { return run(*opts); };
     });
 
-}  // namespace
+}  // namespace bench_path_tracer_cmd

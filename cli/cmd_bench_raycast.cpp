@@ -2,7 +2,7 @@
 #include "bench/raycast_bench.h"
 #include "cli/command.h"
 
-namespace {
+namespace bench_raycast_cmd {
 
 lsf::cli::Registrar reg(
     "bench raycast", "Embree ray casting throughput (occlusion, closest hit)",
@@ -15,4 +15,4 @@ lsf::cli::Registrar reg(
                          "Also time the 800-candidate visibility cache build");
         }));
 
-}  // namespace
+}  // namespace bench_raycast_cmd

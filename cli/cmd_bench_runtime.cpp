@@ -4,7 +4,7 @@
 #include "bench/runtime_bench.h"
 #include "cli/command.h"
 
-namespace {
+namespace bench_runtime_cmd {
 
 lsf::cli::Registrar reg(
     "bench runtime",
@@ -36,4 +36,4 @@ lsf::cli::Registrar reg(
                 ->check(CLI::PositiveNumber);
         }));
 
-}  // namespace
+}  // namespace bench_runtime_cmd

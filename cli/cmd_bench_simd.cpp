@@ -3,7 +3,7 @@
 #include "bench/simd_bench.h"
 #include "cli/command.h"
 
-namespace {
+namespace bench_simd_cmd {
 
 lsf::cli::Registrar reg(
     "bench simd", "Light sums and GEMM per instruction set (AVX-512 vs AVX2 vs portable)",
@@ -31,4 +31,4 @@ lsf::cli::Registrar reg(
                 ->check(CLI::PositiveNumber);
         }));
 
-}  // namespace
+}  // namespace bench_simd_cmd

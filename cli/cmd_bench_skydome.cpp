@@ -3,7 +3,7 @@
 #include "bench/skydome_bench.h"
 #include "cli/command.h"
 
-namespace {
+namespace bench_skydome_cmd {
 
 lsf::cli::Registrar reg(
     "bench skydome", "SkyDome build time for an HDRI (vs one pixel pass)",
@@ -19,4 +19,4 @@ lsf::cli::Registrar reg(
                          "Also time the brute-force nearest-candidate scan");
         }));
 
-}  // namespace
+}  // namespace bench_skydome_cmd

@@ -9,7 +9,7 @@
 
 #include <memory>
 
-namespace {
+namespace bench_stress_cmd {
 
 struct Opts {
     lsf::bench::StressBenchOptions bench;
@@ -71,4 +71,4 @@ lsf::cli::Registrar reg(
         return [opts]() { return run(*opts); };
     });
 
-}  // namespace
+}  // namespace bench_stress_cmd

@@ -12,7 +12,7 @@
 
 #include <memory>
 
-namespace {
+namespace bench_time_vs_error_cmd {
 
 void add_common(CLI::App& app, std::string& data, std::string& model, std::string& out,
                 int& per_split, lsf::bench::ReferenceOptions& ref, int& repeats,
@@ -108,4 +108,4 @@ lsf::cli::Registrar abl(
         };
     });
 
-}  // namespace
+}  // namespace bench_time_vs_error_cmd

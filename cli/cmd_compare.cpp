@@ -22,7 +22,7 @@
 #include <iostream>
 
 namespace lsf::cli {
-namespace {
+namespace compare_cmd {
 
 struct Options {
     std::string test, reference, mask;
@@ -150,5 +150,5 @@ Registrar reg("compare",
                   return [o]() { return run(*o); };
               });
 
-}  // namespace
+}  // namespace compare_cmd
 }  // namespace lsf::cli

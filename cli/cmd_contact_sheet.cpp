@@ -15,7 +15,7 @@
 #include <filesystem>
 
 namespace lsf::cli {
-namespace {
+namespace contact_sheet_cmd {
 
 namespace fs = std::filesystem;
 
@@ -89,5 +89,5 @@ Registrar reg("contact-sheet",
                   return [o]() { return run(*o); };
               });
 
-}  // namespace
+}  // namespace contact_sheet_cmd
 }  // namespace lsf::cli

@@ -15,7 +15,7 @@
 #include <cmath>
 #include <memory>
 
-namespace {
+namespace datagen_albedo_table_cmd {
 
 struct Opts {
     std::string out = "datasets-synthetic/slab_albedo_table.inc";
@@ -69,4 +69,4 @@ lsf::cli::Registrar reg(
         return [o]() { return run(*o); };
     });
 
-}  // namespace
+}  // namespace datagen_albedo_table_cmd

@@ -19,7 +19,7 @@
 #include <memory>
 #include <optional>
 
-namespace {
+namespace datagen_asset_cmd {
 
 struct Opts {
     uint64_t seed = 0;
@@ -139,4 +139,4 @@ lsf::cli::Registrar reg(
         return [o]() { return run(*o); };
     });
 
-}  // namespace
+}  // namespace datagen_asset_cmd

@@ -13,7 +13,7 @@
 #include <iostream>
 
 namespace lsf::cli {
-namespace {
+namespace datagen_dataset_cmd {
 
 struct Options {
     std::string preset = "tiny";
@@ -123,5 +123,5 @@ Registrar reg(
         return [o]() { return run(*o); };
     });
 
-}  // namespace
+}  // namespace datagen_dataset_cmd
 }  // namespace lsf::cli

@@ -15,7 +15,7 @@
 #include <memory>
 #include <optional>
 
-namespace {
+namespace datagen_hdri_cmd {
 
 struct Opts {
     std::string kind = "sky";
@@ -80,4 +80,4 @@ lsf::cli::Registrar reg(
         return [o]() { return run(*o); };
     });
 
-}  // namespace
+}  // namespace datagen_hdri_cmd

@@ -7,7 +7,7 @@
 #include <iostream>
 
 namespace lsf::cli {
-namespace {
+namespace datagen_merge_cmd {
 
 struct Options {
     std::string dir;
@@ -27,5 +27,5 @@ Registrar reg("datagen merge",
                   };
               });
 
-}  // namespace
+}  // namespace datagen_merge_cmd
 }  // namespace lsf::cli

@@ -22,7 +22,7 @@
 #include <map>
 #include <memory>
 
-namespace {
+namespace eval_cmd {
 
 struct Opts {
     std::string model, data, split = "test";
@@ -155,4 +155,4 @@ lsf::cli::Registrar reg(
         return [o]() { return run(*o); };
     });
 
-}  // namespace
+}  // namespace eval_cmd

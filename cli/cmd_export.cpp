@@ -8,7 +8,7 @@
 #include <iostream>
 
 namespace lsf::cli {
-namespace {
+namespace export_cmd {
 
 struct Options {
     std::string run, out;
@@ -33,5 +33,5 @@ Registrar reg("export", "Export a training run's weights to an .lsfw file", [](C
     return [o]() { return run(*o); };
 });
 
-}  // namespace
+}  // namespace export_cmd
 }  // namespace lsf::cli

@@ -14,7 +14,7 @@
 #include <iostream>
 
 namespace lsf::cli {
-namespace {
+namespace info_cmd {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
@@ -233,5 +233,5 @@ Registrar reg(
         return [o]() { return run(*o); };
     });
 
-}  // namespace
+}  // namespace info_cmd
 }  // namespace lsf::cli

@@ -31,7 +31,7 @@
 #include <memory>
 #include <optional>
 
-namespace {
+namespace render_cmd {
 
 namespace fs = std::filesystem;
 using lsf::ms_since;
@@ -223,4 +223,4 @@ lsf::cli::Registrar reg(
         return [o]() { return run(*o); };
     });
 
-}  // namespace
+}  // namespace render_cmd

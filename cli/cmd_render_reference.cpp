@@ -27,7 +27,7 @@
 #include <memory>
 #include <string>
 
-namespace {
+namespace render_reference_cmd {
 
 namespace fs = std::filesystem;
 
@@ -156,4 +156,4 @@ lsf::cli::Registrar reg(
         return [o]() { return run(*o); };
     });
 
-}  // namespace
+}  // namespace render_reference_cmd

@@ -9,7 +9,7 @@
 #include "train/trainer.h"
 
 namespace lsf::cli {
-namespace {
+namespace train_cmd {
 
 struct Options {
     std::string data, out, config;
@@ -45,5 +45,5 @@ Registrar reg(
         return [o]() { return run(*o); };
     });
 
-}  // namespace
+}  // namespace train_cmd
 }  // namespace lsf::cli

@@ -8,6 +8,8 @@ lsf_add_library(lsf_core
 
 target_compile_definitions(lsf_core PRIVATE
   TINYGLTF_NO_STB_IMAGE TINYGLTF_NO_STB_IMAGE_WRITE)
+# It defines TINYGLTF_IMPLEMENTATION, which must not reach the sources batched after it.
+set_source_files_properties(tinygltf_impl.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 
 # The GGX lobe table (core/shading/ggx_lobe.h) is computed at build time by its own quadrature.
 # The generator is a host tool: optimised and without the sanitizers, whatever the build.

@@ -31,6 +31,7 @@ using Mat4f = Eigen::Matrix4f;
 inline constexpr double kPi = 3.14159265358979323846;
 inline constexpr double kInvPi = 1.0 / kPi;
 inline constexpr double kTwoPi = 2.0 * kPi;
+inline constexpr float kDegToRad = float(kPi / 180.0);
 
 // Rec.709 luminance of linear RGB.
 template <typename T>

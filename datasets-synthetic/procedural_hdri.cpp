@@ -13,7 +13,6 @@ namespace {
 
 using nlohmann::json;
 
-constexpr float kDeg = float(kPi / 180.0);
 constexpr float kSunDiameterDeg = 0.53f;
 // Sub-samples across the sun's diameter when a pixel touches it: the disk's area is then
 // estimated to ~0.3% even when it is smaller than one pixel.
@@ -34,7 +33,7 @@ json to_json(const Vec3f& v) { return json::array({v.x(), v.y(), v.z()}); }
 
 // Direction from elevation above the horizon and azimuth about +Y from -Z towards +X.
 Vec3f direction_from_angles(float elevation_deg, float azimuth_deg) {
-    const float e = elevation_deg * kDeg, a = azimuth_deg * kDeg;
+    const float e = elevation_deg * kDegToRad, a = azimuth_deg * kDegToRad;
     return {std::cos(e) * std::sin(a), std::sin(e), -std::cos(e) * std::cos(a)};
 }
 
@@ -141,7 +140,7 @@ ProceduralHdri make_sky(const HdriOptions& o, int width, int height) {
     SunInfo sun;
     sun.direction = sun_dir;
     sun.angular_diameter_deg = kSunDiameterDeg;
-    const float radius = 0.5f * kSunDiameterDeg * kDeg;
+    const float radius = 0.5f * kSunDiameterDeg * kDegToRad;
     sun.solid_angle = float(kTwoPi * (1.0 - std::cos(double(radius))));
     Vec3f sky_irradiance;
     integrate_sky(sky, sun.sky_mean_luminance, sky_irradiance);
@@ -164,7 +163,7 @@ ProceduralHdri make_sky(const HdriOptions& o, int width, int height) {
     const int sub =
         std::clamp(int(std::ceil(kSunSamplesAcross * std::max(dtheta, dphi) / (2.0f * radius))), 4,
                    kMaxSunSubsamples);
-    const float horizon_band = 0.5f * kDeg;
+    const float horizon_band = 0.5f * kDegToRad;
     parallel_for(0, height, 4, [&](int64_t j) {
         for (int i = 0; i < width; ++i) {
             const Vec3f d = pixel_direction(i, int(j), width, height);
@@ -240,8 +239,8 @@ Softbox make_softbox(float width_deg, float height_deg, float elevation_deg, flo
     b.centre = direction_from_angles(b.elevation_deg, b.azimuth_deg);
     b.up = (Vec3f::UnitY() - b.centre * b.centre.y()).normalized();
     b.right = b.up.cross(b.centre);
-    b.tan_half_w = std::tan(0.5f * b.width_deg * kDeg);
-    b.tan_half_h = std::tan(0.5f * b.height_deg * kDeg);
+    b.tan_half_w = std::tan(0.5f * b.width_deg * kDegToRad);
+    b.tan_half_h = std::tan(0.5f * b.height_deg * kDegToRad);
     b.radiance = b.luminance * color_temperature_rgb(b.kelvin);
     return b;
 }
@@ -278,7 +277,7 @@ ProceduralHdri room_environment(float background, const Vec3f& tint,
     const Vec3f floor = floor_albedo.cwiseProduct(e.cast<float>()) * float(kInvPi);
     ProceduralHdri out;
     out.image = Image::rgb(width, height);
-    const float band = 1.0f * kDeg;
+    const float band = 1.0f * kDegToRad;
     for (int j = 0; j < height; ++j) {
         const Vec3f d0 = pixel_direction(0, j, width, height);
         const float w = smooth01(-band, band, std::asin(std::clamp(d0.y(), -1.0f, 1.0f)));
@@ -384,7 +383,7 @@ ProceduralHdri make_overcast(const HdriOptions& o, int width, int height) {
     const Vec3f ground = tint * (ground_albedo * 7.0f * zenith / 9.0f);
     ProceduralHdri out;
     out.image = Image::rgb(width, height);
-    const float band = 1.0f * kDeg;
+    const float band = 1.0f * kDegToRad;
     for (int j = 0; j < height; ++j) {
         const Vec3f d = pixel_direction(0, j, width, height);
         const float w = smooth01(-band, band, std::asin(std::clamp(d.y(), -1.0f, 1.0f)));

@@ -20,8 +20,6 @@ using sdf::smin;
 using sdf::smoothstep;
 using sdf::ssub;
 
-constexpr float kDeg = float(kPi / 180.0);
-
 struct EarGeometry {
     Vec3f centre;
     Mat3f frame;   // columns: outward normal, up, forward (ear-local axes)
@@ -153,7 +151,7 @@ HeadGeometry build_geometry(const HeadShape& s) {
     // its root.
     const float ear_y = 0.004f, ear_z = -0.012f * s.length;
     const float side_x = half_width(g.cranium_c, g.cranium_r, ear_y, ear_z);
-    const float phi = s.ear_flare_deg * kDeg, tau = s.ear_tilt_deg * kDeg;
+    const float phi = s.ear_flare_deg * kDegToRad, tau = s.ear_tilt_deg * kDegToRad;
     const Vec3f side_point(side_x, ear_y, ear_z);  // right side; the left one mirrors it
     const Vec3f n0 = (side_point - g.cranium_c)
                          .cwiseQuotient(g.cranium_r.cwiseProduct(g.cranium_r))

@@ -11,11 +11,9 @@
 
 namespace lsf::train {
 
-using ad::detail::fail;
-
 namespace {
 
-constexpr int64_t kRowsPerChunk = 256;
+constexpr int64_t kNetworkRowsPerChunk = 256;
 constexpr int kMaxMaterialOutputs = 16;
 
 // gx[0, n) += J^T gy for y = f(x) (m outputs), J from one forward-mode pass of f in
@@ -38,8 +36,8 @@ public:
     std::vector<ad::OutputSpec> output_specs(std::span<const ad::TensorView> in) const override {
         const int mo = config_.material_outputs();
         if (in.size() != 1 || in[0].shape.rank() != 2 || in[0].shape[1] != mo)
-            fail("lsf_material_heads: expected raw [N, ", mo, "], got ",
-                 in.empty() ? std::string("nothing") : in[0].shape.str());
+            ad::detail::fail("lsf_material_heads: expected raw [N, ", mo, "], got ",
+                             in.empty() ? std::string("nothing") : in[0].shape.str());
         return {{ad::Shape{in[0].shape[0], kMaterialValues}, in[0].dtype}};
     }
     void forward(ad::ForwardContext& ctx) const override {
@@ -49,7 +47,7 @@ public:
             T* out = ctx.output(0).as<T>();
             const int mo = config_.material_outputs();
             ad::parallel_chunks(
-                ctx.input(0).shape[0], kRowsPerChunk, [&](int64_t, int64_t b, int64_t e) {
+                ctx.input(0).shape[0], kNetworkRowsPerChunk, [&](int64_t, int64_t b, int64_t e) {
                     for (int64_t r = b; r < e; ++r)
                         material_heads(config_, raw + r * mo).write(out + r * kMaterialValues);
                 });
@@ -65,7 +63,7 @@ public:
             T* graw = ctx.input_grad(0).as<T>();
             const int mo = config_.material_outputs();
             ad::parallel_chunks(
-                ctx.input(0).shape[0], kRowsPerChunk, [&](int64_t, int64_t b, int64_t e) {
+                ctx.input(0).shape[0], kNetworkRowsPerChunk, [&](int64_t, int64_t b, int64_t e) {
                     for (int64_t r = b; r < e; ++r)
                         jet_vjp<kMaxMaterialOutputs, kMaterialValues>(
                             [&](const J* x, J* y) { material_heads(config_, x).write(y); },
@@ -87,8 +85,8 @@ public:
         for (size_t r = 0; r < row_lighting_.size(); ++r) {
             const int32_t l = row_lighting_[r];
             if (l < 0 || size_t(l) >= lightings_.size() || !lightings_[size_t(l)])
-                fail("lsf_field_head: row ", r, " has lighting index ", l, "; expected 0 .. ",
-                     int64_t(lightings_.size()) - 1);
+                ad::detail::fail("lsf_field_head: row ", r, " has lighting index ", l,
+                                 "; expected 0 .. ", int64_t(lightings_.size()) - 1);
         }
     }
     const char* name() const override { return "lsf_field_head"; }
@@ -96,8 +94,8 @@ public:
         const int outs = kFieldShCoeffs * field_coefficient_inputs(terms_);
         const int64_t N = int64_t(row_lighting_.size());
         if (in.size() != 1 || in[0].shape != ad::Shape{N, outs})
-            fail("lsf_field_head: expected raw [", N, ", ", outs, "], got ",
-                 in.empty() ? std::string("nothing") : in[0].shape.str());
+            ad::detail::fail("lsf_field_head: expected raw [", N, ", ", outs, "], got ",
+                             in.empty() ? std::string("nothing") : in[0].shape.str());
         return {{ad::Shape{N, kFieldShCount}, in[0].dtype}};
     }
     void forward(ad::ForwardContext& ctx) const override {
@@ -106,11 +104,12 @@ public:
             const T* raw = ctx.input(0).as<T>();
             T* out = ctx.output(0).as<T>();
             const int outs = kFieldShCoeffs * field_coefficient_inputs(terms_);
-            ad::parallel_chunks(
-                int64_t(row_lighting_.size()), kRowsPerChunk, [&](int64_t, int64_t b, int64_t e) {
-                    for (int64_t r = b; r < e; ++r)
-                        field_head(terms_, raw + r * outs, lighting(r), out + r * kFieldShCount);
-                });
+            ad::parallel_chunks(int64_t(row_lighting_.size()), kNetworkRowsPerChunk,
+                                [&](int64_t, int64_t b, int64_t e) {
+                                    for (int64_t r = b; r < e; ++r)
+                                        field_head(terms_, raw + r * outs, lighting(r),
+                                                   out + r * kFieldShCount);
+                                });
         });
     }
     void vjp(ad::BackwardContext& ctx) const override {
@@ -124,7 +123,8 @@ public:
             const int w = field_coefficient_inputs(terms_);
             const int outs = kFieldShCoeffs * w;
             ad::parallel_chunks(
-                int64_t(row_lighting_.size()), kRowsPerChunk, [&](int64_t, int64_t b, int64_t e) {
+                int64_t(row_lighting_.size()), kNetworkRowsPerChunk,
+                [&](int64_t, int64_t b, int64_t e) {
                     for (int64_t r = b; r < e; ++r) {
                         const PreparedLighting& P = lighting(r);
                         const float* env = transfer_source(terms_, P).data();
@@ -156,8 +156,8 @@ public:
     const char* name() const override { return "lsf_pool_tokens"; }
     std::vector<ad::OutputSpec> output_specs(std::span<const ad::TensorView> in) const override {
         if (in.size() != 1 || in[0].shape.rank() != 2 || in[0].shape[0] != int64_t(weights_.size()))
-            fail("lsf_pool_tokens: expected emb [", weights_.size(), ", D], got ",
-                 in.empty() ? std::string("nothing") : in[0].shape.str());
+            ad::detail::fail("lsf_pool_tokens: expected emb [", weights_.size(), ", D], got ",
+                             in.empty() ? std::string("nothing") : in[0].shape.str());
         return {{ad::Shape{1, in[0].shape[1]}, in[0].dtype}};
     }
     void forward(ad::ForwardContext& ctx) const override {
@@ -188,8 +188,8 @@ private:
 ad::Tensor material_values(const ModelConfig& config, const ad::Tensor& raw, int64_t rows,
                            ad::DType dtype, ad::Tape& tape) {
     if (config.material_outputs() > kMaxMaterialOutputs)
-        fail("lsf_material_heads: ", config.material_outputs(), " material outputs; at most ",
-             kMaxMaterialOutputs);
+        ad::detail::fail("lsf_material_heads: ", config.material_outputs(),
+                         " material outputs; at most ", kMaxMaterialOutputs);
     if (raw.defined()) {
         const ad::Tensor in[1] = {raw};
         return ad::apply_op(std::make_shared<const MaterialHeadsOp>(config), in)[0];

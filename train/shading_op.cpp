@@ -6,13 +6,11 @@
 
 namespace lsf::train {
 
-using ad::detail::fail;
-
 namespace {
 
 // Rows per parallel chunk: a row costs K light evaluations (~100 ns each), so 32 rows keep a
 // chunk well above the TBB dispatch cost.
-constexpr int64_t kRowsPerChunk = 32;
+constexpr int64_t kShadeRowsPerChunk = 32;
 constexpr int kMaxFieldSamples = 64;
 
 template <typename T>
@@ -54,58 +52,59 @@ void load_row(const ShadingOpConfig& cfg, int64_t r, const T* material, const T*
 
 ShadingOp::ShadingOp(ShadingOpConfig config) : config_(std::move(config)) {
     if (config_.field_samples < 1 || config_.field_samples > kMaxFieldSamples)
-        fail("lsf_shade: field_samples is ", config_.field_samples, "; expected 1 .. ",
-             kMaxFieldSamples);
+        ad::detail::fail("lsf_shade: field_samples is ", config_.field_samples, "; expected 1 .. ",
+                         kMaxFieldSamples);
     for (size_t i = 0; i < config_.lightings.size(); ++i)
-        if (!config_.lightings[i]) fail("lsf_shade: lighting ", i, " is null");
+        if (!config_.lightings[i]) ad::detail::fail("lsf_shade: lighting ", i, " is null");
     for (size_t r = 0; r < config_.row_lighting.size(); ++r) {
         const int32_t l = config_.row_lighting[r];
         if (l < 0 || size_t(l) >= config_.lightings.size())
-            fail("lsf_shade: row ", r, " has lighting index ", l, "; expected 0 .. ",
-                 int64_t(config_.lightings.size()) - 1);
+            ad::detail::fail("lsf_shade: row ", r, " has lighting index ", l, "; expected 0 .. ",
+                             int64_t(config_.lightings.size()) - 1);
     }
     if (!config_.row_back.empty() && config_.row_back.size() != config_.row_lighting.size())
-        fail("lsf_shade: ", config_.row_back.size(), " back irradiances for ",
-             config_.row_lighting.size(), " rows");
+        ad::detail::fail("lsf_shade: ", config_.row_back.size(), " back irradiances for ",
+                         config_.row_lighting.size(), " rows");
     if (!config_.row_diffusion.empty() &&
         config_.row_diffusion.size() != config_.row_lighting.size())
-        fail("lsf_shade: ", config_.row_diffusion.size(), " diffusion deltas for ",
-             config_.row_lighting.size(), " rows");
+        ad::detail::fail("lsf_shade: ", config_.row_diffusion.size(), " diffusion deltas for ",
+                         config_.row_lighting.size(), " rows");
     if (!config_.row_mirror_visibility.empty() &&
         config_.row_mirror_visibility.size() != config_.row_lighting.size())
-        fail("lsf_shade: ", config_.row_mirror_visibility.size(), " mirror visibilities for ",
-             config_.row_lighting.size(), " rows");
+        ad::detail::fail("lsf_shade: ", config_.row_mirror_visibility.size(),
+                         " mirror visibilities for ", config_.row_lighting.size(), " rows");
     if (config_.layout.wo < 0 || config_.layout.roughness < 0 || config_.layout.ior < 0)
-        fail("lsf_shade: the feature layout lacks wo / roughness / ior columns");
+        ad::detail::fail("lsf_shade: the feature layout lacks wo / roughness / ior columns");
 }
 
 std::vector<ad::OutputSpec> ShadingOp::output_specs(std::span<const ad::TensorView> in) const {
     if (in.size() != 4)
-        fail("lsf_shade: expected 4 inputs (material, field, features, visibility), got ",
-             in.size());
+        ad::detail::fail(
+            "lsf_shade: expected 4 inputs (material, field, features, visibility), got ",
+            in.size());
     const ad::TensorView &mat = in[0], &field = in[1], &feat = in[2], &vis = in[3];
     const int64_t N = int64_t(config_.row_lighting.size());
     const int S = config_.field_samples;
     if (mat.shape != ad::Shape{N, kMaterialValues})
-        fail("lsf_shade: material is ", mat.shape.str(), "; expected [", N, ", ", kMaterialValues,
-             "] (s, sigma RGB, rf, gamma RGB, tau RGB, beta RGB)");
+        ad::detail::fail("lsf_shade: material is ", mat.shape.str(), "; expected [", N, ", ",
+                         kMaterialValues, "] (s, sigma RGB, rf, gamma RGB, tau RGB, beta RGB)");
     if (field.shape != ad::Shape{N, int64_t(S) * kFieldShCount})
-        fail("lsf_shade: field is ", field.shape.str(), "; expected [", N, ", ", S * kFieldShCount,
-             "]");
+        ad::detail::fail("lsf_shade: field is ", field.shape.str(), "; expected [", N, ", ",
+                         S * kFieldShCount, "]");
     if (feat.shape != ad::Shape{N, config_.layout.count})
-        fail("lsf_shade: features is ", feat.shape.str(), "; expected [", N, ", ",
-             config_.layout.count, "]");
+        ad::detail::fail("lsf_shade: features is ", feat.shape.str(), "; expected [", N, ", ",
+                         config_.layout.count, "]");
     if (vis.shape.rank() != 2 || vis.shape[0] != N)
-        fail("lsf_shade: visibility is ", vis.shape.str(), "; expected [", N, ", K]");
-    if (vis.dtype != ad::DType::F32) fail("lsf_shade: visibility must be f32");
+        ad::detail::fail("lsf_shade: visibility is ", vis.shape.str(), "; expected [", N, ", K]");
+    if (vis.dtype != ad::DType::F32) ad::detail::fail("lsf_shade: visibility must be f32");
     if (field.dtype != mat.dtype || feat.dtype != mat.dtype)
-        fail("lsf_shade: material, field and features must share a dtype (got ",
-             ad::dtype_name(mat.dtype), ", ", ad::dtype_name(field.dtype), ", ",
-             ad::dtype_name(feat.dtype), ")");
+        ad::detail::fail("lsf_shade: material, field and features must share a dtype (got ",
+                         ad::dtype_name(mat.dtype), ", ", ad::dtype_name(field.dtype), ", ",
+                         ad::dtype_name(feat.dtype), ")");
     for (const PreparedLighting* P : config_.lightings)
         if (int64_t(P->lights.size()) > vis.shape[1])
-            fail("lsf_shade: a lighting has ", P->lights.size(), " lights but visibility has only ",
-                 vis.shape[1], " columns");
+            ad::detail::fail("lsf_shade: a lighting has ", P->lights.size(),
+                             " lights but visibility has only ", vis.shape[1], " columns");
     return {{ad::Shape{N, 3}, mat.dtype}};
 }
 
@@ -119,7 +118,7 @@ void ShadingOp::forward(ad::ForwardContext& ctx) const {
         const int64_t K = ctx.input(3).shape[1];
         T* out = ctx.output(0).as<T>();
         const int64_t N = ctx.output(0).shape[0];
-        ad::parallel_chunks(N, kRowsPerChunk, [&](int64_t, int64_t b, int64_t e) {
+        ad::parallel_chunks(N, kShadeRowsPerChunk, [&](int64_t, int64_t b, int64_t e) {
             RowView<T> v;
             for (int64_t r = b; r < e; ++r) {
                 load_row(config_, r, material, field, features, vis, K, v);
@@ -145,7 +144,7 @@ void ShadingOp::vjp(ad::BackwardContext& ctx) const {
         T* gfield = want_field ? ctx.input_grad(1).as<T>() : nullptr;
         const int S = config_.field_samples;
         const int64_t N = ctx.input(0).shape[0];
-        ad::parallel_chunks(N, kRowsPerChunk, [&](int64_t, int64_t b, int64_t e) {
+        ad::parallel_chunks(N, kShadeRowsPerChunk, [&](int64_t, int64_t b, int64_t e) {
             RowView<T> v;
             std::array<T, kMaxFieldSamples * kFieldShCount> gf;
             for (int64_t r = b; r < e; ++r) {
