@@ -581,6 +581,31 @@ std::string_view gltf_json_text(const std::vector<uint8_t>& bytes, bool binary) 
     }
 }
 
+// The GLB's chunk layout (glTF 2.0, "Binary glTF Layout"), checked before tinygltf reads it:
+// tinygltf checks the BIN chunk's length against the file without the chunk's own 8-byte header,
+// so a chunk claiming up to 8 bytes more than the file holds was read past its end.
+void check_glb_layout(const std::vector<uint8_t>& bytes, const std::string& file) {
+    ByteReader r(bytes, file + ": GLB");
+    r.get_bytes(4, "magic");
+    r.get<uint32_t>("version");
+    const uint32_t length = r.get<uint32_t>("length");
+    if (length > bytes.size())
+        fail(file, "GLB length: {} bytes, but the file holds {}", length, bytes.size());
+    const uint32_t json_length = r.get<uint32_t>("JSON chunk length");
+    r.get<uint32_t>("JSON chunk type");
+    r.get_bytes(json_length, "JSON chunk");
+    const uint64_t json_end = 20 + uint64_t(json_length);
+    if (json_end > length)
+        fail(file, "GLB JSON chunk: ends at byte {}, past the GLB length {}", json_end, length);
+    if (json_end == length) return;
+    if (json_end + 8 > length)
+        fail(file, "GLB BIN chunk: its 8-byte header does not fit in the GLB length {}", length);
+    const uint32_t bin_length = r.get<uint32_t>("BIN chunk length");
+    if (json_end + 8 + uint64_t(bin_length) > length)
+        fail(file, "GLB BIN chunk: {} bytes from byte {}, past the GLB length {}", bin_length,
+             json_end + 8, length);
+}
+
 // tinygltf without its Draco decoder (which lsf replaces, DracoPrimitive) wants every
 // primitive's indices accessor to have a bufferView, and a Draco primitive's has none: its
 // indices are in the Draco mesh, where lsf reads them. So tinygltf is given the file with those
@@ -715,6 +740,7 @@ Asset load_gltf(const fs::path& path) {
     if (bytes.size() > std::numeric_limits<unsigned int>::max()) fail(file, "file is too large");
     // tinygltf converts extras and extensions recursively: nesting is capped before it parses.
     check_json_text(gltf_json_text(bytes, binary), file);
+    if (binary) check_glb_layout(bytes, file);
     bytes = without_draco_indices(std::move(bytes), binary, file);
     const bool ok = binary ? loader.LoadBinaryFromMemory(&model, &err, &warn, bytes.data(),
                                                          unsigned(bytes.size()), base_dir)

@@ -15,6 +15,7 @@
 #include <sys/stat.h>
 
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <functional>
 #include <limits>
@@ -580,6 +581,26 @@ TEST(GltfLoad, ImageBufferViewsPastTheirBufferAreAnError) {
         fs::path(LSF_SOURCE_DIR) / "tests/fuzz/corpus/gltf/crash-image-bufferview-overflow",
         dir / "crash.glb");
     EXPECT_CONTAINS(error_of([&] { load_asset(dir / "crash.glb"); }), "exceeds its buffer");
+}
+
+// tinygltf checks a GLB's BIN chunk against the file without the chunk's 8-byte header, so a chunk
+// up to 8 bytes longer than the file was read past its end (fuzzing,
+// tests/fuzz/corpus/gltf/crash-glb-bin-chunk-past-end).
+TEST(GltfLoad, AGlbChunkPastTheFileIsAnError) {
+    const fs::path dir = test::temp_dir();
+    write_gltf(dir / "s.glb", textured_sphere());
+    std::vector<uint8_t> glb = read_file_bytes(dir / "s.glb");
+    uint32_t json_length = 0, bin_length = 0;
+    std::memcpy(&json_length, glb.data() + 12, 4);
+    std::memcpy(&bin_length, glb.data() + 20 + json_length, 4);
+    ASSERT_EQ(20 + json_length + 8 + bin_length, glb.size());
+    bin_length += 8;  // what tinygltf let through: the chunk's end 8 bytes past the file's
+    std::memcpy(glb.data() + 20 + json_length, &bin_length, 4);
+    atomic_write_bytes(dir / "long.glb", glb.data(), glb.size());
+    EXPECT_CONTAINS(error_of([&] { load_asset(dir / "long.glb"); }), "past the GLB length");
+    fs::copy_file(fs::path(LSF_SOURCE_DIR) / "tests/fuzz/corpus/gltf/crash-glb-bin-chunk-past-end",
+                  dir / "crash.glb");
+    EXPECT_CONTAINS(error_of([&] { load_asset(dir / "crash.glb"); }), "GLB length");
 }
 
 // tinygltf converts extras recursively: deep nesting is refused before it parses.
