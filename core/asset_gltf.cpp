@@ -565,26 +565,10 @@ bool gltf_write_file(std::string* err, const std::string& path, const std::vecto
     return false;
 }
 
-// The JSON tinygltf will parse: the whole text, or a GLB's JSON chunk (when its header is
-// readable; tinygltf rejects the file otherwise).
-std::string_view gltf_json_text(const std::vector<uint8_t>& bytes, bool binary) {
-    if (!binary) return {reinterpret_cast<const char*>(bytes.data()), bytes.size()};
-    try {
-        ByteReader r(bytes, "GLB");
-        r.get_bytes(12, "header");
-        const uint32_t length = r.get<uint32_t>("JSON chunk length");
-        r.get<uint32_t>("JSON chunk type");
-        const std::span<const uint8_t> text = r.get_bytes(length, "JSON chunk");
-        return {reinterpret_cast<const char*>(text.data()), text.size()};
-    } catch (const Error&) {
-        return {};
-    }
-}
-
-// The GLB's chunk layout (glTF 2.0, "Binary glTF Layout"), checked before tinygltf reads it:
+// A GLB's JSON chunk, once the file's chunk layout (glTF 2.0, "Binary glTF Layout") is checked:
 // tinygltf checks the BIN chunk's length against the file without the chunk's own 8-byte header,
 // so a chunk claiming up to 8 bytes more than the file holds was read past its end.
-void check_glb_layout(const std::vector<uint8_t>& bytes, const std::string& file) {
+std::string_view glb_json_chunk(const std::vector<uint8_t>& bytes, const std::string& file) {
     ByteReader r(bytes, file + ": GLB");
     r.get_bytes(4, "magic");
     r.get<uint32_t>("version");
@@ -593,17 +577,27 @@ void check_glb_layout(const std::vector<uint8_t>& bytes, const std::string& file
         fail(file, "GLB length: {} bytes, but the file holds {}", length, bytes.size());
     const uint32_t json_length = r.get<uint32_t>("JSON chunk length");
     r.get<uint32_t>("JSON chunk type");
-    r.get_bytes(json_length, "JSON chunk");
+    const std::span<const uint8_t> text = r.get_bytes(json_length, "JSON chunk");
     const uint64_t json_end = 20 + uint64_t(json_length);
     if (json_end > length)
         fail(file, "GLB JSON chunk: ends at byte {}, past the GLB length {}", json_end, length);
-    if (json_end == length) return;
-    if (json_end + 8 > length)
-        fail(file, "GLB BIN chunk: its 8-byte header does not fit in the GLB length {}", length);
-    const uint32_t bin_length = r.get<uint32_t>("BIN chunk length");
-    if (json_end + 8 + uint64_t(bin_length) > length)
-        fail(file, "GLB BIN chunk: {} bytes from byte {}, past the GLB length {}", bin_length,
-             json_end + 8, length);
+    if (json_end < length) {
+        if (json_end + 8 > length)
+            fail(file, "GLB BIN chunk: its 8-byte header does not fit in the GLB length {}",
+                 length);
+        const uint32_t bin_length = r.get<uint32_t>("BIN chunk length");
+        if (json_end + 8 + uint64_t(bin_length) > length)
+            fail(file, "GLB BIN chunk: {} bytes from byte {}, past the GLB length {}", bin_length,
+                 json_end + 8, length);
+    }
+    return {reinterpret_cast<const char*>(text.data()), text.size()};
+}
+
+// The JSON tinygltf will parse: the whole text, or a GLB's JSON chunk.
+std::string_view gltf_json_text(const std::vector<uint8_t>& bytes, bool binary,
+                                const std::string& file) {
+    if (!binary) return {reinterpret_cast<const char*>(bytes.data()), bytes.size()};
+    return glb_json_chunk(bytes, file);
 }
 
 // tinygltf without its Draco decoder (which lsf replaces, DracoPrimitive) wants every
@@ -612,7 +606,7 @@ void check_glb_layout(const std::vector<uint8_t>& bytes, const std::string& file
 // primitives' "indices" left out (a GLB with its JSON chunk rebuilt); other files as they are.
 std::vector<uint8_t> without_draco_indices(std::vector<uint8_t> bytes, bool binary,
                                            const std::string& file) {
-    const std::string_view text = gltf_json_text(bytes, binary);
+    const std::string_view text = gltf_json_text(bytes, binary, file);
     if (text.find("KHR_draco_mesh_compression") == std::string_view::npos) return bytes;
     json j = parse_json(text, file);
     bool changed = false;
@@ -739,8 +733,7 @@ Asset load_gltf(const fs::path& path) {
     const bool binary = bytes.size() >= 4 && std::memcmp(bytes.data(), "glTF", 4) == 0;
     if (bytes.size() > std::numeric_limits<unsigned int>::max()) fail(file, "file is too large");
     // tinygltf converts extras and extensions recursively: nesting is capped before it parses.
-    check_json_text(gltf_json_text(bytes, binary), file);
-    if (binary) check_glb_layout(bytes, file);
+    check_json_text(gltf_json_text(bytes, binary, file), file);
     bytes = without_draco_indices(std::move(bytes), binary, file);
     const bool ok = binary ? loader.LoadBinaryFromMemory(&model, &err, &warn, bytes.data(),
                                                          unsigned(bytes.size()), base_dir)
