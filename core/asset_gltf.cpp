@@ -71,6 +71,12 @@ namespace {
 
 // ---- reading ----
 
+// Whether a bufferView's bytes lie inside a buffer of `size` bytes; offset and length are the
+// file's, so their sum is never formed (it could wrap around into a small number that passes).
+bool view_fits(const tinygltf::BufferView& bv, size_t size) {
+    return bv.byteOffset <= size && bv.byteLength <= size - bv.byteOffset;
+}
+
 // tinygltf image callback: keep the encoded bytes; decoding happens in texture_image().
 // `model` is the model being loaded: tinygltf hands over an image's bufferView without checking
 // that the view lies inside its buffer, so a hostile offset or length pointed past it (a heap
@@ -81,7 +87,7 @@ bool keep_image_bytes(tinygltf::Image* image, const int index, std::string* err,
         const auto& m = *static_cast<const tinygltf::Model*>(model);
         const tinygltf::BufferView& bv = m.bufferViews[size_t(image->bufferView)];
         const std::vector<unsigned char>& data = m.buffers[size_t(bv.buffer)].data;
-        if (bv.byteOffset > data.size() || bv.byteLength > data.size() - bv.byteOffset ||
+        if (!view_fits(bv, data.size()) ||
             bv.byteLength > size_t(std::numeric_limits<int>::max())) {
             if (err)
                 *err += fmt::format(
@@ -168,12 +174,10 @@ AccessorView view_accessor(const tinygltf::Model& model, int index, const std::s
     // Offsets, lengths and the count are the file's: every sum and product is checked without
     // overflowing, so a huge value cannot wrap around into a small one that passes.
     const size_t length = bv.byteLength;
-    const bool view_fits =
-        bv.byteOffset <= buffer.data.size() && length <= buffer.data.size() - bv.byteOffset;
     const bool elements_fit =
         a.count == 0 || (a.byteOffset <= length && elem <= length - a.byteOffset &&
                          a.count - 1 <= (length - a.byteOffset - elem) / stride);
-    if (!view_fits || !elements_fit)
+    if (!view_fits(bv, buffer.data.size()) || !elements_fit)
         fail(where,
              "{} elements of {} bytes do not fit in bufferView {} ({} bytes at offset {}) "
              "or its buffer ({} bytes)",
@@ -321,7 +325,7 @@ public:
         if (bv.buffer < 0 || size_t(bv.buffer) >= model.buffers.size())
             fail(where_, "bufferView {}: buffer {} does not exist", view, bv.buffer);
         const std::vector<unsigned char>& data = model.buffers[size_t(bv.buffer)].data;
-        if (bv.byteOffset > data.size() || bv.byteLength > data.size() - bv.byteOffset)
+        if (!view_fits(bv, data.size()))
             fail(where_, "bufferView {} ({} bytes at offset {}) exceeds its buffer ({} bytes)",
                  view, bv.byteLength, bv.byteOffset, data.size());
         draco::DecoderBuffer in;
@@ -603,11 +607,12 @@ std::string_view gltf_json_text(const std::vector<uint8_t>& bytes, bool binary,
 // tinygltf without its Draco decoder (which lsf replaces, DracoPrimitive) wants every
 // primitive's indices accessor to have a bufferView, and a Draco primitive's has none: its
 // indices are in the Draco mesh, where lsf reads them. So tinygltf is given the file with those
-// primitives' "indices" left out (a GLB with its JSON chunk rebuilt); other files as they are.
-std::vector<uint8_t> without_draco_indices(std::vector<uint8_t> bytes, bool binary,
-                                           const std::string& file) {
-    const std::string_view text = gltf_json_text(bytes, binary, file);
-    if (text.find("KHR_draco_mesh_compression") == std::string_view::npos) return bytes;
+// primitives' "indices" left out (a GLB with its JSON chunk rebuilt); nothing for other files.
+// `text` is the file's JSON (gltf_json_text).
+std::optional<std::vector<uint8_t>> without_draco_indices(const std::vector<uint8_t>& bytes,
+                                                          bool binary, std::string_view text,
+                                                          const std::string& file) {
+    if (text.find("KHR_draco_mesh_compression") == std::string_view::npos) return std::nullopt;
     json j = parse_json(text, file);
     bool changed = false;
     if (j.is_object() && j.contains("meshes") && j["meshes"].is_array())
@@ -618,7 +623,7 @@ std::vector<uint8_t> without_draco_indices(std::vector<uint8_t> bytes, bool bina
                         prim["extensions"].is_object() &&
                         prim["extensions"].contains("KHR_draco_mesh_compression"))
                         changed |= prim.erase("indices") > 0;
-    if (!changed) return bytes;
+    if (!changed) return std::nullopt;
     std::string dumped = j.dump();
     if (!binary) return std::vector<uint8_t>(dumped.begin(), dumped.end());
     while (dumped.size() % 4) dumped += ' ';  // chunks are 4-byte aligned, JSON padded by spaces
@@ -733,8 +738,10 @@ Asset load_gltf(const fs::path& path) {
     const bool binary = bytes.size() >= 4 && std::memcmp(bytes.data(), "glTF", 4) == 0;
     if (bytes.size() > std::numeric_limits<unsigned int>::max()) fail(file, "file is too large");
     // tinygltf converts extras and extensions recursively: nesting is capped before it parses.
-    check_json_text(gltf_json_text(bytes, binary, file), file);
-    bytes = without_draco_indices(std::move(bytes), binary, file);
+    const std::string_view text = gltf_json_text(bytes, binary, file);
+    check_json_text(text, file);
+    if (auto rebuilt = without_draco_indices(bytes, binary, text, file))
+        bytes = std::move(*rebuilt);
     const bool ok = binary ? loader.LoadBinaryFromMemory(&model, &err, &warn, bytes.data(),
                                                          unsigned(bytes.size()), base_dir)
                            : loader.LoadASCIIFromString(&model, &err, &warn,
