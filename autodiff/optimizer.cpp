@@ -32,7 +32,7 @@ double sum_squares(const Tensor& g) {
     });
 }
 
-void validate(const OptimizerConfig& c) {
+void check_values(const OptimizerConfig& c) {
     if (!(c.lr >= 0.0) || !std::isfinite(c.lr))
         fail("optimizer: lr must be finite and >= 0, got ", c.lr);
     if (!(c.beta1 >= 0.0 && c.beta1 < 1.0))
@@ -76,7 +76,7 @@ double clip_grad_norm(ParameterSet& params, double max_norm) {
 }
 
 Optimizer::Optimizer(ParameterSet& params, const OptimizerConfig& config) : config_(config) {
-    validate(config);
+    check_values(config);
     for (Parameter& p : params)
         if (p.trainable) params_.push_back(&p);
 }
@@ -151,11 +151,17 @@ void Optimizer::load_state(const OptimizerState& s) {
     config_.lr = s.lr;
 }
 
+void validate(const OptimizerConfig& config) {
+    if (config.type != "sgd" && config.type != "adam" && config.type != "adamw")
+        fail("unknown optimizer type '", config.type, "' (expected sgd, adam or adamw)");
+    check_values(config);
+}
+
 std::unique_ptr<Optimizer> make_optimizer(ParameterSet& params, const OptimizerConfig& config) {
+    validate(config);
     if (config.type == "sgd") return std::make_unique<SGD>(params, config);
     if (config.type == "adam") return std::make_unique<Adam>(params, config);
-    if (config.type == "adamw") return std::make_unique<AdamW>(params, config);
-    fail("unknown optimizer type '", config.type, "' (expected sgd, adam or adamw)");
+    return std::make_unique<AdamW>(params, config);
 }
 
 }  // namespace lsf::ad

@@ -88,6 +88,8 @@ private:
 
 // Factory keyed by config.type; throws on an unknown type.
 std::unique_ptr<Optimizer> make_optimizer(ParameterSet& params, const OptimizerConfig& config);
+// What make_optimizer would refuse in `config` (its type, then its values), without parameters.
+void validate(const OptimizerConfig& config);
 
 // sqrt(sum of squared gradient elements) of the trainable parameters, in double; NaN / Inf if
 // any element is non-finite.

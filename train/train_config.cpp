@@ -30,8 +30,14 @@ void TrainConfig::validate(const std::string& where) const {
     require_field(checkpoint_interval >= 0, where, "checkpoint_interval", ">= 0",
                   checkpoint_interval);
     require_field(preview_interval >= 0, where, "preview_interval", ">= 0", preview_interval);
+    // The optimizer and schedule factories check the rest; their ad::Error names no file.
     try {
-        make_schedule();  // throws lsf::ad::Error for invalid schedule values
+        ad::validate(optimizer);
+    } catch (const ad::Error& e) {
+        fail(json_join(where, "optimizer"), "{}", e.what());
+    }
+    try {
+        make_schedule();
     } catch (const ad::Error& e) {
         fail(json_join(where, "schedule"), "{}", e.what());
     }

@@ -79,6 +79,21 @@ TEST(TrainConfigJson, BadScheduleNamesTheField) {
         << msg;
 }
 
+// The optimizer's type and values were checked only when the trainer built it, as an ad::Error
+// naming no file.
+TEST(TrainConfigJson, BadOptimizerNamesTheField) {
+    for (const auto& [optimizer, expected] :
+         {std::pair{nlohmann::json{{"type", "Adam"}},
+                    "t.json:optimizer: unknown optimizer type 'Adam'"},
+          std::pair{nlohmann::json{{"type", "adam"}, {"beta2", 1.5}},
+                    "t.json:optimizer: optimizer: beta2 must be in [0, 1)"}}) {
+        const std::string msg = test::error_of([&] {
+            (void)TrainConfig::from_json({{"optimizer", optimizer}}, "t.json:");
+        });
+        EXPECT_NE(msg.find(expected), std::string::npos) << msg;
+    }
+}
+
 TEST(TrainConfigJson, LoadNamesTheFile) {
     const auto dir = test::temp_dir();
     atomic_write_text(dir / "cfg.json", R"({"steps": 12, "lr": 1e-3})");
