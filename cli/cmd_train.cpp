@@ -20,15 +20,11 @@ struct Options {
 int run(const Options& o) {
     train::TrainConfig cfg;
     if (!o.config.empty()) cfg = train::TrainConfig::load(o.config);
-    if (o.steps > 0) cfg.steps = o.steps;
-    // A resumed run keeps its checkpoint's steps unless --steps extends them (the config's
-    // default of 2000 would otherwise extend a shorter run).
-    if (o.resume && o.steps == 0) cfg.steps = 0;
     train::TrainOptions opts;
     opts.run_dir = o.out;
     opts.resume = o.resume;
     opts.comm = &world();
-    train::run_training(o.data, cfg, opts);
+    train::run_training(o.data, cfg, opts, o.steps);
     return 0;
 }
 

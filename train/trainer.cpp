@@ -634,16 +634,16 @@ void Trainer::train(const TrainOptions& o) {
             1e3 * t.wait_seconds / double(t.steps));
 }
 
-void run_training(const fs::path& data_dir, const TrainConfig& config,
-                  const TrainOptions& options) {
+void run_training(const fs::path& data_dir, const TrainConfig& config, const TrainOptions& options,
+                  int64_t steps) {
     const data::Dataset dataset = data::load_dataset(data_dir);
     TrainConfig cfg = config;
     if (options.resume) {
         const TrainCheckpoint c = load_latest_checkpoint(options.run_dir);
         cfg = TrainConfig::from_json(
             c.train_config, (options.run_dir / kCheckpointName).string() + ":meta.train_config");
-        cfg.steps = std::max(cfg.steps, config.steps);  // --steps may extend a resumed run
     }
+    if (steps > 0) cfg.steps = options.resume ? std::max(cfg.steps, steps) : steps;
     Trainer trainer(dataset, cfg);
     trainer.train(options);
 }

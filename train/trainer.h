@@ -133,8 +133,10 @@ private:
 };
 
 // Convenience for the CLI: loads the dataset, the config (or the run's when resuming), trains.
+// `steps` > 0 sets the run's total steps (`--steps`); a resumed run is only ever extended by it,
+// and keeps its own count without it.
 void run_training(const std::filesystem::path& data_dir, const TrainConfig& config,
-                  const TrainOptions& options);
+                  const TrainOptions& options, int64_t steps = 0);
 
 // Plot of loss (log scale, left) and validation PSNR (right) over steps into an RGB image.
 Image plot_metrics(const std::vector<MetricsRow>& rows, int width = 640, int height = 360);
