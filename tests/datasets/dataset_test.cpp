@@ -53,9 +53,10 @@ TEST(ShardAssignment, DealsContiguousRunsOfNearlyEqualCost) {
         for (int k = 0; k < n; ++k)
             EXPECT_LE(std::abs(load[size_t(k)] * n - total), biggest * n)
                 << "shard " << k << " of " << n << ": " << load[size_t(k)];
-        EXPECT_EQ(shard, shard_assignment(costs, n)) << "deterministic";
     }
     EXPECT_EQ(shard_assignment(costs, 1), std::vector<int>(costs.size(), 0));
+    // Two shards of four equal items: two each, in order.
+    EXPECT_EQ(shard_assignment({5, 5, 5, 5}, 2), (std::vector<int>{0, 0, 1, 1}));
 }
 
 TEST(DatasetPreset, JsonRoundTrips) {

@@ -25,8 +25,12 @@ namespace {
 constexpr double kRequiredLossDrop = 5.0;
 constexpr double kTimeBudgetSeconds = 60.0;
 // Weights of batch_parts 2 against the one-tape step (the same gradient summed in another
-// order): the issue's bound for data-parallel against 1-process weights.
-constexpr double kPartsTolerance = 1e-6;
+// order), max |a - b| / max |a| of the worst tensor after 12 steps. Issue 20's 1e-6 is held
+// bit-exactly by the like-for-like comparison (the same batch_parts, TwoRanksEqualOneProcess...);
+// this one measures rounding, which depends on the kernels the CPU runs: 4.6e-7 on Zen 4
+// (AVX-512), 1.01e-6 on Zen 3 (AVX2). Adam carries a sum's rounding into every weight's step,
+// so the bound is ten times the larger; a part lost (its gradient not added) gives 0.39.
+constexpr double kPartsTolerance = 1e-5;
 
 using test::micro_dataset;
 using test::tiny_dataset;
@@ -206,6 +210,7 @@ TEST(TrainerDataParallel, PartsDifferFromTheOneTapeStepByRoundingOnly) {
     }
     std::printf("batch_parts 2 vs 1 after 12 steps: max relative difference %.3g\n", worst);
     EXPECT_LT(worst, kPartsTolerance);
+    EXPECT_GT(worst, 0.0) << "batch_parts 2 summed in the one-tape order: was it ignored?";
 }
 
 TEST(TrainerDataParallel, BatchPartsNotAMultipleOfTheRanksIsAClearError) {
