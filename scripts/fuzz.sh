@@ -18,7 +18,12 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 JOBS=${JOBS:-$(nproc)}
 BUILD=${LSF_FUZZ_BUILD:-build-fuzz}
-FORMATS=(gltf obj off image scene train_config weights checkpoint prepared)
+# The harnesses tests/fuzz/CMakeLists.txt builds: one per tests/fuzz/<format>_fuzz.cpp.
+FORMATS=()
+for src in tests/fuzz/*_fuzz.cpp; do
+  name=${src##*/}
+  FORMATS+=("${name%_fuzz.cpp}")
+done
 # What fails a run (the issue's "done when"), and the sanitizers' settings: a small quarantine
 # keeps ASan's own memory inside the RSS limit; leaks are reported by libFuzzer itself, less
 # the third-party ones tests/fuzz/lsan.supp lists.
