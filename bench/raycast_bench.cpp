@@ -11,6 +11,7 @@
 #include <spdlog/spdlog.h>
 #include <tbb/global_control.h>
 
+#include <bit>
 #include <chrono>
 #include <ctime>
 #include <random>
@@ -146,9 +147,20 @@ RaycastBenchResult run_raycast_bench(const RaycastBenchOptions& o) {
         r.closest_single_ray_api_cpu = rate.cpu;
     }
     if (o.visibility) {
-        const auto tv = Clock::now();
-        const VisibilityCache cache = build_visibility_cache(scene, mesh, 800);
-        r.visibility_seconds = seconds_since(tv);
+        const RayScene fast(mesh, RayScene::Traversal::Fast);
+        VisibilityCache cache, cache_fast;
+        r.visibility_seconds = r.visibility_fast_seconds = 1e30;
+        for (int rep = 0; rep < 3; ++rep) {
+            auto tv = Clock::now();
+            cache = build_visibility_cache(scene, mesh, 800);
+            r.visibility_seconds = std::min(r.visibility_seconds, seconds_since(tv));
+            tv = Clock::now();
+            cache_fast = build_visibility_cache(fast, mesh, 800);
+            r.visibility_fast_seconds = std::min(r.visibility_fast_seconds, seconds_since(tv));
+        }
+        for (size_t i = 0; i < cache.words().size(); ++i)
+            r.visibility_fast_bits_differ +=
+                std::popcount(cache.words()[i] ^ cache_fast.words()[i]);
         // Rays cast = upper-hemisphere candidates per vertex.
         for (int v = 0; v < cache.vertex_count(); ++v)
             for (int c = 0; c < cache.candidates(); ++c)
@@ -185,9 +197,13 @@ nlohmann::json to_json(const RaycastBenchResult& r) {
           {"stream_over_single_ray_api", r.closest_one_core / r.closest_single_ray_api}}},
     };
     if (r.visibility_seconds > 0.0)
-        j["visibility_cache"] = {{"seconds", r.visibility_seconds},
-                                 {"rays", r.visibility_rays},
-                                 {"rays_per_s", double(r.visibility_rays) / r.visibility_seconds}};
+        j["visibility_cache"] = {
+            {"seconds", r.visibility_seconds},
+            {"rays", r.visibility_rays},
+            {"rays_per_s", double(r.visibility_rays) / r.visibility_seconds},
+            {"fast_seconds", r.visibility_fast_seconds},
+            {"fast_over_robust", r.visibility_fast_seconds / r.visibility_seconds},
+            {"fast_bits_differ", r.visibility_fast_bits_differ}};
     return j;
 }
 
@@ -211,9 +227,12 @@ std::string to_text(const RaycastBenchResult& r) {
         mrays(r.occlusion_one_core_cpu), mrays(r.occlusion_single_ray_api_cpu),
         mrays(r.closest_one_core_cpu), mrays(r.closest_single_ray_api_cpu));
     if (r.visibility_seconds > 0.0)
-        s += fmt::format("  visibility cache (800 candidates): {:.2f} s, {:.2f} Mrays/s\n",
-                         r.visibility_seconds,
-                         mrays(double(r.visibility_rays) / r.visibility_seconds));
+        s += fmt::format(
+            "  visibility cache (800 candidates): {:.2f} s, {:.2f} Mrays/s; fast traversal "
+            "{:.2f}x the time, {} of {} bits differ\n",
+            r.visibility_seconds, mrays(double(r.visibility_rays) / r.visibility_seconds),
+            r.visibility_fast_seconds / r.visibility_seconds, r.visibility_fast_bits_differ,
+            r.visibility_rays);
     return s;
 }
 

@@ -48,8 +48,12 @@ struct RaycastBenchResult {
     double occlusion_single_ray_api_cpu = 0.0;
     double closest_one_core_cpu = 0.0;
     double closest_single_ray_api_cpu = 0.0;
-    double visibility_seconds = 0.0;  // 0 when not measured
+    double visibility_seconds = 0.0;  // 0 when not measured; robust traversal
     int64_t visibility_rays = 0;
+    // The same cache on a RayScene::Traversal::Fast scene (what prepare uses), best of 3
+    // interleaved runs each, and the bits in which the two caches differ.
+    double visibility_fast_seconds = 0.0;
+    int64_t visibility_fast_bits_differ = 0;
 };
 
 RaycastBenchResult run_raycast_bench(const RaycastBenchOptions& options);

@@ -121,7 +121,7 @@ struct RayScene::Impl {
     }
 };
 
-RayScene::RayScene(const Mesh& mesh) : impl_(std::make_unique<Impl>()) {
+RayScene::RayScene(const Mesh& mesh, Traversal traversal) : impl_(std::make_unique<Impl>()) {
     Impl& s = *impl_;
     s.positions = mesh.positions;
     for (const Vec3f& p : s.positions) s.bounds.extend(p);
@@ -138,11 +138,13 @@ RayScene::RayScene(const Mesh& mesh) : impl_(std::make_unique<Impl>()) {
         fail("embree", "cannot create device (error {})", int(rtcGetDeviceError(nullptr)));
     rtcSetDeviceErrorFunction(s.device, embree_error, nullptr);
     s.scene = rtcNewScene(s.device);
-    rtcSetSceneFlags(s.scene, RTC_SCENE_FLAG_ROBUST);
-    rtcSetSceneBuildQuality(s.scene, RTC_BUILD_QUALITY_HIGH);
+    const bool robust = traversal == Traversal::Robust;
+    const RTCBuildQuality quality = robust ? RTC_BUILD_QUALITY_HIGH : RTC_BUILD_QUALITY_MEDIUM;
+    rtcSetSceneFlags(s.scene, robust ? RTC_SCENE_FLAG_ROBUST : RTC_SCENE_FLAG_NONE);
+    rtcSetSceneBuildQuality(s.scene, quality);
     if (!s.triangles.empty()) {
         RTCGeometry geom = rtcNewGeometry(s.device, RTC_GEOMETRY_TYPE_TRIANGLE);
-        rtcSetGeometryBuildQuality(geom, RTC_BUILD_QUALITY_HIGH);
+        rtcSetGeometryBuildQuality(geom, quality);
         // Embree-allocated buffers: it reads 16 bytes past the last float3, which a shared
         // std::vector<Vec3f> does not guarantee.
         auto* vb = static_cast<float*>(rtcSetNewGeometryBuffer(

@@ -41,9 +41,17 @@ struct Hit {
 
 class RayScene {
 public:
+    // How the scene is built and traversed. Robust (Embree's RTC_SCENE_FLAG_ROBUST, a
+    // high-quality BVH) keeps rays from slipping through the edge two triangles share: what camera
+    // and path-tracer rays need, where one leak is a wrong pixel or a walk escaping a closed mesh.
+    // Fast drops the flag and builds a medium-quality BVH (12 ms for the bench head against 70
+    // for a high-quality one without the flag, which traces no faster): for one-off batches whose
+    // answers are estimates, the visibility caches' 13M occlusion rays, 0.8x the time of robust
+    // traversal with the same bits on the bench head (bench/RESULTS.md, "Neural runtime").
+    enum class Traversal { Robust, Fast };
     // Throws lsf::Error if Embree cannot create the device or build the scene. An empty mesh
     // gives a scene in which every ray misses.
-    explicit RayScene(const Mesh& mesh);
+    explicit RayScene(const Mesh& mesh, Traversal traversal = Traversal::Robust);
     ~RayScene();
     RayScene(RayScene&&) noexcept;
     RayScene& operator=(RayScene&&) noexcept;
