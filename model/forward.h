@@ -141,6 +141,13 @@ MaterialValues<T> material_heads(const ModelConfig& cfg, const T* raw) {
     return m;
 }
 
+// material_heads of `rows` rows at once: raw [rows][material_outputs()] into
+// [rows][kMaterialValues] (MaterialValues::write's layout), the same heads in the same order,
+// one head column at a time through Eigen's vectorised exp, log and tanh (the runtime's
+// float path; they differ from std's by a few ulp, tests/model/forward_test.cpp). raw may be
+// null (no material net): every row gets the defaults.
+void material_heads_rows(const ModelConfig& cfg, const float* raw, int rows, float* out);
+
 // The heads' values into the equation's inputs (every learned input of model/shading_model.h), so
 // a new head cannot be forgotten by one caller.
 template <typename T>

@@ -435,7 +435,6 @@ void build_vertex_cache(const Shader::Impl& I, const ModelAsset& A,
     for (int v = 0; v < V; ++v)
         if (edges[size_t(v)] > 0) footprint[size_t(v)] /= edges[size_t(v)];
     const LightSet& lights = E.lighting.lights;
-    const int mo = cfg.material_outputs();
     parallel_chunks(V, 512, [&](int64_t, int64_t b0, int64_t e) {
         const int n = int(e - b0);
         std::vector<float> feat(size_t(n) * size_t(L.count), 0.0f), in_buf, out_buf, scratch, raw;
@@ -470,13 +469,15 @@ void build_vertex_cache(const Shader::Impl& I, const ModelAsset& A,
         // Direct subsurface irradiance at the vertex: its own visibility bits, its shading normal,
         // its scattering widths (the material net seen along the normal).
         eval_material_tile(I, feat.data(), n, in_buf, scratch, raw);
+        std::vector<float> heads(size_t(n) * kMaterialValues);
+        material_heads_rows(cfg, raw.empty() ? nullptr : raw.data(), n, heads.data());
         for (int i = 0; i < n; ++i) {
             const int v = int(b0) + i;
             if (tri_of[size_t(v)] < 0) continue;
             const float* row = feat.data() + size_t(i) * L.count;
             const Vec3f nv(row[L.n_shading], row[L.n_shading + 1], row[L.n_shading + 2]);
             const MaterialValues<float> mv =
-                material_heads(cfg, raw.empty() ? nullptr : raw.data() + size_t(i) * mo);
+                MaterialValues<float>::read(heads.data() + size_t(i) * kMaterialValues);
             const Vec3f sigma = s->opaque_skip ? Vec3f::Zero() : mv.sigma;
             Vec3f D = Vec3f::Zero();
             for (size_t k = 0; k < lights.size(); ++k) {
@@ -782,7 +783,7 @@ LightSums<float> sample_light_sums(const Frame& f, const ShadeInputs<float>& si,
 
 // One sample's radiance: the equation's inputs from its feature row, the heads and the field,
 // then the light sums and the light-independent terms.
-Vec3f shade_one(const Frame& f, const GBufferSample& g, const float* row, const float* raw,
+Vec3f shade_one(const Frame& f, const GBufferSample& g, const float* row, const float* heads,
                 const float* field_sh, LightScratch& ls, TileCounters& tc) {
     const ModelConfig& cfg = f.I.config;
     const FeatureLayout& L = f.I.layout;
@@ -794,7 +795,7 @@ Vec3f shade_one(const Frame& f, const GBufferSample& g, const float* row, const 
     si.roughness = geo.roughness;
     si.eta = geo.ior;
     // No heads (no material net, or physical opaque shading): ShadeInputs' physical defaults.
-    if (raw) set_material(si, material_heads(cfg, raw));
+    if (heads) set_material(si, MaterialValues<float>::read(heads));
     if (f.opaque_skip) si.sigma = Vec3f::Zero();
     const Vec3i tri = f.A.asset->mesh.triangles[size_t(g.tri)];
     if (f.lit.transmission) si.back = interpolate_vertex(f.lighting->back, tri, g.bary);
@@ -885,10 +886,14 @@ TileCounters shade_tile(const Frame& f, int64_t b, int64_t e, Vec3f* shaded) {
 
     t = Clock::now();
     TileBuffers buf;
-    std::vector<float> raw;
+    std::vector<float> raw, heads;
     if (!f.opaque_physical) {  // physical opaque shading uses none of the heads
         eval_material_tile(f.I, feat.data(), n, buf.in, buf.scratch, raw);
         if (!f.I.material.empty()) tc.flops += f.I.material.flops(n);
+        if (!raw.empty()) {
+            heads.resize(size_t(n) * kMaterialValues);
+            material_heads_rows(f.I.config, raw.data(), n, heads.data());
+        }
     }
     tc.material_ns = ns_since(t);
 
@@ -898,12 +903,11 @@ TileCounters shade_tile(const Frame& f, int64_t b, int64_t e, Vec3f* shaded) {
     tc.field_ns = ns_since(t);
 
     t = Clock::now();
-    const int mo = f.I.config.material_outputs();
     LightScratch ls(int(f.E.lighting.lights.size()));
     for (int i = 0; i < n; ++i)
         shaded[f.order[size_t(b + i)]] = shade_one(
             f, f.sample(b + i), feat.data() + size_t(i) * L.count,
-            raw.empty() ? nullptr : raw.data() + size_t(i) * mo,
+            heads.empty() ? nullptr : heads.data() + size_t(i) * kMaterialValues,
             f.S > 0 ? field_sh.data() + size_t(i) * f.S * kFieldShCount : nullptr, ls, tc);
     tc.shading_ns = ns_since(t);
     return tc;
