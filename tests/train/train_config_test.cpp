@@ -82,11 +82,12 @@ TEST(TrainConfigJson, BadScheduleNamesTheField) {
 // The optimizer's type and values were checked only when the trainer built it, as an ad::Error
 // naming no file.
 TEST(TrainConfigJson, BadOptimizerNamesTheField) {
-    for (const auto& [optimizer, expected] :
+    for (const auto& [bad, expected] :
          {std::pair{nlohmann::json{{"type", "Adam"}},
                     "t.json:optimizer: unknown optimizer type 'Adam'"},
           std::pair{nlohmann::json{{"type", "adam"}, {"beta2", 1.5}},
                     "t.json:optimizer: optimizer: beta2 must be in [0, 1)"}}) {
+        const nlohmann::json& optimizer = bad;  // a lambda cannot capture a binding in clang 14
         const std::string msg = test::error_of([&] {
             (void)TrainConfig::from_json({{"optimizer", optimizer}}, "t.json:");
         });
