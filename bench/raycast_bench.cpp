@@ -105,7 +105,8 @@ Rate best_rate(int64_t rays, int repeats, Fn&& fn) {
 
 RaycastBenchResult run_raycast_bench(const RaycastBenchOptions& o) {
     RaycastBenchResult r;
-    const Mesh mesh = bumpy_sphere(o.segments, o.rings);
+    const Mesh mesh = o.mesh.empty() ? bumpy_sphere(o.segments, o.rings) : load_asset(o.mesh).mesh;
+    r.mesh = o.mesh.empty() ? "procedural sphere" : o.mesh;
     r.triangles = int64_t(mesh.triangle_count());
     r.vertices = int64_t(mesh.vertex_count());
     r.rays = o.rays;
@@ -158,9 +159,11 @@ RaycastBenchResult run_raycast_bench(const RaycastBenchOptions& o) {
             cache_fast = build_visibility_cache(fast, mesh, 800);
             r.visibility_fast_seconds = std::min(r.visibility_fast_seconds, seconds_since(tv));
         }
-        for (size_t i = 0; i < cache.words().size(); ++i)
-            r.visibility_fast_bits_differ +=
-                std::popcount(cache.words()[i] ^ cache_fast.words()[i]);
+        for (size_t i = 0; i < cache.words().size(); ++i) {
+            const uint64_t robust = cache.words()[i], fast = cache_fast.words()[i];
+            r.visibility_fast_bits_differ += std::popcount(robust ^ fast);
+            r.visibility_fast_leaks += std::popcount(~robust & fast);
+        }
         // Rays cast = upper-hemisphere candidates per vertex.
         for (int v = 0; v < cache.vertex_count(); ++v)
             for (int c = 0; c < cache.candidates(); ++c)
@@ -172,6 +175,7 @@ RaycastBenchResult run_raycast_bench(const RaycastBenchOptions& o) {
 nlohmann::json to_json(const RaycastBenchResult& r) {
     nlohmann::json j = {
         {"bench", "raycast"},
+        {"mesh", r.mesh},
         {"triangles", r.triangles},
         {"vertices", r.vertices},
         {"rays", r.rays},
@@ -203,19 +207,21 @@ nlohmann::json to_json(const RaycastBenchResult& r) {
             {"rays_per_s", double(r.visibility_rays) / r.visibility_seconds},
             {"fast_seconds", r.visibility_fast_seconds},
             {"fast_over_robust", r.visibility_fast_seconds / r.visibility_seconds},
-            {"fast_bits_differ", r.visibility_fast_bits_differ}};
+            {"fast_bits_differ", r.visibility_fast_bits_differ},
+            {"fast_leaks", r.visibility_fast_leaks}};
     return j;
 }
 
 std::string to_text(const RaycastBenchResult& r) {
     auto mrays = [](double x) { return x / 1e6; };
     std::string s = fmt::format(
-        "raycast: {} triangles, {} vertices, {} rays per run, BVH build {:.1f} ms, {} threads\n"
+        "raycast: {}, {} triangles, {} vertices, {} rays per run, BVH build {:.1f} ms, {} "
+        "threads\n"
         "  occlusion   : {:7.2f} Mrays/s one core, {:7.2f} Mrays/s all cores (x{:.2f}); "
         "single-ray API {:.2f} Mrays/s (stream x{:.2f}); {:.1f}% blocked\n"
         "  closest hit : {:7.2f} Mrays/s one core, {:7.2f} Mrays/s all cores (x{:.2f}); "
         "single-ray API {:.2f} Mrays/s (stream x{:.2f})\n",
-        r.triangles, r.vertices, r.rays, r.build_ms, r.threads, mrays(r.occlusion_one_core),
+        r.mesh, r.triangles, r.vertices, r.rays, r.build_ms, r.threads, mrays(r.occlusion_one_core),
         mrays(r.occlusion_all_cores), r.occlusion_all_cores / r.occlusion_one_core,
         mrays(r.occlusion_single_ray_api), r.occlusion_one_core / r.occlusion_single_ray_api,
         100.0 * r.occluded_fraction, mrays(r.closest_one_core), mrays(r.closest_all_cores),
@@ -229,10 +235,10 @@ std::string to_text(const RaycastBenchResult& r) {
     if (r.visibility_seconds > 0.0)
         s += fmt::format(
             "  visibility cache (800 candidates): {:.2f} s, {:.2f} Mrays/s; fast traversal "
-            "{:.2f}x the time, {} of {} bits differ\n",
+            "{:.2f}x the time, {} of {} bits differ ({} of them leaks)\n",
             r.visibility_seconds, mrays(double(r.visibility_rays) / r.visibility_seconds),
             r.visibility_fast_seconds / r.visibility_seconds, r.visibility_fast_bits_differ,
-            r.visibility_rays);
+            r.visibility_rays, r.visibility_fast_leaks);
     return s;
 }
 

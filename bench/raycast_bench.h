@@ -27,10 +27,14 @@ struct RaycastBenchOptions {
     int64_t rays = 1'000'000;  // per measurement
     int repeats = 3;
     bool visibility = false;  // also time build_visibility_cache on the same mesh
+    // An asset file (.gltf, .glb, .obj, .off; load_asset) instead of the procedural sphere: the
+    // same figures on a user's mesh, its open edges, slivers and odd winding included.
+    std::string mesh;
     uint32_t seed = 1;
 };
 
 struct RaycastBenchResult {
+    std::string mesh;  // the file, or "procedural sphere"
     int64_t triangles = 0;
     int64_t vertices = 0;
     int64_t rays = 0;
@@ -50,10 +54,12 @@ struct RaycastBenchResult {
     double closest_single_ray_api_cpu = 0.0;
     double visibility_seconds = 0.0;  // 0 when not measured; robust traversal
     int64_t visibility_rays = 0;
-    // The same cache on a RayScene::Traversal::Fast scene (what prepare uses), best of 3
-    // interleaved runs each, and the bits in which the two caches differ.
+    // The same cache on a RayScene::Traversal::Fast scene, best of 3 interleaved runs each; the
+    // bits in which the two caches differ, and of those the leaks (open through the fast scene,
+    // blocked through the robust one): why prepare keeps the robust scene (core/raycast.h).
     double visibility_fast_seconds = 0.0;
     int64_t visibility_fast_bits_differ = 0;
+    int64_t visibility_fast_leaks = 0;
 };
 
 RaycastBenchResult run_raycast_bench(const RaycastBenchOptions& options);

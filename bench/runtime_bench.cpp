@@ -346,12 +346,11 @@ std::string to_text(const RuntimeBenchResult& r) {
         r.options.width, r.options.height, r.triangles, r.options.hdri, r.threads,
         r.options.model.empty() ? "built-in general model" : r.options.model);
     s += fmt::format(
-        "  prepare asset            {:9.1f} ms (target <= 300): scene {:.0f} + {:.0f} (the "
-        "caches'), "
-        "visibility {:.0f}, back {:.0f}, diffusion {:.0f}, features {:.0f}\n",
-        r.prepare_asset_ms, a["scene_ms"].get<double>(), a["cache_scene_ms"].get<double>(),
-        a["visibility_ms"].get<double>(), a["back_visibility_ms"].get<double>(),
-        a["diffusion_kernel_ms"].get<double>(), a["features_ms"].get<double>());
+        "  prepare asset            {:9.1f} ms (target <= 300): scene {:.0f}, visibility {:.0f}, "
+        "back {:.0f}, diffusion {:.0f}, features {:.0f}\n",
+        r.prepare_asset_ms, a["scene_ms"].get<double>(), a["visibility_ms"].get<double>(),
+        a["back_visibility_ms"].get<double>(), a["diffusion_kernel_ms"].get<double>(),
+        a["features_ms"].get<double>());
     s += fmt::format(
         "  prepare asset, cached    {:9.1f} ms (the second run with --cache; {}, written in {:.0f} "
         "ms)\n",

@@ -13,6 +13,10 @@ lsf::cli::Registrar reg(
                 ->check(CLI::PositiveNumber);
             app.add_flag("--visibility", o.visibility,
                          "Also time the 800-candidate visibility cache build");
+            app.add_option("--mesh", o.mesh,
+                           "Asset file (.gltf/.glb/.obj/.off, positions in metres) to trace "
+                           "instead of the procedural sphere")
+                ->check(CLI::ExistingFile);
         }));
 
 }  // namespace bench_raycast_cmd

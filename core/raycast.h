@@ -42,12 +42,12 @@ struct Hit {
 class RayScene {
 public:
     // How the scene is built and traversed. Robust (Embree's RTC_SCENE_FLAG_ROBUST, a
-    // high-quality BVH) keeps rays from slipping through the edge two triangles share: what camera
-    // and path-tracer rays need, where one leak is a wrong pixel or a walk escaping a closed mesh.
-    // Fast drops the flag and builds a medium-quality BVH (12 ms for the bench head against 70
-    // for a high-quality one without the flag, which traces no faster): for one-off batches whose
-    // answers are estimates, the visibility caches' 13M occlusion rays, 0.8x the time of robust
-    // traversal with the same bits on the bench head (bench/RESULTS.md, "Neural runtime").
+    // high-quality BVH) keeps rays from slipping through the edge two triangles share. Fast drops
+    // the flag and builds a medium-quality BVH: 0.69-0.85x the time of a visibility cache, but on
+    // meshes from outside it lets rays through (`lsf bench raycast --visibility --mesh FILE`:
+    // 0.74% of the bits of assimp's 2CylinderEngine.glb, 99% of them leaks; 32 of 377K on its
+    // spider.obj; none on the procedural head), so everything lsf renders and prepares traces
+    // robustly, and Fast exists for that measurement (bench/RESULTS.md, "Neural runtime").
     enum class Traversal { Robust, Fast };
     // Throws lsf::Error if Embree cannot create the device or build the scene. An empty mesh
     // gives a scene in which every ray misses.

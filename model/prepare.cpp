@@ -195,19 +195,14 @@ TracedParts trace_parts(const ModelAsset& a, const AssetPrepareSettings& setting
     const Mesh& mesh = a.asset->mesh;
     TracedParts t;
     auto c = Clock::now();
-    // The visibility caches' occlusion bits without robust traversal (RayScene::Traversal);
-    // its BVH is built beside the asset's robust one, which camera and shadow rays keep using.
-    const RayScene fast(mesh, RayScene::Traversal::Fast);
-    ms.cache_scene = ms_since(c);
-    c = Clock::now();
-    t.cache = build_visibility_cache(fast, mesh, settings.candidates);
+    t.cache = build_visibility_cache(*a.scene, mesh, settings.candidates);
     ms.visibility = ms_since(c);
     c = Clock::now();
     t.features = compute_vertex_features(*a.asset, *a.scene, t.cache, settings.features);
     ms.features = ms_since(c);
     if (settings.back_visibility) {
         c = Clock::now();
-        t.back = build_back_visibility_cache(fast, mesh, settings.candidates);
+        t.back = build_back_visibility_cache(*a.scene, mesh, settings.candidates);
         ms.back = ms_since(c);
     }
     if (const std::optional<Vec3f> widths = diffusion_widths(*a.asset, settings)) {

@@ -42,8 +42,7 @@ struct ModelAsset {
     DiffusionKernel diffusion;  // empty without settings.diffusion or for an opaque material
     bool opaque = false;        // !material.has_subsurface()
     struct Timings {
-        // ms; cache_scene: the visibility caches' BVH (RayScene::Traversal::Fast)
-        double scene = 0, cache_scene = 0, visibility = 0, features = 0, back = 0, diffusion = 0;
+        double scene = 0, visibility = 0, features = 0, back = 0, diffusion = 0;  // ms
         double cache_read = 0, cache_write = 0;  // ms, the prepared-asset file (below)
     } ms;
     std::filesystem::path cache_file;  // the prepared-asset file used, or empty

@@ -98,7 +98,6 @@ json PreparedAsset::stats() const {
             {"opaque", a.opaque},
             {"visibility_candidates", a.cache.candidates()},
             {"scene_ms", a.ms.scene},
-            {"cache_scene_ms", a.ms.cache_scene},
             {"visibility_ms", a.ms.visibility},
             {"back_visibility_ms", a.ms.back},
             {"diffusion_kernel_ms", a.ms.diffusion},

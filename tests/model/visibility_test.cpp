@@ -62,31 +62,27 @@ TEST(VisibilityCache, ConvexMeshSeesItsWholeUpperHemisphere) {
     for (const Mesh& mesh :
          {finalized(make_icosphere(0.1f, 3)), finalized(make_uv_sphere(0.1f, 32, 16)),
           finalized(make_slab(Vec3f(0.2f, 0.05f, 0.1f)))}) {
-        // Both traversals: prepare builds the cache on a Fast scene (model/prepare.cpp).
-        for (const RayScene::Traversal traversal :
-             {RayScene::Traversal::Robust, RayScene::Traversal::Fast}) {
-            const RayScene scene(mesh, traversal);
-            const VisibilityCache cache = build_visibility_cache(scene, mesh, kCandidates);
-            ASSERT_EQ(cache.vertex_count(), int(mesh.vertex_count()));
-            ASSERT_EQ(cache.candidates(), kCandidates);
-            const std::vector<Vec3f> dirs = fibonacci_sphere(kCandidates);
-            int64_t checked = 0;
-            for (int v = 0; v < cache.vertex_count(); ++v) {
-                for (int c = 0; c < kCandidates; ++c) {
-                    const float cos_theta = mesh.normals[v].dot(dirs[c]);
-                    if (cos_theta <= 0.0f) {
-                        ASSERT_FALSE(cache.visible(v, c)) << "below the horizon must be 0";
-                    } else if (cos_theta > sin_margin) {
-                        ASSERT_TRUE(cache.visible(v, c))
-                            << "vertex " << v << " candidate " << c << " cos " << cos_theta;
-                        ++checked;
-                    }
+        const RayScene scene(mesh);
+        const VisibilityCache cache = build_visibility_cache(scene, mesh, kCandidates);
+        ASSERT_EQ(cache.vertex_count(), int(mesh.vertex_count()));
+        ASSERT_EQ(cache.candidates(), kCandidates);
+        const std::vector<Vec3f> dirs = fibonacci_sphere(kCandidates);
+        int64_t checked = 0;
+        for (int v = 0; v < cache.vertex_count(); ++v) {
+            for (int c = 0; c < kCandidates; ++c) {
+                const float cos_theta = mesh.normals[v].dot(dirs[c]);
+                if (cos_theta <= 0.0f) {
+                    ASSERT_FALSE(cache.visible(v, c)) << "below the horizon must be 0";
+                } else if (cos_theta > sin_margin) {
+                    ASSERT_TRUE(cache.visible(v, c))
+                        << "vertex " << v << " candidate " << c << " cos " << cos_theta;
+                    ++checked;
                 }
-                EXPECT_FLOAT_EQ(cache.ambient_occlusion(v), 1.0f) << "vertex " << v;
             }
-            // About half the candidates of every vertex were checked.
-            EXPECT_GT(checked, int64_t(cache.vertex_count()) * kCandidates * 45 / 100);
+            EXPECT_FLOAT_EQ(cache.ambient_occlusion(v), 1.0f) << "vertex " << v;
         }
+        // About half the candidates of every vertex were checked.
+        EXPECT_GT(checked, int64_t(cache.vertex_count()) * kCandidates * 45 / 100);
     }
 }
 
@@ -101,71 +97,45 @@ TEST(VisibilityCache, SecondSphereOccludesExactlyWhereItIs) {
     const Mesh b = make_icosphere(r, 4);
     const Mesh mesh = finalized(merged(a, b, cb));
     const float r_in_b = inner_radius(b);
-    for (const RayScene::Traversal traversal :
-         {RayScene::Traversal::Robust, RayScene::Traversal::Fast}) {
-        SCOPED_TRACE(traversal == RayScene::Traversal::Robust ? "robust" : "fast");
-        const RayScene scene(mesh, traversal);
-        const VisibilityCache cache = build_visibility_cache(scene, mesh, kCandidates);
-        const std::vector<Vec3f> dirs = fibonacci_sphere(kCandidates);
-        const float sin_margin = std::sin(kTangentMarginDeg * float(kPi) / 180.0f);
-        int64_t blocked = 0, open = 0;
-        for (int v = 0; v < int(a.vertex_count()); ++v) {
-            const Vec3f& p = mesh.positions[v];
-            const Vec3f& n = mesh.normals[v];
-            for (int c = 0; c < kCandidates; ++c) {
-                if (n.dot(dirs[c]) <= sin_margin) continue;
-                const bool hits_outer = ray_hits_sphere(p, dirs[c], cb, r * 1.0001f);
-                const bool hits_inner = ray_hits_sphere(p, dirs[c], cb, r_in_b);
-                if (hits_inner) {
-                    EXPECT_FALSE(cache.visible(v, c)) << "vertex " << v << " candidate " << c;
-                    ++blocked;
-                } else if (!hits_outer) {
-                    EXPECT_TRUE(cache.visible(v, c)) << "vertex " << v << " candidate " << c;
-                    ++open;
-                }
+    const RayScene scene(mesh);
+    const VisibilityCache cache = build_visibility_cache(scene, mesh, kCandidates);
+    const std::vector<Vec3f> dirs = fibonacci_sphere(kCandidates);
+    const float sin_margin = std::sin(kTangentMarginDeg * float(kPi) / 180.0f);
+    int64_t blocked = 0, open = 0;
+    for (int v = 0; v < int(a.vertex_count()); ++v) {
+        const Vec3f& p = mesh.positions[v];
+        const Vec3f& n = mesh.normals[v];
+        for (int c = 0; c < kCandidates; ++c) {
+            if (n.dot(dirs[c]) <= sin_margin) continue;
+            const bool hits_outer = ray_hits_sphere(p, dirs[c], cb, r * 1.0001f);
+            const bool hits_inner = ray_hits_sphere(p, dirs[c], cb, r_in_b);
+            if (hits_inner) {
+                EXPECT_FALSE(cache.visible(v, c)) << "vertex " << v << " candidate " << c;
+                ++blocked;
+            } else if (!hits_outer) {
+                EXPECT_TRUE(cache.visible(v, c)) << "vertex " << v << " candidate " << c;
+                ++open;
             }
         }
-        EXPECT_GT(blocked, 1000);
-        EXPECT_GT(open, 100000);
-
-        // Cosine-weighted accessibility at A's point facing B: B subtends a cap of half-angle
-        // alpha = asin(r / 2r) = 30 degrees around the normal, which blocks sin^2(alpha) = 1/4 of
-        // the cosine-weighted hemisphere. The 800-point quadrature resolves the cap to ~0.02.
-        constexpr float kQuadratureTol = 0.03f;
-        int facing = -1;
-        for (int v = 0; v < int(a.vertex_count()); ++v)
-            if ((mesh.positions[v] - Vec3f(r, 0, 0)).norm() < 1e-6f) facing = v;
-        ASSERT_GE(facing, 0) << "a 64 x 32 UV sphere has a vertex at (r, 0, 0)";
-        EXPECT_NEAR(cache.ambient_occlusion(facing), 0.75f, kQuadratureTol);
-        // Its antipode sees nothing.
-        int away = -1;
-        for (int v = 0; v < int(a.vertex_count()); ++v)
-            if ((mesh.positions[v] - Vec3f(-r, 0, 0)).norm() < 1e-6f) away = v;
-        ASSERT_GE(away, 0);
-        EXPECT_FLOAT_EQ(cache.ambient_occlusion(away), 1.0f);
     }
-}
+    EXPECT_GT(blocked, 1000);
+    EXPECT_GT(open, 100000);
 
-// Fast traversal may let a ray through an edge two triangles share, which robust traversal
-// never does; on closed meshes whose rays cross many edges the bits must still agree (0 of 20M
-// differed on the bench's sphere and 0 of 13M on the bench head: bench/RESULTS.md).
-TEST(VisibilityCache, FastTraversalGivesTheRobustBits) {
-    const Mesh mesh = finalized(
-        merged(make_icosphere(0.1f, 4), make_uv_sphere(0.05f, 48, 24), Vec3f(0.16f, 0.0f, 0.0f)));
-    const VisibilityCache robust =
-        build_visibility_cache(RayScene(mesh, RayScene::Traversal::Robust), mesh, kCandidates);
-    const VisibilityCache fast =
-        build_visibility_cache(RayScene(mesh, RayScene::Traversal::Fast), mesh, kCandidates);
-    int64_t differ = 0, occluded = 0, rays = 0;
-    for (int v = 0; v < robust.vertex_count(); ++v)
-        for (int c = 0; c < kCandidates; ++c) {
-            if (!(mesh.normals[size_t(v)].dot(robust.directions()[size_t(c)]) > 0.0f)) continue;
-            ++rays;
-            occluded += !robust.visible(v, c);
-            differ += robust.visible(v, c) != fast.visible(v, c);
-        }
-    EXPECT_GT(occluded, rays / 50) << "the second sphere must block a share of the rays";
-    EXPECT_LE(differ, rays / 100000) << differ << " of " << rays << " bits differ";
+    // Cosine-weighted accessibility at A's point facing B: B subtends a cap of half-angle
+    // alpha = asin(r / 2r) = 30 degrees around the normal, which blocks sin^2(alpha) = 1/4 of
+    // the cosine-weighted hemisphere. The 800-point quadrature resolves the cap to ~0.02.
+    constexpr float kQuadratureTol = 0.03f;
+    int facing = -1;
+    for (int v = 0; v < int(a.vertex_count()); ++v)
+        if ((mesh.positions[v] - Vec3f(r, 0, 0)).norm() < 1e-6f) facing = v;
+    ASSERT_GE(facing, 0) << "a 64 x 32 UV sphere has a vertex at (r, 0, 0)";
+    EXPECT_NEAR(cache.ambient_occlusion(facing), 0.75f, kQuadratureTol);
+    // Its antipode sees nothing.
+    int away = -1;
+    for (int v = 0; v < int(a.vertex_count()); ++v)
+        if ((mesh.positions[v] - Vec3f(-r, 0, 0)).norm() < 1e-6f) away = v;
+    ASSERT_GE(away, 0);
+    EXPECT_FLOAT_EQ(cache.ambient_occlusion(away), 1.0f);
 }
 
 TEST(VisibilityCache, InterpolatesBarycentricallyAndCountsBits) {
