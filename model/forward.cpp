@@ -49,29 +49,23 @@ void material_heads_rows(const ModelConfig& cfg, const float* raw, int rows, flo
     float d[kMaterialValues];
     defaults.write(d);
     for (int k = 0; k < kMaterialValues; ++k) col(k).setConstant(d[k]);
-    const int mo = cfg.material_outputs();
-    int i = 0;  // the raw column, in material_heads' order
-    const auto take = [&](int value) {
-        float* c = cols.data() + size_t(value) * padded;
+    const MaterialHeadList list = material_head_list(cfg);
+    const int mo = list.count;
+    for (int i = 0; i < list.count; ++i) {
+        const MaterialHead& h = list.heads[size_t(i)];
+        float* c = cols.data() + size_t(h.value) * padded;
         for (int r = 0; r < rows; ++r) c[r] = raw[int64_t(r) * mo + i];
         std::fill(c + rows, c + padded, 0.0f);
-        ++i;
-        return col(value);
-    };
-    if (cfg.terms.learned_specular) {
-        Column s = take(0);
-        sigmoid(s);
-        s *= cfg.heads.specular_max;
+        Column x = col(h.value);
+        switch (h.fn) {
+            case MaterialHead::Fn::ScaledSigmoid:
+                sigmoid(x);
+                if (h.scale != 1.0f) x *= h.scale;
+                break;
+            case MaterialHead::Fn::Softplus: softplus(x); break;
+            case MaterialHead::Fn::ExpTanh: exp_tanh(x, h.scale); break;
+        }
     }
-    if (cfg.terms.learned_scattering)
-        for (int c = 0; c < 3; ++c) softplus(take(1 + c));
-    if (cfg.terms.roughness_correction) exp_tanh(take(4), cfg.heads.roughness_log_range);
-    if (cfg.terms.learned_gain)
-        for (int c = 0; c < 3; ++c) exp_tanh(take(5 + c), cfg.heads.gain_log_range);
-    if (cfg.terms.transmission)
-        for (int c = 0; c < 3; ++c) sigmoid(take(8 + c));
-    if (cfg.terms.diffusion)
-        for (int c = 0; c < 3; ++c) sigmoid(take(11 + c));
     for (int r = 0; r < rows; ++r)
         for (int k = 0; k < kMaterialValues; ++k)
             out[int64_t(r) * kMaterialValues + k] = cols[size_t(k) * padded + size_t(r)];

@@ -115,30 +115,64 @@ struct MaterialValues {
     }
 };
 
+// The material net's output columns in order (model/model_config.h's table), each with the
+// MaterialValues entry it sets (write()'s index) and its function; material_heads and
+// material_heads_rows both read it, so their heads cannot drift apart.
+struct MaterialHead {
+    enum class Fn {
+        ScaledSigmoid,  // scale sigmoid(x)
+        Softplus,       // softplus(x)
+        ExpTanh,        // exp(scale tanh(x))
+    };
+    int value = 0;  // index in MaterialValues::write's layout
+    Fn fn = Fn::Softplus;
+    float scale = 1.0f;
+};
+struct MaterialHeadList {
+    std::array<MaterialHead, kMaterialValues> heads{};
+    int count = 0;  // = cfg.material_outputs()
+};
+inline MaterialHeadList material_head_list(const ModelConfig& cfg) {
+    using Fn = MaterialHead::Fn;
+    MaterialHeadList list;
+    auto add = [&](bool on, int value, int n, Fn fn, float scale) {
+        if (on)
+            for (int c = 0; c < n; ++c) list.heads[size_t(list.count++)] = {value + c, fn, scale};
+    };
+    add(cfg.terms.learned_specular, 0, 1, Fn::ScaledSigmoid, cfg.heads.specular_max);
+    add(cfg.terms.learned_scattering, 1, 3, Fn::Softplus, 1.0f);
+    add(cfg.terms.roughness_correction, 4, 1, Fn::ExpTanh, cfg.heads.roughness_log_range);
+    add(cfg.terms.learned_gain, 5, 3, Fn::ExpTanh, cfg.heads.gain_log_range);
+    add(cfg.terms.transmission, 8, 3, Fn::ScaledSigmoid, 1.0f);
+    add(cfg.terms.diffusion, 11, 3, Fn::ScaledSigmoid, 1.0f);
+    return list;
+}
+
 // raw: the material net's material_outputs() numbers (may be null when there are none).
 // Disabled heads keep MaterialValues' physical defaults.
 template <typename T>
 MaterialValues<T> material_heads(const ModelConfig& cfg, const T* raw) {
     using std::exp;
     using std::tanh;
-    MaterialValues<T> m;
-    int i = 0;
-    if (cfg.terms.learned_specular)
-        m.specular = T(cfg.heads.specular_max) * apply_activation(Activation::Sigmoid, raw[i++]);
-    if (cfg.terms.learned_scattering)
-        for (int c = 0; c < 3; ++c) m.sigma[c] = apply_activation(Activation::Softplus, raw[i++]);
-    if (cfg.terms.roughness_correction)
-        m.roughness_factor = exp(T(cfg.heads.roughness_log_range) * tanh(raw[i++]));
-    if (cfg.terms.learned_gain)
-        for (int c = 0; c < 3; ++c)
-            m.diffuse_gain[c] = exp(T(cfg.heads.gain_log_range) * tanh(raw[i++]));
-    if (cfg.terms.transmission)
-        for (int c = 0; c < 3; ++c)
-            m.transmittance[c] = apply_activation(Activation::Sigmoid, raw[i++]);
-    if (cfg.terms.diffusion)
-        for (int c = 0; c < 3; ++c)
-            m.diffusion_weight[c] = apply_activation(Activation::Sigmoid, raw[i++]);
-    return m;
+    const MaterialHeadList list = material_head_list(cfg);
+    T v[kMaterialValues];
+    MaterialValues<T>{}.write(v);
+    for (int i = 0; i < list.count; ++i) {
+        const MaterialHead& h = list.heads[size_t(i)];
+        const T& x = raw[i];
+        switch (h.fn) {
+            case MaterialHead::Fn::ScaledSigmoid:
+                v[h.value] = h.scale == 1.0f
+                                 ? apply_activation(Activation::Sigmoid, x)
+                                 : T(h.scale) * apply_activation(Activation::Sigmoid, x);
+                break;
+            case MaterialHead::Fn::Softplus:
+                v[h.value] = apply_activation(Activation::Softplus, x);
+                break;
+            case MaterialHead::Fn::ExpTanh: v[h.value] = exp(T(h.scale) * tanh(x)); break;
+        }
+    }
+    return MaterialValues<T>::read(v);
 }
 
 // material_heads of `rows` rows at once: raw [rows][material_outputs()] into

@@ -38,6 +38,7 @@ TEST(MaterialHeadsRows, MatchTheOneRowDefinitionOverTheRawRange) {
     ModelConfig cfg;  // every head on
     const int mo = cfg.material_outputs();
     ASSERT_EQ(mo, 14);
+    ASSERT_EQ(material_head_list(cfg).count, mo);
     // Every column its own values (a column read for another fails), over the range a net
     // emits and past the points where exp and tanh saturate.
     const std::vector<float> special = {0.0f,  -0.0f, 1e-6f, -1e-6f, 0.5f,   -0.5f,  9.5f,
@@ -85,6 +86,7 @@ TEST(MaterialHeadsRows, DisabledHeadsKeepTheirDefaults) {
     cfg.terms.transmission = false;
     const int mo = cfg.material_outputs();
     ASSERT_EQ(mo, 3 + 1 + 3);
+    ASSERT_EQ(material_head_list(cfg).count, mo);
     std::vector<float> raw(size_t(50) * mo);
     for (size_t i = 0; i < raw.size(); ++i) raw[i] = float(int(i % 17) - 8) * 0.7f;
     expect_rows_match(cfg, raw, 50);
