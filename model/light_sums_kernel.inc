@@ -16,7 +16,7 @@
 // backend with FMA gives the same bits at 8 or 16 lanes a step.
 //
 // The math is shade_light_sums of model/shading_model.h with the GGX / Smith / Fresnel pieces
-// regrouped so a light costs one divide and three square roots. With h = wi + wo unnormalised,
+// regrouped so a light costs one divide and two square roots. With h = wi + wo unnormalised,
 // |h|^2 = len2 and n . h = ci + co = q, the scalar kernels' 1 - (n . h / |h|)^2 is
 // (len2 - q^2) / len2 = (|h x n|^2 + len2 (1 - |n|^2)) / len2 = tang2 / len2, free of the
 // cancellation of len2 - q^2 near the lobe's peak (where it is ~alpha^2 and alpha^2 may be 1e-6;
@@ -24,32 +24,71 @@
 //   D   = alpha^2 / (pi t^2),  t = (tang2 + alpha^2 q^2) / len2 = tD / len2
 //   Vis = 1 / (2 X),           X = co Si + ci So,  Si = sqrt(alpha^2 + (1 - alpha^2) ci^2)
 //   F   = (rs^2 + rp^2) / 2 = Fn / (2 Fd), rs = (c - eta ct) / (c + eta ct),
-//         rp = (eta c - ct) / (eta c + ct), c = wi . h / |h| = |h| / 2, ct = sqrt(1 - sin2_t)
+//         rp = (eta c - ct) / (eta c + ct), c = wi . h / |h| = |h| / 2, ct = sqrt(1 - sin2_t);
+//         with s2 = 1 - c^2 = 1 - len2 / 4, sin2_t = s2 / eta^2 and u = c ct =
+//         sqrt((1 - s2)(1 - sin2_t)), the products need u only (one root, not two):
+//         rs_n rp_d = P + Q, rp_n rs_d = P - Q, rs_d rp_d = 2 eta - (eta + 1 / eta) s2 + (1 + eta^2) u,
+//         P = (1 / eta - eta) s2 = eta (c^2 - ct^2), Q = (1 - eta^2) u
 //   s f ci = s alpha^2 / (4 pi) * ci len2^2 Fn / (tD^2 X Fd)      (F = 1, Fn / Fd = 2, under TIR)
 
 static inline void light_sums_kernel(const LightSumParams& p, const LightArrays& L,
                                      const VisibilitySource& vis, LightSumOut* out) {
-    const VF zero = vzero(), one = vset1(1.0f), half = vset1(0.5f), two = vset1(2.0f);
+    const VF zero = vzero(), one = vset1(1.0f), two = vset1(2.0f), quarter = vset1(0.25f);
     const VF nx = vset1(p.n[0]), ny = vset1(p.n[1]), nz = vset1(p.n[2]);
     const VF n_defect = vset1(p.n_defect);
     const VF wox = vset1(p.wo[0]), woy = vset1(p.wo[1]), woz = vset1(p.wo[2]);
     const VF co = vset1(p.cos_o), a2 = vset1(p.alpha2), one_m_a2 = vset1(1.0f - p.alpha2);
     const VF So = vset1(p.smith_o);
-    const VF eta = vset1(p.eta), inv_eta2 = vset1(1.0f / (p.eta * p.eta));
+    const VF inv_eta2 = vset1(1.0f / (p.eta * p.eta));
+    // The Fresnel products in c^2 = 1 - s2, ct^2 = 1 - s2 / eta^2 and u = c ct (see above).
+    const VF fr_p = vset1(1.0f / p.eta - p.eta), fr_q = vset1(1.0f - p.eta * p.eta);
+    const VF fr_r = vset1(p.eta + 1.0f / p.eta), fr_s = vset1(1.0f + p.eta * p.eta);
+    const VF two_eta = vset1(2.0f * p.eta);
     const VF spec_k = vset1(p.specular * p.alpha2 * 0.07957747154594767f);  // s alpha^2 / (4 pi)
-    const VF w[3] = {vset1(p.width[0]), vset1(p.width[1]), vset1(p.width[2])};
-    const VF inv_norm[3] = {vset1(p.inv_norm[0]), vset1(p.inv_norm[1]), vset1(p.inv_norm[2])};
+    const VF w0 = vset1(p.width[0]), w1 = vset1(p.width[1]), w2 = vset1(p.width[2]);
+    const VF inv_norm0 = vset1(p.inv_norm[0]), inv_norm1 = vset1(p.inv_norm[1]),
+             inv_norm2 = vset1(p.inv_norm[2]);
     const VF max_width = vset1(p.max_width);
     const VM surface_on = p.surface ? vall() : vnone();
     const VM subsurface_on = p.subsurface ? vall() : vnone();
 
-    VA S[3] = {vacc_zero(), vacc_zero(), vacc_zero()},
-       D[3] = {vacc_zero(), vacc_zero(), vacc_zero()};
+    // Everything the loop reads is copied into locals first: the compiler cannot tell that the
+    // stores of horizon_out leave p, L and vis alone, and would reload them every step.
+    const int K = L.K;
+    const float *const Ldx = L.dx, *const Ldy = L.dy, *const Ldz = L.dz;
+    const float *const L0 = L.L[0], *const L1 = L.L[1], *const L2 = L.L[2];
+    const int32_t* const candidate = L.candidate;
+    const bool surface = p.surface != 0, subsurface = p.subsurface != 0, cull = p.cull != 0;
+    const float* const dense = vis.dense;
+    const uint8_t *const bits0 = vis.light_bits[0], *const bits1 = vis.light_bits[1],
+                         *const bits2 = vis.light_bits[2];
+    const uint64_t* const rows[3] = {vis.rows[0], vis.rows[1], vis.rows[2]};
+    const float bary[3] = {vis.bary[0], vis.bary[1], vis.bary[2]};
+
     int contributing = 0, below = 0, occluded = 0, lanes = 0;
-    for (int base = 0; base < L.K; base += kStepLanes) {
-        const int n = L.K - base < kStepLanes ? L.K - base : kStepLanes;
+    if (p.horizon_out) {
+        int32_t* const listed = p.horizon_out;
+        for (int base = 0; base < K; base += kStepLanes) {
+            const int n = K - base < kStepLanes ? K - base : kStepLanes;
+            const VF ci = vfma(nz, vload(Ldz + base),
+                               vfma(ny, vload(Ldy + base), nx * vload(Ldx + base)));
+            const int hbits = vbits(vfirst(n) & ((surface_on & vgt(ci, zero)) |
+                                                 (subsurface_on & vgt(ci + max_width, zero))));
+            for (int j = 0; j < n; ++j)
+                if (hbits & (1 << j)) listed[contributing++] = base + j;
+        }
+        out->contributing = contributing;
+        out->below_horizon = out->occluded = out->lanes = 0;
+        for (int ch = 0; ch < 3; ++ch) out->surface[ch] = out->subsurface[ch] = 0.0f;
+        return;
+    }
+
+    VA S0 = vacc_zero(), S1 = vacc_zero(), S2 = vacc_zero();
+    VA D0 = vacc_zero(), D1 = vacc_zero(), D2 = vacc_zero();
+    for (int base = 0; base < K; base += kStepLanes) {
+        const int n = K - base < kStepLanes ? K - base : kStepLanes;
         const VM valid = vfirst(n);
-        const VF dx = vload(L.dx + base), dy = vload(L.dy + base), dz = vload(L.dz + base);
+        const VF dx = vload(Ldx + base), dy = vload(Ldy + base), dz = vload(Ldz + base);
         const VF ci = vfma(nz, dz, vfma(ny, dy, nx * dx));
         // Horizon culling (light_is_culled): no surface term below n . wi = 0, no subsurface
         // term below n . wi = -max_c sigma_c.
@@ -57,32 +96,29 @@ static inline void light_sums_kernel(const LightSumParams& p, const LightArrays&
         const VM horizon =
             valid & ((surface_on & up) | (subsurface_on & vgt(ci + max_width, zero)));
         const int hbits = vbits(horizon);
-        if (p.horizon_out) {
-            for (int j = 0; j < n; ++j)
-                if (hbits & (1 << j)) p.horizon_out[contributing++] = base + j;
-            continue;
-        }
-        if (p.cull && hbits == 0) {
+        if (cull && hbits == 0) {
             below += n;
             continue;
         }
         VF V;
-        if (vis.dense) {
+        if (dense) {
             if (n == kStepLanes) {
-                V = vload(vis.dense + base);
+                V = vload(dense + base);
             } else {
                 float tail[kStepLanes] = {};
-                for (int j = 0; j < n; ++j) tail[j] = vis.dense[base + j];
+                for (int j = 0; j < n; ++j) tail[j] = dense[base + j];
                 V = vload(tail);
             }
-        } else if (vis.light_bits[0]) {
+        } else if (bits0) {
             unsigned bits[3] = {0, 0, 0};  // the step's bytes, block j / 8 at bit j
-            for (int j = 0; j < n; j += kLightLanes)
-                for (int v = 0; v < 3; ++v)
-                    bits[v] |= unsigned(vis.light_bits[v][(base + j) / kLightLanes]) << j;
-            V = vvisibility_bytes(bits, vis.bary);
-        } else if (vis.rows[0]) {
-            V = vvisibility_bits(vis.rows, L.candidate + base, vis.bary);
+            for (int j = 0; j < n; j += kLightLanes) {
+                bits[0] |= unsigned(bits0[(base + j) / kLightLanes]) << j;
+                bits[1] |= unsigned(bits1[(base + j) / kLightLanes]) << j;
+                bits[2] |= unsigned(bits2[(base + j) / kLightLanes]) << j;
+            }
+            V = vvisibility_bytes(bits, bary);
+        } else if (rows[0]) {
+            V = vvisibility_bits(rows, candidate + base, bary);
         } else {
             V = one;
         }
@@ -93,13 +129,13 @@ static inline void light_sums_kernel(const LightSumParams& p, const LightArrays&
         below += n - nh;
         occluded += nh - nl;
         contributing += nl;
-        if (p.cull && lbits == 0) continue;
+        if (cull && lbits == 0) continue;
         lanes += (n + kLightLanes - 1) / kLightLanes * kLightLanes;  // the step's blocks
         // V (L Omega)_c, exactly 0 on culled lanes (whatever the padding holds).
         const VF Vl = vmask(live, V);
-        const VF VL[3] = {Vl * vload(L.L[0] + base), Vl * vload(L.L[1] + base),
-                          Vl * vload(L.L[2] + base)};
-        if (p.surface) {
+        const VF VL0 = Vl * vload(L0 + base), VL1 = Vl * vload(L1 + base),
+                 VL2 = Vl * vload(L2 + base);
+        if (surface) {
             const VF hx = dx + wox, hy = dy + woy, hz = dz + woz;
             const VF len2 = vfma(hz, hz, vfma(hy, hy, hx * hx));
             const VF q = ci + co;
@@ -107,14 +143,14 @@ static inline void light_sums_kernel(const LightSumParams& p, const LightArrays&
                      tz = vfnma(hy, nx, hx * ny);
             const VF tang2 = vfma(len2, n_defect, vfma(tz, tz, vfma(ty, ty, tx * tx)));
             const VF tD = vfma(a2, q * q, tang2);
-            // Exact dielectric Fresnel at wi . h.
-            const VF c = vmin(vsqrt(len2) * half, one);
-            const VF sin2_t = vfnma(c, c, one) * inv_eta2;
+            // Exact dielectric Fresnel at wi . h from c^2 = len2 / 4 (exact), one root.
+            const VF s2 = vmax0(vfnma(len2, quarter, one));  // 1 - c^2
+            const VF sin2_t = s2 * inv_eta2;
             const VM refracts = vlt(sin2_t, one);
-            const VF ct = vsqrt(vmax0(one - sin2_t));
-            const VF rs_n = vfnma(eta, ct, c), rs_d = vfma(eta, ct, c);
-            const VF rp_n = vfnma(one, ct, eta * c), rp_d = vfma(eta, c, ct);
-            const VF A = rs_n * rp_d, B = rp_n * rs_d, Fd_sqrt = rs_d * rp_d;
+            const VF u = vsqrt((one - s2) * vmax0(one - sin2_t));  // c ct
+            const VF P = s2 * fr_p, Q = fr_q * u;
+            const VF A = P + Q, B = P - Q;
+            const VF Fd_sqrt = vfma(fr_s, u, vfnma(s2, fr_r, two_eta));
             const VF Fn = vsel(refracts, vfma(A, A, B * B), two);
             const VF Fd = vsel(refracts, Fd_sqrt * Fd_sqrt, one);
             // Height-correlated Smith: X = co Si + ci So.
@@ -123,16 +159,18 @@ static inline void light_sums_kernel(const LightSumParams& p, const LightArrays&
             const VF num = spec_k * ci * (len2 * len2) * Fn;
             const VF den = (tD * tD) * X * Fd;
             const VF spec = vmask(live & up, num / den);
-            for (int ch = 0; ch < 3; ++ch) S[ch] = vaccumulate(S[ch], VL[ch], spec);
+            S0 = vaccumulate(S0, VL0, spec);
+            S1 = vaccumulate(S1, VL1, spec);
+            S2 = vaccumulate(S2, VL2, spec);
         }
-        if (p.subsurface)
-            for (int ch = 0; ch < 3; ++ch)
-                D[ch] = vaccumulate(D[ch], VL[ch], vmax0(ci + w[ch]) * inv_norm[ch]);
+        if (subsurface) {
+            D0 = vaccumulate(D0, VL0, vmax0(ci + w0) * inv_norm0);
+            D1 = vaccumulate(D1, VL1, vmax0(ci + w1) * inv_norm1);
+            D2 = vaccumulate(D2, VL2, vmax0(ci + w2) * inv_norm2);
+        }
     }
-    for (int ch = 0; ch < 3; ++ch) {
-        out->surface[ch] = vhsum(S[ch]);
-        out->subsurface[ch] = vhsum(D[ch]);
-    }
+    out->surface[0] = vhsum(S0), out->surface[1] = vhsum(S1), out->surface[2] = vhsum(S2);
+    out->subsurface[0] = vhsum(D0), out->subsurface[1] = vhsum(D1), out->subsurface[2] = vhsum(D2);
     out->contributing = contributing;
     out->below_horizon = below;
     out->occluded = occluded;
