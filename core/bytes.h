@@ -26,6 +26,11 @@ static_assert(std::endian::native == std::endian::little,
 
 // FNV-1a 64; fnv1a64("") = 0xcbf29ce484222325, fnv1a64("a") = 0xaf63dc4c8601ec8c.
 uint64_t fnv1a64(const void* data, size_t size, uint64_t hash = 0xcbf29ce484222325ull);
+// FNV-1a 64 over the little-endian u64 words of the data (then its last size % 8 bytes one at a
+// time, as fnv1a64): eight times fewer multiplies in the serial chain, for checksums of files of
+// tens of MB (fnv1a64 takes ~1.3 ns a byte). Each step is a bijection of the hash, so a file
+// that differs in one word always has another checksum. Not fnv1a64's values past 7 bytes.
+uint64_t fnv1a64_words(const void* data, size_t size, uint64_t hash = 0xcbf29ce484222325ull);
 
 class ByteWriter {
 public:
@@ -51,6 +56,8 @@ public:
     void pad_to(size_t alignment) {
         bytes_.resize((bytes_.size() + alignment - 1) / alignment * alignment, '\0');
     }
+    // Room for `size` bytes in all: a writer that knows its total copies its bytes once.
+    void reserve(size_t size) { bytes_.reserve(size); }
     size_t size() const { return bytes_.size(); }
     std::string& bytes() { return bytes_; }
 

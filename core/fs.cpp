@@ -4,6 +4,7 @@
 #include "core/limits.h"
 
 #include <fcntl.h>
+#include <sys/mman.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -11,6 +12,7 @@
 #include <cstring>
 #include <fstream>
 #include <random>
+#include <utility>
 
 namespace lsf {
 namespace fs = std::filesystem;
@@ -34,7 +36,9 @@ void fsync_path(const fs::path& path) {
 
 }  // namespace
 
-void atomic_write(const fs::path& path, const std::function<void(const fs::path&)>& write) {
+void atomic_write(const fs::path& path, const std::function<void(const fs::path&)>& write,
+                  Durability durability) {
+    const bool sync = durability == Durability::Synced;
     const fs::path parent = path.parent_path();
     if (!parent.empty()) {
         std::error_code ec;
@@ -45,11 +49,11 @@ void atomic_write(const fs::path& path, const std::function<void(const fs::path&
     try {
         write(tmp);
         if (!fs::exists(tmp)) fail(path.string(), "writer produced no file");
-        fsync_path(tmp);
+        if (sync) fsync_path(tmp);
         std::error_code ec;
         fs::rename(tmp, path, ec);
         if (ec) fail(path.string(), "cannot rename temporary file: {}", ec.message());
-        if (!parent.empty()) fsync_path(parent);
+        if (sync && !parent.empty()) fsync_path(parent);
     } catch (...) {
         std::error_code ec;
         fs::remove(tmp, ec);
@@ -57,14 +61,18 @@ void atomic_write(const fs::path& path, const std::function<void(const fs::path&
     }
 }
 
-void atomic_write_bytes(const fs::path& path, const void* data, size_t size) {
-    atomic_write(path, [&](const fs::path& tmp) {
-        std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-        if (!out) fail(path.string(), "cannot open for writing");
-        out.write(static_cast<const char*>(data), std::streamsize(size));
-        out.flush();
-        if (!out) fail(path.string(), "write failed (disk full?)");
-    });
+void atomic_write_bytes(const fs::path& path, const void* data, size_t size,
+                        Durability durability) {
+    atomic_write(
+        path,
+        [&](const fs::path& tmp) {
+            std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+            if (!out) fail(path.string(), "cannot open for writing");
+            out.write(static_cast<const char*>(data), std::streamsize(size));
+            out.flush();
+            if (!out) fail(path.string(), "write failed (disk full?)");
+        },
+        durability);
 }
 
 void atomic_write_text(const fs::path& path, const std::string& text) {
@@ -81,9 +89,12 @@ void append_text(const fs::path& path, const std::string& text) {
     if (!ok) fail(path.string(), "append failed (disk full?): {}", std::strerror(err));
 }
 
-std::vector<uint8_t> read_file_bytes(const fs::path& path) {
-    // Only a regular file has a length to trust: a FIFO or a device (a path in a scene or a glTF
-    // URI can name one) would block or never end, and a folder's "length" is not its size.
+namespace {
+
+// The size of a regular file within kMaxFileBytes. Only a regular file has a length to trust:
+// a FIFO or a device (a path in a scene or a glTF URI can name one) would block or never end,
+// and a folder's "length" is not its size.
+uint64_t readable_file_size(const fs::path& path) {
     std::error_code ec;
     const fs::file_status st = fs::status(path, ec);
     if (!fs::exists(st)) fail(path.string(), "file not found");
@@ -92,6 +103,34 @@ std::vector<uint8_t> read_file_bytes(const fs::path& path) {
     if (ec) fail(path.string(), "cannot read: {}", ec.message());
     if (size > kMaxFileBytes)
         fail(path.string(), "{} bytes exceed the limit of {} bytes", size, kMaxFileBytes);
+    return size;
+}
+
+}  // namespace
+
+MappedFile::MappedFile(const fs::path& path) {
+    const uint64_t size = readable_file_size(path);
+    if (size == 0) return;  // mmap maps no empty range
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) fail(path.string(), "cannot open for reading: {}", std::strerror(errno));
+    // MAP_POPULATE: the page tables filled in one call, not a fault per page.
+    void* p = ::mmap(nullptr, size_t(size), PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);
+    const int err = errno;
+    ::close(fd);
+    if (p == MAP_FAILED) fail(path.string(), "cannot map for reading: {}", std::strerror(err));
+    data_ = static_cast<const uint8_t*>(p);
+    size_ = size_t(size);
+}
+
+MappedFile::MappedFile(MappedFile&& o) noexcept
+    : data_(std::exchange(o.data_, nullptr)), size_(std::exchange(o.size_, 0)) {}
+
+MappedFile::~MappedFile() {
+    if (data_) ::munmap(const_cast<uint8_t*>(data_), size_);
+}
+
+std::vector<uint8_t> read_file_bytes(const fs::path& path) {
+    const uint64_t size = readable_file_size(path);
     std::ifstream in(path, std::ios::binary);
     if (!in) fail(path.string(), "cannot open for reading");
     std::vector<uint8_t> bytes(static_cast<size_t>(size));

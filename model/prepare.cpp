@@ -45,7 +45,7 @@ struct TracedParts {
 // ---- prepared-asset files (the layout is in prepare.h) ------------------------------------------
 
 constexpr char kMagic[8] = {'L', 'S', 'F', 'P', 'R', 'E', 'P', '\0'};
-constexpr uint32_t kFileVersion = 1;
+constexpr uint32_t kFileVersion = 2;
 
 std::optional<Vec3f> diffusion_widths(const Asset& asset, const AssetPrepareSettings& s) {
     if (!s.diffusion || !asset.material.has_subsurface()) return std::nullopt;
@@ -76,7 +76,14 @@ uint64_t content_key(const Asset& asset, const AssetPrepareSettings& s) {
 }
 
 std::string encode_traced(const TracedParts& t, uint64_t key) {
+    const DiffusionKernel& k = t.diffusion;
+    const auto bytes_of = [](const auto& v) { return 8 + v.size() * sizeof(v[0]); };
     ByteWriter w;
+    w.reserve(sizeof(kMagic) + 4 + 8 + 8 + 4 + bytes_of(t.cache.words()) +
+              bytes_of(t.back.words()) + bytes_of(t.features.curvature) +
+              bytes_of(t.features.thickness) + bytes_of(t.features.ao) +
+              bytes_of(t.features.vis_sh) + 1 + bytes_of(k.offsets) + bytes_of(k.neighbours) +
+              bytes_of(k.weights) + bytes_of(k.node_of) + bytes_of(k.vertex_share) + 8 + 8);
     w.put_bytes(kMagic, sizeof(kMagic));
     w.put(kFileVersion);
     w.put(key);
@@ -88,7 +95,6 @@ std::string encode_traced(const TracedParts& t, uint64_t key) {
     w.put_array(t.features.thickness);
     w.put_array(t.features.ao);
     w.put_array(t.features.vis_sh);
-    const DiffusionKernel& k = t.diffusion;
     w.put<uint8_t>(!k.empty());
     if (!k.empty()) {
         w.put_array(k.offsets);
@@ -98,7 +104,7 @@ std::string encode_traced(const TracedParts& t, uint64_t key) {
         w.put_array(k.vertex_share);
         w.put<int64_t>(k.vertices);
     }
-    w.put(fnv1a64(w.bytes().data(), w.size()));
+    w.put(fnv1a64_words(w.bytes().data(), w.size()));
     return std::move(w.bytes());
 }
 
@@ -131,7 +137,7 @@ void check_kernel(const DiffusionKernel& k, int vertices, const std::string& whe
         if (n < 0 || n >= nodes) fail(where, "diffusion kernel: cluster {} of {} nodes", n, nodes);
 }
 
-TracedParts decode_traced(const std::vector<uint8_t>& bytes, uint64_t key, const Mesh& mesh,
+TracedParts decode_traced(std::span<const uint8_t> bytes, uint64_t key, const Mesh& mesh,
                           const AssetPrepareSettings& s, bool want_kernel,
                           const std::string& where) {
     if (bytes.size() < sizeof(kMagic) + 8) fail(where, "truncated ({} bytes)", bytes.size());
@@ -139,7 +145,7 @@ TracedParts decode_traced(const std::vector<uint8_t>& bytes, uint64_t key, const
         fail(where, "not a prepared-asset file (magic)");
     const std::span<const uint8_t> all(bytes);
     if (ByteReader(all.last(8), where).get<uint64_t>("checksum") !=
-        fnv1a64(bytes.data(), bytes.size() - 8))
+        fnv1a64_words(bytes.data(), bytes.size() - 8))
         fail(where, "checksum mismatch (a damaged or partial file)");
     ByteReader r(all.first(bytes.size() - 8), where);
     r.get_bytes(sizeof(kMagic), "magic");
@@ -246,7 +252,7 @@ std::shared_ptr<const ModelAsset> prepare_model_asset(std::shared_ptr<const Asse
         if (std::filesystem::exists(a->cache_file, ec)) {
             t = Clock::now();
             try {
-                parts = decode_traced(read_file_bytes(a->cache_file), key, mesh, settings,
+                parts = decode_traced(MappedFile(a->cache_file).bytes(), key, mesh, settings,
                                       want_kernel, a->cache_file.string());
                 a->from_cache = true;
             } catch (const Error& e) {
@@ -262,7 +268,8 @@ std::shared_ptr<const ModelAsset> prepare_model_asset(std::shared_ptr<const Asse
             try {
                 std::filesystem::create_directories(cache_dir);
                 const std::string bytes = encode_traced(*parts, key);
-                atomic_write_bytes(a->cache_file, bytes.data(), bytes.size());
+                atomic_write_bytes(a->cache_file, bytes.data(), bytes.size(),
+                                   Durability::Unsynced);  // checksummed, rebuilt if broken
             } catch (const std::exception& e) {
                 spdlog::warn("{}: cannot write the prepared asset ({}); continuing without it",
                              a->cache_file.string(), e.what());

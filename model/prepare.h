@@ -75,7 +75,8 @@ std::shared_ptr<const ModelAsset> prepare_model_asset(std::shared_ptr<const Asse
 // File layout (little-endian): "LSFPREP\0", u32 version, u64 key, u64 vertices, u32
 // candidates, then arrays as u64 count + raw elements: visibility words, back words, curvature,
 // thickness, ao, vis_sh (9 per vertex), u8 has-kernel and the kernel's offsets, neighbours,
-// weights (3 per entry), node_of, vertex_share, i64 vertices; last, u64 FNV-1a 64 of all before.
+// weights (3 per entry), node_of, vertex_share, i64 vertices; last, u64 fnv1a64_words
+// (core/bytes.h) of all before.
 std::shared_ptr<const ModelAsset> prepare_model_asset(std::shared_ptr<const Asset> asset,
                                                       const AssetPrepareSettings& settings,
                                                       const std::filesystem::path& cache_dir);

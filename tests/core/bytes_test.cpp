@@ -23,6 +23,27 @@ TEST(Fnv1a, KnownValues) {
     EXPECT_EQ(fnv1a64("a", 1), 0xaf63dc4c8601ec8cull);
 }
 
+// Values from a separate implementation of the definition (Python: the "<Q" words, then bytes).
+TEST(Fnv1aWords, KnownValues) {
+    EXPECT_EQ(fnv1a64_words("", 0), 0xcbf29ce484222325ull);
+    EXPECT_EQ(fnv1a64_words("a", 1), fnv1a64("a", 1));  // under a word: bytes, as fnv1a64
+    EXPECT_EQ(fnv1a64_words("abcdefgh", 8), 0x3919eeb00ee1e68cull);
+    EXPECT_EQ(fnv1a64_words("abcdefghij", 10), 0xb7dc09287fb59bcfull);
+}
+
+// A checksum must see every bit: one flipped bit anywhere, in a word or the tail, changes it.
+TEST(Fnv1aWords, EveryBitFlipChangesTheHash) {
+    std::vector<uint8_t> b(29);
+    for (size_t i = 0; i < b.size(); ++i) b[i] = uint8_t(i * 37 + 11);
+    const uint64_t h = fnv1a64_words(b.data(), b.size());
+    for (size_t i = 0; i < b.size(); ++i)
+        for (int bit = 0; bit < 8; ++bit) {
+            b[i] ^= uint8_t(1u << bit);
+            EXPECT_NE(fnv1a64_words(b.data(), b.size()), h) << "byte " << i << " bit " << bit;
+            b[i] ^= uint8_t(1u << bit);
+        }
+}
+
 TEST(ByteCodec, RoundTripsValuesAndArraysLittleEndian) {
     ByteWriter w;
     w.put<uint32_t>(0x01020304u);

@@ -20,7 +20,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     std::vector<uint8_t> bytes(data, data + size);
     if (bytes.size() >= 8)
         lsf::fuzz::store_le(bytes.data() + bytes.size() - 8,
-                            lsf::fnv1a64(bytes.data(), bytes.size() - 8));
+                            lsf::fnv1a64_words(bytes.data(), bytes.size() - 8));
     lsf::fuzz::write_scratch("prep/" + name, bytes.data(), bytes.size());
     lsf::fuzz::load_or_reject([&] { lsf::prepare_model_asset(asset, settings, dir); });
     return 0;
