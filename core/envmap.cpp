@@ -117,20 +117,35 @@ Vec3f EnvMap::eval(const Vec3f& dir) const {
 Vec3f EnvMap::eval_uv(const Vec2f& uv) const {
     if (image_.empty()) return Vec3f::Zero();
     if (!std::isfinite(uv.x()) || !std::isfinite(uv.y())) return Vec3f::Zero();
-    const int W = image_.width, H = image_.height;
-    // Pixel centres sit at half-integers: shift so that integer coordinates are centres.
-    const float x = uv.x() * float(W) - 0.5f;
-    const float y = uv.y() * float(H) - 0.5f;
-    const float x0f = std::floor(x), y0f = std::floor(y);
-    const float fx = x - x0f, fy = y - y0f;
-    int i0 = int(x0f) % W;
+    return eval_row(row_of(uv.y()), uv.x());
+}
+
+// Pixel centres sit at half-integers: coordinates are shifted so that integers are centres.
+EnvMap::Row EnvMap::row_of(float v) const {
+    const int H = image_.height;
+    const float y = v * float(H) - 0.5f;
+    const float y0f = std::floor(y);
+    return {std::clamp(int(y0f), 0, H - 1), std::clamp(int(y0f) + 1, 0, H - 1), y - y0f};
+}
+
+Vec3f EnvMap::eval_row(const Row& row, float u) const {
+    const int W = image_.width;
+    const float x = u * float(W) - 0.5f;
+    const float x0f = std::floor(x);
+    const float fx = x - x0f;
+    // Wrapped column: one step covers the uvs in [-1, 2) (a lookup's, or a turned one's)
+    // without the division of %.
+    int i0 = int(x0f);
     if (i0 < 0) i0 += W;
+    if (i0 >= W) i0 -= W;
+    if (i0 < 0 || i0 >= W) {
+        i0 = int(x0f) % W;
+        if (i0 < 0) i0 += W;
+    }
     const int i1 = i0 + 1 == W ? 0 : i0 + 1;
-    const int j0 = std::clamp(int(y0f), 0, H - 1);
-    const int j1 = std::clamp(int(y0f) + 1, 0, H - 1);
-    const Vec3f top = (1.0f - fx) * image_.rgb_at(i0, j0) + fx * image_.rgb_at(i1, j0);
-    const Vec3f bottom = (1.0f - fx) * image_.rgb_at(i0, j1) + fx * image_.rgb_at(i1, j1);
-    return scale_ * ((1.0f - fy) * top + fy * bottom);
+    const Vec3f top = (1.0f - fx) * image_.rgb_at(i0, row.j0) + fx * image_.rgb_at(i1, row.j0);
+    const Vec3f bottom = (1.0f - fx) * image_.rgb_at(i0, row.j1) + fx * image_.rgb_at(i1, row.j1);
+    return scale_ * ((1.0f - row.fy) * top + row.fy * bottom);
 }
 
 Vec3f EnvMap::pixel_direction(int i, int j) const {

@@ -65,6 +65,14 @@ public:
     // then the bilinear read there (0 at non-finite coordinates). eval(d) = eval_uv(map_uv(d)).
     Vec2f map_uv(const Vec3f& dir) const { return direction_to_equirect(to_map(dir)); }
     Vec3f eval_uv(const Vec2f& uv) const;
+    // eval_uv with its row part taken once, for many reads at one v (the prefilter reads a
+    // row's lobe at every column): eval_uv(uv) = eval_row(row_of(uv.y()), uv.x()) for finite uv.
+    struct Row {
+        int j0 = 0, j1 = 0;
+        float fy = 0.0f;
+    };
+    Row row_of(float v) const;
+    Vec3f eval_row(const Row& row, float u) const;
 
     // Scaled radiance of pixel (i, j) (column i, row j), no filtering.
     Vec3f pixel(int i, int j) const { return scale_ * image_.rgb_at(i, j); }

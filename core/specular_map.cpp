@@ -41,21 +41,10 @@ SpecularMap SpecularMap::build(const EnvMap& env) {
         pyramid.push_back(env.downsample(h, 2 * h));
     }
     const double omega0 = 2.0 * kPi / double(H0 * H0);  // a level-0 texel
-    // Trilinear read of the pyramid at a fractional level. Returns a Vec3f, not an Eigen
-    // expression of the two eval temporaries (which die with the return statement).
-    // The pyramid shares the map's rotation, so one direction has one uv in all its levels.
-    auto read = [&](const Vec3f& w, double lod) -> Vec3f {
-        lod = std::clamp(lod, 0.0, double(kPyramid - 1));
-        const int k0 = std::min(int(lod), kPyramid - 2);
-        const float t = float(lod - k0);
-        const Vec2f uv = pyramid[size_t(k0)].map_uv(w);
-        return (1.0f - t) * pyramid[size_t(k0)].eval_uv(uv) +
-               t * pyramid[size_t(k0 + 1)].eval_uv(uv);
-    };
     // What a lobe sample does not owe to the texel: its half-vector in the texel's (t, b, r)
-    // frame and its pyramid level, once per level instead of per texel.
+    // frame, its pyramid level and its weight (r . w)+ = 2 (h . r)^2 - 1, once per level.
     struct LobeSample {
-        double along_t, along_b, along_r, lod;
+        double along_t, along_b, along_r, lod, weight;
     };
     std::vector<LobeSample> lobe(kSamples);
     m.levels_.push_back(pyramid[0]);
@@ -64,7 +53,6 @@ SpecularMap SpecularMap::build(const EnvMap& env) {
         const double alpha = std::max(rough * rough, shading::kMinAlpha);
         const int H = level_height(l), W = 2 * H;
         Image img = Image::rgb(W, H);
-        EnvMap frame(Image::rgb(W, H), env.rotation_deg());  // pixel directions only
         for (int s = 0; s < kSamples; ++s) {
             const double u1 = (s + 0.5) / kSamples, u2 = radical_inverse_2(uint32_t(s));
             const double c2 = (1.0 - u1) / (1.0 + (alpha * alpha - 1.0) * u1);
@@ -73,24 +61,49 @@ SpecularMap SpecularMap::build(const EnvMap& env) {
             // The sample's solid angle 1 / (N pdf), pdf = D / 4 at n = wo.
             const double pdf = shading::ggx_D(ch, alpha) / 4.0;
             lobe[size_t(s)] = {sh * std::cos(phi), sh * std::sin(phi), ch,
-                               0.5 * std::log2(1.0 / (kSamples * pdf * omega0))};
+                               0.5 * std::log2(1.0 / (kSamples * pdf * omega0)),
+                               2.0 * c2 - 1.0};
         }
+        // The texels of a row are one direction turned about the map's pole (+y), by 2 pi / W
+        // per column, and so is a frame (t = y x r / |y x r|, b = r x t) and every lobe sample
+        // around them: the row's samples are looked up once, in the map frame, and column i
+        // reads them at u + i / W, the same lobe turned with its texel. The pyramid shares the
+        // map's rotation, so map-frame uvs are its uvs.
         parallel_for(0, H, 1, [&](int64_t j) {
+            const Vec3d r = equirect_to_direction(0.5f / float(W), (float(j) + 0.5f) / float(H))
+                                .cast<double>();
+            const Vec3d t = Vec3d(-r.z(), 0.0, r.x()).normalized();  // y x r; r is off the pole
+            const Vec3d b = r.cross(t);
+            // Per sample: its u, the two pyramid levels it reads (trilinear), their rows.
+            struct Tap {
+                float u, t;
+                int k0;
+                EnvMap::Row rows[2];
+                double weight;
+            };
+            std::vector<Tap> taps;
+            for (const LobeSample& ls : lobe) {
+                if (!(ls.weight > 0.0)) continue;
+                const Vec3d h = ls.along_t * t + ls.along_b * b + ls.along_r * r;
+                const Vec3d w = 2.0 * ls.along_r * h - r;  // reflect(r, h)
+                const Vec2f uv = direction_to_equirect(w.normalized().cast<float>());
+                const double lod = std::clamp(ls.lod, 0.0, double(kPyramid - 1));
+                const int k0 = std::min(int(lod), kPyramid - 2);
+                taps.push_back({uv.x(), float(lod - k0), k0,
+                                {pyramid[size_t(k0)].row_of(uv.y()),
+                                 pyramid[size_t(k0 + 1)].row_of(uv.y())},
+                                ls.weight});
+            }
             for (int i = 0; i < W; ++i) {
-                const Vec3f r = frame.pixel_direction(i, int(j));
-                Vec3f t, b;
-                orthonormal_basis(r, t, b);
+                const float du = float(i) / float(W);
                 Vec3d sum = Vec3d::Zero();
                 double wsum = 0.0;
-                for (const LobeSample& ls : lobe) {
-                    const double ch = ls.along_r;
-                    const Vec3d h = ls.along_t * t.cast<double>() + ls.along_b * b.cast<double>() +
-                                    ch * r.cast<double>();
-                    const Vec3d w = 2.0 * ch * h - r.cast<double>();  // reflect(r, h)
-                    const double weight = w.dot(r.cast<double>());
-                    if (!(weight > 0.0)) continue;
-                    sum += weight * read(w.normalized().cast<float>(), ls.lod).cast<double>();
-                    wsum += weight;
+                for (const Tap& q : taps) {
+                    const float u = q.u + du;
+                    const Vec3f v = (1.0f - q.t) * pyramid[size_t(q.k0)].eval_row(q.rows[0], u) +
+                                    q.t * pyramid[size_t(q.k0 + 1)].eval_row(q.rows[1], u);
+                    sum += q.weight * v.cast<double>();
+                    wsum += q.weight;
                 }
                 img.set_rgb(i, int(j),
                             wsum > 0 ? Vec3f((sum / wsum).cast<float>()) : Vec3f::Zero());

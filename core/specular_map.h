@@ -12,7 +12,9 @@
 // (Krivanek and Colbert, "Real-time Shading with Filtered Importance Sampling", EGSR 2008):
 // kSamples GGX half-vectors per texel, each reading an area-correct downsample of the map whose
 // texel matches the sample's share of the lobe, so that the estimate is smooth (256: 64 were
-// 14% low in the tails of a bright source).
+// 14% low in the tails of a bright source). The texels of a row share one sample pattern turned
+// about the pole with them (a frame t = y x r per row), so a row's samples are mapped to the
+// map's coordinates once and each column reads them shifted in u.
 // Known values: a constant map gives L at every level and direction; every level keeps the
 // map's energy to the estimator's accuracy (tests/core/specular_map_test.cpp).
 //

@@ -64,6 +64,14 @@ TEST(EnvMap, EvalWrapsInU) {
     // u = 0 is the seam (direction +Z at the horizon row boundary): half first, half last column.
     const Vec3f seam = env.eval(equirect_to_direction(0.0f, 1.5f / 4.0f));
     expect_near_rel(seam, 0.5f * (env.pixel(0, 1) + env.pixel(7, 1)), kFloatRel, "seam");
+    // A uv a whole turn (or several) off reads the same texels: one turn each way takes the
+    // step of eval_row, more the general wrap; at a column centre there is no blend to round.
+    const Vec2f uv(2.5f / 8.0f, 1.5f / 4.0f);
+    const Vec3f want = env.eval_uv(uv);
+    EXPECT_EQ(want, env.pixel(2, 1));
+    for (float turns : {-3.0f, -1.0f, 1.0f, 4.0f})
+        EXPECT_EQ(env.eval_uv(Vec2f(uv.x() + turns, uv.y())), want) << turns << " turns";
+    EXPECT_EQ(env.eval_row(env.row_of(uv.y()), uv.x()), want);
 }
 
 TEST(EnvMap, EvalClampsInVAtThePoles) {

@@ -83,7 +83,8 @@ TEST(SpecularMap, EveryLevelKeepsTheMapsEnergy) {
 // Against the brute-force lobe mean of the full map at directions on, at the edge of and away
 // from the disc: the prefiltered reads (a texel per sample's share of the lobe) blur a little
 // more than the lobe, and the lobe's tails 20 degrees from a disc 40x the sky are where the
-// estimate is hardest (64 samples per texel were 14% low there). Measured worst 5.7%.
+// estimate is hardest (64 samples per texel were 14% low there). Measured worst 4.0% (5.7%
+// with a frame per texel instead of one per row).
 constexpr double kLobeRelTol = 0.08;
 
 TEST(SpecularMap, LevelsAreTheLobeMeanOfTheMap) {
