@@ -39,8 +39,8 @@ std::string read_file_text(const std::filesystem::path& path);
 // A whole regular file mapped read-only, with read_file_bytes' checks and errors: its bytes are
 // the page cache's, not a copy. For files of tens of MB, where a copy costs more than its read:
 // first touching fresh memory takes ~1 ms per MB on the VMs we run on (bench/RESULTS.md,
-// "Prepared-asset file"). The file must not be truncated while mapped (the prepared-asset
-// files are replaced by rename, which leaves a mapping intact).
+// "Neural runtime", the prepared-asset file). The file must not be truncated while mapped (the
+// prepared-asset files are replaced by rename, which leaves a mapping intact).
 class MappedFile {
 public:
     explicit MappedFile(const std::filesystem::path& path);
