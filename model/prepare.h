@@ -69,8 +69,8 @@ std::shared_ptr<const ModelAsset> prepare_model_asset(std::shared_ptr<const Asse
 // file; the Embree scene and the texture mips are rebuilt (they are fast). A file that cannot
 // be read (truncated, another version, a bad checksum, sizes that disagree with the mesh) is
 // reported with a warning naming it, rebuilt and rewritten; a folder that cannot be written to
-// is a warning too, never a failed prepare. Writes are atomic (core/fs.h). An empty path is
-// the overload above.
+// is a warning too, never a failed prepare. Writes are atomic and unsynced (core/fs.h
+// Durability: a file lost to a crash is rebuilt). An empty path is the overload above.
 //
 // File layout (little-endian): "LSFPREP\0", u32 version, u64 key, u64 vertices, u32
 // candidates, then arrays as u64 count + raw elements: visibility words, back words, curvature,
