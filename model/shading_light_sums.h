@@ -8,7 +8,7 @@
 // reference; tested against each other on random and edge-case inputs to 1e-5 relative, see
 // tests/model/shading_light_sums_test.cpp), with the per-sample constants (So of Smith G2, the
 // scattering cosines' normalisers, 1 / eta^2) hoisted and the per-light GGX D x Smith x Fresnel
-// regrouped into one divide and three square roots (model/light_sums_kernel.inc).
+// regrouped into one divide and two square roots (model/light_sums_kernel.inc).
 //
 // Summation order: light k goes to lane k mod 8, lanes are added in one fixed order, so a
 // culled light (V = 0 or below the horizon) adds an exact +0 and skipping a block of eight
@@ -44,7 +44,7 @@ enum class LightOrder {
 // parts are added when their term is on. `lsf bench runtime` divides lanes x these by the
 // machine's measured FMA peak: the light sums' floor.
 inline constexpr int kLightLaneFlopsCommon = 11;
-inline constexpr int kLightLaneFlopsSurface = 75;
+inline constexpr int kLightLaneFlopsSurface = 71;
 inline constexpr int kLightLaneFlopsSubsurface = 15;
 
 // A LightSet's lights as structure of arrays, each padded to a multiple of simd::kLightPad
