@@ -5,6 +5,7 @@
 #include "core/log.h"
 #include "core/parallel.h"
 
+#include <malloc.h>
 #include <spdlog/spdlog.h>
 #include <tbb/info.h>
 
@@ -43,6 +44,13 @@ const GlobalOptions& global_options() { return g_options; }
 }  // namespace lsf::cli
 
 int main(int argc, char** argv) {
+    // Freed buffers of tens of MB stay with the process for the next ones instead of going back
+    // to the kernel (glibc maps anything over 32 MB afresh, and trims the heap's top): on the
+    // VMs we run on, first touching a page costs ~1 ms per MB, and a prepare allocates and
+    // frees 40-50 MB buffers one after the other (the prepared-asset file, then the texture
+    // groups: their assembly 83-97 -> 65-72 ms, peak RSS +1.5%; bench/RESULTS.md).
+    mallopt(M_MMAP_THRESHOLD, 256 << 20);
+    mallopt(M_TRIM_THRESHOLD, 512 << 20);
     using namespace lsf::cli;
     // Before parsing: MPI_Init may take its own arguments out of argv.
     std::optional<MpiWorld> mpi;
