@@ -140,17 +140,23 @@ void check_kernel(const DiffusionKernel& k, int vertices, const std::string& whe
 TracedParts decode_traced(std::span<const uint8_t> bytes, uint64_t key, const Mesh& mesh,
                           const AssetPrepareSettings& s, bool want_kernel,
                           const std::string& where) {
-    if (bytes.size() < sizeof(kMagic) + 8) fail(where, "truncated ({} bytes)", bytes.size());
+    if (bytes.size() < sizeof(kMagic) + 4 + 8)
+        fail(where, "truncated ({} bytes)", bytes.size());
     if (std::memcmp(bytes.data(), kMagic, sizeof(kMagic)) != 0)
         fail(where, "not a prepared-asset file (magic)");
     const std::span<const uint8_t> all(bytes);
+    // The version before the checksum: another version's file may be checksummed another way
+    // (version 1 by bytes), and is then reported as what it is, not as damaged.
+    if (const uint32_t v = ByteReader(all.subspan(sizeof(kMagic), 4), where).get<uint32_t>(
+            "version");
+        v != kFileVersion)
+        fail(where, "version {}, this lsf reads {}", v, kFileVersion);
     if (ByteReader(all.last(8), where).get<uint64_t>("checksum") !=
         fnv1a64_words(bytes.data(), bytes.size() - 8))
         fail(where, "checksum mismatch (a damaged or partial file)");
     ByteReader r(all.first(bytes.size() - 8), where);
     r.get_bytes(sizeof(kMagic), "magic");
-    if (const uint32_t v = r.get<uint32_t>("version"); v != kFileVersion)
-        fail(where, "version {}, this lsf reads {}", v, kFileVersion);
+    r.get<uint32_t>("version");
     if (r.get<uint64_t>("key") != key) fail(where, "key: written for another asset or settings");
     const uint64_t V = mesh.vertex_count();
     if (const uint64_t v = r.get<uint64_t>("vertices"); v != V)

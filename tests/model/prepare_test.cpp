@@ -3,15 +3,20 @@
 // never trusted or fatal.
 #include "model/prepare.h"
 
+#include "core/bytes.h"
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/procedural_mesh.h"
 #include "test_util.h"
 
 #include <gtest/gtest.h>
+#include <spdlog/sinks/ostream_sink.h>
+#include <spdlog/spdlog.h>
 
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 
 namespace lsf {
 namespace {
@@ -107,6 +112,31 @@ TEST(PreparedAssetFile, ADamagedFileIsRebuiltNotTrusted) {
         expect_same(*fresh, *again);
         EXPECT_EQ(read_file_bytes(file), good) << "rewritten";
     }
+}
+
+// A file an older lsf wrote (version 1, checksummed byte by byte) is rebuilt, and the warning
+// says it is another version, not a damaged file.
+TEST(PreparedAssetFile, AnotherVersionsFileIsNamedAsSuchAndRebuilt) {
+    const fs::path dir = test::temp_dir();
+    const auto asset = skin_sphere();
+    const fs::path file = prepare_model_asset(asset, settings(), dir)->cache_file;
+    const std::vector<uint8_t> good = read_file_bytes(file);
+    std::vector<uint8_t> old = good;
+    const uint32_t v1 = 1;
+    std::memcpy(old.data() + 8, &v1, 4);
+    const uint64_t sum = fnv1a64(old.data(), old.size() - 8);
+    std::memcpy(old.data() + old.size() - 8, &sum, 8);
+    atomic_write_bytes(file, old.data(), old.size());
+    std::ostringstream log;
+    const auto previous = spdlog::default_logger();
+    spdlog::set_default_logger(std::make_shared<spdlog::logger>(
+        "test", std::make_shared<spdlog::sinks::ostream_sink_mt>(log)));
+    const auto again = prepare_model_asset(asset, settings(), dir);
+    spdlog::set_default_logger(previous);
+    EXPECT_FALSE(again->from_cache);
+    EXPECT_NE(log.str().find("version 1, this lsf reads 2"), std::string::npos) << log.str();
+    EXPECT_EQ(log.str().find("checksum"), std::string::npos) << log.str();
+    EXPECT_EQ(read_file_bytes(file), good) << "rewritten";
 }
 
 TEST(PreparedAssetFile, AFolderThatCannotBeWrittenIsNotAFailedPrepare) {
