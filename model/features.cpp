@@ -355,20 +355,23 @@ std::vector<TextureGroup> group_textures(const Image* albedo, const Image* norma
         TextureGroup& G = groups[g];
         G.stride = (G.stride + 3) / 4 * 4;
         // Each map's levels: itself, then its mips; maps of one size have the same count.
-        std::vector<std::vector<Image>> map_mips;
-        for (const Map* m : members[g])
-            map_mips.push_back(mips ? build_mips(*m->image) : std::vector<Image>{});
+        // The maps' mips side by side, and each level's rows in parallel: every texel is
+        // computed as in one pass, so the group is the same for any thread count.
+        std::vector<std::vector<Image>> map_mips(members[g].size());
+        parallel_for(0, int64_t(members[g].size()), 1, [&](int64_t k) {
+            if (mips) map_mips[size_t(k)] = build_mips(*members[g][size_t(k)]->image);
+        });
         for (const Image& mip : map_mips[0]) G.levels.push_back({mip.width, mip.height, {}});
         for (size_t l = 0; l < G.levels.size(); ++l) {
             TextureGroup::Level& L = G.levels[l];
             L.texels.assign(size_t(L.width) * size_t(L.height) * size_t(G.stride), 0.0f);
-            for (size_t k = 0; k < members[g].size(); ++k) {
-                const Map& m = *members[g][k];
-                const Image& img = l == 0 ? *m.image : map_mips[k][l - 1];
-                const int at = G.*m.offset;
-                for (int y = 0; y < L.height; ++y)
+            parallel_for(0, L.height, 16, [&](int64_t y) {
+                for (size_t k = 0; k < members[g].size(); ++k) {
+                    const Map& m = *members[g][k];
+                    const Image& img = l == 0 ? *m.image : map_mips[k][l - 1];
+                    const int at = G.*m.offset;
                     for (int x = 0; x < L.width; ++x) {
-                        const Vec3f v = img.rgb_at(x, y);
+                        const Vec3f v = img.rgb_at(x, int(y));
                         float* t = L.texels.data() +
                                    (size_t(y) * size_t(L.width) + size_t(x)) * size_t(G.stride) +
                                    at;
@@ -379,7 +382,8 @@ std::vector<TextureGroup> group_textures(const Image* albedo, const Image* norma
                             for (int c = 0; c < 3; ++c) t[c] = v[c];
                         }
                     }
-            }
+                }
+            });
         }
     }
     return groups;
@@ -391,7 +395,8 @@ std::vector<Image> build_mips(const Image& image) {
     while (prev->width > 1 || prev->height > 1) {
         const int W = std::max(1, prev->width / 2), H = std::max(1, prev->height / 2);
         Image next = Image::rgb(W, H);
-        for (int y = 0; y < H; ++y)
+        parallel_for(0, H, 16, [&](int64_t yy) {
+            const int y = int(yy);
             for (int x = 0; x < W; ++x) {
                 // Source texels [x0, x1) x [y0, y1): 2 x 2, or 3 wide at an odd side's end.
                 const int x0 = std::min(2 * x, prev->width - 1);
@@ -403,6 +408,7 @@ std::vector<Image> build_mips(const Image& image) {
                     for (int u = x0; u < x1; ++u) acc += prev->rgb_at(u, v);
                 next.set_rgb(x, y, acc / float((x1 - x0) * (y1 - y0)));
             }
+        });
         mips.push_back(std::move(next));
         prev = &mips.back();
     }
