@@ -364,8 +364,10 @@ std::vector<TextureGroup> group_textures(const Image* albedo, const Image* norma
         for (const Image& mip : map_mips[0]) G.levels.push_back({mip.width, mip.height, {}});
         for (size_t l = 0; l < G.levels.size(); ++l) {
             TextureGroup::Level& L = G.levels[l];
-            L.texels.assign(size_t(L.width) * size_t(L.height) * size_t(G.stride), 0.0f);
+            const size_t row_floats = size_t(L.width) * size_t(G.stride);
+            L.texels.resize(size_t(L.height) * row_floats);  // unwritten: the rows below
             parallel_for(0, L.height, 16, [&](int64_t y) {
+                std::fill_n(L.texels.data() + size_t(y) * row_floats, row_floats, 0.0f);
                 for (size_t k = 0; k < members[g].size(); ++k) {
                     const Map& m = *members[g][k];
                     const Image& img = l == 0 ? *m.image : map_mips[k][l - 1];

@@ -40,6 +40,7 @@
 #pragma once
 
 #include "core/asset.h"
+#include "core/first_touch.h"
 #include "core/math.h"
 #include "core/shading/effective_albedo.h"
 #include "model/visibility.h"
@@ -135,7 +136,8 @@ struct VertexRecord {
 struct TextureGroup {
     struct Level {
         int width = 0, height = 0;
-        std::vector<float> texels;  // stride floats per texel, row-major
+        // stride floats per texel, row-major (filled row by row in parallel)
+        std::vector<float, FirstTouchAllocator<float>> texels;
     };
     int stride = 0;
     int albedo = -1, normal = -1, roughness = -1;  // a map's first float in a texel, -1: absent
