@@ -56,8 +56,6 @@ public:
     void pad_to(size_t alignment) {
         bytes_.resize((bytes_.size() + alignment - 1) / alignment * alignment, '\0');
     }
-    // Room for `size` bytes in all: a writer that knows its total copies its bytes once.
-    void reserve(size_t size) { bytes_.reserve(size); }
     size_t size() const { return bytes_.size(); }
     std::string& bytes() { return bytes_; }
 

@@ -77,13 +77,7 @@ uint64_t content_key(const Asset& asset, const AssetPrepareSettings& s) {
 
 std::string encode_traced(const TracedParts& t, uint64_t key) {
     const DiffusionKernel& k = t.diffusion;
-    const auto bytes_of = [](const auto& v) { return 8 + v.size() * sizeof(v[0]); };
     ByteWriter w;
-    w.reserve(sizeof(kMagic) + 4 + 8 + 8 + 4 + bytes_of(t.cache.words()) +
-              bytes_of(t.back.words()) + bytes_of(t.features.curvature) +
-              bytes_of(t.features.thickness) + bytes_of(t.features.ao) +
-              bytes_of(t.features.vis_sh) + 1 + bytes_of(k.offsets) + bytes_of(k.neighbours) +
-              bytes_of(k.weights) + bytes_of(k.node_of) + bytes_of(k.vertex_share) + 8 + 8);
     w.put_bytes(kMagic, sizeof(kMagic));
     w.put(kFileVersion);
     w.put(key);
@@ -145,18 +139,15 @@ TracedParts decode_traced(std::span<const uint8_t> bytes, uint64_t key, const Me
     if (std::memcmp(bytes.data(), kMagic, sizeof(kMagic)) != 0)
         fail(where, "not a prepared-asset file (magic)");
     const std::span<const uint8_t> all(bytes);
+    ByteReader r(all.first(bytes.size() - 8), where);
+    r.get_bytes(sizeof(kMagic), "magic");
     // The version before the checksum: another version's file may be checksummed another way
     // (version 1 by bytes), and is then reported as what it is, not as damaged.
-    if (const uint32_t v = ByteReader(all.subspan(sizeof(kMagic), 4), where).get<uint32_t>(
-            "version");
-        v != kFileVersion)
+    if (const uint32_t v = r.get<uint32_t>("version"); v != kFileVersion)
         fail(where, "version {}, this lsf reads {}", v, kFileVersion);
     if (ByteReader(all.last(8), where).get<uint64_t>("checksum") !=
         fnv1a64_words(bytes.data(), bytes.size() - 8))
         fail(where, "checksum mismatch (a damaged or partial file)");
-    ByteReader r(all.first(bytes.size() - 8), where);
-    r.get_bytes(sizeof(kMagic), "magic");
-    r.get<uint32_t>("version");
     if (r.get<uint64_t>("key") != key) fail(where, "key: written for another asset or settings");
     const uint64_t V = mesh.vertex_count();
     if (const uint64_t v = r.get<uint64_t>("vertices"); v != V)
