@@ -61,8 +61,7 @@ SpecularMap SpecularMap::build(const EnvMap& env) {
             // The sample's solid angle 1 / (N pdf), pdf = D / 4 at n = wo.
             const double pdf = shading::ggx_D(ch, alpha) / 4.0;
             lobe[size_t(s)] = {sh * std::cos(phi), sh * std::sin(phi), ch,
-                               0.5 * std::log2(1.0 / (kSamples * pdf * omega0)),
-                               2.0 * c2 - 1.0};
+                               0.5 * std::log2(1.0 / (kSamples * pdf * omega0)), 2.0 * c2 - 1.0};
         }
         // The texels of a row are one direction turned about the map's pole (+y), by 2 pi / W
         // per column, and so is a frame (t = y x r / |y x r|, b = r x t) and every lobe sample
@@ -70,8 +69,8 @@ SpecularMap SpecularMap::build(const EnvMap& env) {
         // reads them at u + i / W, the same lobe turned with its texel. The pyramid shares the
         // map's rotation, so map-frame uvs are its uvs.
         parallel_for(0, H, 1, [&](int64_t j) {
-            const Vec3d r = equirect_to_direction(0.5f / float(W), (float(j) + 0.5f) / float(H))
-                                .cast<double>();
+            const Vec3d r =
+                equirect_to_direction(0.5f / float(W), (float(j) + 0.5f) / float(H)).cast<double>();
             const Vec3d t = Vec3d(-r.z(), 0.0, r.x()).normalized();  // y x r; r is off the pole
             const Vec3d b = r.cross(t);
             // Per sample: its u, the two pyramid levels it reads (trilinear), their rows.
@@ -89,10 +88,12 @@ SpecularMap SpecularMap::build(const EnvMap& env) {
                 const Vec2f uv = direction_to_equirect(w.normalized().cast<float>());
                 const double lod = std::clamp(ls.lod, 0.0, double(kPyramid - 1));
                 const int k0 = std::min(int(lod), kPyramid - 2);
-                taps.push_back({uv.x(), float(lod - k0), k0,
-                                {pyramid[size_t(k0)].row_of(uv.y()),
-                                 pyramid[size_t(k0 + 1)].row_of(uv.y())},
-                                ls.weight});
+                taps.push_back(
+                    {uv.x(),
+                     float(lod - k0),
+                     k0,
+                     {pyramid[size_t(k0)].row_of(uv.y()), pyramid[size_t(k0 + 1)].row_of(uv.y())},
+                     ls.weight});
             }
             for (int i = 0; i < W; ++i) {
                 const float du = float(i) / float(W);

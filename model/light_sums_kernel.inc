@@ -27,7 +27,8 @@
 //         rp = (eta c - ct) / (eta c + ct), c = wi . h / |h| = |h| / 2, ct = sqrt(1 - sin2_t);
 //         with s2 = 1 - c^2 = 1 - len2 / 4, sin2_t = s2 / eta^2 and u = c ct =
 //         sqrt((1 - s2)(1 - sin2_t)), the products need u only (one root, not two):
-//         rs_n rp_d = P + Q, rp_n rs_d = P - Q, rs_d rp_d = 2 eta - (eta + 1 / eta) s2 + (1 + eta^2) u,
+//         rs_n rp_d = P + Q, rp_n rs_d = P - Q,
+//         rs_d rp_d = 2 eta - (eta + 1 / eta) s2 + (1 + eta^2) u,
 //         P = (1 / eta - eta) s2 = eta (c^2 - ct^2), Q = (1 - eta^2) u
 //   s f ci = s alpha^2 / (4 pi) * ci len2^2 Fn / (tD^2 X Fd)      (F = 1, Fn / Fd = 2, under TIR)
 
@@ -70,8 +71,8 @@ static inline void light_sums_kernel(const LightSumParams& p, const LightArrays&
         int32_t* const listed = p.horizon_out;
         for (int base = 0; base < K; base += kStepLanes) {
             const int n = K - base < kStepLanes ? K - base : kStepLanes;
-            const VF ci = vfma(nz, vload(Ldz + base),
-                               vfma(ny, vload(Ldy + base), nx * vload(Ldx + base)));
+            const VF ci =
+                vfma(nz, vload(Ldz + base), vfma(ny, vload(Ldy + base), nx * vload(Ldx + base)));
             const int hbits = vbits(vfirst(n) & ((surface_on & vgt(ci, zero)) |
                                                  (subsurface_on & vgt(ci + max_width, zero))));
             for (int j = 0; j < n; ++j)

@@ -134,8 +134,7 @@ void check_kernel(const DiffusionKernel& k, int vertices, const std::string& whe
 TracedParts decode_traced(std::span<const uint8_t> bytes, uint64_t key, const Mesh& mesh,
                           const AssetPrepareSettings& s, bool want_kernel,
                           const std::string& where) {
-    if (bytes.size() < sizeof(kMagic) + 4 + 8)
-        fail(where, "truncated ({} bytes)", bytes.size());
+    if (bytes.size() < sizeof(kMagic) + 4 + 8) fail(where, "truncated ({} bytes)", bytes.size());
     if (std::memcmp(bytes.data(), kMagic, sizeof(kMagic)) != 0)
         fail(where, "not a prepared-asset file (magic)");
     const std::span<const uint8_t> all(bytes);
