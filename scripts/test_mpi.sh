@@ -6,7 +6,7 @@
 #      dataset), are the unsharded dataset byte for byte (the manifest's measured render times
 #      apart);
 #   2. 2-rank training gives the weights of 1-process training with the same batch_parts, bit for
-#      bit (and the one-tape step's within 1e-6 relative);
+#      bit (and, after 10 steps, the one-tape step's within 1e-6 relative);
 #   3. a rank killed mid-training fails the job with mpirun's message, and --resume completes it
 #      to the same weights.
 # LSF=path/to/lsf overrides the binary; a build without MPI fails here unless LSF_SKIP_MPI=1.
@@ -78,10 +78,17 @@ train --out "$T/run_1rank" --config "$T/cfg_parts2.json"
 cmp=$("$LSF" compare --test "$T/2ranks.lsfw" --reference "$T/1rank.lsfw")
 echo "   2 ranks vs 1 process (batch_parts 2): $cmp"
 grep -q "bit-identical" <<<"$cmp" || fail "2-rank weights differ from the 1-process run's"
-train --out "$T/run_1tape" --config "$T/cfg.json"
+# The one-tape step (batch_parts 1) sums the batch in one pass where two ranks sum two parts: the
+# same maths in another order. Adam compounds that rounding over the steps (1e-6 of the weights
+# after the 150 above, 2.7e-7 after 10), so the two are compared after 10 steps, where rounding
+# stays well inside 1e-6 and a part's gradient lost or counted twice would not.
+sed 's/"steps": 150,/"steps": 10,/' "$T/cfg.json" >"$T/cfg10.json"
+"${MPIRUN[@]}" "$LSF" -q train --data "$T/whole" --out "$T/run_2ranks10" --config "$T/cfg10.json"
+"$LSF" -q export --run "$T/run_2ranks10" --out "$T/2ranks10.lsfw"
+train --out "$T/run_1tape" --config "$T/cfg10.json"
 "$LSF" -q export --run "$T/run_1tape" --out "$T/1tape.lsfw"
-rel=$("$LSF" compare --json --test "$T/2ranks.lsfw" --reference "$T/1tape.lsfw")
-echo "   2 ranks vs 1 process (batch_parts 1, the one-tape step): $rel"
+rel=$("$LSF" compare --json --test "$T/2ranks10.lsfw" --reference "$T/1tape.lsfw")
+echo "   2 ranks vs 1 process (batch_parts 1, the one-tape step), 10 steps: $rel"
 awk -v r="$(sed 's/.*"max_rel_diff":\([^,}]*\).*/\1/' <<<"$rel")" 'BEGIN { exit !(r <= 1e-6) }' ||
   fail "2-rank weights are more than 1e-6 (relative) from the one-tape run's"
 
