@@ -20,36 +20,37 @@
 // |h|^2 = len2 and n . h = ci + co = q, the scalar kernels' 1 - (n . h / |h|)^2 is
 // (len2 - q^2) / len2 = (|h x n|^2 + len2 (1 - |n|^2)) / len2 = tang2 / len2, free of the
 // cancellation of len2 - q^2 near the lobe's peak (where it is ~alpha^2 and alpha^2 may be 1e-6;
-// the 1 - |n|^2 term, ~1e-7 for a float unit vector, matters there too):
+// the 1 - |n|^2 term, ~1e-7 for a float unit vector, matters there too, and is taken as
+// q^2 (1 - |n|^2): the same there, where len2 ~ q^2, and negligible elsewhere):
 //   D   = alpha^2 / (pi t^2),  t = (tang2 + alpha^2 q^2) / len2 = tD / len2
 //   Vis = 1 / (2 X),           X = co Si + ci So,  Si = sqrt(alpha^2 + (1 - alpha^2) ci^2)
 //   F   = (rs^2 + rp^2) / 2 = Fn / (2 Fd), rs = (c - eta ct) / (c + eta ct),
 //         rp = (eta c - ct) / (eta c + ct), c = wi . h / |h| = |h| / 2, ct = sqrt(1 - sin2_t);
 //         with s2 = 1 - c^2 = 1 - len2 / 4, sin2_t = s2 / eta^2 and u = c ct =
-//         sqrt((1 - s2)(1 - sin2_t)), the products need u only (one root, not two):
-//         rs_n rp_d = P + Q, rp_n rs_d = P - Q,
+//         sqrt((1 - s2)(1 - sin2_t)), the products need u only (one root, not two), and the
+//         numerator not even u:
+//         rs_n rp_d = P + Q, rp_n rs_d = P - Q, so Fn = (P + Q)^2 + (P - Q)^2 = 2 (P^2 + Q^2),
 //         rs_d rp_d = 2 eta - (eta + 1 / eta) s2 + (1 + eta^2) u,
-//         P = (1 / eta - eta) s2 = eta (c^2 - ct^2), Q = (1 - eta^2) u
-//   s f ci = s alpha^2 / (4 pi) * ci len2^2 Fn / (tD^2 X Fd)      (F = 1, Fn / Fd = 2, under TIR)
+//         P = (1 / eta - eta) s2 = eta (c^2 - ct^2), Q^2 = (1 - eta^2)^2 u^2
+//   s f ci = s alpha^2 / (2 pi) * ci len2^2 (Fn / 2) / ((tD rs_d rp_d)^2 X)   (Fd = (rs_d rp_d)^2;
+//            F = 1: Fn / 2 = 1, rs_d rp_d = 1 under TIR), the first factor applied to the sum
 
 static inline void light_sums_kernel(const LightSumParams& p, const LightArrays& L,
                                      const VisibilitySource& vis, LightSumOut* out) {
-    const VF zero = vzero(), one = vset1(1.0f), two = vset1(2.0f), quarter = vset1(0.25f);
+    const VF zero = vzero(), one = vset1(1.0f), quarter = vset1(0.25f);
     const VF nx = vset1(p.n[0]), ny = vset1(p.n[1]), nz = vset1(p.n[2]);
-    const VF n_defect = vset1(p.n_defect);
     const VF wox = vset1(p.wo[0]), woy = vset1(p.wo[1]), woz = vset1(p.wo[2]);
     const VF co = vset1(p.cos_o), a2 = vset1(p.alpha2), one_m_a2 = vset1(1.0f - p.alpha2);
+    const VF a2_nd = vset1(p.alpha2 + p.n_defect);
     const VF So = vset1(p.smith_o);
     const VF inv_eta2 = vset1(1.0f / (p.eta * p.eta));
     // The Fresnel products in c^2 = 1 - s2, ct^2 = 1 - s2 / eta^2 and u = c ct (see above).
-    const VF fr_p = vset1(1.0f / p.eta - p.eta), fr_q = vset1(1.0f - p.eta * p.eta);
+    const float fr_p = 1.0f / p.eta - p.eta, fr_q = 1.0f - p.eta * p.eta;
+    const VF fr_p2 = vset1(fr_p * fr_p), fr_q2 = vset1(fr_q * fr_q);
     const VF fr_r = vset1(p.eta + 1.0f / p.eta), fr_s = vset1(1.0f + p.eta * p.eta);
     const VF two_eta = vset1(2.0f * p.eta);
-    const VF spec_k = vset1(p.specular * p.alpha2 * 0.07957747154594767f);  // s alpha^2 / (4 pi)
     const VF w0 = vset1(p.width[0]), w1 = vset1(p.width[1]), w2 = vset1(p.width[2]);
-    const VF inv_norm0 = vset1(p.inv_norm[0]), inv_norm1 = vset1(p.inv_norm[1]),
-             inv_norm2 = vset1(p.inv_norm[2]);
-    const VF max_width = vset1(p.max_width);
+    const VF neg_max_width = vset1(-p.max_width);  // ci + w > 0 is ci > -w, rounding included
     const VM surface_on = p.surface ? vall() : vnone();
     const VM subsurface_on = p.subsurface ? vall() : vnone();
 
@@ -74,7 +75,7 @@ static inline void light_sums_kernel(const LightSumParams& p, const LightArrays&
             const VF ci =
                 vfma(nz, vload(Ldz + base), vfma(ny, vload(Ldy + base), nx * vload(Ldx + base)));
             const int hbits = vbits(vfirst(n) & ((surface_on & vgt(ci, zero)) |
-                                                 (subsurface_on & vgt(ci + max_width, zero))));
+                                                 (subsurface_on & vgt(ci, neg_max_width))));
             for (int j = 0; j < n; ++j)
                 if (hbits & (1 << j)) listed[contributing++] = base + j;
         }
@@ -94,8 +95,7 @@ static inline void light_sums_kernel(const LightSumParams& p, const LightArrays&
         // Horizon culling (light_is_culled): no surface term below n . wi = 0, no subsurface
         // term below n . wi = -max_c sigma_c.
         const VM up = vgt(ci, zero);
-        const VM horizon =
-            valid & ((surface_on & up) | (subsurface_on & vgt(ci + max_width, zero)));
+        const VM horizon = valid & ((surface_on & up) | (subsurface_on & vgt(ci, neg_max_width)));
         const int hbits = vbits(horizon);
         if (cull && hbits == 0) {
             below += n;
@@ -142,36 +142,43 @@ static inline void light_sums_kernel(const LightSumParams& p, const LightArrays&
             const VF q = ci + co;
             const VF tx = vfnma(hz, ny, hy * nz), ty = vfnma(hx, nz, hz * nx),
                      tz = vfnma(hy, nx, hx * ny);
-            const VF tang2 = vfma(len2, n_defect, vfma(tz, tz, vfma(ty, ty, tx * tx)));
-            const VF tD = vfma(a2, q * q, tang2);
+            // tang2 + alpha^2 q^2 with the |n| term taken at q^2 instead of len2: they differ by
+            // |h x n|^2 (1 - |n|^2), a relative 1e-7 of tang2, and it saves a multiply.
+            const VF tD = vfma(a2_nd, q * q, vfma(tz, tz, vfma(ty, ty, tx * tx)));
             // Exact dielectric Fresnel at wi . h from c^2 = len2 / 4 (exact), one root.
             const VF s2 = vmax0(vfnma(len2, quarter, one));  // 1 - c^2
-            const VF sin2_t = s2 * inv_eta2;
-            const VM refracts = vlt(sin2_t, one);
-            const VF u = vsqrt((one - s2) * vmax0(one - sin2_t));  // c ct
-            const VF P = s2 * fr_p, Q = fr_q * u;
-            const VF A = P + Q, B = P - Q;
-            const VF Fd_sqrt = vfma(fr_s, u, vfnma(s2, fr_r, two_eta));
-            const VF Fn = vsel(refracts, vfma(A, A, B * B), two);
-            const VF Fd = vsel(refracts, Fd_sqrt * Fd_sqrt, one);
+            const VF ct2 = vfnma(s2, inv_eta2, one);         // 1 - sin2_t; <= 0: TIR
+            const VM refracts = vgt(ct2, zero);
+            // (c ct)^2; its root is NaN under TIR, where the selects below drop it.
+            const VF u2 = (one - s2) * ct2;
+            const VF Fd_sqrt = vfma(fr_s, vsqrt(u2), vfnma(s2, fr_r, two_eta));
+            const VF Fn_half = vsel(refracts, vfma(fr_p2 * s2, s2, fr_q2 * u2), one);
+            const VF Fd_root = vsel(refracts, Fd_sqrt, one);
             // Height-correlated Smith: X = co Si + ci So.
             const VF Si = vsqrt(vfma(one_m_a2, ci * ci, a2));
             const VF X = vfma(co, Si, ci * So);
-            const VF num = spec_k * ci * (len2 * len2) * Fn;
-            const VF den = (tD * tD) * X * Fd;
+            const VF num = ci * (len2 * len2) * Fn_half;
+            const VF tF = tD * Fd_root;
+            const VF den = (tF * tF) * X;
             const VF spec = vmask(live & up, num / den);
             S0 = vaccumulate(S0, VL0, spec);
             S1 = vaccumulate(S1, VL1, spec);
             S2 = vaccumulate(S2, VL2, spec);
         }
         if (subsurface) {
-            D0 = vaccumulate(D0, VL0, vmax0(ci + w0) * inv_norm0);
-            D1 = vaccumulate(D1, VL1, vmax0(ci + w1) * inv_norm1);
-            D2 = vaccumulate(D2, VL2, vmax0(ci + w2) * inv_norm2);
+            D0 = vaccumulate(D0, VL0, vmax0(ci + w0));
+            D1 = vaccumulate(D1, VL1, vmax0(ci + w1));
+            D2 = vaccumulate(D2, VL2, vmax0(ci + w2));
         }
     }
-    out->surface[0] = vhsum(S0), out->surface[1] = vhsum(S1), out->surface[2] = vhsum(S2);
-    out->subsurface[0] = vhsum(D0), out->subsurface[1] = vhsum(D1), out->subsurface[2] = vhsum(D2);
+    // The per-sample factors of every light's term, s alpha^2 / (2 pi) (with Fn halved) and
+    // 1 / N(width_c), are applied to the sums once rather than to each lane: three multiplies
+    // fewer per subsurface lane and one per surface lane, on the two pipes that bound the loop.
+    const float spec_k = p.specular * p.alpha2 * 0.15915494309189535f;  // s alpha^2 / (2 pi)
+    out->surface[0] = vhsum(S0) * spec_k, out->surface[1] = vhsum(S1) * spec_k,
+    out->surface[2] = vhsum(S2) * spec_k;
+    out->subsurface[0] = vhsum(D0) * p.inv_norm[0], out->subsurface[1] = vhsum(D1) * p.inv_norm[1],
+    out->subsurface[2] = vhsum(D2) * p.inv_norm[2];
     out->contributing = contributing;
     out->below_horizon = below;
     out->occluded = occluded;

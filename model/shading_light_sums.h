@@ -39,13 +39,13 @@ enum class LightOrder {
 
 // Floating-point operations per SIMD lane of the kernel (model/light_sums_kernel.inc), counted
 // from its source: an FMA is 2, an add, multiply, divide, square root, min or max is 1, compares,
-// selects and masks 0. The common part is n . w, the horizon test's add, the visibility
-// interpolation and V L Omega; the surface (GGX) and subsurface (three scattering cosines)
-// parts are added when their term is on. `lsf bench runtime` divides lanes x these by the
-// machine's measured FMA peak: the light sums' floor.
-inline constexpr int kLightLaneFlopsCommon = 11;
-inline constexpr int kLightLaneFlopsSurface = 71;
-inline constexpr int kLightLaneFlopsSubsurface = 15;
+// selects and masks 0. The common part is n . w, the visibility interpolation and V L Omega;
+// the surface (GGX) and subsurface (three scattering cosines) parts are added when their term
+// is on. `lsf bench runtime` divides lanes x these by the machine's measured FMA peak: the
+// light sums' floor.
+inline constexpr int kLightLaneFlopsCommon = 10;
+inline constexpr int kLightLaneFlopsSurface = 62;
+inline constexpr int kLightLaneFlopsSubsurface = 12;
 
 // A LightSet's lights as structure of arrays, each padded to a multiple of simd::kLightPad
 // with zero lights (direction 0, L Omega 0, candidate 0): what the kernel reads.
