@@ -58,16 +58,37 @@ FrozenMlp::FrozenMlp(const NetSpec& spec, const WeightsFile& file) : spec_(spec)
 }
 
 void FrozenMlp::pack() {
-    for (Layer& l : layers_) {
-        const int in = int(l.W.cols()), out = int(l.W.rows());
-        l.out_pad = (out + 7) / 8 * 8;
-        l.Wt.assign(size_t(in) * size_t(l.out_pad), 0.0f);
-        for (int i = 0; i < in; ++i)
-            for (int o = 0; o < out; ++o)
-                l.Wt[size_t(i) * size_t(l.out_pad) + size_t(o)] = l.W(o, i);
-        l.b_pad.assign(size_t(l.out_pad), 0.0f);
-        for (int o = 0; o < out; ++o) l.b_pad[size_t(o)] = l.b[o];
-    }
+    for (Layer& l : layers_) pack(l);
+}
+
+void FrozenMlp::pack(Layer& l) {
+    const int in = int(l.W.cols()), out = int(l.W.rows());
+    l.out_pad = (out + 7) / 8 * 8;
+    l.Wt.assign(size_t(in) * size_t(l.out_pad), 0.0f);
+    for (int i = 0; i < in; ++i)
+        for (int o = 0; o < out; ++o) l.Wt[size_t(i) * size_t(l.out_pad) + size_t(o)] = l.W(o, i);
+    l.b_pad.assign(size_t(l.out_pad), 0.0f);
+    for (int o = 0; o < out; ++o) l.b_pad[size_t(o)] = l.b[o];
+}
+
+FrozenMlp::Layer FrozenMlp::compose_output(const RowMatrix& M) const {
+    if (layers_.empty()) fail("FrozenMlp", "{} has no layers to compose", spec_.name);
+    const Layer& L = layers_.back();
+    if (L.act != Activation::None)
+        fail("FrozenMlp",
+             "{}: its last layer's activation is {}, so a map after it cannot be folded",
+             spec_.name, activation_name(L.act));
+    if (M.cols() != L.W.rows())
+        fail("FrozenMlp", "{}: the map after the last layer reads {} values, the layer gives {}",
+             spec_.name, M.cols(), L.W.rows());
+    // Double accumulation: once per lighting, so precision is free.
+    const Eigen::MatrixXd Md = M.cast<double>();
+    Layer out;
+    out.W = (Md * L.W.cast<double>()).cast<float>();
+    out.b = (Md * L.b.cast<double>()).cast<float>();
+    out.act = Activation::None;
+    pack(out);
+    return out;
 }
 
 int FrozenMlp::in() const { return layers_.empty() ? 0 : int(layers_.front().W.cols()); }
@@ -115,8 +136,13 @@ SimdIsa FrozenMlp::resolve_isa(SimdIsa isa) {
 }
 
 void FrozenMlp::forward(const float* X, int rows, int x_stride, float* Y,
-                        std::vector<float>& scratch, const float* bias0, SimdIsa isa) const {
+                        std::vector<float>& scratch, const float* bias0, SimdIsa isa,
+                        const Layer* last) const {
     if (rows <= 0 || layers_.empty()) return;
+    // A one-layer net's composed last layer would be its layer 0 too, whose bias bias0 replaces.
+    if (last && bias0 && layers() == 1)
+        fail("FrozenMlp", "{}: one layer cannot take both a bias override and a composed output",
+             spec_.name);
     const int w = max_width();
     if (scratch.size() < size_t(2) * size_t(rows) * size_t(w))
         scratch.resize(size_t(2) * size_t(rows) * size_t(w));
@@ -126,7 +152,7 @@ void FrozenMlp::forward(const float* X, int rows, int x_stride, float* Y,
     int in_stride = x_stride;
     const SimdIsa gemm_isa = resolve_isa(isa);
     for (int l = 0; l < layers(); ++l) {
-        const Layer& L = layers_[size_t(l)];
+        const Layer& L = last && l + 1 == layers() ? *last : layers_[size_t(l)];
         const int n_in = int(L.W.cols()), n_out = int(L.W.rows());
         float* out = l + 1 == layers() ? Y : bufs[l % 2];
         if (gemm_isa != SimdIsa::Portable) {
@@ -162,9 +188,12 @@ void FrozenMlp::forward(const float* X, int rows, int x_stride, float* Y,
     }
 }
 
-int64_t FrozenMlp::flops(int rows) const {
+int64_t FrozenMlp::flops(int rows, const Layer* last) const {
     int64_t f = 0;
-    for (const Layer& l : layers_) f += 2 * int64_t(rows) * l.W.rows() * l.W.cols();
+    for (int i = 0; i < layers(); ++i) {
+        const Layer& l = last && i + 1 == layers() ? *last : layers_[size_t(i)];
+        f += 2 * int64_t(rows) * l.W.rows() * l.W.cols();
+    }
     return f;
 }
 

@@ -22,6 +22,7 @@
 #include <chrono>
 #include <cmath>
 #include <mutex>
+#include <optional>
 
 // The embedded models/general.lsfw (cmake/embed_file.cmake).
 extern const unsigned char lsf_general_model[];
@@ -46,6 +47,10 @@ struct Shader::Impl {
     FeatureLayout layout;
     FrozenMlp encoder, material, field;
     int folded_code_inputs = 0;  // z (+ z_d) columns moved out of the field's first GEMM
+    // The field head (a linear map per lighting) composed into the field's last layer per
+    // environment (PreparedEnvironment::State::field_out): the last layer has no activation and
+    // is not layer 0 (whose bias the codes replace).
+    bool fold_field_head = false;
 };
 
 struct PreparedAsset::State {
@@ -58,6 +63,9 @@ struct PreparedEnvironment::State {
     PreparedLighting lighting;
     std::vector<float> z, z_d;
     std::vector<float> field_bias0;  // b0 + W_code [z; z_d]
+    // The field's last layer through field_head (when Impl::fold_field_head): it writes the
+    // kFieldShCount SH numbers of a sample itself.
+    std::optional<FrozenMlp::Layer> field_out;
     // The lights as the SIMD light-sum kernel reads them (with each light's visibility-cache bit),
     // in spatial blocks of eight so the horizon culls whole blocks.
     LightsSoA soa;
@@ -218,6 +226,8 @@ Shader Shader::from_weights(const WeightsFile& file) {
             impl->config.code_width * (impl->config.terms.direct_code ? 2 : 1);
         impl->field.split_trailing_inputs(impl->folded_code_inputs);
     }
+    impl->fold_field_head = !impl->field.empty() && impl->field.layers() >= 2 &&
+                            impl->field.layer(impl->field.layers() - 1).act == Activation::None;
     return Shader(std::move(impl));
 }
 
@@ -229,12 +239,21 @@ json Shader::describe() const {
     json nets = json::array();
     for (const FrozenMlp* n : {&impl_->encoder, &impl_->material, &impl_->field}) {
         if (n->empty()) continue;
+        const bool folded_head = n == &impl_->field && impl_->fold_field_head;
         json widths = json::array({n->in()});
         for (int l = 0; l < n->layers(); ++l) widths.push_back(n->layer(l).W.rows());
+        int64_t flops = n->flops(1);
+        if (folded_head) {  // the last GEMM writes the SH (see PreparedEnvironment::State)
+            const FrozenMlp::Layer& last = n->layer(n->layers() - 1);
+            flops -= 2 * (last.W.rows() - kFieldShCount) * last.W.cols();
+            widths.back() = kFieldShCount;
+        }
         nets.push_back(
-            {{"name", n->spec().name}, {"gemm_widths", widths}, {"flops_per_row", n->flops(1)}});
+            {{"name", n->spec().name}, {"gemm_widths", widths}, {"flops_per_row", flops}});
     }
-    d["runtime"] = {{"networks", nets}, {"folded_code_inputs", impl_->folded_code_inputs}};
+    d["runtime"] = {{"networks", nets},
+                    {"folded_code_inputs", impl_->folded_code_inputs},
+                    {"folded_field_head", impl_->fold_field_head}};
     return d;
 }
 
@@ -308,6 +327,19 @@ PreparedEnvironment Shader::prepare(const EnvMap& environment,
         }
         s->field_bias0 = impl_->field.folded_bias(codes.data());
     }
+    if (impl_->fold_field_head) {
+        // field_head is linear in the net's outputs: its map's column i is the head of e_i.
+        const int outs = impl_->config.field_outputs();
+        FrozenMlp::RowMatrix M(kFieldShCount, outs);
+        std::vector<float> e(size_t(outs), 0.0f), col(size_t(kFieldShCount), 0.0f);
+        for (int i = 0; i < outs; ++i) {
+            e[size_t(i)] = 1.0f;
+            field_head(impl_->config.terms, e.data(), s->lighting, col.data());
+            e[size_t(i)] = 0.0f;
+            for (int k = 0; k < kFieldShCount; ++k) M(k, i) = col[size_t(k)];
+        }
+        s->field_out = impl_->field.compose_output(M);
+    }
     s->encode_ms = ms_since(t);
     s->soa = LightsSoA(s->lighting.lights, LightOrder::Spatial);
     PreparedEnvironment out;
@@ -353,8 +385,10 @@ void eval_field_tile(const Shader::Impl& I, const PreparedEnvironment::State& E,
     const FeatureLayout& L = I.layout;
     const ModelConfig::FieldColumns cols = I.config.field_columns();
     const int width = cols.constant();
-    const int outs = I.config.field_outputs();
-    out_buf.resize(size_t(rows) * size_t(outs));
+    // With the head folded into the last layer (E.field_out) the net writes the SH numbers.
+    const FrozenMlp::Layer* head = E.field_out ? &*E.field_out : nullptr;
+    const int outs = head ? kFieldShCount : I.config.field_outputs();
+    if (!head || S > 1) out_buf.resize(size_t(rows) * size_t(outs));
     for (int j = 0; j < S; ++j) {
         const float* X = feat;  // no PE, no shell: the feature rows are the input
         int stride = L.count;
@@ -366,8 +400,17 @@ void eval_field_tile(const Shader::Impl& I, const PreparedEnvironment::State& E,
             X = in_buf.data();
             stride = width;
         }
-        I.field.forward(X, rows, stride, out_buf.data(), scratch,
-                        E.field_bias0.empty() ? nullptr : E.field_bias0.data());
+        float* const Y = head && S == 1 ? field_sh : out_buf.data();
+        I.field.forward(X, rows, stride, Y, scratch,
+                        E.field_bias0.empty() ? nullptr : E.field_bias0.data(), SimdIsa::Best,
+                        head);
+        if (head) {
+            if (S > 1)
+                for (int r = 0; r < rows; ++r)
+                    std::copy_n(out_buf.data() + size_t(r) * kFieldShCount, kFieldShCount,
+                                field_sh + (int64_t(r) * S + j) * kFieldShCount);
+            continue;
+        }
         for (int r = 0; r < rows; ++r)
             field_head(I.config.terms, out_buf.data() + size_t(r) * size_t(outs), E.lighting,
                        field_sh + (int64_t(r) * S + j) * kFieldShCount);
@@ -690,7 +733,7 @@ void tile_field(const Frame& f, int64_t b, int n, const std::vector<float>& feat
     field_sh.resize(size_t(n) * size_t(S) * kFieldShCount);
     if (!f.cached_field) {
         eval_field_tile(f.I, f.E, feat.data(), n, S, buf.in, buf.out, buf.scratch, field_sh.data());
-        tc.flops += int64_t(S) * f.I.field.flops(n);
+        tc.flops += int64_t(S) * f.I.field.flops(n, f.E.field_out ? &*f.E.field_out : nullptr);
         return;
     }
     const int VS = f.cache->samples;

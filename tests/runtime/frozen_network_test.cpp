@@ -1,9 +1,11 @@
 // The frozen networks (runtime/include/lsf/frozen_network.h) against a plain double-precision
 // MLP: shapes that are not multiples of the GEMM kernel's blocks (rows % 4, outputs % 8 and
 // % 16), every activation, strided inputs, and the folded-bias path of split_trailing_inputs,
-// for every GEMM this machine runs (Eigen, AVX2 + FMA, AVX-512); and the AVX-512 GEMM against the
-// AVX2 one bit for bit on the networks' shapes and odd row counts.
+// for every GEMM this machine runs (Eigen, AVX2 + FMA, AVX-512); a linear map composed into the
+// last layer (compose_output) and its refusals; and the AVX-512 GEMM against the AVX2 one bit for
+// bit on the networks' shapes and odd row counts.
 #include "lsf/frozen_network.h"
+#include "core/error.h"
 #include "model/simd_isa.h"
 
 #include <gtest/gtest.h>
@@ -141,6 +143,78 @@ TEST(FrozenMlp, MatchesADoubleMlpOnAwkwardShapes) {
                              Activation::Sigmoid, Activation::Tanh})
             check({11, 20, 9}, a, a, 13, 1, seed++, isa);
     }
+}
+
+// compose_output: the net with M after its last layer, in one narrower GEMM, against M applied in
+// double to the double reference's outputs; with the trailing inputs folded into the bias too, as
+// the field runs. The scale is the magnitude of the composed sums: sum_j |M_kj| scale_j.
+TEST(FrozenMlp, AComposedOutputIsTheMapOfTheOutputs) {
+    uint32_t seed = 300;
+    for (SimdIsa isa : {SimdIsa::Portable, SimdIsa::Avx2, SimdIsa::Avx512})
+        for (const auto& widths :
+             std::vector<std::vector<int>>{{30, 64, 64, 64, 36}, {9, 13, 5}, {25, 32, 12}})
+            for (int rows : {1, 5, 13, 64}) {
+                const std::string what = "widths " + std::to_string(widths.front()) + ".." +
+                                         std::to_string(widths.back()) + " rows " +
+                                         std::to_string(rows) + " [" +
+                                         simd_isa_name(FrozenMlp::resolve_isa(isa)) + "]";
+                const Net n = make_net(widths, Activation::ReLU, Activation::None, seed++);
+                FrozenMlp net(n.spec, n.file);
+                const int in = widths.front(), out = widths.back(), m = 12;
+                std::mt19937 rng(seed);
+                std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+                FrozenMlp::RowMatrix M(m, out);
+                for (int k = 0; k < m; ++k)
+                    for (int j = 0; j < out; ++j) M(k, j) = u(rng);
+                std::vector<float> x(size_t(rows) * size_t(in));
+                for (float& v : x) v = u(rng);
+                const int fold = in / 3;
+                for (int r = 1; r < rows; ++r)  // the folded inputs are the same on every row
+                    std::copy(x.begin() + (in - fold), x.begin() + in,
+                              x.begin() + r * in + in - fold);
+                std::vector<double> y, scale;
+                reference(n, x, rows, in, &y, &scale);
+                net.split_trailing_inputs(fold);
+                const std::vector<float> b0 = net.folded_bias(x.data() + in - fold);
+                const FrozenMlp::Layer last = net.compose_output(M);
+                const int last_in = widths[widths.size() - 2];
+                EXPECT_EQ(net.flops(rows, &last),
+                          net.flops(rows) - 2 * int64_t(rows) * (out - m) * last_in)
+                    << what;
+                std::vector<float> got(size_t(rows) * size_t(m), -7.0f), scratch;
+                net.forward(x.data(), rows, in, got.data(), scratch, b0.data(), isa, &last);
+                for (int r = 0; r < rows; ++r)
+                    for (int k = 0; k < m; ++k) {
+                        double want = 0, mag = 0;
+                        for (int j = 0; j < out; ++j) {
+                            want += double(M(k, j)) * y[size_t(r * out + j)];
+                            mag += std::abs(double(M(k, j))) * scale[size_t(r * out + j)];
+                        }
+                        ASSERT_NEAR(got[size_t(r * m + k)], want, kRelTolOfMagnitude * mag + 1e-6)
+                            << what << " row " << r << " value " << k;
+                    }
+            }
+}
+
+TEST(FrozenMlp, ComposeOutputRefusesAnActivatedLastLayerAndAWrongWidth) {
+    const Net act = make_net({9, 13, 5}, Activation::ReLU, Activation::Sigmoid, 7);
+    const FrozenMlp a(act.spec, act.file);
+    try {
+        (void)a.compose_output(FrozenMlp::RowMatrix::Ones(3, 5));
+        FAIL() << "a sigmoid last layer was composed";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("sigmoid"), std::string::npos) << e.what();
+    }
+    const Net lin = make_net({9, 13, 5}, Activation::ReLU, Activation::None, 8);
+    const FrozenMlp b(lin.spec, lin.file);
+    EXPECT_THROW((void)b.compose_output(FrozenMlp::RowMatrix::Ones(3, 4)), Error);
+    // One layer: its bias is the codes' (bias0) and the composed layer's at once.
+    const Net one = make_net({9, 5}, Activation::ReLU, Activation::None, 9);
+    const FrozenMlp c(one.spec, one.file);
+    const FrozenMlp::Layer last = c.compose_output(FrozenMlp::RowMatrix::Ones(3, 5));
+    std::vector<float> x(9, 0.5f), y(3), scratch, b0(5, 0.0f);
+    EXPECT_THROW(c.forward(x.data(), 1, 9, y.data(), scratch, b0.data(), SimdIsa::Best, &last),
+                 Error);
 }
 
 // Both kernels add bias + sum_i x_i w_i with one FMA per i in increasing i: the same bits, whatever

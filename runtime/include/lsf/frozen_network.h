@@ -18,6 +18,13 @@
 // caller passes b0 + W_code z as layer 0's bias (folded_bias()), computed once per lighting, so
 // a tile's first GEMM is narrower by 2 x code_width columns and no code is copied per row.
 //
+// Output folding (the same kind of speedup): when the last layer has no activation and its
+// outputs only ever pass through a linear map M that is the same for every row (the field's head,
+// the transfer through the environment's SH times E), M (W x + b) = (M W) x + M b, so
+// compose_output() builds that narrower last layer once per lighting and forward runs it in
+// place of the stored one: the field's last GEMM writes 12 numbers per row instead of 36, and no
+// per-row head is applied after it.
+//
 // Thread-safety: a FrozenMlp is immutable after construction; forward is const and reentrant
 // (the scratch buffers are the caller's).
 #pragma once
@@ -56,17 +63,27 @@ public:
     // b0 + W_split v for the split-off inputs' values v (split_inputs() floats).
     std::vector<float> folded_bias(const float* values) const;
 
+    struct Layer;
     // Y [rows, out()] = net(X) for X [rows, in()] with row stride x_stride (>= in(), floats).
     // bias0: layer 0's bias override (folded_bias()), or null for the stored bias (which is only
-    // correct when nothing was split). scratch: reused between calls, grown as needed. isa: the
-    // GEMM's instruction set (resolve_isa; Portable is Eigen's GEMM).
+    // correct when nothing was split). last: the last layer's override (compose_output(); then Y
+    // is [rows, last->W.rows()]), or null; not with bias0 on a one-layer net. scratch: reused
+    // between calls, grown as needed. isa: the GEMM's instruction set (resolve_isa; Portable is
+    // Eigen's GEMM).
     void forward(const float* X, int rows, int x_stride, float* Y, std::vector<float>& scratch,
-                 const float* bias0 = nullptr, SimdIsa isa = SimdIsa::Best) const;
+                 const float* bias0 = nullptr, SimdIsa isa = SimdIsa::Best,
+                 const Layer* last = nullptr) const;
     // The GEMM that `isa` runs on this machine: Avx512, Avx2 or Portable (never Best).
     static SimdIsa resolve_isa(SimdIsa isa);
 
-    // Multiply-adds x 2 of one forward over `rows` rows (the GEMMs only).
-    int64_t flops(int rows) const;
+    // The last layer followed by the linear map M [m, out()]: W' = M W, b' = M b (in double),
+    // packed for forward's `last`. Throws lsf::Error when the last layer has an activation (M
+    // would not commute with it) or M's width is not out().
+    Layer compose_output(const RowMatrix& M) const;
+
+    // Multiply-adds x 2 of one forward over `rows` rows (the GEMMs only; with `last` in place of
+    // the stored last layer when given).
+    int64_t flops(int rows, const Layer* last = nullptr) const;
 
     struct Layer {
         RowMatrix W;        // [out, in]
@@ -80,7 +97,8 @@ public:
     const Layer& layer(int i) const { return layers_[size_t(i)]; }
 
 private:
-    void pack();  // fills each layer's Wt / b_pad from W / b
+    void pack();                     // fills each layer's Wt / b_pad from W / b
+    static void pack(Layer& layer);  // one layer's
 
     NetSpec spec_;
     std::vector<Layer> layers_;
