@@ -575,7 +575,13 @@ bool gltf_write_file(std::string* err, const std::string& path, const std::vecto
 std::string_view glb_json_chunk(const std::vector<uint8_t>& bytes, const std::string& file) {
     ByteReader r(bytes, file + ": GLB");
     r.get_bytes(4, "magic");
-    r.get<uint32_t>("version");
+    // glTF 1.0's binary form (KHR_binary_glTF) has another header after the magic: its length
+    // check would name the wrong problem.
+    if (const uint32_t version = r.get<uint32_t>("version"); version != 2)
+        fail(file, "GLB version {}: lsf reads glTF 2.0 (version 2){}", version,
+             version == 1 ? "; glTF 1.0 binary files (KHR_binary_glTF) are not supported: convert "
+                            "the file to glTF 2.0 first (Blender, gltf-pipeline)"
+                          : "");
     const uint32_t length = r.get<uint32_t>("length");
     if (length > bytes.size())
         fail(file, "GLB length: {} bytes, but the file holds {}", length, bytes.size());
@@ -595,6 +601,31 @@ std::string_view glb_json_chunk(const std::vector<uint8_t>& bytes, const std::st
                  json_end + 8, length);
     }
     return {reinterpret_cast<const char*>(text.data()), text.size()};
+}
+
+// The problem with a file whose asset.version is `version`; empty for glTF 2.x.
+std::string gltf_version_problem(const std::string& version) {
+    if (version.rfind("2.", 0) == 0) return {};
+    return fmt::format(
+        "asset.version: \"{}\"; lsf reads glTF 2.0: convert the file to glTF 2.0 first "
+        "(Blender, gltf-pipeline)",
+        version);
+}
+
+// Why a file tinygltf refused cannot be read, when the reason is its glTF version: glTF 2.0
+// requires "asset": {"version": "2.x"}, and a glTF 1.0 file (objects keyed by id, "asset"
+// optional) is another format. Empty when the version is not the problem.
+std::string gltf_text_version_problem(std::string_view text) {
+    const json j = json::parse(text, nullptr, /*allow_exceptions=*/false);
+    if (j.is_discarded() || !j.is_object()) return {};
+    const auto it = j.find("asset");
+    const json* version =
+        it != j.end() && it->is_object() && it->contains("version") ? &(*it)["version"] : nullptr;
+    if (!version || !version->is_string())
+        return "asset.version: missing; glTF 2.0 requires it (\"2.0\"), so this is likely a "
+               "glTF 1.0 file, which lsf does not read: convert it to glTF 2.0 first (Blender, "
+               "gltf-pipeline)";
+    return gltf_version_problem(version->get<std::string>());
 }
 
 // The JSON tinygltf will parse: the whole text, or a GLB's JSON chunk.
@@ -754,8 +785,15 @@ Asset load_gltf(const fs::path& path) {
         return s;
     };
     if (!warn.empty()) spdlog::debug("{}: tinygltf: {}", file, trim(warn));
-    if (!ok)
+    if (!ok) {
+        // `text` viewed the bytes before a Draco rebuild replaced them.
+        const std::string why = gltf_text_version_problem(gltf_json_text(bytes, binary, file));
+        if (!why.empty()) fail(file, "{}", why);
         fail(file, "cannot parse {}: {}", binary ? "GLB" : "glTF", trim(err.empty() ? warn : err));
+    }
+    // tinygltf reads a glTF 1.0 file that has an asset object as far as it can.
+    if (const std::string why = gltf_version_problem(model.asset.version); !why.empty())
+        fail(file, "{}", why);
 
     // A required extension changes what the data means: reading on without it would give a
     // wrong mesh, not a degraded one. Draco (DracoPrimitive), the quantized attribute types and

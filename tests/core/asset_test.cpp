@@ -603,6 +603,38 @@ TEST(GltfLoad, AGlbChunkPastTheFileIsAnError) {
     EXPECT_CONTAINS(error_of([&] { load_asset(dir / "crash.glb"); }), "GLB length");
 }
 
+// glTF 1.0 (Debian's assimp-testmodels hold both forms) is another format: the error says so
+// rather than what tinygltf or the GLB layout check trip on first.
+TEST(GltfLoad, AGltf1FileIsNamedAsSuch) {
+    const fs::path dir = test::temp_dir();
+    const std::string v1 = R"({"asset": {"version": "1.0"}, "accessors": {"a": {"count": 3}}})";
+    const std::string none = R"({"accessors": {"a": {"count": 3}}, "scene": "defaultScene"})";
+    atomic_write_bytes(dir / "v1.gltf", v1.data(), v1.size());
+    atomic_write_bytes(dir / "none.gltf", none.data(), none.size());
+    std::string msg = error_of([&] { load_asset(dir / "v1.gltf"); });
+    EXPECT_CONTAINS(msg, "v1.gltf");
+    EXPECT_CONTAINS(msg, "asset.version: \"1.0\"; lsf reads glTF 2.0");
+    msg = error_of([&] { load_asset(dir / "none.gltf"); });
+    EXPECT_CONTAINS(msg, "asset.version: missing");
+    EXPECT_CONTAINS(msg, "glTF 1.0");
+    // KHR_binary_glTF: magic, version 1, length, content length, content format 0, JSON.
+    std::vector<uint8_t> glb = {'g', 'l', 'T', 'F', 1, 0, 0, 0};
+    const uint32_t length = uint32_t(20 + v1.size() + 33), content = uint32_t(v1.size());
+    for (uint32_t x : {length, content, 0u})
+        for (int b = 0; b < 4; ++b) glb.push_back(uint8_t(x >> (8 * b)));
+    glb.insert(glb.end(), v1.begin(), v1.end());
+    atomic_write_bytes(dir / "v1.glb", glb.data(), glb.size());
+    msg = error_of([&] { load_asset(dir / "v1.glb"); });
+    EXPECT_CONTAINS(msg, "v1.glb");
+    EXPECT_CONTAINS(msg, "GLB version 1: lsf reads glTF 2.0");
+    // A glTF 2.0 file that tinygltf refuses for another reason keeps tinygltf's message.
+    const std::string bad =
+        R"({"asset": {"version": "2.0"}, "buffers": [{"byteLength": 8, "uri": "gone.bin"}]})";
+    atomic_write_bytes(dir / "bad.gltf", bad.data(), bad.size());
+    msg = error_of([&] { load_asset(dir / "bad.gltf"); });
+    EXPECT_CONTAINS(msg, "cannot parse glTF");
+}
+
 // tinygltf converts extras recursively: deep nesting is refused before it parses.
 TEST(GltfLoad, DeeplyNestedJsonIsAnError) {
     const fs::path dir = test::temp_dir();
