@@ -436,6 +436,25 @@ Primitive read_primitive(const tinygltf::Model& model, const tinygltf::Primitive
         idx.resize(n);
         for (size_t i = 0; i < n; ++i) idx[i] = uint32_t(i);
     }
+    // Strips and fans as lists, in the orders of glTF 2.0 ("Primitive topology"): strip triangle
+    // i is (v_i, v_{i+1+i%2}, v_{i+2-i%2}) and fan triangle i is (v_{i+1}, v_{i+2}, v_0), so the
+    // winding is the list's. A strip's degenerate joining triangles go with finalize_mesh's
+    // clean-up.
+    const int mode = prim.mode == -1 ? TINYGLTF_MODE_TRIANGLES : prim.mode;
+    if (!draco && (mode == TINYGLTF_MODE_TRIANGLE_STRIP || mode == TINYGLTF_MODE_TRIANGLE_FAN)) {
+        if (idx.size() < 3)
+            fail(where, "{} indices: a triangle {} needs at least 3", idx.size(),
+                 mode == TINYGLTF_MODE_TRIANGLE_STRIP ? "strip" : "fan");
+        std::vector<uint32_t> list;
+        list.reserve((idx.size() - 2) * 3);
+        for (size_t i = 0; i + 2 < idx.size(); ++i) {
+            if (mode == TINYGLTF_MODE_TRIANGLE_STRIP)
+                list.insert(list.end(), {idx[i], idx[i + 1 + i % 2], idx[i + 2 - i % 2]});
+            else
+                list.insert(list.end(), {idx[i + 1], idx[i + 2], idx[0]});
+        }
+        idx = std::move(list);
+    }
     if (idx.size() % 3 != 0) fail(where, "{} indices is not a multiple of 3", idx.size());
     mesh.triangles.resize(idx.size() / 3);
     for (size_t t = 0; t < mesh.triangles.size(); ++t)
@@ -832,8 +851,14 @@ Asset load_gltf(const fs::path& path) {
         for (size_t p = 0; p < gm.primitives.size(); ++p) {
             const auto& prim = gm.primitives[p];
             const std::string where = fmt::format("{}: mesh {} primitive {}", file, mesh_index, p);
-            if (prim.mode != -1 && prim.mode != TINYGLTF_MODE_TRIANGLES) {
-                spdlog::warn("{}: mode {} is not TRIANGLES, skipped", where, prim.mode);
+            // Strips and fans are read as lists, except Draco's (its decoder gives faces).
+            const bool draco = prim.extensions.count("KHR_draco_mesh_compression") > 0;
+            const bool strip_or_fan = prim.mode == TINYGLTF_MODE_TRIANGLE_STRIP ||
+                                      prim.mode == TINYGLTF_MODE_TRIANGLE_FAN;
+            if (prim.mode != -1 && prim.mode != TINYGLTF_MODE_TRIANGLES &&
+                (!strip_or_fan || draco)) {
+                spdlog::warn("{}: mode {} is not TRIANGLES{}, skipped", where, prim.mode,
+                             draco ? "" : ", TRIANGLE_STRIP or TRIANGLE_FAN");
                 ++skipped;
                 continue;
             }

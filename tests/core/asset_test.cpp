@@ -603,6 +603,40 @@ TEST(GltfLoad, AGlbChunkPastTheFileIsAnError) {
     EXPECT_CONTAINS(error_of([&] { load_asset(dir / "crash.glb"); }), "GLB length");
 }
 
+// The three triangle topologies of glTF 2.0, in files from outside lsf (the glTF-Asset-Generator
+// set of Debian's assimp-testmodels, which scripts/setup.sh installs): the same quad as a list, a
+// strip and a fan, with and without indices. The strip and the list split the quad alike; the fan
+// along the other diagonal. Each must be the list's surface with the list's winding: the same
+// oriented area sum_t (p1 - p0) x (p2 - p0) / 2, read raw (detail::load_gltf: finalize_mesh
+// would make a flipped winding consistent again and hide it).
+TEST(GltfLoad, TriangleStripsAndFansAreReadAsTheirTriangles) {
+    const fs::path dir = "/usr/share/assimp/models/glTF2/glTF-Asset-Generator/Mesh_PrimitiveMode";
+    if (!fs::exists(dir)) GTEST_SKIP() << dir << " is missing (Debian's assimp-testmodels)";
+    const auto oriented_area = [](const Mesh& m) {
+        Vec3d a = Vec3d::Zero();
+        for (const Vec3i& t : m.triangles) {
+            const Vec3d p0 = m.positions[size_t(t[0])].cast<double>();
+            a += 0.5 * (m.positions[size_t(t[1])].cast<double>() - p0)
+                           .cross(m.positions[size_t(t[2])].cast<double>() - p0);
+        }
+        return a;
+    };
+    const Asset list = detail::load_gltf(dir / "Mesh_PrimitiveMode_06.gltf");  // no indices
+    const Asset indexed = detail::load_gltf(dir / "Mesh_PrimitiveMode_13.gltf");
+    const Vec3d want = oriented_area(list.mesh);
+    ASSERT_GT(want.norm(), 0.5);  // the generator's unit quad
+    ASSERT_NEAR((oriented_area(indexed.mesh) - want).norm(), 0.0, 1e-6);
+    for (const char* name : {"04", "05", "11", "12"}) {  // strip, fan; without, with indices
+        const Asset a =
+            detail::load_gltf(dir / (std::string("Mesh_PrimitiveMode_") + name + ".gltf"));
+        EXPECT_EQ(a.mesh.triangles.size(), 2u) << name;
+        EXPECT_NEAR((oriented_area(a.mesh) - want).norm(), 0.0, 1e-6) << name;
+    }
+    // Points and lines have no surface: refused by name.
+    EXPECT_CONTAINS(error_of([&] { load_asset(dir / "Mesh_PrimitiveMode_01.gltf"); }),
+                    "no triangle primitives (1 non-triangle primitives skipped)");
+}
+
 // glTF 1.0 (Debian's assimp-testmodels hold both forms) is another format: the error says so
 // rather than what tinygltf or the GLB layout check trip on first.
 TEST(GltfLoad, AGltf1FileIsNamedAsSuch) {
