@@ -140,8 +140,49 @@ std::vector<uint8_t> read_file_bytes(const fs::path& path) {
 }
 
 std::string read_file_text(const fs::path& path) {
-    const auto bytes = read_file_bytes(path);
-    return std::string(bytes.begin(), bytes.end());
+    const auto b = read_file_bytes(path);
+    const size_t n = b.size();
+    if (n >= 3 && b[0] == 0xEF && b[1] == 0xBB && b[2] == 0xBF)  // a UTF-8 byte order mark
+        return std::string(b.begin() + 3, b.end());
+    const bool be = n >= 2 && b[0] == 0xFE && b[1] == 0xFF;
+    const bool le = n >= 2 && b[0] == 0xFF && b[1] == 0xFE;
+    if (!be && !le) return std::string(b.begin(), b.end());
+    if (le && n >= 4 && b[2] == 0 && b[3] == 0)
+        fail(path.string(), "UTF-32 text (byte order mark FF FE 00 00): expected UTF-8 or UTF-16");
+    if (n % 2)
+        fail(path.string(), "UTF-16 text ({} byte order mark) of an odd length, {} bytes",
+             be ? "big-endian" : "little-endian", n);
+    std::string out;
+    out.reserve(n / 2);
+    const auto unit = [&](size_t i) {
+        return be ? uint32_t(b[i]) << 8 | b[i + 1] : uint32_t(b[i + 1]) << 8 | b[i];
+    };
+    for (size_t i = 2; i < n; i += 2) {
+        uint32_t u = unit(i);
+        if (u >= 0xD800 && u < 0xE000) {  // a surrogate: a high one and a low one make a pair
+            const uint32_t lo = u < 0xDC00 && i + 3 < n ? unit(i + 2) : 0;
+            if (!(lo >= 0xDC00 && lo < 0xE000))
+                fail(path.string(), "UTF-16 text: an unpaired surrogate {:04X} at byte {}", u, i);
+            u = 0x10000 + ((u - 0xD800) << 10) + (lo - 0xDC00);
+            i += 2;
+        }
+        if (u < 0x80) {
+            out += char(u);
+        } else if (u < 0x800) {
+            out += char(0xC0 | u >> 6);
+            out += char(0x80 | (u & 0x3F));
+        } else if (u < 0x10000) {
+            out += char(0xE0 | u >> 12);
+            out += char(0x80 | (u >> 6 & 0x3F));
+            out += char(0x80 | (u & 0x3F));
+        } else {
+            out += char(0xF0 | u >> 18);
+            out += char(0x80 | (u >> 12 & 0x3F));
+            out += char(0x80 | (u >> 6 & 0x3F));
+            out += char(0x80 | (u & 0x3F));
+        }
+    }
+    return out;
 }
 
 }  // namespace lsf

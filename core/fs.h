@@ -34,6 +34,9 @@ void append_text(const std::filesystem::path& path, const std::string& text);
 // Reads a whole regular file of at most kMaxFileBytes (core/limits.h); throws
 // lsf::Error("<path>", ...) when it is missing, not a regular file, too large or unreadable.
 std::vector<uint8_t> read_file_bytes(const std::filesystem::path& path);
+// The same, as UTF-8 text: a UTF-8 byte order mark is dropped, and UTF-16 with its mark (either
+// order: what Windows tools save as "Unicode") is converted, so the parsers see one encoding;
+// UTF-32, odd-length UTF-16 and unpaired surrogates are errors naming the file.
 std::string read_file_text(const std::filesystem::path& path);
 
 // A whole regular file mapped read-only, with read_file_bytes' checks and errors: its bytes are

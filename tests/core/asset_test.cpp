@@ -603,6 +603,17 @@ TEST(GltfLoad, AGlbChunkPastTheFileIsAnError) {
     EXPECT_CONTAINS(error_of([&] { load_asset(dir / "crash.glb"); }), "GLB length");
 }
 
+// An OBJ saved as UTF-16 (assimp-testmodels' box_UTF16BE.obj, the UTF-8 box.obj re-encoded) is
+// the same mesh: read_file_text decodes it before tinyobjloader parses (it found no faces).
+TEST(ObjLoad, AUtf16FileIsTheSameMeshAsItsUtf8Twin) {
+    const fs::path dir = "/usr/share/assimp/models/OBJ";
+    if (!fs::exists(dir / "box_UTF16BE.obj")) GTEST_SKIP() << "Debian's assimp-testmodels missing";
+    const Asset utf16 = load_asset(dir / "box_UTF16BE.obj"), utf8 = load_asset(dir / "box.obj");
+    ASSERT_EQ(utf16.mesh.triangles.size(), 12u);
+    EXPECT_EQ(utf16.mesh.triangles, utf8.mesh.triangles);
+    EXPECT_EQ(utf16.mesh.positions, utf8.mesh.positions);
+}
+
 // The three triangle topologies of glTF 2.0, in files from outside lsf (the glTF-Asset-Generator
 // set of Debian's assimp-testmodels, which scripts/setup.sh installs): the same quad as a list, a
 // strip and a fan, with and without indices. The strip and the list split the quad alike; the fan
