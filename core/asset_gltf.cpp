@@ -624,7 +624,8 @@ std::string_view glb_json_chunk(const std::vector<uint8_t>& bytes, const std::st
 
 // The problem with a file whose asset.version is `version`; empty for glTF 2.x.
 std::string gltf_version_problem(const std::string& version) {
-    if (version.rfind("2.", 0) == 0) return {};
+    // "2" alone is not the specification's "major.minor", but a writer that emits it means 2.0.
+    if (version == "2" || version.rfind("2.", 0) == 0) return {};
     return fmt::format(
         "asset.version: \"{}\"; lsf reads glTF 2.0: convert the file to glTF 2.0 first "
         "(Blender, gltf-pipeline)",
