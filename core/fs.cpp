@@ -3,6 +3,8 @@
 #include "core/error.h"
 #include "core/limits.h"
 
+#include <OpenImageIO/strutil.h>
+
 #include <fcntl.h>
 #include <sys/mman.h>
 #include <unistd.h>
@@ -152,37 +154,24 @@ std::string read_file_text(const fs::path& path) {
     if (n % 2)
         fail(path.string(), "UTF-16 text ({} byte order mark) of an odd length, {} bytes",
              be ? "big-endian" : "little-endian", n);
-    std::string out;
-    out.reserve(n / 2);
-    const auto unit = [&](size_t i) {
-        return be ? uint32_t(b[i]) << 8 | b[i + 1] : uint32_t(b[i + 1]) << 8 | b[i];
-    };
-    for (size_t i = 2; i < n; i += 2) {
-        uint32_t u = unit(i);
-        if (u >= 0xD800 && u < 0xE000) {  // a surrogate: a high one and a low one make a pair
-            const uint32_t lo = u < 0xDC00 && i + 3 < n ? unit(i + 2) : 0;
-            if (!(lo >= 0xDC00 && lo < 0xE000))
-                fail(path.string(), "UTF-16 text: an unpaired surrogate {:04X} at byte {}", u, i);
-            u = 0x10000 + ((u - 0xD800) << 10) + (lo - 0xDC00);
-            i += 2;
-        }
-        if (u < 0x80) {
-            out += char(u);
-        } else if (u < 0x800) {
-            out += char(0xC0 | u >> 6);
-            out += char(0x80 | (u & 0x3F));
-        } else if (u < 0x10000) {
-            out += char(0xE0 | u >> 12);
-            out += char(0x80 | (u >> 6 & 0x3F));
-            out += char(0x80 | (u & 0x3F));
-        } else {
-            out += char(0xF0 | u >> 18);
-            out += char(0x80 | (u >> 12 & 0x3F));
-            out += char(0x80 | (u >> 6 & 0x3F));
-            out += char(0x80 | (u & 0x3F));
-        }
+    // The code units, checked for pairing here so that the error names where; OpenImageIO's
+    // Strutil encodes them.
+    std::u16string units((n - 2) / 2, u'\0');
+    for (size_t k = 0; k < units.size(); ++k) {
+        const uint8_t hi = b[2 + 2 * k + (be ? 0 : 1)], lo = b[2 + 2 * k + (be ? 1 : 0)];
+        units[k] = char16_t(hi << 8 | lo);
     }
-    return out;
+    for (size_t k = 0; k < units.size(); ++k) {
+        const char16_t u = units[k];
+        const bool high = u >= 0xD800 && u < 0xDC00, low = u >= 0xDC00 && u < 0xE000;
+        const bool paired =
+            high && k + 1 < units.size() && units[k + 1] >= 0xDC00 && units[k + 1] < 0xE000;
+        if (low || (high && !paired))
+            fail(path.string(), "UTF-16 text: an unpaired surrogate {:04X} at byte {}", unsigned(u),
+                 2 + 2 * k);
+        if (paired) ++k;
+    }
+    return OIIO::Strutil::utf16_to_utf8(units);
 }
 
 }  // namespace lsf
